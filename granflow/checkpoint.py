@@ -1,0 +1,106 @@
+"""Restart files: everything the time loop needs to continue bit for bit.
+
+A checkpoint is written beside the output at every frame (atomically: a temporary file
+renamed over the old one), so an interrupted run resumes from its last frame and gives
+the same result as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+_STATE_FIELDS = ("position", "velocity", "angular_velocity", "force", "torque",
+                 "position_at_build", "radius", "mass", "inertia", "inv_mass", "inv_inertia",
+                 "inserted_at", "material", "body", "flags", "ids")
+
+
+def study_hash(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def save_checkpoint(sim: Any, path: Path) -> None:
+    st = sim.state
+    nl = sim.neighbours
+    data: dict[str, Any] = {
+        "study_hash": np.array(study_hash(sim.loaded.text)),
+        "scalars": np.array([sim.time, sim.step_count, sim.frames_written,
+                             sim.energy_reference, sim.energy_injected, st.n, st.next_id,
+                             nl.builds, float(nl.needs_build), sim.dt]),
+        "last_stats": sim.last_stats,
+        "nl_row_start": nl.row_start,
+        "nl_col": nl.col,
+        "pair_fn": sim.pair_fn,
+        "pair_kn": sim.pair_kn,
+        "wall_force": sim.wall_force,
+        "wall_motion": np.array([w.motion for w in sim.walls]).reshape(len(sim.walls), 9),
+    }
+    for f in _STATE_FIELDS:
+        data[f"state_{f}"] = getattr(st, f)[: st.n]
+    for name, hist in nl.history.items():
+        data[f"nl_hist_{name}"] = hist
+    for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
+        data[f"{tag}_keys"] = wh._old_keys
+        data[f"{tag}_hist"] = wh._old_hist
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(sim: Any, path: Path) -> None:
+    with np.load(path) as z:
+        if str(z["study_hash"]) != study_hash(sim.loaded.text):
+            raise ValueError(f"checkpoint {str(path)!r} belongs to a different study text "
+                             "(the study or its --set overrides changed); run without "
+                             "--resume to start afresh")
+        s = z["scalars"]
+        if float(s[9]) != sim.dt:
+            raise ValueError(f"checkpoint {str(path)!r} was written with dt = {s[9]}")
+        st = sim.state
+        n = int(s[5])
+        if n > st.capacity:
+            st._allocate(n)
+        for f in _STATE_FIELDS:
+            getattr(st, f)[:n] = z[f"state_{f}"]
+        st.n = n
+        st.next_id = int(s[6])
+        sim.time = float(s[0])
+        sim.step_count = int(s[1])
+        sim.frames_written = int(s[2])
+        sim.energy_reference = float(s[3])
+        sim.energy_injected = float(s[4])
+        sim.last_stats[:] = z["last_stats"]
+        nl = sim.neighbours
+        nl.row_start = z["nl_row_start"].copy()
+        nl.col = z["nl_col"].copy()
+        nl.builds = int(s[7])
+        nl.needs_build = bool(s[8])
+        for name in nl.history:
+            nl.history[name] = z[f"nl_hist_{name}"].copy()
+        sim.pair_fn = z["pair_fn"].copy()
+        sim.pair_kn = z["pair_kn"].copy()
+        sim.wall_force[:] = z["wall_force"]
+        for w, motion in zip(sim.walls, z["wall_motion"], strict=True):
+            w.motion[:] = motion
+        for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
+            wh._old_keys = z[f"{tag}_keys"].copy()
+            wh._old_hist = z[f"{tag}_hist"].copy()
+
+
+def resume(sim: Any) -> bool:
+    """Continue ``sim`` from the checkpoint beside its output, if there is one."""
+    if sim.output_path is None:
+        return False
+    path = sim.output_path.with_suffix(".restart.npz")
+    if not path.is_file():
+        return False
+    load_checkpoint(sim, path)
+    sim._open_output(resume_frames=sim.frames_written)
+    return True

@@ -1,0 +1,200 @@
+"""The ``granflow`` command line."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from granflow import __version__
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="granflow: discrete-element studies from YAML files.")
+
+SCHEMA_PATH = Path("schemas") / "study.schema.json"
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(code)
+
+
+def _load(study: Path, overrides: list[str]):
+    from granflow.study import StudyError, load_study
+
+    try:
+        return load_study(study, overrides)
+    except StudyError as exc:
+        _fail(str(exc))
+
+
+def _build(loaded, output: Path | None):
+    from granflow.simulation import Simulation
+    from granflow.study import StudyError
+
+    try:
+        return Simulation.from_study(loaded, output_path=output)
+    except StudyError as exc:
+        _fail(f"{loaded.source}: {exc}")
+
+
+class _Progress:
+    """Simulated time, steps per second and ETA on one refreshed line."""
+
+    def __init__(self, sim) -> None:
+        self.sim = sim
+        self.t0 = time.perf_counter()
+        self.step0 = sim.step_count
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, sim) -> None:
+        elapsed = time.perf_counter() - self.t0
+        done = sim.step_count - self.step0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = sim.total_steps - sim.step_count
+        eta = left / rate if rate > 0 else float("inf")
+        frac = sim.step_count / sim.total_steps
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        line = (f"[{bar}] {100 * frac:5.1f} %  t = {sim.time:.4g} s  "
+                f"{rate:,.0f} steps/s  ETA {eta:,.0f} s")
+        if self.tty:
+            sys.stderr.write("\r" + line)
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+    def finish(self) -> None:
+        if self.tty:
+            sys.stderr.write("\n")
+
+
+@app.command()
+def run(
+    study: Path = typer.Argument(..., help="study file (YAML)"),
+    output: Path | None = typer.Option(None, "-o", "--output",
+                                          help="netCDF output (overrides output.path)"),
+    set_: list[str] = typer.Option([], "--set", help="override a field: dotted.path=value"),
+    resume: bool = typer.Option(False, "--resume",
+                                help="continue from the restart file beside the output"),
+    threads: int | None = typer.Option(None, "--threads", min=1,
+                                          help="numba threads (default: all cores)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+) -> None:
+    """Run a study."""
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    loaded = _load(study, set_)
+    t_setup = time.perf_counter()
+    sim = _build(loaded, output)
+    from granflow.checkpoint import resume as do_resume
+    from granflow.simulation import InstabilityError
+
+    for line in sim.messages:
+        typer.echo(line, err=True)
+    if resume:
+        try:
+            resumed = do_resume(sim)
+        except ValueError as exc:
+            _fail(str(exc))
+        typer.echo(f"resumed at step {sim.step_count} (t = {sim.time:.6g} s)" if resumed
+                   else "no restart file found: starting from the beginning", err=True)
+    setup = time.perf_counter() - t_setup
+    typer.echo(f"{sim.state.n} particles, {len(sim.walls)} walls, {sim.total_steps} steps "
+               f"of {sim.dt:.4g} s (setup incl. compilation {setup:.1f} s)", err=True)
+    progress = None if quiet else _Progress(sim)
+    try:
+        summary = sim.run(progress=progress)
+    except InstabilityError as exc:
+        if progress:
+            progress.finish()
+        sim.close()
+        written = f"; output valid up to t = {sim.time:.6g} s in {sim.output_path}" \
+            if sim.output_path else ""
+        _fail(f"{exc}{written}", code=3)
+    except KeyboardInterrupt:
+        if progress:
+            progress.finish()
+        sim.close()
+        _fail(f"interrupted at step {sim.step_count}; the output is valid up to its last "
+              "frame; continue with --resume", code=130)
+    if progress:
+        progress.finish()
+    typer.echo(
+        f"done: {summary['steps']} steps in {summary['wall_seconds']:.2f} s, "
+        f"{summary['particle_steps_per_second']:,.0f} particle-steps/s; "
+        f"{summary['contacts']} particle contacts, {summary['wall_contacts']} wall "
+        f"contacts at the end; {summary['neighbour_builds']} neighbour builds")
+    if summary["output"]:
+        typer.echo(f"wrote {summary['output']}")
+
+
+@app.command()
+def validate(
+    study: Path = typer.Argument(..., help="study file (YAML)"),
+    set_: list[str] = typer.Option([], "--set", help="override a field: dotted.path=value"),
+) -> None:
+    """Check a study without running it (also builds particles and walls)."""
+    loaded = _load(study, set_)
+    sim = _build(loaded, None)
+    for line in sim.messages:
+        typer.echo(line)
+    typer.echo(f"{study}: valid ({sim.state.n} particles, {len(sim.walls)} walls, "
+               f"{sim.total_steps} steps)")
+
+
+def schema_text() -> str:
+    from granflow.study import study_model
+
+    return json.dumps(study_model().model_json_schema(), indent=2, sort_keys=True) + "\n"
+
+
+@app.command()
+def schema(
+    output: Path = typer.Option(SCHEMA_PATH, "-o", "--output", help="where to write"),
+) -> None:
+    """Write the JSON Schema of a study file."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(schema_text())
+    typer.echo(f"wrote {output}")
+
+
+@app.command()
+def plugins() -> None:
+    """List the plugins loaded: name, kind, distribution, version."""
+    from granflow.registry import load_registry
+
+    rows = [(p.name, p.kind, p.distribution, p.version) for p in load_registry().all()]
+    widths = [max(len(r[c]) for r in rows + [("name", "kind", "distribution", "version")])
+              for c in range(4)]
+    for r in [("name", "kind", "distribution", "version")] + rows:
+        typer.echo("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
+
+
+@app.command()
+def info(path: Path = typer.Argument(..., help="a granflow netCDF output")) -> None:
+    """Summarise an output file."""
+    from granflow.output import describe
+
+    try:
+        typer.echo(describe(path))
+    except (ValueError, OSError) as exc:
+        _fail(str(exc))
+
+
+@app.command()
+def version() -> None:
+    """Print the granflow version."""
+    typer.echo(__version__)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

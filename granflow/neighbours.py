@@ -1,0 +1,98 @@
+"""Verlet neighbour list over a multi-level hashed cell grid.
+
+Pairs within ``r_i + r_j + skin`` are listed; the list is rebuilt when some particle
+has moved more than ``skin / 2`` since the last build (so no pair can have closed the
+skin unseen), when particles are inserted or removed, or when asked. Per-pair history
+arrays registered with the list are carried over to the new pairs at every rebuild.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granflow import neighbours_kernels as nk
+from granflow.state import ParticleState
+
+MAX_LEVELS = 8
+
+
+class NeighbourList:
+    def __init__(self, skin: float) -> None:
+        if not skin > 0:
+            raise ValueError(f"skin must be > 0, got {skin}")
+        self.skin = skin
+        self.row_start = np.zeros(1, np.int64)
+        self.col = np.zeros(0, np.int64)
+        self.builds = 0
+        #: name -> (m, width) per-pair arrays carried across rebuilds
+        self.history: dict[str, np.ndarray] = {}
+        self.widths: dict[str, int] = {}
+        self.needs_build = True
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self.col)
+
+    def register_history(self, name: str, width: int) -> None:
+        self.widths[name] = width
+        self.history[name] = np.zeros((self.n_pairs, width))
+
+    def moved_too_far(self, state: ParticleState) -> bool:
+        d2 = nk.max_displacement_sq(state.n, state.position, state.position_at_build)
+        return d2 > (0.5 * self.skin) ** 2
+
+    def build(self, state: ParticleState) -> None:
+        n = state.n
+        pos = state.position
+        if n == 0:
+            self._replace(np.zeros(1, np.int64), np.zeros(0, np.int64),
+                          np.zeros(0, np.int64), np.zeros(0))
+            return
+        radius = state.radius[:n]
+        r_min = float(radius.min())
+        level = np.minimum(np.floor(np.log2(radius / r_min)).astype(np.int64),
+                           MAX_LEVELS - 1)
+        level = np.maximum(level, 0)
+        n_levels = int(level.max()) + 1
+        counts = np.bincount(level, minlength=n_levels)
+        r_max = np.zeros(n_levels)
+        np.maximum.at(r_max, level, radius)
+        cell_size = 2.0 * r_max + self.skin
+        table_size = np.where(counts > 0,
+                              2 ** np.ceil(np.log2(np.maximum(2 * counts, 16))), 0
+                              ).astype(np.int64)
+        table_offset = np.zeros(n_levels + 1, np.int64)
+        table_offset[1:] = np.cumsum(table_size)
+        lo = pos[:n].min(axis=0)
+        cell, bucket_start, items = nk.bin_particles(
+            n, pos, level, n_levels, lo, cell_size, table_size, table_offset)
+        row_start, col = nk.build_pairs(
+            n, pos, radius, state.body, state.flags, level, n_levels, lo, cell_size,
+            table_size, table_offset, cell, bucket_start, items, self.skin)
+        src, sign = nk.match_pairs(n, self.row_start, self.col, row_start, col)
+        self._replace(row_start, col, src, sign)
+        state.position_at_build[:n] = pos[:n]
+        self.builds += 1
+        self.needs_build = False
+
+    def _replace(self, row_start, col, src, sign) -> None:
+        for name, old in self.history.items():
+            new = np.zeros((len(col), self.widths[name]))
+            if len(col) and len(old):
+                nk.carry_history(src, sign, old, new)
+            self.history[name] = new
+        self.row_start, self.col = row_start, col
+
+    def particles_removed(self, new_index: np.ndarray, n_new: int) -> None:
+        """Re-index the list (and its history) after a stable compaction."""
+        row_start, col, src = nk.reindex_pairs(self.row_start, self.col, new_index, n_new)
+        self._replace(row_start, col, src, np.ones(len(col)))
+        self.needs_build = True
+
+    def particles_added(self, n_new: int) -> None:
+        """New particles get empty rows; the list is rebuilt before the next force."""
+        extra = n_new - (len(self.row_start) - 1)
+        if extra > 0:
+            self.row_start = np.concatenate(
+                [self.row_start, np.full(extra, self.row_start[-1], np.int64)])
+        self.needs_build = True

@@ -1,0 +1,211 @@
+"""Numba kernels of the neighbour search (orchestrated by :mod:`granflow.neighbours`).
+
+Particles are sorted into size levels (radius doubling from the smallest); every level
+has its own grid of cells of side ``2 r_max(level) + skin``, stored in a hash table so
+that memory stays O(N) however fine the smallest particles are. A pair (i, j) is found
+exactly once, by the particle of the lower level (or, within a level, by the higher
+index), searching the 27 cells around it in the partner's level grid. A fine particle
+next to a coarse one therefore costs 27 cell visits, not the (R/r)^3 of a single grid.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_P1, _P2, _P3 = 73856093, 19349663, 83492791
+
+
+@numba.njit(cache=True, inline="always")
+def _bucket(cx: int, cy: int, cz: int, size: int) -> int:
+    h = (cx * _P1) ^ (cy * _P2) ^ (cz * _P3)
+    return h & (size - 1)  # size is a power of two
+
+
+@numba.njit(cache=True)
+def bin_particles(n, pos, level, n_levels, lo, cell_size, table_size, table_offset):
+    """Cell coordinates of each particle in its own level grid, and the particles of each
+    hash bucket (CSR: bucket_start, bucket_items)."""
+    cell = np.empty((n, 3), np.int64)
+    total = table_offset[n_levels]
+    counts = np.zeros(total + 1, np.int64)
+    bucket_of = np.empty(n, np.int64)
+    for i in range(n):
+        L = level[i]
+        h = cell_size[L]
+        cx = int(np.floor((pos[i, 0] - lo[0]) / h))
+        cy = int(np.floor((pos[i, 1] - lo[1]) / h))
+        cz = int(np.floor((pos[i, 2] - lo[2]) / h))
+        cell[i, 0] = cx
+        cell[i, 1] = cy
+        cell[i, 2] = cz
+        b = table_offset[L] + _bucket(cx, cy, cz, table_size[L])
+        bucket_of[i] = b
+        counts[b + 1] += 1
+    for b in range(total):
+        counts[b + 1] += counts[b]
+    bucket_start = counts.copy()
+    fill = counts[:-1].copy()
+    items = np.empty(n, np.int64)
+    for i in range(n):
+        b = bucket_of[i]
+        items[fill[b]] = i
+        fill[b] += 1
+    return cell, bucket_start, items
+
+
+@numba.njit(cache=True, inline="always")
+def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
+                table_offset, cell, bucket_start, items, skin, out, start, write):
+    """Count (and, if ``write``, store from ``out[start]``) the partners row i finds."""
+    found = 0
+    Li = level[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    ri = radius[i]
+    bi = body[i]
+    fixed_i = flags[i] & 1
+    for L in range(Li, n_levels):
+        h = cell_size[L]
+        if table_size[L] == 0:
+            continue
+        cx = int(np.floor((xi - lo[0]) / h))
+        cy = int(np.floor((yi - lo[1]) / h))
+        cz = int(np.floor((zi - lo[2]) / h))
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                for dz in range(-1, 2):
+                    qx = cx + dx
+                    qy = cy + dy
+                    qz = cz + dz
+                    b = table_offset[L] + _bucket(qx, qy, qz, table_size[L])
+                    for t in range(bucket_start[b], bucket_start[b + 1]):
+                        j = items[t]
+                        # a hash bucket may hold other cells: keep only this cell
+                        if cell[j, 0] != qx or cell[j, 1] != qy or cell[j, 2] != qz:
+                            continue
+                        if L == Li and j >= i:
+                            continue
+                        if bi >= 0 and body[j] == bi:
+                            continue  # no contacts within a rigid body
+                        if fixed_i and (flags[j] & 1):
+                            continue  # two frozen particles never need a force
+                        ddx = xi - pos[j, 0]
+                        ddy = yi - pos[j, 1]
+                        ddz = zi - pos[j, 2]
+                        reach = ri + radius[j] + skin
+                        if ddx * ddx + ddy * ddy + ddz * ddz < reach * reach:
+                            if write:
+                                out[start + found] = j
+                            found += 1
+    return found
+
+
+@numba.njit(cache=True, parallel=True)
+def build_pairs(n, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
+                table_offset, cell, bucket_start, items, skin):
+    """CSR neighbour list: partners of row i are col[row_start[i]:row_start[i+1]]."""
+    counts = np.zeros(n + 1, np.int64)
+    dummy = np.empty(0, np.int64)
+    for i in numba.prange(n):
+        counts[i + 1] = _search_row(i, pos, radius, body, flags, level, n_levels, lo,
+                                    cell_size, table_size, table_offset, cell,
+                                    bucket_start, items, skin, dummy, 0, False)
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    col = np.empty(counts[n], np.int64)
+    for i in numba.prange(n):
+        _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size,
+                    table_size, table_offset, cell, bucket_start, items, skin, col,
+                    counts[i], True)
+    return counts, col
+
+
+@numba.njit(cache=True, inline="always")
+def _find(row_start, col, i, j):
+    for k in range(row_start[i], row_start[i + 1]):
+        if col[k] == j:
+            return k
+    return -1
+
+
+@numba.njit(cache=True, parallel=True)
+def match_pairs(n, old_start, old_col, new_start, new_col):
+    """For each new pair, the old pair it continues (-1 if new) and the sign (+1 same
+    orientation, -1 when the pair is now found from the other particle)."""
+    m = new_col.shape[0]
+    src = np.full(m, -1, np.int64)
+    sign = np.ones(m, np.float64)
+    n_old = old_start.shape[0] - 1
+    for i in numba.prange(n):
+        for k in range(new_start[i], new_start[i + 1]):
+            j = new_col[k]
+            if i < n_old:
+                s = _find(old_start, old_col, i, j)
+                if s >= 0:
+                    src[k] = s
+                    continue
+            if j < n_old:
+                s = _find(old_start, old_col, j, i)
+                if s >= 0:
+                    src[k] = s
+                    sign[k] = -1.0
+    return src, sign
+
+
+@numba.njit(cache=True)
+def carry_history(src, sign, old_hist, new_hist):
+    """new_hist[k] = sign[k] * old_hist[src[k]] (zero where src is -1)."""
+    w = new_hist.shape[1]
+    for k in range(src.shape[0]):
+        s = src[k]
+        if s < 0:
+            for c in range(w):
+                new_hist[k, c] = 0.0
+        else:
+            for c in range(w):
+                new_hist[k, c] = sign[k] * old_hist[s, c]
+
+
+@numba.njit(cache=True)
+def reindex_pairs(old_start, old_col, new_index, n_new):
+    """Rewrite a CSR pair list after particles were removed and compacted. Returns the new
+    CSR and, per kept pair, its position in the old list (to carry history)."""
+    n_old = old_start.shape[0] - 1
+    counts = np.zeros(n_new + 1, np.int64)
+    for i in range(n_old):
+        ni = new_index[i]
+        if ni < 0:
+            continue
+        for k in range(old_start[i], old_start[i + 1]):
+            if new_index[old_col[k]] >= 0:
+                counts[ni + 1] += 1
+    for i in range(n_new):
+        counts[i + 1] += counts[i]
+    col = np.empty(counts[n_new], np.int64)
+    src = np.empty(counts[n_new], np.int64)
+    fill = counts[:-1].copy()
+    for i in range(n_old):
+        ni = new_index[i]
+        if ni < 0:
+            continue
+        for k in range(old_start[i], old_start[i + 1]):
+            nj = new_index[old_col[k]]
+            if nj >= 0:
+                col[fill[ni]] = nj
+                src[fill[ni]] = k
+                fill[ni] += 1
+    return counts, col, src
+
+
+@numba.njit(cache=True, parallel=True)
+def max_displacement_sq(n, pos, pos_at_build):
+    best = 0.0
+    for i in numba.prange(n):
+        dx = pos[i, 0] - pos_at_build[i, 0]
+        dy = pos[i, 1] - pos_at_build[i, 1]
+        dz = pos[i, 2] - pos_at_build[i, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        best = max(best, d2)
+    return best

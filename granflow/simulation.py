@@ -1,0 +1,570 @@
+"""The simulation: state, walls, laws, operations and the time loop.
+
+Step order (one call of :meth:`Simulation.step`)::
+
+    for op in operations: op.before_step(sim)   # insert / remove / move boundaries
+    kick-drift:  v(t+dt/2) = v(t) + dt/2 F(t)/m;  x(t+dt) = x(t) + dt v(t+dt/2)
+                 (angular velocity likewise)
+    neighbour list: rebuilt if a particle moved more than skin/2, or particles
+                 were inserted / removed (per-pair history carried over)
+    forces at t+dt:  F = m g;  particle-particle contacts (contact law);
+                 particle-wall contacts (wall geometry, then contact law);
+                 rolling resistance (if the study asks for it);
+                 for op in operations: op.add_forces(sim)   # bonds, drag, fluid ...
+    kick:        v(t+dt) = v(t+dt/2) + dt/2 F(t+dt)/m   (+ energies, speed, NaN check)
+    t += dt; step += 1
+    stability guard (NaN/Inf, overlap, kinetic energy) -> InstabilityError
+    for op in operations: op.after_step(sim)    # analyses
+    output frame and checkpoint when due
+
+The kernel only knows the plugin base classes of :mod:`granflow.interfaces`; every law
+comes from the registry.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time as _time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from granflow import __version__
+from granflow.integrate_kernels import kick, kick_drift, reset_forces
+from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
+from granflow.materials import MaterialTable
+from granflow.neighbours import NeighbourList
+from granflow.registry import Registry, load_registry
+from granflow.state import ParticleState
+from granflow.study import LoadedStudy, StudyError
+from granflow.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
+from granflow.wall_history import WallHistory
+
+
+class InstabilityError(RuntimeError):
+    """The run went unstable; the message is the diagnosis."""
+
+
+def build_materials(study: Any) -> MaterialTable:
+    names = tuple(study.materials)
+    n = len(names)
+    mats = [study.materials[k] for k in names]
+    tables = {k: np.full((n, n), np.nan) for k in ("restitution", "friction",
+                                                   "rolling_friction")}
+    defaults = study.interaction_defaults
+    if defaults is not None:
+        for k, table in tables.items():
+            v = getattr(defaults, k)
+            if v is not None:
+                table[:] = v
+    problems = []
+    for idx, inter in enumerate(study.interactions):
+        ab = []
+        for side, name in enumerate(inter.materials):
+            if name not in names:
+                problems.append(f"interactions[{idx}].materials[{side}]: {name!r} is not a "
+                                f"defined material; defined: {', '.join(names)}")
+            else:
+                ab.append(names.index(name))
+        if len(ab) != 2:
+            continue
+        a, b = ab
+        for k, table in tables.items():
+            v = getattr(inter, k)
+            if v is None and k == "rolling_friction" and np.isnan(table[a, b]):
+                v = 0.0
+            if v is not None:
+                table[a, b] = table[b, a] = v
+    if problems:
+        raise StudyError(problems)
+    return MaterialTable(
+        names=names,
+        density=np.array([m.density for m in mats]),
+        youngs_modulus=np.array([m.youngs_modulus for m in mats]),
+        poissons_ratio=np.array([m.poissons_ratio for m in mats]),
+        **tables)
+
+
+def _plugin_error(where: str, exc: Exception) -> StudyError:
+    text = str(exc)
+    if isinstance(exc, FileNotFoundError) and exc.filename:
+        text = f"file {str(exc.filename)!r} not found"
+    return StudyError(f"{where}: {text}")
+
+
+class Simulation:
+    """A study made ready to run. Build with :meth:`from_study`."""
+
+    def __init__(self) -> None:
+        self.time = 0.0
+        self.step_count = 0
+        self.messages: list[str] = []
+        self.energy_injected = 0.0
+        self.operations: list[Any] = []
+        self.writer = None
+        self.checkpoint_path: Path | None = None
+        self.frames_written = 0
+        self.last_stats = np.zeros(6)
+        self.pair_stats = np.zeros(4)
+        self.wall_stats = np.zeros(4)
+        self.wall_force = np.zeros((0, 3))
+
+    # ------------------------------------------------------------------ setup
+    @classmethod
+    def from_study(cls, loaded: LoadedStudy, registry: Registry | None = None,
+                   output_path: str | Path | None = None) -> Simulation:
+        sim = cls()
+        registry = registry or load_registry()
+        study = loaded.model
+        sim.loaded = loaded
+        sim.study = study
+        sim.registry = registry
+        sim.materials = materials = build_materials(study)
+        names = materials.names
+        sim.gravity = np.array(study.gravity, dtype=np.float64)
+
+        # walls
+        sim.walls = []
+        offset = 0
+        problems = []
+        for i, cfg in enumerate(getattr(study, "walls", [])):
+            where = f"walls[{i}]"
+            if cfg.material not in names:
+                problems.append(f"{where}.material: {cfg.material!r} is not a defined "
+                                f"material; defined: {', '.join(names)}")
+                continue
+            try:
+                wall = registry.get("wall", cfg.type)(cfg, loaded.directory)
+            except (ValueError, OSError) as exc:
+                problems.append(str(_plugin_error(where, exc)))
+                continue
+            wall.index = len(sim.walls)
+            wall.material_index = names.index(cfg.material)
+            wall.primitive_offset = offset
+            offset += wall.n_primitives
+            sim.walls.append(wall)
+        if problems:
+            raise StudyError(problems)
+        sim.n_primitives = max(offset, 1)
+        sim.wall_force = np.zeros((len(sim.walls), 3))
+
+        # laws
+        sim.contact_law = registry.get("contact", study.contact.type)(study.contact, materials)
+        rolling_cfg = getattr(study, "rolling", None)
+        sim.rolling_law = (None if rolling_cfg is None
+                           else registry.get("rolling", rolling_cfg.type)(rolling_cfg, materials))
+
+        # particles
+        rng = np.random.default_rng(study.seed)
+        sim.state = ParticleState(1024)
+        existing = ParticleBatch(np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int32))
+        for i, cfg in enumerate(getattr(study, "particles", [])):
+            where = f"particles[{i}]"
+            ctx = InsertionContext(materials, sim.walls, existing, rng, loaded.directory,
+                                   where)
+            try:
+                batch = registry.get("insertion", cfg.type)(cfg).generate(ctx)
+            except (ValueError, OSError) as exc:
+                raise _plugin_error(where, exc) from None
+            existing = ParticleBatch(
+                np.concatenate([existing.position, batch.position]),
+                np.concatenate([existing.radius, batch.radius]),
+                np.concatenate([existing.material, batch.material]))
+            sim.state.add(batch, materials.density, 0.0)
+        if sim.state.n == 0:
+            raise StudyError("particles: the study inserts no particle")
+        sim._check_inside_walls()
+        sim._check_pairs()
+
+        # time step
+        run = study.run
+        sim.impact_speed = run.impact_speed or sim._expected_impact_speed()
+        st = sim.state
+        sim.dt_report = assess(sim.contact_law, materials, st.live("radius"), st.live("mass"),
+                               st.live("material"), [w.material_index for w in sim.walls],
+                               sim.impact_speed)
+        sim.dt = run.dt if run.dt is not None else (run.dt_rayleigh_fraction
+                                                    * sim.dt_report.rayleigh_time)
+        sim._check_dt()
+        sim.total_steps = (run.steps if run.steps is not None
+                           else max(1, int(round(run.duration / sim.dt))))
+
+        # neighbour search and contact buffers
+        skin = run.skin if run.skin is not None else 0.4 * float(st.live("radius").min())
+        sim.neighbours = NeighbourList(skin)
+        sim.neighbours.register_history("contact", sim.contact_law.history_width)
+        if sim.rolling_law is not None:
+            sim.neighbours.register_history("rolling", sim.rolling_law.history_width)
+        sim.pair_fn = np.zeros(0)
+        sim.pair_kn = np.zeros(0)
+        sim.wall_contacts = WallContacts(max(1024, st.n))
+        sim.wall_history = WallHistory(sim.contact_law.history_width)
+        sim.wall_rolling_history = WallHistory(
+            sim.rolling_law.history_width if sim.rolling_law else 0)
+        sim.wc_fn = np.zeros(sim.wall_contacts.capacity)
+        sim.wc_kn = np.zeros(sim.wall_contacts.capacity)
+
+        # operations (movers, outlets, analyses ... from later plugins)
+        for i, cfg in enumerate(getattr(study, "operations", [])):
+            try:
+                sim.operations.append(registry.get("operation", cfg.type)(cfg))
+            except (ValueError, OSError) as exc:
+                raise _plugin_error(f"operations[{i}]", exc) from None
+
+        # output cadence
+        out = study.output
+        sim.output_path = Path(output_path) if output_path else (
+            Path(out.path) if out else None)
+        if out is not None and out.every_steps is not None:
+            sim.output_every = out.every_steps
+        elif out is not None and out.every is not None:
+            sim.output_every = max(1, int(round(out.every / sim.dt)))
+        else:
+            sim.output_every = max(1, sim.total_steps // 100)
+        sim.checkpoint_enabled = bool(out.checkpoint) if out else False
+        sim._energy_reference()
+        for op in sim.operations:
+            op.attach(sim)
+        sim._forces()  # forces at t = 0 so that the first kick is right
+        return sim
+
+    def _check_inside_walls(self) -> None:
+        st = self.state
+        pos, r = st.live("position"), st.live("radius")
+        problems = []
+        for wall in self.walls:
+            try:
+                d = wall.signed_distance(pos)
+            except NotImplementedError:
+                continue
+            outside = np.flatnonzero(d < 0.0)
+            if len(outside):
+                k = int(outside[0])
+                problems.append(
+                    f"particles: {len(outside)} particle(s) lie outside wall "
+                    f"{wall.name!r}, e.g. particle {k} at {pos[k].tolist()} "
+                    f"({-d[k]:.3g} m beyond it)")
+                continue
+            deep = np.flatnonzero(r - d > self.study.guard.max_overlap_fraction * r)
+            if len(deep):
+                k = int(deep[0])
+                problems.append(
+                    f"particles: {len(deep)} particle(s) overlap wall {wall.name!r} by more "
+                    f"than guard.max_overlap_fraction of their radius, e.g. particle {k} "
+                    f"(overlap {r[k] - d[k]:.3g} m, radius {r[k]:.3g} m)")
+        if problems:
+            raise StudyError(problems)
+
+    def _check_pairs(self) -> None:
+        mats = set(np.unique(self.state.live("material")).tolist())
+        pairs = {(min(a, b), max(a, b)) for a in mats for b in mats}
+        pairs |= {(min(a, w.material_index), max(a, w.material_index))
+                  for a in mats for w in self.walls}
+        missing = self.materials.missing_pairs(pairs)
+        if missing:
+            listed = ", ".join(f"[{a}, {b}]" for a, b in missing)
+            raise StudyError(
+                f"interactions: no restitution and friction for the material pair(s) "
+                f"{listed}; add them to interactions or set interaction_defaults")
+        if self.rolling_law is None:
+            for a, b in pairs:
+                mu_r = self.materials.rolling_friction[a, b]
+                if np.isfinite(mu_r) and mu_r > 0:
+                    raise StudyError(
+                        f"interactions: rolling_friction {mu_r} is set for "
+                        f"[{self.materials.names[a]}, {self.materials.names[b]}] but the "
+                        f"study chooses no rolling law; add `rolling: {{type: "
+                        f"constant_torque}}` (or epsd), or set rolling_friction to 0")
+
+    def _expected_impact_speed(self) -> float:
+        st = self.state
+        v = st.live("velocity")
+        speed = 2.0 * float(np.sqrt((v**2).sum(axis=1)).max()) if st.n else 0.0
+        g = float(np.linalg.norm(self.gravity))
+        if g > 0:
+            up = -self.gravity / g
+            heights = st.live("position") @ up
+            low = float((heights - st.live("radius")).min())
+            for wall in self.walls:
+                b = wall.bounds()
+                if b is not None:
+                    low = min(low, float(min(b[0] @ up, b[1] @ up)))
+                elif hasattr(wall.config, "point"):
+                    low = min(low, float(np.asarray(wall.config.point) @ up))
+            fall = max(float(heights.max()) - low, 0.0)
+            speed = max(speed, math.sqrt(2.0 * g * fall))
+        return max(speed, 1e-3)
+
+    def _check_dt(self) -> None:
+        rep: TimeStepReport = self.dt_report
+        text = rep.describe(self.dt)
+        self.messages.append(text)
+        bound = rep.stability_bound
+        if self.dt > bound:
+            raise StudyError(
+                f"run.dt: {self.dt:.4g} s is above the stability bound {bound:.4g} s "
+                f"(the smaller of 2/omega of the stiffest contact and the Rayleigh time); "
+                f"{text}. Use dt <= {RAYLEIGH_WARN_FRACTION * rep.rayleigh_time:.3g} s "
+                f"(20 % of the Rayleigh time) or run.dt_rayleigh_fraction: 0.1")
+        if self.dt > RAYLEIGH_WARN_FRACTION * rep.rayleigh_time:
+            self.messages.append(
+                f"warning: dt is {100 * self.dt / rep.rayleigh_time:.3g} % of the Rayleigh "
+                f"time (above 20 %); packings may not be resolved")
+
+    def _energy_reference(self) -> None:
+        st = self.state
+        self.last_stats = np.zeros(6)
+        kick(st.n, 0.0, st.position, st.velocity, st.angular_velocity, st.force, st.torque,
+             st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags, self.gravity,
+             self.last_stats)
+        self.energy_reference = self.last_stats[0] + self.last_stats[1] + self.last_stats[2]
+
+    # ------------------------------------------------------------------ forces
+    def _forces(self) -> None:
+        st = self.state
+        nl = self.neighbours
+        if nl.needs_build or nl.moved_too_far(st):
+            nl.build(st)
+        n = st.n
+        reset_forces(n, st.force, st.torque, st.mass, self.gravity, st.flags)
+        m = nl.n_pairs
+        if self.pair_fn.shape[0] != m:
+            self.pair_fn = np.zeros(m)
+            self.pair_kn = np.zeros(m)
+        law = self.contact_law
+        params = self._params()
+        law.pair_kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
+                        st.radius, st.mass, st.material, params, self.dt,
+                        nl.history["contact"], self.pair_fn, self.pair_kn, st.force,
+                        st.torque, self.pair_stats)
+        wc = self._detect_walls()
+        hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
+        self.wall_force[:] = 0.0
+        self.wall_stats[:] = 0.0
+        if wc.count:
+            law.wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
+                            wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
+                            st.angular_velocity, st.radius, st.mass, st.material, params,
+                            self.dt, hist, self.wc_fn, self.wc_kn, st.force, st.torque,
+                            self.wall_force, self.wall_stats)
+        self.wall_history.end(wc.count, self.wc_fn)
+        if self.rolling_law is not None:
+            rl = self.rolling_law
+            rparams = self._rolling_params()
+            rl.pair_kernel(nl.row_start, nl.col, st.position, st.angular_velocity, st.radius,
+                           st.mass, st.inertia, st.material, rparams, self.dt, self.pair_fn,
+                           self.pair_kn, nl.history["rolling"], st.torque)
+            rhist = self.wall_rolling_history.begin(wc, st.ids, self.n_primitives)
+            if wc.count:
+                rl.wall_kernel(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
+                               wc.wall_omega, st.position, st.angular_velocity, st.radius,
+                               st.mass, st.inertia, st.material, rparams, self.dt,
+                               self.wc_fn, self.wc_kn, rhist, st.torque)
+            self.wall_rolling_history.end(wc.count, self.wc_fn)
+        for op in self.operations:
+            op.add_forces(self)
+
+    def _params(self) -> np.ndarray:
+        p = getattr(self, "_pair_params", None)
+        if p is None:
+            p = self._pair_params = np.ascontiguousarray(self.contact_law.pair_parameters())
+        return p
+
+    def _rolling_params(self) -> np.ndarray:
+        p = getattr(self, "_rolling_pair_params", None)
+        if p is None:
+            p = self._rolling_pair_params = np.ascontiguousarray(
+                self.rolling_law.pair_parameters())
+        return p
+
+    def _detect_walls(self) -> WallContacts:
+        wc = self.wall_contacts
+        st = self.state
+        while True:
+            wc.count = 0
+            needed = 0
+            for wall in self.walls:
+                needed = wall.detect(st.n, st.position, st.radius, wc)
+                wc.count = min(needed, wc.capacity)
+            if needed <= wc.capacity:
+                wc.count = needed
+                break
+            wc.allocate(2 * needed)
+        if self.wc_fn.shape[0] < wc.capacity:
+            self.wc_fn = np.zeros(wc.capacity)
+            self.wc_kn = np.zeros(wc.capacity)
+        return wc
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> None:
+        st = self.state
+        for op in self.operations:
+            op.before_step(self)
+        kick_drift(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
+                   st.torque, st.inv_mass, st.inv_inertia, st.flags)
+        self._forces()
+        kick(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
+             st.torque, st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags,
+             self.gravity, self.last_stats)
+        self.time += self.dt
+        self.step_count += 1
+        self._guard()
+        for op in self.operations:
+            op.after_step(self)
+
+    @property
+    def kinetic_energy(self) -> tuple[float, float]:
+        return float(self.last_stats[0]), float(self.last_stats[1])
+
+    @property
+    def contact_count(self) -> int:
+        return int(np.count_nonzero(self.pair_fn > 0.0)) if self.pair_fn.size else 0
+
+    @property
+    def wall_contact_count(self) -> int:
+        return int(np.count_nonzero(self.wc_fn[: self.wall_contacts.count] > 0.0))
+
+    # ------------------------------------------------------------------ guard
+    def _guard(self) -> None:
+        s = self.last_stats
+        st = self.state
+        guard = self.study.guard
+        where = f"at step {self.step_count} (t = {self.time:.6g} s)"
+        advice = self._dt_advice()
+        bad = int(s[5])
+        if bad >= 0:
+            raise InstabilityError(
+                f"unstable {where}: particle {int(st.ids[bad])} has a non-finite position "
+                f"or velocity. {advice}")
+        for stats in (self.pair_stats, self.wall_stats):
+            if stats[1] > guard.max_overlap_fraction:
+                i, j = int(stats[2]), int(stats[3])
+                other = (f"particle {int(st.ids[j])}" if j >= 0
+                         else f"wall {self.walls[-1 - j].name!r}")
+                raise InstabilityError(
+                    f"unstable {where}: contact between particle {int(st.ids[i])} and "
+                    f"{other} overlaps by {100 * stats[1]:.3g} % of the smaller radius "
+                    f"(guard.max_overlap_fraction = {guard.max_overlap_fraction}). "
+                    f"{self._contact_advice(i, j, stats[1])}{advice}")
+        ke = s[0] + s[1]
+        available = self.energy_reference - s[2] + self.energy_injected
+        if ke > guard.energy_factor * max(available, 0.0) + 1e-300 and ke > 1e-12:
+            k = int(s[4])
+            raise InstabilityError(
+                f"unstable {where}: kinetic energy {ke:.4g} J exceeds "
+                f"{guard.energy_factor} x the energy available ({available:.4g} J); fastest "
+                f"particle {int(st.ids[k])} at {s[3]:.4g} m/s. {advice}")
+
+    def _contact_advice(self, i: int, j: int, ratio: float) -> str:
+        st = self.state
+        ri = st.radius[i]
+        if j >= 0:
+            rj = st.radius[j]
+            r_eff = ri * rj / (ri + rj)
+            m_eff = st.mass[i] * st.mass[j] / (st.mass[i] + st.mass[j])
+            mj = int(st.material[j])
+            overlap = ratio * min(ri, rj)
+        else:
+            r_eff, m_eff = ri, st.mass[i]
+            mj = self.walls[-1 - j].material_index
+            overlap = ratio * ri
+        crit = self.contact_law.critical_time_step(int(st.material[i]), mj, r_eff, m_eff,
+                                                   overlap)
+        return (f"At that overlap the contact's stability bound is {crit:.3g} s; "
+                f"a dt below {0.1 * crit:.3g} s would resolve it. ")
+
+    def _dt_advice(self) -> str:
+        rep = self.dt_report
+        return (f"dt = {self.dt:.4g} s is {100 * self.dt / rep.rayleigh_time:.3g} % of the "
+                f"Rayleigh time; try dt <= {0.1 * rep.rayleigh_time:.3g} s (10 %) or a "
+                f"smaller stiffness.")
+
+    # ------------------------------------------------------------------ running
+    def run(self, progress: Callable[[Simulation], None] | None = None,
+            progress_every: float = 0.5) -> dict:
+        """Run to the end, writing output as it goes. Returns a summary."""
+        if self.output_path is not None and self.writer is None:
+            self._open_output()
+        t0 = _time.perf_counter()
+        last = t0
+        start_step = self.step_count
+        particle_steps = 0
+        try:
+            while self.step_count < self.total_steps:
+                self.step()
+                particle_steps += self.state.n
+                if self.writer is not None and self.step_count % self.output_every == 0:
+                    self.write_frame()
+                now = _time.perf_counter()
+                if progress is not None and now - last >= progress_every:
+                    last = now
+                    progress(self)
+        finally:
+            if self.writer is not None and self.step_count == self.total_steps:
+                self.close()
+        wall = _time.perf_counter() - t0
+        return {
+            "steps": self.step_count - start_step,
+            "particle_steps": particle_steps,
+            "wall_seconds": wall,
+            "particle_steps_per_second": particle_steps / wall if wall > 0 else float("nan"),
+            "contacts": self.contact_count,
+            "wall_contacts": self.wall_contact_count,
+            "neighbour_builds": self.neighbours.builds,
+            "output": str(self.output_path) if self.output_path else None,
+        }
+
+    # ------------------------------------------------------------------ output
+    def plugin_listing(self) -> str:
+        return "\n".join(f"{p.name} ({p.kind}) from {p.distribution} {p.version}"
+                         for p in self.registry.all())
+
+    def _open_output(self, resume_frames: int | None = None) -> None:
+        from granflow.output import TrajectoryWriter
+
+        self.output_path.parent.mkdir(parents=True, exist_ok=True)
+        kwargs = dict(
+            study_text=self.loaded.text, study_name=self.study.name, seed=self.study.seed,
+            plugins=self.plugin_listing(), material_names=list(self.materials.names),
+            wall_names=[w.name for w in self.walls],
+            extra_attrs={"dt": self.dt, "granflow_version": __version__,
+                         "time_step_report": self.messages[0] if self.messages else ""})
+        if resume_frames is None:
+            self.writer = TrajectoryWriter(self.output_path, **kwargs)
+            st = self.state
+            self.writer.add_particles(st.live("ids"), st.live("radius"), st.live("mass"),
+                                      st.live("material"), 0.0)
+            self.write_frame()
+        else:
+            self.writer = TrajectoryWriter(self.output_path, mode="a",
+                                           keep_frames=resume_frames, **kwargs)
+        if self.checkpoint_enabled:
+            self.checkpoint_path = self.output_path.with_suffix(".restart.npz")
+
+    def write_frame(self) -> None:
+        st = self.state
+        ke_t, ke_r = self.kinetic_energy
+        self.writer.write_frame(
+            time=self.time, step=self.step_count, ids=st.live("ids"),
+            position=st.live("position"), velocity=st.live("velocity"),
+            angular_velocity=st.live("angular_velocity"), ke_translational=ke_t,
+            ke_rotational=ke_r, contact_count=self.contact_count,
+            wall_contact_count=self.wall_contact_count, wall_force=self.wall_force)
+        self.frames_written += 1
+        if self.checkpoint_path is not None and self.step_count < self.total_steps:
+            from granflow.checkpoint import save_checkpoint
+
+            save_checkpoint(self, self.checkpoint_path)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+        if self.checkpoint_path is not None and self.step_count >= self.total_steps:
+            try:
+                os.remove(self.checkpoint_path)
+            except FileNotFoundError:
+                pass

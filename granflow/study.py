@@ -1,0 +1,352 @@
+"""The study file: YAML validated by pydantic.
+
+The study model is assembled from the plugin registry (each plugin adds its ``Config``
+to a discriminated union on ``type``), so it must be built after plugins load:
+:func:`study_model` does that once per process.
+
+Errors are reported as ``path: message`` lines, e.g.
+``interactions[0].restitution: 1.7 is not in (0, 1]``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated, Any, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
+from pydantic import model_validator as _model_validator
+
+from granflow.registry import Registry, load_registry
+
+
+class StudyError(Exception):
+    """A user error in a study: one or more ``path: message`` lines."""
+
+    def __init__(self, problems: list[str] | str, source: str = "") -> None:
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        self.source = source
+        head = f"{source}: " if source else ""
+        if len(self.problems) == 1:
+            super().__init__(head + self.problems[0])
+        else:
+            lines = "\n  ".join(self.problems)
+            super().__init__(f"{head}{len(self.problems)} problems\n  {lines}")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def _positive(v: float, what: str = "> 0") -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{v!r} is not {what}")
+    return v
+
+
+class Material(_Strict):
+    """Bulk properties of a material [SI]."""
+
+    density: float = Field(description="density [kg/m^3]")
+    youngs_modulus: float = Field(description="Young's modulus [Pa]")
+    poissons_ratio: float = Field(description="Poisson's ratio [-], in (-1, 0.5)")
+
+    @field_validator("density", "youngs_modulus")
+    @classmethod
+    def _pos(cls, v: float) -> float:
+        return _positive(v)
+
+    @field_validator("poissons_ratio")
+    @classmethod
+    def _nu(cls, v: float) -> float:
+        if not (-1.0 < v < 0.5):
+            raise ValueError(f"{v!r} is not in (-1, 0.5)")
+        return v
+
+
+class _PairProperties(_Strict):
+    restitution: float | None = Field(None, description="coefficient of restitution, (0, 1]")
+    friction: float | None = Field(None, description="static (sliding) friction, >= 0")
+    rolling_friction: float | None = Field(None, description="rolling friction, >= 0")
+
+    @field_validator("restitution")
+    @classmethod
+    def _e(cls, v: float | None) -> float | None:
+        if v is not None and not (0.0 < v <= 1.0):
+            raise ValueError(f"{v!r} is not in (0, 1]")
+        return v
+
+    @field_validator("friction", "rolling_friction")
+    @classmethod
+    def _mu(cls, v: float | None) -> float | None:
+        if v is not None and not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{v!r} is not >= 0")
+        return v
+
+
+class Interaction(_PairProperties):
+    """Properties of one material pair; unset values fall back to interaction_defaults."""
+
+    materials: tuple[str, str] = Field(description="the two material names")
+
+
+class InteractionDefaults(_PairProperties):
+    """Values for every material pair the study does not list."""
+
+    rolling_friction: float | None = 0.0
+
+
+class Run(_Strict):
+    """Time stepping. Give ``dt`` [s] or ``dt_rayleigh_fraction``; ``duration`` [s] or
+    ``steps``."""
+
+    dt: float | None = Field(None, description="time step [s]")
+    dt_rayleigh_fraction: float | None = Field(
+        None, description="time step as a fraction of the Rayleigh time")
+    duration: float | None = Field(None, description="simulated time [s]")
+    steps: int | None = Field(None, description="number of steps")
+    skin: float | None = Field(
+        None, description="neighbour skin [m]; default 0.2 x the smallest diameter")
+    impact_speed: float | None = Field(
+        None, description="highest expected impact speed [m/s] for the time-step check; "
+        "default: from initial speeds and the fall height")
+
+    @field_validator("dt", "dt_rayleigh_fraction", "duration", "skin", "impact_speed")
+    @classmethod
+    def _pos(cls, v: float | None) -> float | None:
+        return None if v is None else _positive(v)
+
+    @field_validator("steps")
+    @classmethod
+    def _steps(cls, v: int | None) -> int | None:
+        if v is not None and v <= 0:
+            raise ValueError(f"{v!r} is not > 0")
+        return v
+
+    @_model_validator(mode="after")
+    def _one_of(self) -> Run:
+        if (self.dt is None) == (self.dt_rayleigh_fraction is None):
+            raise ValueError("give exactly one of dt, dt_rayleigh_fraction")
+        if (self.duration is None) == (self.steps is None):
+            raise ValueError("give exactly one of duration, steps")
+        return self
+
+
+class Guard(_Strict):
+    """Stability guard: the run stops with a diagnosis when one of these trips."""
+
+    max_overlap_fraction: float = Field(
+        0.2, description="largest overlap allowed, as a fraction of the smaller radius")
+    energy_factor: float = Field(
+        10.0, description="kinetic energy allowed, as a multiple of the energy available "
+        "(initial kinetic + gravitational energy released + energy put in)")
+
+    @field_validator("max_overlap_fraction", "energy_factor")
+    @classmethod
+    def _pos(cls, v: float) -> float:
+        return _positive(v)
+
+
+class Output(_Strict):
+    """Trajectory output. ``every`` [s] or ``every_steps``; default 100 frames a run."""
+
+    path: str = Field(description="netCDF file, relative to the working directory")
+    every: float | None = Field(None, description="interval between frames [s]")
+    every_steps: int | None = Field(None, description="interval between frames [steps]")
+    checkpoint: bool = Field(
+        True, description="keep a restart file beside the output, updated at each frame")
+
+    @field_validator("every")
+    @classmethod
+    def _pos(cls, v: float | None) -> float | None:
+        return None if v is None else _positive(v)
+
+    @field_validator("every_steps")
+    @classmethod
+    def _steps(cls, v: int | None) -> int | None:
+        if v is not None and v <= 0:
+            raise ValueError(f"{v!r} is not > 0")
+        return v
+
+
+def _union(configs: list[type[BaseModel]]) -> Any:
+    if len(configs) == 1:
+        return configs[0]
+    return Annotated[Union[tuple(configs)], Field(discriminator="type")]  # noqa: UP007
+
+
+def build_study_model(registry: Registry) -> type[BaseModel]:
+    """The Study model for the plugins in ``registry``."""
+    fields: dict[str, Any] = {
+        "name": (str, Field(description="study name")),
+        "description": (str, ""),
+        "seed": (int, Field(0, description="seed of every random choice")),
+        "materials": (dict[str, Material], Field(description="materials by name")),
+        "interaction_defaults": (InteractionDefaults | None, None),
+        "interactions": (list[Interaction], []),
+        "gravity": (tuple[float, float, float], (0.0, 0.0, -9.81)),
+        "run": (Run, ...),
+        "guard": (Guard, Guard()),
+        "output": (Output | None, None),
+    }
+    contact = registry.configs("contact")
+    if contact:
+        fields["contact"] = (_union(contact), ...)
+    rolling = registry.configs("rolling")
+    if rolling:
+        fields["rolling"] = (_union(rolling) | None, None)
+    insertion = registry.configs("insertion")
+    if insertion:
+        fields["particles"] = (list[_union(insertion)], [])
+    wall = registry.configs("wall")
+    if wall:
+        fields["walls"] = (list[_union(wall)], [])
+    operation = registry.configs("operation")
+    if operation:
+        fields["operations"] = (list[_union(operation)], [])
+    return create_model("Study", __config__=ConfigDict(extra="forbid"), **fields)
+
+
+@lru_cache(maxsize=1)
+def study_model() -> type[BaseModel]:
+    return build_study_model(load_registry())
+
+
+def _loc(parts: tuple[Any, ...]) -> str:
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += ("." if out else "") + str(p)
+    return out
+
+
+def format_validation_error(err: ValidationError) -> list[str]:
+    """One ``path: message`` line per pydantic error."""
+    lines = []
+    for e in err.errors():
+        loc = list(e["loc"])
+        # pydantic puts the union tag into the path ('contact', 'hertz', 'field'): drop it
+        ctx = e.get("ctx") or {}
+        msg = e["msg"]
+        kind = e["type"]
+        if kind == "union_tag_invalid":
+            msg = (f"{ctx.get('tag')!r} is not a valid type; valid: "
+                   f"{ctx.get('expected_tags')}")
+            loc = loc + ["type"]
+        elif kind == "union_tag_not_found":
+            msg = f"missing `type`; valid: {ctx.get('expected_tags', '')}".rstrip()
+            loc = loc + ["type"]
+        elif kind == "extra_forbidden":
+            msg = "unknown field"
+        elif kind == "missing":
+            msg = "required field missing"
+        elif kind in ("value_error", "assertion_error"):
+            msg = msg.removeprefix("Value error, ").removeprefix("Assertion failed, ")
+        else:
+            msg = f"{msg} (got {e.get('input')!r})"
+        lines.append(f"{_loc(tuple(_drop_tags(loc)))}: {msg}")
+    return lines
+
+
+def _drop_tags(loc: list[Any]) -> list[Any]:
+    """Remove discriminator tags pydantic inserts after list indices and union fields."""
+    registry = load_registry()
+    tags = {name for kind in registry.plugins.values() for name in kind}
+    out = []
+    for i, p in enumerate(loc):
+        if isinstance(p, str) and p in tags and i > 0 and i < len(loc) - 1:
+            continue
+        out.append(p)
+    return out
+
+
+def parse_override(item: str) -> tuple[list[Any], Any]:
+    """``a.b[0].c=value`` (or ``a.b.0.c=value``) -> (path, YAML-parsed value)."""
+    if "=" not in item:
+        raise StudyError(f"--set {item!r}: expected dotted.path=value")
+    key, raw = item.split("=", 1)
+    path: list[Any] = []
+    for part in key.replace("[", ".").replace("]", "").split("."):
+        if part == "":
+            continue
+        path.append(int(part) if part.isdigit() else part)
+    if not path:
+        raise StudyError(f"--set {item!r}: empty path")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise StudyError(f"--set {item!r}: value is not valid YAML ({exc})") from None
+    return path, value
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    data = copy.deepcopy(data)
+    for item in overrides:
+        path, value = parse_override(item)
+        node: Any = data
+        for depth, p in enumerate(path[:-1]):
+            where = _loc(tuple(path[: depth + 1]))
+            if isinstance(p, int):
+                if not isinstance(node, list) or p >= len(node):
+                    raise StudyError(f"--set {item!r}: {where} does not exist")
+                node = node[p]
+            else:
+                if not isinstance(node, dict):
+                    raise StudyError(f"--set {item!r}: {where} is not a mapping")
+                node = node.setdefault(p, {})
+        last = path[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list) or last >= len(node):
+                raise StudyError(f"--set {item!r}: {_loc(tuple(path))} does not exist")
+        elif not isinstance(node, dict):
+            raise StudyError(f"--set {item!r}: {_loc(tuple(path[:-1]))} is not a mapping")
+        node[last] = value
+    return data
+
+
+class LoadedStudy:
+    """A validated study with the text it came from and where it lives."""
+
+    def __init__(self, model: BaseModel, text: str, directory: Path, source: str) -> None:
+        self.model = model
+        self.text = text
+        self.directory = directory
+        self.source = source
+
+
+def parse_yaml(text: str, source: str) -> dict:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown line"
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise StudyError(f"malformed YAML at {where}: {problem}", source) from None
+    if not isinstance(data, dict):
+        raise StudyError("a study file must be a YAML mapping (name: ..., run: ...)", source)
+    return data
+
+
+def validate_data(data: dict, source: str = "") -> BaseModel:
+    try:
+        return study_model().model_validate(data)
+    except ValidationError as exc:
+        raise StudyError(format_validation_error(exc), source) from None
+
+
+def load_study(path: str | Path, overrides: list[str] | None = None) -> LoadedStudy:
+    path = Path(path)
+    if not path.is_file():
+        raise StudyError(f"study file {str(path)!r} not found")
+    text = path.read_text()
+    data = parse_yaml(text, str(path))
+    if overrides:
+        data = apply_overrides(data, overrides)
+        text = text + "\n# overrides: " + " ".join(overrides) + "\n"
+    model = validate_data(data, str(path))
+    return LoadedStudy(model, text, path.resolve().parent, str(path))
