@@ -172,7 +172,7 @@ def plugins() -> None:
     widths = [max(len(r[c]) for r in rows + [("name", "kind", "distribution", "version")])
               for c in range(4)]
     for r in [("name", "kind", "distribution", "version")] + rows:
-        typer.echo("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
+        typer.echo("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip())
 
 
 @app.command()
