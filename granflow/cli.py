@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 import typer
 
-from granflow import __version__
+# Let `granflow info` read an output a running study still holds open (must be set
+# before netCDF4 / HDF5 is first imported).
+os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
+
+from granflow import __version__  # noqa: E402
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="granflow: discrete-element studies from YAML files.")

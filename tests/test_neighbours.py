@@ -1,0 +1,149 @@
+"""Neighbour list against a brute-force oracle.
+
+Exact set equality is required: a missed pair is a missed contact, a duplicate doubles a
+force. Cases cover monodisperse, size ratio 1:25 (fines in a packing), clustered
+particles far apart (hash collisions), rigid-body and frozen-particle exclusions.
+"""
+
+import numpy as np
+import pytest
+
+from granflow.interfaces import ParticleBatch
+from granflow.neighbours import NeighbourList
+from granflow.state import FIXED, ParticleState
+
+
+def brute_force_pairs(pos, radius, skin, body=None, flags=None):
+    n = len(radius)
+    out = set()
+    for i in range(n):
+        for j in range(i + 1, n):
+            if body is not None and body[i] >= 0 and body[i] == body[j]:
+                continue
+            if flags is not None and flags[i] & 1 and flags[j] & 1:
+                continue
+            if np.linalg.norm(pos[i] - pos[j]) < radius[i] + radius[j] + skin:
+                out.add((i, j))
+    return out
+
+
+def listed_pairs(nl):
+    out = []
+    for i in range(len(nl.row_start) - 1):
+        for j in nl.col[nl.row_start[i]:nl.row_start[i + 1]]:
+            out.append((min(i, int(j)), max(i, int(j))))
+    assert len(out) == len(set(out)), "a pair is listed twice"
+    return set(out)
+
+
+def make_state(pos, radius):
+    st = ParticleState(8)
+    st.add(ParticleBatch(pos, radius, np.zeros(len(radius), np.int32)), np.array([2500.0]), 0.0)
+    return st
+
+
+def random_bed(n, radius, rng, fraction=0.3):
+    volume = (4.0 / 3.0) * np.pi * np.sum(radius**3) / fraction
+    return rng.random((n, 3)) * volume ** (1.0 / 3.0)
+
+
+@pytest.mark.parametrize("case", ["mono", "ratio25", "clusters"])
+def test_pairs_match_brute_force(case):
+    rng = np.random.default_rng(7)
+    n = 400
+    if case == "mono":
+        radius = np.full(n, 0.002)
+        pos = random_bed(n, radius, rng)
+    elif case == "ratio25":
+        radius = np.where(rng.random(n) < 0.15, 0.0025, 0.0001)
+        pos = random_bed(n, radius, rng)
+    else:
+        radius = rng.uniform(0.001, 0.003, n)
+        centres = np.array([[0, 0, 0], [5.0, 0, 0], [0, -3.0, 7.0], [100.0, 50.0, -20.0]])
+        pos = centres[rng.integers(0, 4, n)] + rng.random((n, 3)) * 0.02
+    skin = 0.0004
+    st = make_state(pos, radius)
+    nl = NeighbourList(skin)
+    nl.build(st)
+    assert listed_pairs(nl) == brute_force_pairs(pos, radius, skin)
+
+
+def test_bodies_and_frozen_particles_are_excluded():
+    rng = np.random.default_rng(3)
+    n = 300
+    radius = np.full(n, 0.002)
+    pos = random_bed(n, radius, rng, 0.4)
+    st = make_state(pos, radius)
+    st.body[:n] = np.where(rng.random(n) < 0.5, rng.integers(0, 20, n), -1)
+    st.set_fixed(rng.random(n) < 0.3)
+    nl = NeighbourList(0.0005)
+    nl.build(st)
+    assert listed_pairs(nl) == brute_force_pairs(pos, radius, 0.0005, st.body[:n],
+                                                 st.flags[:n])
+    assert FIXED == 1
+
+
+def test_history_is_carried_over_a_rebuild_with_sign():
+    rng = np.random.default_rng(11)
+    n = 300
+    radius = rng.uniform(0.001, 0.004, n)
+    pos = random_bed(n, radius, rng, 0.35)
+    st = make_state(pos, radius)
+    nl = NeighbourList(0.001)
+    nl.register_history("h", 3)
+    nl.build(st)
+    # history value of pair (a, b) seen from a: (a, b, 1); from b it is the negative
+    def value(a, b):
+        return np.array([a, b, 1.0]) if a < b else -np.array([b, a, 1.0])
+    for i in range(n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            nl.history["h"][k] = value(i, int(nl.col[k]))
+    before = listed_pairs(nl)
+    st.position[:n] += rng.normal(0, 2e-4, (n, 3))
+    # radii change too, so some pairs are now found from the other particle
+    st.radius[:n] *= rng.uniform(0.95, 1.05, n)
+    nl.build(st)
+    kept = 0
+    for i in range(n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            j = int(nl.col[k])
+            pair = (min(i, j), max(i, j))
+            expected = value(i, j) if pair in before else np.zeros(3)
+            kept += pair in before
+            np.testing.assert_array_equal(nl.history["h"][k], expected)
+    assert kept > 100
+
+
+def test_removal_reindexes_pairs_and_history():
+    rng = np.random.default_rng(5)
+    n = 200
+    radius = np.full(n, 0.002)
+    pos = random_bed(n, radius, rng, 0.4)
+    st = make_state(pos, radius)
+    nl = NeighbourList(0.0005)
+    nl.register_history("h", 1)
+    nl.build(st)
+    ids = st.ids[:n].copy()
+    for i in range(n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            nl.history["h"][k, 0] = ids[i] * 1000 + ids[nl.col[k]]
+    mask = rng.random(n) < 0.3
+    new_index = st.remove(mask)
+    nl.particles_removed(new_index, st.n)
+    new_ids = st.ids[: st.n]
+    for i in range(st.n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            assert nl.history["h"][k, 0] == new_ids[i] * 1000 + new_ids[nl.col[k]]
+    nl.build(st)
+    assert listed_pairs(nl) == brute_force_pairs(st.position[: st.n], st.radius[: st.n], 0.0005)
+
+
+def test_rebuild_trigger_is_half_the_skin():
+    radius = np.full(2, 0.001)
+    st = make_state(np.array([[0.0, 0, 0], [0.01, 0, 0]]), radius)
+    nl = NeighbourList(0.001)
+    nl.build(st)
+    st.position[0, 0] += 0.00049
+    assert not nl.moved_too_far(st)
+    st.position[0, 0] += 0.00002
+    assert nl.moved_too_far(st)
