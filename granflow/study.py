@@ -225,22 +225,20 @@ def _loc(parts: tuple[Any, ...]) -> str:
     return out
 
 
-def format_validation_error(err: ValidationError) -> list[str]:
+def format_validation_error(err: ValidationError, data: Any = None) -> list[str]:
     """One ``path: message`` line per pydantic error."""
     lines = []
     for e in err.errors():
-        loc = list(e["loc"])
-        # pydantic puts the union tag into the path ('contact', 'hertz', 'field'): drop it
+        loc = _drop_tags(list(e["loc"]), data)
         ctx = e.get("ctx") or {}
         msg = e["msg"]
         kind = e["type"]
         if kind == "union_tag_invalid":
-            msg = (f"{ctx.get('tag')!r} is not a valid type; valid: "
-                   f"{ctx.get('expected_tags')}")
-            loc = loc + ["type"]
+            msg = (f"{ctx.get('tag')!r} is not a valid {ctx.get('discriminator', 'type')}; "
+                   f"valid: {ctx.get('expected_tags')}")
+            loc = loc + [str(ctx.get("discriminator", "type")).strip("'")]
         elif kind == "union_tag_not_found":
-            msg = f"missing `type`; valid: {ctx.get('expected_tags', '')}".rstrip()
-            loc = loc + ["type"]
+            msg = f"missing {ctx.get('discriminator', 'type')}"
         elif kind == "extra_forbidden":
             msg = "unknown field"
         elif kind == "missing":
@@ -249,19 +247,27 @@ def format_validation_error(err: ValidationError) -> list[str]:
             msg = msg.removeprefix("Value error, ").removeprefix("Assertion failed, ")
         else:
             msg = f"{msg} (got {e.get('input')!r})"
-        lines.append(f"{_loc(tuple(_drop_tags(loc)))}: {msg}")
+        lines.append(f"{_loc(tuple(loc))}: {msg}")
     return lines
 
 
-def _drop_tags(loc: list[Any]) -> list[Any]:
-    """Remove discriminator tags pydantic inserts after list indices and union fields."""
-    registry = load_registry()
-    tags = {name for kind in registry.plugins.values() for name in kind}
-    out = []
-    for i, p in enumerate(loc):
-        if isinstance(p, str) and p in tags and i > 0 and i < len(loc) - 1:
+def _drop_tags(loc: list[Any], data: Any) -> list[Any]:
+    """Remove the discriminator tags pydantic puts into error locations
+    (``walls.0.plane.normal`` -> ``walls[0].normal``): a location element that is not a
+    key of the input mapping but is the value of one of its fields is a tag."""
+    out: list[Any] = []
+    node = data
+    for p in loc:
+        if isinstance(node, dict) and isinstance(p, str) and p not in node \
+                and p in {str(v) for v in node.values() if isinstance(v, str)}:
             continue
         out.append(p)
+        if isinstance(node, dict):
+            node = node.get(p)
+        elif isinstance(node, list) and isinstance(p, int) and p < len(node):
+            node = node[p]
+        else:
+            node = None
     return out
 
 
@@ -336,7 +342,7 @@ def validate_data(data: dict, source: str = "") -> BaseModel:
     try:
         return study_model().model_validate(data)
     except ValidationError as exc:
-        raise StudyError(format_validation_error(exc), source) from None
+        raise StudyError(format_validation_error(exc, data), source) from None
 
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> LoadedStudy:
