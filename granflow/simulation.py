@@ -387,10 +387,11 @@ class Simulation:
             wc.count = 0
             needed = 0
             for wall in self.walls:
+                # detect() advances wc.count when all fits, else returns what it needed
                 needed = wall.detect(st.n, st.position, st.radius, wc)
-                wc.count = min(needed, wc.capacity)
+                if needed > wc.capacity:
+                    break
             if needed <= wc.capacity:
-                wc.count = needed
                 break
             wc.allocate(2 * needed)
         if self.wc_fn.shape[0] < wc.capacity:

@@ -233,12 +233,12 @@ def format_validation_error(err: ValidationError, data: Any = None) -> list[str]
         ctx = e.get("ctx") or {}
         msg = e["msg"]
         kind = e["type"]
+        tag = str(ctx.get("discriminator", "type")).strip("'")
         if kind == "union_tag_invalid":
-            msg = (f"{ctx.get('tag')!r} is not a valid {ctx.get('discriminator', 'type')}; "
-                   f"valid: {ctx.get('expected_tags')}")
-            loc = loc + [str(ctx.get("discriminator", "type")).strip("'")]
+            msg = f"{ctx.get('tag')!r} is not a valid {tag}; valid: {ctx.get('expected_tags')}"
+            loc = loc + [tag]
         elif kind == "union_tag_not_found":
-            msg = f"missing {ctx.get('discriminator', 'type')}"
+            msg = f"missing {tag}"
         elif kind == "extra_forbidden":
             msg = "unknown field"
         elif kind == "missing":

@@ -1,0 +1,165 @@
+"""Walls made of infinite planes: ``plane`` and the axis-aligned ``box`` container."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numba
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
+
+from granflow.interfaces import PluginConfig
+
+from ._common import (
+    KernelWall,
+    Vec3,
+    check_direction,
+    check_vector,
+    emit,
+    move_points,
+    rigid_motion,
+    rotate_unit,
+)
+
+
+@numba.njit(cache=True)
+def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion, k, out):
+    """Contacts of the first ``n`` spheres with the half-spaces behind each plane.
+
+    Plane f passes through ``points[f]`` with unit ``normals[f]`` pointing to the particle
+    side; its local primitive id is f. The distance is signed, so a sphere whose centre has
+    crossed the plane is still pushed back (overlap > radius).
+    """
+    m = points.shape[0]
+    for i in range(n):
+        r = radius[i]
+        cx = pos[i, 0]
+        cy = pos[i, 1]
+        cz = pos[i, 2]
+        for f in range(m):
+            nx = normals[f, 0]
+            ny = normals[f, 1]
+            nz = normals[f, 2]
+            d = (cx - points[f, 0]) * nx + (cy - points[f, 1]) * ny + (cz - points[f, 2]) * nz
+            overlap = r - d
+            if overlap > 0.0:
+                k = emit(k, out, i, wall, material, prim0 + f, nx, ny, nz, overlap,
+                         cx - d * nx, cy - d * ny, cz - d * nz, motion)
+    return k
+
+
+class _PlanesWall(KernelWall):
+    """Shared state: plane points (m, 3) and inward unit normals (m, 3)."""
+
+    _points: np.ndarray
+    _normals: np.ndarray
+
+    @property
+    def n_primitives(self) -> int:
+        return self._points.shape[0]
+
+    def _run(self, n, pos, radius, start, out):
+        return planes_kernel(n, pos, radius, self._points, self._normals, self.index,
+                             self.material_index, self.primitive_offset, self.motion,
+                             start, out)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        d = np.einsum("kmj,mj->km", p[:, None, :] - self._points[None, :, :], self._normals)
+        return d.min(axis=1)
+
+    def move(self, displacement, rotation=None, origin=None) -> None:
+        rot, o, d = rigid_motion(displacement, rotation, origin)
+        self._points = np.ascontiguousarray(move_points(self._points, rot, o, d))
+        self._normals = np.ascontiguousarray(rotate_unit(self._normals, rot))
+
+
+class PlaneWall(_PlanesWall):
+    """An infinite plane; particles live on the side its normal points to."""
+
+    summary = "infinite plane (particles on the side the normal points to)"
+
+    class Config(PluginConfig):
+        type: Literal["plane"] = "plane"
+        name: str
+        material: str
+        point: Vec3 = Field(description="a point on the plane [m]")
+        normal: Vec3 = Field(description="direction to the particle side (normalised)")
+
+        @field_validator("point")
+        @classmethod
+        def _point(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+            return check_vector(info.field_name, v)
+
+        @field_validator("normal")
+        @classmethod
+        def _normal(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+            return check_direction(info.field_name, v)
+
+    def __init__(self, config: Config, study_dir: Path) -> None:
+        super().__init__(config, study_dir)
+        self._points = np.array([config.point], dtype=np.float64)
+        self._normals = np.array([config.normal], dtype=np.float64)
+
+
+class BoxWall(_PlanesWall):
+    """An axis-aligned box container, particles inside.
+
+    Its primitives are the inward faces -x, +x, -y, +y, -z, +z (local ids 0..5; the +z
+    face is left out with ``open_top``). Faces are treated as infinite planes, which is
+    exact for particles inside the box; a sphere in a corner gets one contact per face it
+    overlaps, as it should in a concave corner.
+    """
+
+    summary = "axis-aligned box container (optionally open at +z)"
+
+    class Config(PluginConfig):
+        type: Literal["box"] = "box"
+        name: str
+        material: str
+        lower: Vec3 = Field(description="lower corner [m]")
+        upper: Vec3 = Field(description="upper corner [m], > lower in every component")
+        open_top: bool = Field(False, description="leave out the +z face")
+
+        @field_validator("lower")
+        @classmethod
+        def _lower(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+            return check_vector(info.field_name, v)
+
+        @field_validator("upper")
+        @classmethod
+        def _upper(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+            check_vector(info.field_name, v)
+            lower = info.data.get("lower")
+            if lower is not None and not all(u > lo for u, lo in zip(v, lower, strict=True)):
+                raise ValueError(f"upper is not above lower in every component: got upper "
+                                 f"{list(v)!r}, lower {list(lower)!r}")
+            return v
+
+    def __init__(self, config: Config, study_dir: Path) -> None:
+        super().__init__(config, study_dir)
+        lo = np.array(config.lower, dtype=np.float64)
+        hi = np.array(config.upper, dtype=np.float64)
+        points, normals = [], []
+        for axis in range(3):
+            for corner, sign in ((lo, 1.0), (hi, -1.0)):
+                if axis == 2 and sign < 0 and config.open_top:
+                    continue
+                normal = np.zeros(3)
+                normal[axis] = sign
+                points.append(corner.copy())
+                normals.append(normal)
+        self._points = np.array(points)
+        self._normals = np.array(normals)
+        # kept for bounds() after the box has been moved (rotated boxes stay boxes)
+        self._corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                  for z in (lo[2], hi[2])])
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._corners.min(axis=0), self._corners.max(axis=0)
+
+    def move(self, displacement, rotation=None, origin=None) -> None:
+        rot, o, d = rigid_motion(displacement, rotation, origin)
+        super().move(d, rot, o)
+        self._corners = move_points(self._corners, rot, o, d)
