@@ -5,4 +5,12 @@ the study model, output and the CLI. Every physical law is a plugin registered t
 the ``granflow`` entry-point group (see :mod:`granflow.hooks`).
 """
 
+import os
+
+# Prefer OpenMP for numba's parallel loops: a step launches several short parallel
+# kernels, and measured on a 2-core machine a launch between serial work costs about
+# 5 us with OpenMP against about 100 us with TBB and 200 us with numba's workqueue.
+# Must be set before numba is first imported; a user's own setting wins.
+os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+
 __version__ = "0.1.0"

@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 
-from granflow import __version__
 from granflow.integrate_kernels import kick, kick_drift, reset_forces
 from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
 from granflow.materials import MaterialTable
@@ -111,6 +110,7 @@ class Simulation:
         self.pair_stats = np.zeros(4)
         self.wall_stats = np.zeros(4)
         self.wall_force = np.zeros((0, 3))
+        self._last_checkpoint = -np.inf
 
     # ------------------------------------------------------------------ setup
     @classmethod
@@ -336,7 +336,7 @@ class Simulation:
             self.pair_kn = np.zeros(m)
         law = self.contact_law
         params = self._params()
-        law.pair_kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
+        type(law).pair_kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
                         st.radius, st.mass, st.material, params, self.dt,
                         nl.history["contact"], self.pair_fn, self.pair_kn, st.force,
                         st.torque, self.pair_stats)
@@ -345,7 +345,7 @@ class Simulation:
         self.wall_force[:] = 0.0
         self.wall_stats[:] = 0.0
         if wc.count:
-            law.wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
+            type(law).wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
                             wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
                             st.angular_velocity, st.radius, st.mass, st.material, params,
                             self.dt, hist, self.wc_fn, self.wc_kn, st.force, st.torque,
@@ -354,12 +354,12 @@ class Simulation:
         if self.rolling_law is not None:
             rl = self.rolling_law
             rparams = self._rolling_params()
-            rl.pair_kernel(nl.row_start, nl.col, st.position, st.angular_velocity, st.radius,
+            type(rl).pair_kernel(nl.row_start, nl.col, st.position, st.angular_velocity, st.radius,
                            st.mass, st.inertia, st.material, rparams, self.dt, self.pair_fn,
                            self.pair_kn, nl.history["rolling"], st.torque)
             rhist = self.wall_rolling_history.begin(wc, st.ids, self.n_primitives)
             if wc.count:
-                rl.wall_kernel(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
+                type(rl).wall_kernel(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
                                wc.wall_omega, st.position, st.angular_velocity, st.radius,
                                st.mass, st.inertia, st.material, rparams, self.dt,
                                self.wc_fn, self.wc_kn, rhist, st.torque)
@@ -531,7 +531,7 @@ class Simulation:
             study_text=self.loaded.text, study_name=self.study.name, seed=self.study.seed,
             plugins=self.plugin_listing(), material_names=list(self.materials.names),
             wall_names=[w.name for w in self.walls],
-            extra_attrs={"dt": self.dt, "granflow_version": __version__,
+            extra_attrs={"dt": self.dt,
                          "time_step_report": self.messages[0] if self.messages else ""})
         if resume_frames is None:
             self.writer = TrajectoryWriter(self.output_path, **kwargs)
@@ -555,10 +555,13 @@ class Simulation:
             ke_rotational=ke_r, contact_count=self.contact_count,
             wall_contact_count=self.wall_contact_count, wall_force=self.wall_force)
         self.frames_written += 1
-        if self.checkpoint_path is not None and self.step_count < self.total_steps:
+        now = _time.monotonic()
+        if (self.checkpoint_path is not None and self.step_count < self.total_steps
+                and now - self._last_checkpoint >= self.study.output.checkpoint_interval):
             from granflow.checkpoint import save_checkpoint
 
             save_checkpoint(self, self.checkpoint_path)
+            self._last_checkpoint = now
 
     def close(self) -> None:
         if self.writer is not None:

@@ -157,7 +157,10 @@ class Output(_Strict):
     every: float | None = Field(None, description="interval between frames [s]")
     every_steps: int | None = Field(None, description="interval between frames [steps]")
     checkpoint: bool = Field(
-        True, description="keep a restart file beside the output, updated at each frame")
+        True, description="keep a restart file beside the output (for --resume)")
+    checkpoint_interval: float = Field(
+        60.0, ge=0.0, description="least wall-clock time between restart files [s]; "
+        "a restart file is written with a frame; 0 writes one with every frame")
 
     @field_validator("every")
     @classmethod

@@ -1,0 +1,330 @@
+"""Hertz-Mindlin contact law with a history-dependent tangential spring.
+
+Normal: ``Fn = 4/3 E* sqrt(R*) d^{3/2} - 2 sqrt(5/6) beta sqrt(Sn m*) vn`` clamped at zero,
+``Sn = 2 E* sqrt(R* d)`` (the tangent stiffness dFn/dd), ``vn`` the normal relative
+velocity (negative while approaching). ``beta`` is calibrated so that the clamped
+collision rebounds with the requested restitution (:mod:`.restitution`).
+
+Tangential (Mindlin no-slip): ``Ft = -kt xi - 2 sqrt(5/6) beta sqrt(kt m*) vt``,
+``kt = St = 8 G* sqrt(R* d)``. ``xi`` is the incremental shear displacement kept in the
+contact history: each step it is first rotated onto the current tangent plane (keeping
+its length, so a contact rolling round a grain keeps its stored spring) and then
+incremented by ``vt dt``. If ``|Ft| > mu Fn`` the force is scaled back to ``mu Fn`` along
+the same direction and the spring is truncated to ``xi = -Ft / kt``, so that ``kt |xi|``
+is exactly the Coulomb limit (sliding, no damping beyond the limit).
+
+``stats`` is overwritten by each kernel call: [touching contacts, deepest overlap /
+smaller radius, i, j] (0, 0, -1, -1 when nothing touches).
+
+History sign: ``hist[k]`` holds ``xi`` of pair (i, j) as the shear displacement of i
+relative to j. The same pair listed as (j, i) sees ``-xi``: a neighbour rebuild that
+swaps the order of a pair must negate its history.
+
+Parameters per material pair (``pair_parameters()[a, b]``)::
+
+    0 E*      effective Young's modulus [Pa]
+    1 G*      effective shear modulus [Pa]
+    2 mu      sliding friction coefficient [-]
+    3 beta_n  calibrated normal damping coefficient [-] (0 when e = 1)
+    4 beta_t  tangential damping coefficient [-] (beta_n, or 0 without tangential damping)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numba
+import numpy as np
+from pydantic import Field
+
+from granflow.interfaces import ContactLaw, PluginConfig
+
+from .restitution import hertz_collision, hertz_damping_coefficient, pair_damping
+
+#: 2 sqrt(5/6), the prefactor of the EDEM/LIGGGHTS damping form
+_DAMP = 2.0 * math.sqrt(5.0 / 6.0)
+
+
+@numba.njit(inline="always", cache=True)
+def _hm_force(hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt):
+    """Normal force magnitude, tangent stiffness and tangential force on i.
+
+    ``(vx, vy, vz)`` is the relative velocity of i's surface over j's at the contact
+    point; ``hist[k, 0:3]`` is updated in place.
+    """
+    sqrt_rd = math.sqrt(R * delta)
+    sn = 2.0 * E * sqrt_rd
+    kt = 8.0 * G * sqrt_rd
+    vn = vx * nx + vy * ny + vz * nz
+    vtx = vx - vn * nx
+    vty = vy - vn * ny
+    vtz = vz - vn * nz
+
+    # 4/3 E* sqrt(R*) d^{3/2} == 2/3 Sn d
+    fn = (2.0 / 3.0) * sn * delta - _DAMP * bn * math.sqrt(sn * m) * vn
+    if fn < 0.0:
+        fn = 0.0  # a dry contact never pulls
+
+    hx = hist[k, 0]
+    hy = hist[k, 1]
+    hz = hist[k, 2]
+    h2 = hx * hx + hy * hy + hz * hz
+    if h2 > 0.0:
+        # rotate the stored spring onto the current tangent plane, keeping its length
+        hn = hx * nx + hy * ny + hz * nz
+        hx -= hn * nx
+        hy -= hn * ny
+        hz -= hn * nz
+        p2 = hx * hx + hy * hy + hz * hz
+        if p2 > 0.0:
+            s = math.sqrt(h2 / p2)
+            hx *= s
+            hy *= s
+            hz *= s
+    hx += vtx * dt
+    hy += vty * dt
+    hz += vtz * dt
+
+    gt = _DAMP * bt * math.sqrt(kt * m)
+    ftx = -kt * hx - gt * vtx
+    fty = -kt * hy - gt * vty
+    ftz = -kt * hz - gt * vtz
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    flim = mu * fn
+    if ft2 > flim * flim:
+        s = flim / math.sqrt(ft2)
+        ftx *= s
+        fty *= s
+        ftz *= s
+        # truncate the spring so that kt |xi| is the Coulomb limit
+        hx = -ftx / kt
+        hy = -fty / kt
+        hz = -ftz / kt
+    hist[k, 0] = hx
+    hist[k, 1] = hy
+    hist[k, 2] = hz
+    return fn, sn, ftx, fty, ftz
+
+
+@numba.njit(cache=True, fastmath=False)
+def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
+                              dt, hist, fn_out, kn_out, force, torque, stats):
+    n_rows = row_start.shape[0] - 1
+    touching = 0
+    deepest = 0.0
+    di = -1
+    dj = -1
+    for i in range(n_rows):
+        for k in range(row_start[i], row_start[i + 1]):
+            j = col[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            rsum = radius[i] + radius[j]
+            if d2 >= rsum * rsum or d2 == 0.0:
+                for c in range(hist.shape[1]):
+                    hist[k, c] = 0.0
+                fn_out[k] = 0.0
+                kn_out[k] = 0.0
+                continue
+            d = math.sqrt(d2)
+            delta = rsum - d
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            # lever arms centre -> contact point (middle of the overlap)
+            ai = radius[i] - 0.5 * delta
+            aj = radius[j] - 0.5 * delta
+            wx = ai * omega[i, 0] + aj * omega[j, 0]
+            wy = ai * omega[i, 1] + aj * omega[j, 1]
+            wz = ai * omega[i, 2] + aj * omega[j, 2]
+            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
+            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
+            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+            R = radius[i] * radius[j] / rsum
+            m = mass[i] * mass[j] / (mass[i] + mass[j])
+            a = material[i]
+            b = material[j]
+            fn, kn, ftx, fty, ftz = _hm_force(
+                hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, params[a, b, 0],
+                params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            # both torques are -a (n x Ft): lever -a_i n for i, +a_j n with -Ft for j
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            torque[i, 0] -= ai * cx
+            torque[i, 1] -= ai * cy
+            torque[i, 2] -= ai * cz
+            torque[j, 0] -= aj * cx
+            torque[j, 1] -= aj * cy
+            torque[j, 2] -= aj * cz
+            fn_out[k] = fn
+            kn_out[k] = kn
+            touching += 1
+            ratio = delta / min(radius[i], radius[j])
+            if ratio > deepest:
+                deepest = ratio
+                di = i
+                dj = j
+    stats[0] = touching
+    stats[1] = deepest
+    stats[2] = di
+    stats[3] = dj
+
+
+@numba.njit(cache=True, fastmath=False)
+def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+                              wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
+                              params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,
+                              stats):
+    touching = 0
+    deepest = 0.0
+    di = -1
+    dj = -1
+    for k in range(n_wc):
+        i = wc_particle[k]
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            for c in range(wc_hist.shape[1]):
+                wc_hist[k, c] = 0.0
+            wc_fn[k] = 0.0
+            wc_kn[k] = 0.0
+            continue
+        nx = wc_normal[k, 0]
+        ny = wc_normal[k, 1]
+        nz = wc_normal[k, 2]
+        ai = radius[i] - 0.5 * delta
+        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
+        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
+        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+        a = material[i]
+        b = wc_material[k]
+        # a wall has infinite radius and mass: R* = r_i, m* = m_i
+        fn, kn, ftx, fty, ftz = _hm_force(
+            wc_hist, k, nx, ny, nz, delta, vx, vy, vz, radius[i], mass[i], params[a, b, 0],
+            params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+        fx = fn * nx + ftx
+        fy = fn * ny + fty
+        fz = fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        w = wc_wall[k]
+        wall_force[w, 0] -= fx
+        wall_force[w, 1] -= fy
+        wall_force[w, 2] -= fz
+        torque[i, 0] -= ai * (ny * ftz - nz * fty)
+        torque[i, 1] -= ai * (nz * ftx - nx * ftz)
+        torque[i, 2] -= ai * (nx * fty - ny * ftx)
+        wc_fn[k] = fn
+        wc_kn[k] = kn
+        touching += 1
+        ratio = delta / radius[i]
+        if ratio > deepest:
+            deepest = ratio
+            di = i
+            dj = -1 - w
+    stats[0] = touching
+    stats[1] = deepest
+    stats[2] = di
+    stats[3] = dj
+
+
+class HertzMindlin(ContactLaw):
+    """Hertz normal, Mindlin no-slip tangential spring with history, Coulomb limit."""
+
+    class Config(PluginConfig):
+        type: Literal["hertz_mindlin"] = "hertz_mindlin"
+        tangential_damping: bool = Field(
+            True, description="damp the tangential spring with the normal damping coefficient")
+
+    summary: ClassVar[str] = ("Hertz-Mindlin with tangential history, Coulomb limit and "
+                              "damping calibrated to the restitution")
+    history_width: ClassVar[int] = 3
+    #: names of the entries of pair_parameters()[a, b]
+    parameter_names: ClassVar[tuple[str, ...]] = ("E_eff", "G_eff", "friction", "beta_n",
+                                                  "beta_t")
+
+    # staticmethod: a bare numba dispatcher would bind as a method on instance access
+    pair_kernel = staticmethod(hertz_mindlin_pair_kernel)
+    wall_kernel = staticmethod(hertz_mindlin_wall_kernel)
+
+    def pair_parameters(self) -> np.ndarray:
+        mats = self.materials
+        n = mats.count
+        p = np.empty((n, n, len(self.parameter_names)))
+        for a in range(n):
+            for b in range(n):
+                p[a, b, 0] = mats.effective_youngs_modulus(a, b)
+                p[a, b, 1] = mats.effective_shear_modulus(a, b)
+        p[:, :, 2] = mats.friction
+        p[:, :, 3] = pair_damping(mats, hertz_damping_coefficient)
+        p[:, :, 4] = p[:, :, 3] if self.config.tangential_damping else 0.0
+        return p
+
+    def _normal_stiffness(self, mat_i: int, mat_j: int, radius_eff: float) -> float:
+        """kn of Fn = kn d^{3/2}."""
+        return 4.0 / 3.0 * self.materials.effective_youngs_modulus(mat_i, mat_j) * math.sqrt(
+            radius_eff)
+
+    def _time_and_length(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                         speed: float) -> tuple[float, float]:
+        """Scales T, L of the nondimensional collision (see :mod:`.restitution`)."""
+        kn = self._normal_stiffness(mat_i, mat_j, radius_eff)
+        T = (mass_eff / (kn * math.sqrt(speed))) ** 0.4
+        return T, speed * T
+
+    def contact_time(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                     speed: float) -> float:
+        """Duration with a nonzero normal force.
+
+        Undamped (e = 1): the closed form ``2.868 (m*^2 / (R* E*^2 v))^{1/5}``. Damped:
+        the nondimensional clamped collision of :mod:`.restitution` (the time until the
+        force first vanishes, shorter than the elastic one).
+        """
+        e = float(self.materials.restitution[mat_i, mat_j])
+        if e == 1.0:
+            E = self.materials.effective_youngs_modulus(mat_i, mat_j)
+            return 2.868 * (mass_eff ** 2 / (radius_eff * E ** 2 * speed)) ** 0.2
+        T, _ = self._time_and_length(mat_i, mat_j, radius_eff, mass_eff, speed)
+        return hertz_collision(e).contact_time * T
+
+    def max_overlap(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                    speed: float) -> float:
+        """Largest overlap: ``(15 m* v^2 / (16 E* sqrt(R*)))^{2/5}`` undamped, else from
+        the nondimensional clamped collision."""
+        e = float(self.materials.restitution[mat_i, mat_j])
+        if e == 1.0:
+            E = self.materials.effective_youngs_modulus(mat_i, mat_j)
+            return (15.0 * mass_eff * speed ** 2 / (16.0 * E * math.sqrt(radius_eff))) ** 0.4
+        _, L = self._time_and_length(mat_i, mat_j, radius_eff, mass_eff, speed)
+        return hertz_collision(e).max_overlap * L
+
+    def critical_time_step(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                           overlap: float) -> float:
+        """``2 / omega`` of the stiffer of the contact's two modes.
+
+        Normal: ``omega^2 = Sn / m*``, ``Sn = dFn/dd = 2 E* sqrt(R* d)``. Tangential with
+        the spheres free to spin: a solid sphere's contact point moves 3.5 times as far
+        under a tangential force as its centre would (1/m + R^2/I = 3.5/m), so
+        ``omega_t^2 = 3.5 St / m*`` with ``St = 8 G* sqrt(R* d)``; for nu = 0.3 that mode
+        is about 1.7 times faster than the normal one and sets the bound.
+        """
+        E = self.materials.effective_youngs_modulus(mat_i, mat_j)
+        G = self.materials.effective_shear_modulus(mat_i, mat_j)
+        root = math.sqrt(radius_eff * max(overlap, 0.0))
+        k = max(2.0 * E * root, 3.5 * 8.0 * G * root)
+        if k == 0.0:
+            return math.inf
+        return 2.0 / math.sqrt(k / mass_eff)

@@ -1,0 +1,294 @@
+"""Linear spring-dashpot contact law (Cundall and Strack 1979).
+
+Normal: ``Fn = kn d - 2 zeta sqrt(kn m*) vn`` clamped at zero, ``vn`` the normal relative
+velocity (negative while approaching); ``zeta`` is calibrated so that the clamped
+collision rebounds with the requested restitution (:mod:`.restitution`).
+
+Tangential: ``Ft = -kt xi - 2 zeta sqrt(kt m*) vt`` (the same damping ratio as the normal
+dashpot) with ``xi`` the incremental shear displacement kept in the contact history,
+rotated onto the current tangent plane each step (length kept) and then incremented by
+``vt dt``. Above the Coulomb limit the force is scaled back to ``mu Fn`` and the spring
+truncated to ``xi = -Ft / kt``.
+
+The default ``kt = 2/7 kn`` makes the tangential oscillation of a sphere (effective mass
+2/7 m with its rotation) as fast as the normal one, so one time step suits both.
+
+``stats`` is overwritten by each kernel call: [touching contacts, deepest overlap /
+smaller radius, i, j] (0, 0, -1, -1 when nothing touches).
+
+History sign: ``hist[k]`` holds ``xi`` of pair (i, j) as the shear displacement of i
+relative to j; the same pair listed as (j, i) sees ``-xi``.
+
+Parameters per material pair (``pair_parameters()[a, b]``)::
+
+    0 kn      normal stiffness [N/m]
+    1 kt      tangential stiffness [N/m]
+    2 mu      sliding friction coefficient [-]
+    3 zeta_n  calibrated normal damping ratio [-] (0 when e = 1)
+    4 zeta_t  tangential damping ratio [-] (= zeta_n)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numba
+import numpy as np
+from pydantic import Field
+
+from granflow.interfaces import ContactLaw, PluginConfig
+
+from .restitution import linear_collision, linear_damping_ratio, pair_damping
+
+
+@numba.njit(inline="always", cache=True)
+def _lsd_force(hist, k, nx, ny, nz, delta, vx, vy, vz, m, kn, kt, mu, zn, zt, dt):
+    """Normal force magnitude, stiffness and tangential force on i; updates hist[k]."""
+    vn = vx * nx + vy * ny + vz * nz
+    vtx = vx - vn * nx
+    vty = vy - vn * ny
+    vtz = vz - vn * nz
+
+    fn = kn * delta - 2.0 * zn * math.sqrt(kn * m) * vn
+    if fn < 0.0:
+        fn = 0.0  # a dry contact never pulls
+
+    hx = hist[k, 0]
+    hy = hist[k, 1]
+    hz = hist[k, 2]
+    h2 = hx * hx + hy * hy + hz * hz
+    if h2 > 0.0:
+        # rotate the stored spring onto the current tangent plane, keeping its length
+        hn = hx * nx + hy * ny + hz * nz
+        hx -= hn * nx
+        hy -= hn * ny
+        hz -= hn * nz
+        p2 = hx * hx + hy * hy + hz * hz
+        if p2 > 0.0:
+            s = math.sqrt(h2 / p2)
+            hx *= s
+            hy *= s
+            hz *= s
+    hx += vtx * dt
+    hy += vty * dt
+    hz += vtz * dt
+
+    ct = 2.0 * zt * math.sqrt(kt * m)
+    ftx = -kt * hx - ct * vtx
+    fty = -kt * hy - ct * vty
+    ftz = -kt * hz - ct * vtz
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    flim = mu * fn
+    if ft2 > flim * flim:
+        s = flim / math.sqrt(ft2)
+        ftx *= s
+        fty *= s
+        ftz *= s
+        # truncate the spring so that kt |xi| is the Coulomb limit
+        hx = -ftx / kt
+        hy = -fty / kt
+        hz = -ftz / kt
+    hist[k, 0] = hx
+    hist[k, 1] = hy
+    hist[k, 2] = hz
+    return fn, kn, ftx, fty, ftz
+
+
+@numba.njit(cache=True, fastmath=False)
+def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+                       hist, fn_out, kn_out, force, torque, stats):
+    n_rows = row_start.shape[0] - 1
+    touching = 0
+    deepest = 0.0
+    di = -1
+    dj = -1
+    for i in range(n_rows):
+        for k in range(row_start[i], row_start[i + 1]):
+            j = col[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            rsum = radius[i] + radius[j]
+            if d2 >= rsum * rsum or d2 == 0.0:
+                for c in range(hist.shape[1]):
+                    hist[k, c] = 0.0
+                fn_out[k] = 0.0
+                kn_out[k] = 0.0
+                continue
+            d = math.sqrt(d2)
+            delta = rsum - d
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            # lever arms centre -> contact point (middle of the overlap)
+            ai = radius[i] - 0.5 * delta
+            aj = radius[j] - 0.5 * delta
+            wx = ai * omega[i, 0] + aj * omega[j, 0]
+            wy = ai * omega[i, 1] + aj * omega[j, 1]
+            wz = ai * omega[i, 2] + aj * omega[j, 2]
+            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
+            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
+            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+            m = mass[i] * mass[j] / (mass[i] + mass[j])
+            a = material[i]
+            b = material[j]
+            fn, kn, ftx, fty, ftz = _lsd_force(
+                hist, k, nx, ny, nz, delta, vx, vy, vz, m, params[a, b, 0], params[a, b, 1],
+                params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            # both torques are -a (n x Ft): lever -a_i n for i, +a_j n with -Ft for j
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            torque[i, 0] -= ai * cx
+            torque[i, 1] -= ai * cy
+            torque[i, 2] -= ai * cz
+            torque[j, 0] -= aj * cx
+            torque[j, 1] -= aj * cy
+            torque[j, 2] -= aj * cz
+            fn_out[k] = fn
+            kn_out[k] = kn
+            touching += 1
+            ratio = delta / min(radius[i], radius[j])
+            if ratio > deepest:
+                deepest = ratio
+                di = i
+                dj = j
+    stats[0] = touching
+    stats[1] = deepest
+    stats[2] = di
+    stats[3] = dj
+
+
+@numba.njit(cache=True, fastmath=False)
+def linear_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+                       wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params,
+                       dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
+    touching = 0
+    deepest = 0.0
+    di = -1
+    dj = -1
+    for k in range(n_wc):
+        i = wc_particle[k]
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            for c in range(wc_hist.shape[1]):
+                wc_hist[k, c] = 0.0
+            wc_fn[k] = 0.0
+            wc_kn[k] = 0.0
+            continue
+        nx = wc_normal[k, 0]
+        ny = wc_normal[k, 1]
+        nz = wc_normal[k, 2]
+        ai = radius[i] - 0.5 * delta
+        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
+        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
+        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+        a = material[i]
+        b = wc_material[k]
+        # a wall has infinite mass: m* = m_i
+        fn, kn, ftx, fty, ftz = _lsd_force(
+            wc_hist, k, nx, ny, nz, delta, vx, vy, vz, mass[i], params[a, b, 0],
+            params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+        fx = fn * nx + ftx
+        fy = fn * ny + fty
+        fz = fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        w = wc_wall[k]
+        wall_force[w, 0] -= fx
+        wall_force[w, 1] -= fy
+        wall_force[w, 2] -= fz
+        torque[i, 0] -= ai * (ny * ftz - nz * fty)
+        torque[i, 1] -= ai * (nz * ftx - nx * ftz)
+        torque[i, 2] -= ai * (nx * fty - ny * ftx)
+        wc_fn[k] = fn
+        wc_kn[k] = kn
+        touching += 1
+        ratio = delta / radius[i]
+        if ratio > deepest:
+            deepest = ratio
+            di = i
+            dj = -1 - w
+    stats[0] = touching
+    stats[1] = deepest
+    stats[2] = di
+    stats[3] = dj
+
+
+class LinearSpringDashpot(ContactLaw):
+    """Linear normal and tangential springs with dashpots, Coulomb limit (Cundall-Strack)."""
+
+    class Config(PluginConfig):
+        type: Literal["linear_spring_dashpot"] = "linear_spring_dashpot"
+        normal_stiffness: float = Field(gt=0, description="normal spring stiffness kn [N/m]")
+        tangential_stiffness: float | None = Field(
+            None, gt=0, description="tangential spring stiffness kt [N/m]; default 2/7 kn")
+
+    summary: ClassVar[str] = ("linear spring-dashpot (Cundall-Strack) with tangential "
+                              "history and damping calibrated to the restitution")
+    history_width: ClassVar[int] = 3
+    #: names of the entries of pair_parameters()[a, b]
+    parameter_names: ClassVar[tuple[str, ...]] = ("kn", "kt", "friction", "zeta_n", "zeta_t")
+
+    # staticmethod: a bare numba dispatcher would bind as a method on instance access
+    pair_kernel = staticmethod(linear_pair_kernel)
+    wall_kernel = staticmethod(linear_wall_kernel)
+
+    @property
+    def normal_stiffness(self) -> float:
+        return float(self.config.normal_stiffness)
+
+    @property
+    def tangential_stiffness(self) -> float:
+        kt = self.config.tangential_stiffness
+        return 2.0 / 7.0 * self.normal_stiffness if kt is None else float(kt)
+
+    def pair_parameters(self) -> np.ndarray:
+        mats = self.materials
+        n = mats.count
+        p = np.empty((n, n, len(self.parameter_names)))
+        p[:, :, 0] = self.normal_stiffness
+        p[:, :, 1] = self.tangential_stiffness
+        p[:, :, 2] = mats.friction
+        p[:, :, 3] = pair_damping(mats, linear_damping_ratio)
+        p[:, :, 4] = p[:, :, 3]
+        return p
+
+    def contact_time(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                     speed: float) -> float:
+        """Duration with a nonzero normal force: ``pi sqrt(m*/kn)`` undamped, else from
+        the nondimensional clamped collision of :mod:`.restitution`."""
+        T = math.sqrt(mass_eff / self.normal_stiffness)
+        e = float(self.materials.restitution[mat_i, mat_j])
+        if e == 1.0:
+            return math.pi * T
+        return linear_collision(e).contact_time * T
+
+    def max_overlap(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                    speed: float) -> float:
+        """``v sqrt(m*/kn)`` undamped, else from the nondimensional clamped collision."""
+        L = speed * math.sqrt(mass_eff / self.normal_stiffness)
+        e = float(self.materials.restitution[mat_i, mat_j])
+        if e == 1.0:
+            return L
+        return linear_collision(e).max_overlap * L
+
+    def critical_time_step(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                           overlap: float) -> float:
+        """``2 / omega`` of the stiffer mode: normal ``kn / m*`` or tangential with the
+        spheres free to spin, ``3.5 kt / m*`` (a solid sphere's contact point has
+        mobility 1/m + R^2/I = 3.5/m)."""
+        k = max(self.normal_stiffness, 3.5 * self.tangential_stiffness)
+        return 2.0 / math.sqrt(k / mass_eff)

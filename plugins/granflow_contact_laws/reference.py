@@ -1,0 +1,221 @@
+"""Plain-Python oracles of the built-in kernels, for tests.
+
+Each function takes exactly the arguments of the kernel it mirrors and updates the same
+arrays in place, but is written contact by contact with numpy vector algebra (contact
+point, lever arms and ``np.cross``) rather than the kernels' unrolled components, so a
+slip in either shows up as a mismatch. Slow: use on a few hundred contacts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_DAMP_HM = 2.0 * math.sqrt(5.0 / 6.0)
+_OMEGA_TINY = 1e-12
+
+
+def _tangential(xi: np.ndarray, n: np.ndarray, vt: np.ndarray, kt: float, ct: float,
+                mu: float, fn: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Shear spring: rotate onto the tangent plane, increment, Coulomb-limit.
+
+    Returns (tangential force on i, new spring displacement)."""
+    length = np.linalg.norm(xi)
+    if length > 0.0:
+        proj = xi - np.dot(xi, n) * n
+        norm = np.linalg.norm(proj)
+        xi = proj * (length / norm) if norm > 0.0 else proj
+    xi = xi + vt * dt
+    ft = -kt * xi - ct * vt
+    if np.linalg.norm(ft) > mu * fn:
+        ft = ft * (mu * fn / np.linalg.norm(ft))
+        xi = -ft / kt
+    return ft, xi
+
+
+def hertz_mindlin_contact(n: np.ndarray, delta: float, v_rel: np.ndarray, R: float, m: float,
+                          p: np.ndarray, xi: np.ndarray, dt: float):
+    """One Hertz-Mindlin contact: (Fn, dFn/dd, Ft on i, new xi)."""
+    E, G, mu, bn, bt = p
+    sn = 2.0 * E * math.sqrt(R * delta)
+    st = 8.0 * G * math.sqrt(R * delta)
+    vn = float(np.dot(v_rel, n))
+    vt = v_rel - vn * n
+    fn = 4.0 / 3.0 * E * math.sqrt(R) * delta ** 1.5 - _DAMP_HM * bn * math.sqrt(sn * m) * vn
+    fn = max(fn, 0.0)
+    ft, xi = _tangential(xi, n, vt, st, _DAMP_HM * bt * math.sqrt(st * m), mu, fn, dt)
+    return fn, sn, ft, xi
+
+
+def linear_contact(n: np.ndarray, delta: float, v_rel: np.ndarray, R: float, m: float,
+                   p: np.ndarray, xi: np.ndarray, dt: float):
+    """One linear spring-dashpot contact: (Fn, kn, Ft on i, new xi)."""
+    kn, kt, mu, zn, zt = p
+    vn = float(np.dot(v_rel, n))
+    vt = v_rel - vn * n
+    fn = max(kn * delta - 2.0 * zn * math.sqrt(kn * m) * vn, 0.0)
+    ft, xi = _tangential(xi, n, vt, kt, 2.0 * zt * math.sqrt(kt * m), mu, fn, dt)
+    return fn, kn, ft, xi
+
+
+def _contact_pair(contact, row_start, col, pos, vel, omega, radius, mass, material, params,
+                  dt, hist, fn_out, kn_out, force, torque, stats):
+    stats[:] = 0.0, 0.0, -1, -1
+    touching = 0
+    for i in range(len(row_start) - 1):
+        for k in range(row_start[i], row_start[i + 1]):
+            j = int(col[k])
+            d = pos[i] - pos[j]
+            dist = np.linalg.norm(d)
+            delta = radius[i] + radius[j] - dist
+            if delta <= 0.0 or dist == 0.0:
+                hist[k] = 0.0
+                fn_out[k] = kn_out[k] = 0.0
+                continue
+            n = d / dist
+            point = pos[i] - (radius[i] - delta / 2) * n
+            assert np.allclose(point, pos[j] + (radius[j] - delta / 2) * n)
+            v_rel = (vel[i] + np.cross(omega[i], point - pos[i])
+                     - vel[j] - np.cross(omega[j], point - pos[j]))
+            R = 1.0 / (1.0 / radius[i] + 1.0 / radius[j])
+            m = 1.0 / (1.0 / mass[i] + 1.0 / mass[j])
+            fn, kn, ft, xi = contact(n, delta, v_rel, R, m, params[material[i], material[j]],
+                                     hist[k].copy(), dt)
+            f = fn * n + ft
+            force[i] += f
+            force[j] -= f
+            torque[i] += np.cross(point - pos[i], f)
+            torque[j] += np.cross(point - pos[j], -f)
+            hist[k] = xi
+            fn_out[k], kn_out[k] = fn, kn
+            touching += 1
+            ratio = delta / min(radius[i], radius[j])
+            if ratio > stats[1]:
+                stats[1:] = ratio, i, j
+    stats[0] = touching
+
+
+def _contact_wall(contact, n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+                  wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt,
+                  wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
+    stats[:] = 0.0, 0.0, -1, -1
+    touching = 0
+    for k in range(n_wc):
+        i = int(wc_particle[k])
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            wc_hist[k] = 0.0
+            wc_fn[k] = wc_kn[k] = 0.0
+            continue
+        n = wc_normal[k]
+        lever = -(radius[i] - delta / 2) * n
+        v_rel = vel[i] + np.cross(omega[i], lever) - wc_wall_vel[k]
+        fn, kn, ft, xi = contact(n, delta, v_rel, radius[i], mass[i],
+                                 params[material[i], wc_material[k]], wc_hist[k].copy(), dt)
+        f = fn * n + ft
+        force[i] += f
+        wall_force[wc_wall[k]] -= f
+        torque[i] += np.cross(lever, f)
+        wc_hist[k] = xi
+        wc_fn[k], wc_kn[k] = fn, kn
+        touching += 1
+        if delta / radius[i] > stats[1]:
+            stats[1:] = delta / radius[i], i, -1 - wc_wall[k]
+    stats[0] = touching
+
+
+def hertz_mindlin_pair(*args) -> None:
+    _contact_pair(hertz_mindlin_contact, *args)
+
+
+def hertz_mindlin_wall(*args) -> None:
+    _contact_wall(hertz_mindlin_contact, *args)
+
+
+def linear_pair(*args) -> None:
+    _contact_pair(linear_contact, *args)
+
+
+def linear_wall(*args) -> None:
+    _contact_wall(linear_contact, *args)
+
+
+# ---------------------------------------------------------------- rolling resistance
+
+
+def constant_torque_moment(w: np.ndarray, R: float, fn: float, p: np.ndarray) -> np.ndarray:
+    """Rolling torque on i for relative rotation rate ``w``."""
+    norm = np.linalg.norm(w)
+    if norm <= _OMEGA_TINY:
+        return np.zeros(3)
+    return -p[0] * R * fn * w / norm
+
+
+def epsd_moment(w: np.ndarray, R: float, Ir: float, fn: float, kn: float, p: np.ndarray,
+                spring: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """EPSD (Ai et al. 2011): (total rolling torque on i, new spring torque)."""
+    mu_r, eta = p
+    kr = 2.25 * kn * (mu_r * R) ** 2
+    spring = spring - kr * w * dt
+    limit = mu_r * R * fn
+    if np.linalg.norm(spring) > limit:
+        spring = spring * (limit / np.linalg.norm(spring))
+        return spring, spring
+    return spring - eta * 2.0 * math.sqrt(Ir * kr) * w, spring
+
+
+def _rolling_pair(epsd, row_start, col, pos, omega, radius, mass, inertia, material, params,
+                  dt, fn, kn, hist, torque):
+    for i in range(len(row_start) - 1):
+        for k in range(row_start[i], row_start[i + 1]):
+            if fn[k] <= 0.0:
+                hist[k] = 0.0
+                continue
+            j = int(col[k])
+            w = omega[i] - omega[j]
+            R = 1.0 / (1.0 / radius[i] + 1.0 / radius[j])
+            p = params[material[i], material[j]]
+            if epsd:
+                Ir = 1.0 / (1.0 / (inertia[i] + mass[i] * radius[i] ** 2)
+                            + 1.0 / (inertia[j] + mass[j] * radius[j] ** 2))
+                mr, hist[k] = epsd_moment(w, R, Ir, fn[k], kn[k], p, hist[k].copy(), dt)
+            else:
+                mr = constant_torque_moment(w, R, fn[k], p)
+            torque[i] += mr
+            torque[j] -= mr
+
+
+def _rolling_wall(epsd, n_wc, wc_particle, wc_material, wc_normal, wc_overlap, wc_wall_omega,
+                  pos, omega, radius, mass, inertia, material, params, dt, wc_fn, wc_kn,
+                  wc_hist, torque):
+    for k in range(n_wc):
+        if wc_fn[k] <= 0.0:
+            wc_hist[k] = 0.0
+            continue
+        i = int(wc_particle[k])
+        w = omega[i] - wc_wall_omega[k]
+        p = params[material[i], wc_material[k]]
+        if epsd:
+            Ir = inertia[i] + mass[i] * radius[i] ** 2
+            mr, wc_hist[k] = epsd_moment(w, radius[i], Ir, wc_fn[k], wc_kn[k], p,
+                                         wc_hist[k].copy(), dt)
+        else:
+            mr = constant_torque_moment(w, radius[i], wc_fn[k], p)
+        torque[i] += mr
+
+
+def constant_torque_pair(*args) -> None:
+    _rolling_pair(False, *args)
+
+
+def constant_torque_wall(*args) -> None:
+    _rolling_wall(False, *args)
+
+
+def epsd_pair(*args) -> None:
+    _rolling_pair(True, *args)
+
+
+def epsd_wall(*args) -> None:
+    _rolling_wall(True, *args)
