@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 _STATE_FIELDS = ("position", "velocity", "angular_velocity", "force", "torque",
-                 "position_at_build", "radius", "mass", "inertia", "inv_mass", "inv_inertia",
-                 "inserted_at", "material", "body", "flags", "ids")
+                 "position_at_build", "radius", "mass", "contact_mass", "inertia", "inv_mass",
+                 "inv_inertia", "inserted_at", "material", "body", "flags", "ids")
 
 
 def study_hash(text: str) -> str:

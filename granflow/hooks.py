@@ -30,6 +30,7 @@ class GranflowSpecs:
         :class:`~granflow.interfaces.ContactLaw`), ``rolling`` (a
         :class:`~granflow.interfaces.RollingLaw`), ``wall`` (a
         :class:`~granflow.interfaces.Wall`), ``insertion`` (a
-        :class:`~granflow.interfaces.Insertion`) and ``operation`` (a
+        :class:`~granflow.interfaces.Insertion`), ``bond`` (a
+        :class:`~granflow.interfaces.Bond`) and ``operation`` (a
         :class:`~granflow.interfaces.Operation`: movers, outlets, analyses, drag ...).
         """

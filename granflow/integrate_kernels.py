@@ -16,7 +16,7 @@ def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, fla
     """v(t+dt/2) = v + dt/2 F/m, w likewise; x(t+dt) = x + dt v(t+dt/2)."""
     h = 0.5 * dt
     for i in numba.prange(n):
-        if flags[i] & 1:
+        if flags[i] & 3:  # fixed or moved by a rigid body
             continue
         a = h * inv_mass[i]
         b = h * inv_inertia[i]
@@ -31,7 +31,7 @@ def reset_forces(n, force, torque, mass, gravity, flags):
     """Start the force of every particle at its weight, torques at zero."""
     for i in numba.prange(n):
         for c in range(3):
-            force[i, c] = 0.0 if flags[i] & 1 else mass[i] * gravity[c]
+            force[i, c] = 0.0 if flags[i] & 1 else mass[i] * gravity[c]  # frozen: no weight
             torque[i, c] = 0.0
 
 
@@ -51,7 +51,7 @@ def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_ine
     imax = -1
     bad = -1
     for i in range(n):
-        if not (flags[i] & 1):
+        if not (flags[i] & 3):
             a = h * inv_mass[i]
             b = h * inv_inertia[i]
             for c in range(3):

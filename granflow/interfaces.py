@@ -237,6 +237,24 @@ class Insertion(Plugin):
         raise NotImplementedError
 
 
+class Bond(Plugin):
+    """Forces between particles joined at creation (joint springs of softening bodies,
+    bonded packings). Evaluated after contacts and rolling resistance, before the
+    operations' ``add_forces``."""
+
+    kind: ClassVar[str] = "bond"
+
+    def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.config = config
+        self.materials = materials
+
+    def attach(self, sim: Any) -> None:
+        """Called once when the simulation starts (create the bonds)."""
+
+    def add_forces(self, sim: Any) -> None:
+        """Add bond forces and torques to ``sim.state.force`` / ``torque``."""
+
+
 class Operation(Plugin):
     """Something that acts on the simulation at fixed points of the step (movers,
     outlets, charging, drag, analyses). See :class:`granflow.simulation.Simulation` for

@@ -16,6 +16,7 @@ import pluggy
 
 from granflow import hooks
 from granflow.interfaces import (
+    Bond,
     ContactLaw,
     Insertion,
     Operation,
@@ -32,6 +33,7 @@ KINDS: dict[str, type[Plugin]] = {
     "wall": Wall,
     "insertion": Insertion,
     "operation": Operation,
+    "bond": Bond,
 }
 
 

@@ -5,13 +5,16 @@ Step order (one call of :meth:`Simulation.step`)::
     for op in operations: op.before_step(sim)   # insert / remove / move boundaries
     kick-drift:  v(t+dt/2) = v(t) + dt/2 F(t)/m;  x(t+dt) = x(t) + dt v(t+dt/2)
                  (angular velocity likewise)
+    for ext in extensions: ext.drift(sim)       # rigid bodies move their members
     neighbour list: rebuilt if a particle moved more than skin/2, or particles
                  were inserted / removed (per-pair history carried over)
     forces at t+dt:  F = m g;  particle-particle contacts (contact law);
                  particle-wall contacts (wall geometry, then contact law);
                  rolling resistance (if the study asks for it);
-                 for op in operations: op.add_forces(sim)   # bonds, drag, fluid ...
+                 for bond in bonds: bond.add_forces(sim)      # joint springs ...
+                 for op in operations: op.add_forces(sim)   # drag, fluid, servo ...
     kick:        v(t+dt) = v(t+dt/2) + dt/2 F(t+dt)/m   (+ energies, speed, NaN check)
+    for ext in extensions: ext.kick(sim)        # rigid bodies: gather, kick, members
     t += dt; step += 1
     stability guard (NaN/Inf, overlap, kinetic energy) -> InstabilityError
     for op in operations: op.after_step(sim)    # analyses
@@ -103,6 +106,10 @@ class Simulation:
         self.messages: list[str] = []
         self.energy_injected = 0.0
         self.operations: list[Any] = []
+        #: kernel extensions with drift(sim) / kick(sim) phases (rigid bodies)
+        self.extensions: list[Any] = []
+        #: (time, particle id, material, mass, reason) of every particle removed
+        self.removed: list[tuple[float, int, int, float, int]] = []
         self.writer = None
         self.checkpoint_path: Path | None = None
         self.frames_written = 0
@@ -207,6 +214,14 @@ class Simulation:
         sim.wc_fn = np.zeros(sim.wall_contacts.capacity)
         sim.wc_kn = np.zeros(sim.wall_contacts.capacity)
 
+        # bonds (joint springs, bonded beds)
+        sim.bonds = []
+        for i, cfg in enumerate(getattr(study, "bonds", [])):
+            try:
+                sim.bonds.append(registry.get("bond", cfg.type)(cfg, materials))
+            except (ValueError, OSError) as exc:
+                raise _plugin_error(f"bonds[{i}]", exc) from None
+
         # operations (movers, outlets, analyses ... from later plugins)
         for i, cfg in enumerate(getattr(study, "operations", [])):
             try:
@@ -226,6 +241,8 @@ class Simulation:
             sim.output_every = max(1, sim.total_steps // 100)
         sim.checkpoint_enabled = bool(out.checkpoint) if out else False
         sim._energy_reference()
+        for bond in sim.bonds:
+            bond.attach(sim)
         for op in sim.operations:
             op.attach(sim)
         sim._forces()  # forces at t = 0 so that the first kick is right
@@ -337,7 +354,7 @@ class Simulation:
         law = self.contact_law
         params = self._params()
         type(law).pair_kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
-                        st.radius, st.mass, st.material, params, self.dt,
+                        st.radius, st.contact_mass, st.material, params, self.dt,
                         nl.history["contact"], self.pair_fn, self.pair_kn, st.force,
                         st.torque, self.pair_stats)
         wc = self._detect_walls()
@@ -347,10 +364,11 @@ class Simulation:
         if wc.count:
             type(law).wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
                             wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
-                            st.angular_velocity, st.radius, st.mass, st.material, params,
+                            st.angular_velocity, st.radius, st.contact_mass, st.material, params,
                             self.dt, hist, self.wc_fn, self.wc_kn, st.force, st.torque,
                             self.wall_force, self.wall_stats)
         self.wall_history.end(wc.count, self.wc_fn)
+        self._wall_work()
         if self.rolling_law is not None:
             rl = self.rolling_law
             rparams = self._rolling_params()
@@ -364,8 +382,17 @@ class Simulation:
                                st.mass, st.inertia, st.material, rparams, self.dt,
                                self.wc_fn, self.wc_kn, rhist, st.torque)
             self.wall_rolling_history.end(wc.count, self.wc_fn)
+        for bond in self.bonds:
+            bond.add_forces(self)
         for op in self.operations:
             op.add_forces(self)
+
+    def _wall_work(self) -> None:
+        """Energy moving walls put into the particles (for the guard's budget)."""
+        for wall in self.walls:
+            v = wall.motion[:3]
+            if v.any():
+                self.energy_injected -= float(self.wall_force[wall.index] @ v) * self.dt
 
     def _params(self) -> np.ndarray:
         p = getattr(self, "_pair_params", None)
@@ -406,15 +433,64 @@ class Simulation:
             op.before_step(self)
         kick_drift(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
                    st.torque, st.inv_mass, st.inv_inertia, st.flags)
+        for ext in self.extensions:
+            ext.drift(self)
         self._forces()
         kick(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
              st.torque, st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags,
              self.gravity, self.last_stats)
+        for ext in self.extensions:
+            ext.kick(self)
         self.time += self.dt
         self.step_count += 1
         self._guard()
         for op in self.operations:
             op.after_step(self)
+
+    # ------------------------------------------------------------------ insert / remove
+    def insert(self, batch: ParticleBatch) -> np.ndarray:
+        """Add particles during the run (before the step's forces); returns their ids.
+
+        Their kinetic and gravitational energy count as energy put in, for the guard.
+        """
+        st = self.state
+        first = st.n
+        ids = st.add(batch, self.materials.density, self.time)
+        sl = slice(first, st.n)
+        m = st.mass[sl]
+        ke = 0.5 * float((m[:, None] * st.velocity[sl] ** 2).sum()
+                         + (st.inertia[sl, None] * st.angular_velocity[sl] ** 2).sum())
+        pe = -float((m[:, None] * st.position[sl] * self.gravity).sum())
+        self.energy_injected += ke + pe
+        self.neighbours.particles_added(st.n)
+        if self.writer is not None:
+            self.writer.add_particles(ids, st.radius[sl], m, st.material[sl], self.time)
+        return ids
+
+    def remove(self, mask: np.ndarray, reason: int) -> int:
+        """Remove live particles where ``mask`` (n,) is True, recording why
+        (:class:`granflow.output.RemovalReason`). Returns how many were removed."""
+        st = self.state
+        idx = np.flatnonzero(mask[: st.n])
+        if len(idx) == 0:
+            return 0
+        m = st.mass[idx]
+        ke = 0.5 * float((m[:, None] * st.velocity[idx] ** 2).sum()
+                         + (st.inertia[idx, None] * st.angular_velocity[idx] ** 2).sum())
+        pe = -float((m[:, None] * st.position[idx] * self.gravity).sum())
+        self.energy_injected -= ke + pe  # their energy leaves with them
+        for k in idx:
+            self.removed.append((self.time, int(st.ids[k]), int(st.material[k]),
+                                 float(st.mass[k]), int(reason)))
+        if self.writer is not None:
+            self.writer.mark_removed(st.ids[idx], self.time, int(reason))
+        new_index = st.remove(np.asarray(mask[: st.n], bool))
+        self.neighbours.particles_removed(new_index, st.n)
+        return len(idx)
+
+    def radii_changed(self) -> None:
+        """Call after changing radii during a run: the neighbour list is rebuilt."""
+        self.neighbours.needs_build = True
 
     @property
     def kinetic_energy(self) -> tuple[float, float]:

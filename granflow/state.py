@@ -12,7 +12,9 @@ import numpy as np
 from granflow.interfaces import ParticleBatch
 
 #: flag bits
-FIXED = np.uint8(1)  # not integrated; still acts as an obstacle
+FIXED = np.uint8(1)        # not integrated; still acts as an obstacle
+BODY_MEMBER = np.uint8(2)  # moved by its rigid body, not integrated as a sphere
+NOT_INTEGRATED = FIXED | BODY_MEMBER
 
 
 class ParticleState:
@@ -28,7 +30,8 @@ class ParticleState:
         n = self.n
         fields3 = ("position", "velocity", "angular_velocity", "force", "torque",
                    "position_at_build")
-        fields1 = {"radius": np.float64, "mass": np.float64, "inertia": np.float64,
+        fields1 = {"radius": np.float64, "mass": np.float64, "contact_mass": np.float64,
+                   "inertia": np.float64,
                    "inv_mass": np.float64, "inv_inertia": np.float64,
                    "inserted_at": np.float64, "material": np.int32, "body": np.int64,
                    "flags": np.uint8, "ids": np.int64}
@@ -61,6 +64,7 @@ class ParticleState:
         self.position_at_build[s] = batch.position
         self.radius[s] = r
         self.mass[s] = m
+        self.contact_mass[s] = m
         self.inertia[s] = inertia
         self.inv_mass[s] = 1.0 / m
         self.inv_inertia[s] = 1.0 / inertia
@@ -84,7 +88,8 @@ class ParticleState:
         new_n = int(keep.sum())
         new_index[keep] = np.arange(new_n)
         for name in ("position", "velocity", "angular_velocity", "force", "torque",
-                     "position_at_build", "radius", "mass", "inertia", "inv_mass",
+                     "position_at_build", "radius", "mass", "contact_mass", "inertia",
+                     "inv_mass",
                      "inv_inertia", "inserted_at", "material", "body", "flags", "ids"):
             a = getattr(self, name)
             a[:new_n] = a[: self.n][keep]
@@ -96,6 +101,22 @@ class ParticleState:
         self.flags[: self.n][mask] |= FIXED
         self.velocity[: self.n][mask] = 0.0
         self.angular_velocity[: self.n][mask] = 0.0
+
+    def set_radius(self, index: np.ndarray, radius: np.ndarray, density: np.ndarray,
+                   keep: str = "density") -> None:
+        """Give particles ``index`` a new radius, keeping their ``density`` (mass scales
+        with r^3) or their ``mass`` (density changes)."""
+        if keep not in ("density", "mass"):
+            raise ValueError(f"keep: {keep!r} is not 'density' or 'mass'")
+        self.radius[index] = radius
+        if keep == "density":
+            m = density[self.material[index]] * (4.0 / 3.0) * np.pi * radius**3
+            self.mass[index] = m
+            self.contact_mass[index] = m
+            self.inv_mass[index] = 1.0 / m
+        inertia = 0.4 * self.mass[index] * radius**2
+        self.inertia[index] = inertia
+        self.inv_inertia[index] = 1.0 / inertia
 
     def live(self, name: str) -> np.ndarray:
         return getattr(self, name)[: self.n]

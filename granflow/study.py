@@ -207,6 +207,9 @@ def build_study_model(registry: Registry) -> type[BaseModel]:
     wall = registry.configs("wall")
     if wall:
         fields["walls"] = (list[_union(wall)], [])
+    bond = registry.configs("bond")
+    if bond:
+        fields["bonds"] = (list[_union(bond)], [])
     operation = registry.configs("operation")
     if operation:
         fields["operations"] = (list[_union(operation)], [])
