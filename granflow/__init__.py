@@ -12,5 +12,8 @@ import os
 # 5 us with OpenMP against about 100 us with TBB and 200 us with numba's workqueue.
 # Must be set before numba is first imported; a user's own setting wins.
 os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+# The contact-law kernels run on Python threads (granflow.parallel); OpenMP workers that
+# spin after a parallel loop would steal their cores, so let them sleep instead.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 __version__ = "0.1.0"

@@ -35,22 +35,22 @@ def reset_forces(n, force, torque, mass, gravity, flags):
             torque[i, c] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
          flags, gravity, out):
     """Second half kick, then step diagnostics in the same pass.
 
     ``out`` receives [translational KE, rotational KE, gravitational PE, max speed,
-    particle of max speed, first non-finite particle (-1 if none)].
+    -1, number of particles with a non-finite position or velocity]; which particle is
+    fastest or non-finite is looked up only when the guard needs it.
     """
     h = 0.5 * dt
     ke_t = 0.0
     ke_r = 0.0
     pe = 0.0
     vmax2 = 0.0
-    imax = -1
-    bad = -1
-    for i in range(n):
+    bad = 0
+    for i in numba.prange(n):
         if not (flags[i] & 3):
             a = h * inv_mass[i]
             b = h * inv_inertia[i]
@@ -63,15 +63,13 @@ def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_ine
         ke_r += 0.5 * inertia[i] * w2
         pe -= mass[i] * (gravity[0] * pos[i, 0] + gravity[1] * pos[i, 1]
                          + gravity[2] * pos[i, 2])
-        if v2 > vmax2:
-            vmax2 = v2
-            imax = i
-        if bad < 0 and not (np.isfinite(v2) and np.isfinite(w2) and np.isfinite(pos[i, 0])
-                            and np.isfinite(pos[i, 1]) and np.isfinite(pos[i, 2])):
-            bad = i
+        vmax2 = max(vmax2, v2)
+        if not (np.isfinite(v2) and np.isfinite(w2) and np.isfinite(pos[i, 0])
+                and np.isfinite(pos[i, 1]) and np.isfinite(pos[i, 2])):
+            bad += 1
     out[0] = ke_t
     out[1] = ke_r
     out[2] = pe
     out[3] = np.sqrt(vmax2)
-    out[4] = imax
+    out[4] = -1
     out[5] = bad

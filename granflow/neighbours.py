@@ -24,6 +24,8 @@ class NeighbourList:
         self.row_start = np.zeros(1, np.int64)
         self.col = np.zeros(0, np.int64)
         self.builds = 0
+        #: changes whenever the pair list does (builds and re-indexing)
+        self.version = 0
         #: name -> (m, width) per-pair arrays carried across rebuilds
         self.history: dict[str, np.ndarray] = {}
         self.widths: dict[str, int] = {}
@@ -82,6 +84,7 @@ class NeighbourList:
                 nk.carry_history(src, sign, old, new)
             self.history[name] = new
         self.row_start, self.col = row_start, col
+        self.version += 1
 
     def particles_removed(self, new_index: np.ndarray, n_new: int) -> None:
         """Re-index the list (and its history) after a stable compaction."""

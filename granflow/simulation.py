@@ -33,12 +33,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from granflow.integrate_kernels import kick, kick_drift, reset_forces
 from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
 from granflow.materials import MaterialTable
 from granflow.neighbours import NeighbourList
+from granflow.parallel import ChunkedPairs
 from granflow.registry import Registry, load_registry
 from granflow.state import ParticleState
 from granflow.study import LoadedStudy, StudyError
@@ -205,6 +207,7 @@ class Simulation:
         sim.neighbours.register_history("contact", sim.contact_law.history_width)
         if sim.rolling_law is not None:
             sim.neighbours.register_history("rolling", sim.rolling_law.history_width)
+        sim.chunks = ChunkedPairs(numba.get_num_threads())
         sim.pair_fn = np.zeros(0)
         sim.pair_kn = np.zeros(0)
         sim.wall_contacts = WallContacts(max(1024, st.n))
@@ -345,6 +348,7 @@ class Simulation:
         nl = self.neighbours
         if nl.needs_build or nl.moved_too_far(st):
             nl.build(st)
+            self._wall_candidates()
         n = st.n
         reset_forces(n, st.force, st.torque, st.mass, self.gravity, st.flags)
         m = nl.n_pairs
@@ -353,10 +357,11 @@ class Simulation:
             self.pair_kn = np.zeros(m)
         law = self.contact_law
         params = self._params()
-        type(law).pair_kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
-                        st.radius, st.contact_mass, st.material, params, self.dt,
-                        nl.history["contact"], self.pair_fn, self.pair_kn, st.force,
-                        st.torque, self.pair_stats)
+        self.chunks.run_pairs(
+            type(law).pair_kernel, nl.version, n, nl.row_start, nl.col,
+            (st.position, st.velocity, st.angular_velocity, st.radius, st.contact_mass,
+             st.material, params, self.dt, nl.history["contact"], self.pair_fn,
+             self.pair_kn), (self.pair_stats,), st.force, st.torque, self.pair_stats)
         wc = self._detect_walls()
         hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
         self.wall_force[:] = 0.0
@@ -372,9 +377,11 @@ class Simulation:
         if self.rolling_law is not None:
             rl = self.rolling_law
             rparams = self._rolling_params()
-            type(rl).pair_kernel(nl.row_start, nl.col, st.position, st.angular_velocity, st.radius,
-                           st.mass, st.inertia, st.material, rparams, self.dt, self.pair_fn,
-                           self.pair_kn, nl.history["rolling"], st.torque)
+            self.chunks.run_pairs(
+                type(rl).pair_kernel, nl.version, n, nl.row_start, nl.col,
+                (st.position, st.angular_velocity, st.radius, st.mass, st.inertia,
+                 st.material, rparams, self.dt, self.pair_fn, self.pair_kn,
+                 nl.history["rolling"]), (), st.force, st.torque, None, torque_only=True)
             rhist = self.wall_rolling_history.begin(wc, st.ids, self.n_primitives)
             if wc.count:
                 type(rl).wall_kernel(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
@@ -407,15 +414,43 @@ class Simulation:
                 self.rolling_law.pair_parameters())
         return p
 
+    def _wall_candidates(self) -> None:
+        """At each neighbour build, the particles within ``r + skin`` of each static wall.
+
+        Until the next build no particle moves more than skin/2, so a particle further
+        than ``r + skin`` from a wall that does not move cannot touch it: only the
+        candidates are checked each step. Moving walls check every particle.
+        """
+        st = self.state
+        n = st.n
+        inflated = st.radius[:n] + self.neighbours.skin
+        probe = WallContacts(max(1024, n))
+        self.candidates = []
+        for wall in self.walls:
+            while True:
+                probe.count = 0
+                needed = wall.detect(n, st.position, inflated, probe)
+                if needed <= probe.capacity:
+                    break
+                probe.allocate(2 * needed)
+            self.candidates.append(np.unique(probe.particle[: probe.count]))
+
     def _detect_walls(self) -> WallContacts:
         wc = self.wall_contacts
         st = self.state
         while True:
             wc.count = 0
             needed = 0
-            for wall in self.walls:
+            for w, wall in enumerate(self.walls):
                 # detect() advances wc.count when all fits, else returns what it needed
-                needed = wall.detect(st.n, st.position, st.radius, wc)
+                if wall.motion.any():
+                    needed = wall.detect(st.n, st.position, st.radius, wc)
+                else:
+                    cand = self.candidates[w]
+                    start = wc.count
+                    needed = wall.detect(len(cand), st.position[cand], st.radius[cand], wc)
+                    if needed <= wc.capacity:
+                        wc.particle[start:needed] = cand[wc.particle[start:needed]]
                 if needed > wc.capacity:
                     break
             if needed <= wc.capacity:
@@ -509,31 +544,36 @@ class Simulation:
         s = self.last_stats
         st = self.state
         guard = self.study.guard
-        where = f"at step {self.step_count} (t = {self.time:.6g} s)"
-        advice = self._dt_advice()
-        bad = int(s[5])
-        if bad >= 0:
+        if s[5] > 0:
+            n = st.n
+            finite = (np.isfinite(st.position[:n]).all(axis=1)
+                      & np.isfinite(st.velocity[:n]).all(axis=1)
+                      & np.isfinite(st.angular_velocity[:n]).all(axis=1))
+            bad = int(np.flatnonzero(~finite)[0])
             raise InstabilityError(
-                f"unstable {where}: particle {int(st.ids[bad])} has a non-finite position "
-                f"or velocity. {advice}")
+                f"unstable {self._where()}: {int(s[5])} particle(s) have a non-finite position or "
+                f"velocity, first particle {int(st.ids[bad])}. {self._dt_advice()}")
         for stats in (self.pair_stats, self.wall_stats):
             if stats[1] > guard.max_overlap_fraction:
                 i, j = int(stats[2]), int(stats[3])
                 other = (f"particle {int(st.ids[j])}" if j >= 0
                          else f"wall {self.walls[-1 - j].name!r}")
                 raise InstabilityError(
-                    f"unstable {where}: contact between particle {int(st.ids[i])} and "
+                    f"unstable {self._where()}: contact between particle {int(st.ids[i])} and "
                     f"{other} overlaps by {100 * stats[1]:.3g} % of the smaller radius "
                     f"(guard.max_overlap_fraction = {guard.max_overlap_fraction}). "
-                    f"{self._contact_advice(i, j, stats[1])}{advice}")
+                    f"{self._contact_advice(i, j, stats[1])}{self._dt_advice()}")
         ke = s[0] + s[1]
         available = self.energy_reference - s[2] + self.energy_injected
         if ke > guard.energy_factor * max(available, 0.0) + 1e-300 and ke > 1e-12:
-            k = int(s[4])
+            k = int(np.argmax((st.velocity[: st.n] ** 2).sum(axis=1)))
             raise InstabilityError(
-                f"unstable {where}: kinetic energy {ke:.4g} J exceeds "
+                f"unstable {self._where()}: kinetic energy {ke:.4g} J exceeds "
                 f"{guard.energy_factor} x the energy available ({available:.4g} J); fastest "
-                f"particle {int(st.ids[k])} at {s[3]:.4g} m/s. {advice}")
+                f"particle {int(st.ids[k])} at {s[3]:.4g} m/s. {self._dt_advice()}")
+
+    def _where(self) -> str:
+        return f"at step {self.step_count} (t = {self.time:.6g} s)"
 
     def _contact_advice(self, i: int, j: int, ratio: float) -> str:
         st = self.state

@@ -47,11 +47,13 @@ _DAMP = 2.0 * math.sqrt(5.0 / 6.0)
 
 
 @numba.njit(inline="always", cache=True)
-def _hm_force(hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt):
+def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt):
     """Normal force magnitude, tangent stiffness and tangential force on i.
 
     ``(vx, vy, vz)`` is the relative velocity of i's surface over j's at the contact
-    point; ``hist[k, 0:3]`` is updated in place.
+    point; ``(hx, hy, hz)`` is the stored shear displacement, returned updated. (Scalars
+    in and out rather than the history array: passing arrays to a helper, even an
+    inlined one, measured several times slower in numba.)
     """
     sqrt_rd = math.sqrt(R * delta)
     sn = 2.0 * E * sqrt_rd
@@ -66,9 +68,6 @@ def _hm_force(hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt
     if fn < 0.0:
         fn = 0.0  # a dry contact never pulls
 
-    hx = hist[k, 0]
-    hy = hist[k, 1]
-    hz = hist[k, 2]
     h2 = hx * hx + hy * hy + hz * hz
     if h2 > 0.0:
         # rotate the stored spring onto the current tangent plane, keeping its length
@@ -101,13 +100,10 @@ def _hm_force(hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt
         hx = -ftx / kt
         hy = -fty / kt
         hz = -ftz / kt
-    hist[k, 0] = hx
-    hist[k, 1] = hy
-    hist[k, 2] = hz
-    return fn, sn, ftx, fty, ftz
+    return fn, sn, ftx, fty, ftz, hx, hy, hz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
                               dt, hist, fn_out, kn_out, force, torque, stats):
     n_rows = row_start.shape[0] - 1
@@ -147,9 +143,13 @@ def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, mat
             m = mass[i] * mass[j] / (mass[i] + mass[j])
             a = material[i]
             b = material[j]
-            fn, kn, ftx, fty, ftz = _hm_force(
-                hist, k, nx, ny, nz, delta, vx, vy, vz, R, m, params[a, b, 0],
-                params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+            fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
+                hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz, delta, vx, vy, vz, R, m,
+                params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3],
+                params[a, b, 4], dt)
+            hist[k, 0] = hx
+            hist[k, 1] = hy
+            hist[k, 2] = hz
             fx = fn * nx + ftx
             fy = fn * ny + fty
             fz = fn * nz + ftz
@@ -183,7 +183,7 @@ def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, mat
     stats[3] = dj
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
                               wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
                               params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,
@@ -211,9 +211,13 @@ def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal
         a = material[i]
         b = wc_material[k]
         # a wall has infinite radius and mass: R* = r_i, m* = m_i
-        fn, kn, ftx, fty, ftz = _hm_force(
-            wc_hist, k, nx, ny, nz, delta, vx, vy, vz, radius[i], mass[i], params[a, b, 0],
-            params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4], dt)
+        fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
+            wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz,
+            radius[i], mass[i], params[a, b, 0], params[a, b, 1], params[a, b, 2],
+            params[a, b, 3], params[a, b, 4], dt)
+        wc_hist[k, 0] = hx
+        wc_hist[k, 1] = hy
+        wc_hist[k, 2] = hz
         fx = fn * nx + ftx
         fy = fn * ny + fty
         fz = fn * nz + ftz

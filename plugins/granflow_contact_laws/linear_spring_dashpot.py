@@ -95,7 +95,7 @@ def _lsd_force(hist, k, nx, ny, nz, delta, vx, vy, vz, m, kn, kt, mu, zn, zt, dt
     return fn, kn, ftx, fty, ftz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
                        hist, fn_out, kn_out, force, torque, stats):
     n_rows = row_start.shape[0] - 1
@@ -170,7 +170,7 @@ def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, 
     stats[3] = dj
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def linear_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
                        wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params,
                        dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):

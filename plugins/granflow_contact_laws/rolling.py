@@ -47,7 +47,7 @@ from granflow.interfaces import PluginConfig, RollingLaw
 _OMEGA_TINY = 1e-12
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def constant_torque_pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material,
                                 params, dt, fn, kn, hist, torque):
     n_rows = row_start.shape[0] - 1
@@ -72,7 +72,7 @@ def constant_torque_pair_kernel(row_start, col, pos, omega, radius, mass, inerti
             torque[j, 2] += s * wz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def constant_torque_wall_kernel(n_wc, wc_particle, wc_material, wc_normal, wc_overlap,
                                 wc_wall_omega, pos, omega, radius, mass, inertia, material,
                                 params, dt, wc_fn, wc_kn, wc_hist, torque):
@@ -116,7 +116,7 @@ def _epsd_torque(hist, k, wx, wy, wz, R, Ir, f, kn, mu_r, eta, dt):
     return mx - cr * wx, my - cr * wy, mz - cr * wz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def epsd_pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material, params, dt,
                      fn, kn, hist, torque):
     n_rows = row_start.shape[0] - 1
@@ -144,7 +144,7 @@ def epsd_pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material
             torque[j, 2] -= mz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def epsd_wall_kernel(n_wc, wc_particle, wc_material, wc_normal, wc_overlap, wc_wall_omega,
                      pos, omega, radius, mass, inertia, material, params, dt, wc_fn, wc_kn,
                      wc_hist, torque):

@@ -116,6 +116,7 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
     ``caps`` (2,) holds the local primitive ids of the caps at length_min / length_max,
     -1 where there is none. Slot 0 is the lateral surface, slots 1, 2 the caps.
     """
+    pa, wa, ma, pra, nrm, ova, pt, wv, wo = out  # once, outside the loops
     slope = geo[_SLOPE]
     sq = math.sqrt(1.0 + slope * slope)
     lat_ne = slope / sq      # inward lateral normal = lat_ne * axis + lat_nh * radial
@@ -200,7 +201,8 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
                 ny = de * e[1] + dh * hy
                 nz = de * e[2] + dh * hz
             lid = 0 if s == 0 else prim[s]
-            k = emit(k, out, i, wall, material, prim0 + lid, nx, ny, nz, r - dist[s],
+            k = emit(k, pa, wa, ma, pra, nrm, ova, pt, wv, wo, i, wall, material,
+                     prim0 + lid, nx, ny, nz, r - dist[s],
                      px, py, pz, motion)
     return k
 

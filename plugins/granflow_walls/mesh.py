@@ -147,6 +147,7 @@ def mesh_kernel(n, pos, radius, rot, trans, tris, tri_normal, origin, h, dims, c
 
     Geometry is evaluated in the mesh frame; points and normals are turned back to world.
     """
+    pa, wa, ma, pra, nrm, ova, pt, wv, wo = out  # once, outside the loops
     n_tri = tris.shape[0]
     seen = np.full(n_tri, -1, np.int64)  # last particle that visited each triangle
     cap = 16
@@ -271,7 +272,8 @@ def mesh_kernel(n, pos, radius, rot, trans, tris, tri_normal, origin, h, dims, c
             gx = rot[0, 0] * qx + rot[0, 1] * qy + rot[0, 2] * qz + trans[0]
             gy = rot[1, 0] * qx + rot[1, 1] * qy + rot[1, 2] * qz + trans[1]
             gz = rot[2, 0] * qx + rot[2, 1] * qy + rot[2, 2] * qz + trans[2]
-            k = emit(k, out, i, wall, material, prim0 + j, nx, ny, nz, r - d, gx, gy, gz,
+            k = emit(k, pa, wa, ma, pra, nrm, ova, pt, wv, wo, i, wall, material,
+                     prim0 + j, nx, ny, nz, r - d, gx, gy, gz,
                      motion)
     return k
 

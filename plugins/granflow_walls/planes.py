@@ -16,7 +16,6 @@ from ._common import (
     Vec3,
     check_direction,
     check_vector,
-    emit,
     move_points,
     rigid_motion,
     rotate_unit,
@@ -31,6 +30,7 @@ def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion
     side; its local primitive id is f. The distance is signed, so a sphere whose centre has
     crossed the plane is still pushed back (overlap > radius).
     """
+    pa, wa, ma, pra, nrm, ova, pt, wv, wo = out  # once, outside the loops
     m = points.shape[0]
     for i in range(n):
         r = radius[i]
@@ -44,8 +44,33 @@ def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion
             d = (cx - points[f, 0]) * nx + (cy - points[f, 1]) * ny + (cz - points[f, 2]) * nz
             overlap = r - d
             if overlap > 0.0:
-                k = emit(k, out, i, wall, material, prim0 + f, nx, ny, nz, overlap,
-                         cx - d * nx, cy - d * ny, cz - d * nz, motion)
+                # written out here rather than through emit(): the call, even inlined,
+                # measured ten times slower per contact than these plain stores
+                if k < pa.shape[0]:
+                    px = cx - d * nx
+                    py = cy - d * ny
+                    pz = cz - d * nz
+                    pa[k] = i
+                    wa[k] = wall
+                    ma[k] = material
+                    pra[k] = prim0 + f
+                    nrm[k, 0] = nx
+                    nrm[k, 1] = ny
+                    nrm[k, 2] = nz
+                    ova[k] = overlap
+                    pt[k, 0] = px
+                    pt[k, 1] = py
+                    pt[k, 2] = pz
+                    rx = px - motion[6]
+                    ry = py - motion[7]
+                    rz = pz - motion[8]
+                    wv[k, 0] = motion[0] + motion[4] * rz - motion[5] * ry
+                    wv[k, 1] = motion[1] + motion[5] * rx - motion[3] * rz
+                    wv[k, 2] = motion[2] + motion[3] * ry - motion[4] * rx
+                    wo[k, 0] = motion[3]
+                    wo[k, 1] = motion[4]
+                    wo[k, 2] = motion[5]
+                k += 1
     return k
 
 

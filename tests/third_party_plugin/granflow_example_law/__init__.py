@@ -18,7 +18,7 @@ from granflow.hooks import hookimpl
 from granflow.interfaces import ContactLaw, PluginConfig
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
                  hist, fn_out, kn_out, force, torque, stats):
     touching = 0
@@ -59,7 +59,7 @@ def _pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params
     stats[3] = wj
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap, wc_point,
                  wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt, wc_hist,
                  wc_fn, wc_kn, force, torque, wall_force, stats):

@@ -1,0 +1,121 @@
+"""Running a contact law's pair kernel on several threads without races.
+
+A law's kernel adds forces to both particles of a pair, so two threads sharing one force
+array would race. Instead the neighbour rows are split into T chunks of about equal pair
+counts; chunk t runs on its own thread with its own force and torque buffers (chunk 0
+writes straight into the particle arrays), and the buffers are summed afterwards in a
+fixed order, so a run is deterministic for a given thread count.
+
+A chunk is handed to the kernel as a copy of ``row_start`` in which the rows outside the
+chunk are empty, so the kernel contract (see :class:`granflow.interfaces.ContactLaw`)
+stays the same for one thread or many. Kernels compiled with ``nogil=True`` run
+concurrently; others run one chunk after the other.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def chunk_row_starts(row_start, n_chunks):
+    """(n_chunks, n+1) row_start arrays, each keeping one contiguous block of rows."""
+    n = row_start.shape[0] - 1
+    m = row_start[n]
+    out = np.empty((n_chunks, n + 1), np.int64)
+    first = 0
+    for t in range(n_chunks):
+        target = (m * (t + 1)) // n_chunks
+        last = first
+        while last < n and row_start[last + 1] <= target:
+            last += 1
+        if t == n_chunks - 1:
+            last = n
+        for i in range(n + 1):
+            if i <= first:
+                out[t, i] = row_start[first]
+            elif i >= last:
+                out[t, i] = row_start[last]
+            else:
+                out[t, i] = row_start[i]
+        first = last
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def zero_buffers(n, buffers):
+    for i in numba.prange(n):
+        for t in range(buffers.shape[0]):
+            for c in range(3):
+                buffers[t, i, c] = 0.0
+
+
+@numba.njit(cache=True, parallel=True)
+def add_buffers(n, buffers, target):
+    for i in numba.prange(n):
+        for t in range(buffers.shape[0]):
+            for c in range(3):
+                target[i, c] += buffers[t, i, c]
+
+
+def releases_gil(kernel) -> bool:
+    return bool(getattr(kernel, "targetoptions", {}).get("nogil", False))
+
+
+class ChunkedPairs:
+    """Thread chunks of the current neighbour list and their force buffers."""
+
+    def __init__(self, threads: int) -> None:
+        self.threads = max(1, threads)
+        self.pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._key = None
+        self.row_starts = None
+        self.force = np.zeros((0, 0, 3))
+        self.torque = np.zeros((0, 0, 3))
+        self.stats = np.zeros((self.threads, 4))
+
+    def prepare(self, version: int, row_start: np.ndarray, capacity: int) -> None:
+        key = (version, row_start.shape[0], capacity)
+        if key != self._key:
+            self.row_starts = chunk_row_starts(row_start, self.threads)
+            if self.force.shape[1] != capacity:
+                self.force = np.zeros((self.threads - 1, capacity, 3))
+                self.torque = np.zeros((self.threads - 1, capacity, 3))
+            self._key = key
+
+    def run_pairs(self, kernel, version, n, row_start, col, before, after, force, torque,
+                  stats, torque_only=False):
+        """Call ``kernel(row_start_t, col, *before, [force_t], torque_t, *after)`` for
+        every chunk t; ``version`` changes whenever the neighbour list does."""
+        self.prepare(version, row_start, torque.shape[0])
+        zero_buffers(n, self.torque)
+        if not torque_only:
+            zero_buffers(n, self.force)
+        jobs = []
+        for t in range(self.threads):
+            f = force if t == 0 else self.force[t - 1]
+            tq = torque if t == 0 else self.torque[t - 1]
+            out = (tq,) if torque_only else (f, tq)
+            args = (self.row_starts[t], col, *before, *out, *after)
+            if t > 0 and stats is not None:
+                args = args[:-1] + (self.stats[t],)
+            jobs.append(args)
+        if self.pool is not None and releases_gil(kernel):
+            futures = [self.pool.submit(kernel, *a) for a in jobs]
+            for fut in futures:
+                fut.result()
+        else:
+            for a in jobs:
+                kernel(*a)
+        add_buffers(n, self.torque, torque)
+        if not torque_only:
+            add_buffers(n, self.force, force)
+        if stats is not None:
+            for t in range(1, self.threads):
+                s = self.stats[t]
+                stats[0] += s[0]
+                if s[1] > stats[1]:
+                    stats[1:4] = s[1:4]
