@@ -127,9 +127,10 @@ def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, mat
                 continue
             d = math.sqrt(d2)
             delta = rsum - d
-            nx = dx / d
-            ny = dy / d
-            nz = dz / d
+            inv_d = 1.0 / d
+            nx = dx * inv_d
+            ny = dy * inv_d
+            nz = dz * inv_d
             # lever arms centre -> contact point (middle of the overlap)
             ai = radius[i] - 0.5 * delta
             aj = radius[j] - 0.5 * delta
