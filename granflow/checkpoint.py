@@ -92,6 +92,9 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
             wh._old_keys = z[f"{tag}_keys"].copy()
             wh._old_hist = z[f"{tag}_hist"].copy()
+    # wall candidates are a filter that is valid whenever it is taken (see
+    # Simulation._wall_candidates), so recomputing them changes no result
+    sim._wall_candidates()
 
 
 def resume(sim: Any) -> bool:

@@ -24,6 +24,7 @@ Conventions shared by every kernel:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -37,7 +38,7 @@ class PluginConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class Plugin:
+class Plugin(ABC):  # noqa: B024 - kinds below declare the abstract methods
     """Base of every plugin class."""
 
     kind: ClassVar[str] = ""
@@ -81,24 +82,28 @@ class ContactLaw(Plugin):
         self.config = config
         self.materials = materials
 
+    @abstractmethod
     def pair_parameters(self) -> np.ndarray:
         """Per material pair parameters, shape (n_materials, n_materials, P)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def contact_time(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
                      speed: float) -> float:
         """Duration [s] of a binary collision at normal ``speed`` [m/s]."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def max_overlap(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
                     speed: float) -> float:
         """Largest overlap [m] of a binary collision at normal ``speed`` [m/s]."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def critical_time_step(self, mat_i: int, mat_j: int, radius_eff: float,
                            mass_eff: float, overlap: float) -> float:
         """Explicit-integration stability bound 2/omega [s] of a contact at ``overlap``."""
-        raise NotImplementedError
+        ...
 
 
 class RollingLaw(Plugin):
@@ -118,8 +123,9 @@ class RollingLaw(Plugin):
         self.config = config
         self.materials = materials
 
+    @abstractmethod
     def pair_parameters(self) -> np.ndarray:
-        raise NotImplementedError
+        ...
 
 
 class WallContacts:
@@ -171,24 +177,27 @@ class Wall(Plugin):
     def n_primitives(self) -> int:
         return 1
 
+    @abstractmethod
     def detect(self, n: int, pos: np.ndarray, radius: np.ndarray,
                contacts: WallContacts) -> int:
         """Append contacts of the first ``n`` particles; return the new total count."""
-        raise NotImplementedError
+        ...
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+    def signed_distance(self, points: np.ndarray) -> np.ndarray | None:
         """Distance of ``points`` (k, 3) to the wall surface, positive on the side the
-        particles belong to (inside a container). Used to check inserted particles."""
-        raise NotImplementedError
+        particles belong to (inside a container). Used to check inserted particles; a
+        wall that cannot tell returns None and is not checked."""
+        return None
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Axis-aligned bounds of a finite wall, or None for an infinite one."""
         return None
 
+    @abstractmethod
     def move(self, displacement: np.ndarray, rotation: np.ndarray | None = None,
              origin: np.ndarray | None = None) -> None:
         """Apply a rigid displacement (3,) and optional rotation matrix about origin."""
-        raise NotImplementedError
+        ...
 
 
 class ParticleBatch:
@@ -233,8 +242,9 @@ class Insertion(Plugin):
     def __init__(self, config: PluginConfig) -> None:
         self.config = config
 
+    @abstractmethod
     def generate(self, ctx: InsertionContext) -> ParticleBatch:
-        raise NotImplementedError
+        ...
 
 
 class Bond(Plugin):

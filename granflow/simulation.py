@@ -256,9 +256,8 @@ class Simulation:
         pos, r = st.live("position"), st.live("radius")
         problems = []
         for wall in self.walls:
-            try:
-                d = wall.signed_distance(pos)
-            except NotImplementedError:
+            d = wall.signed_distance(pos)
+            if d is None:
                 continue
             outside = np.flatnonzero(d < 0.0)
             if len(outside):
@@ -417,9 +416,10 @@ class Simulation:
     def _wall_candidates(self) -> None:
         """At each neighbour build, the particles within ``r + skin`` of each static wall.
 
-        Until the next build no particle moves more than skin/2, so a particle further
-        than ``r + skin`` from a wall that does not move cannot touch it: only the
-        candidates are checked each step. Moving walls check every particle.
+        Until the next build no particle moves more than skin/2 from where it was at the
+        last build, so a particle further than ``r + skin`` from a wall that does not move
+        cannot touch it before then: only the candidates are checked each step. Moving
+        walls check every particle.
         """
         st = self.state
         n = st.n

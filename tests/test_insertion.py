@@ -70,12 +70,18 @@ class FakePlane(Wall):
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         return (points - self.p) @ self.n
 
+    def detect(self, n, pos, radius, contacts) -> int:
+        raise AssertionError("insertion never asks a wall for contacts")
+
+    def move(self, displacement, rotation=None, origin=None) -> None:
+        raise AssertionError("insertion never moves a wall")
+
 
 class NoDistanceWall(FakePlane):
     """A wall that cannot tell distances: fills must skip it, not fail."""
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+    def signed_distance(self, points: np.ndarray) -> None:
+        return None
 
 
 def max_overlap(batch: ParticleBatch) -> float:

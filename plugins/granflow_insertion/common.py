@@ -131,10 +131,10 @@ def wall_distances(walls: list[Wall], points: np.ndarray) -> np.ndarray | None:
     checked here."""
     best: np.ndarray | None = None
     for wall in walls:
-        try:
-            d = np.asarray(wall.signed_distance(points), dtype=np.float64).reshape(len(points))
-        except NotImplementedError:
+        raw = wall.signed_distance(points)
+        if raw is None:
             continue
+        d = np.asarray(raw, dtype=np.float64).reshape(len(points))
         best = d if best is None else np.minimum(best, d)
     return best
 
