@@ -16,7 +16,7 @@ import numpy as np
 
 _STATE_FIELDS = ("position", "velocity", "angular_velocity", "force", "torque",
                  "position_at_build", "radius", "mass", "contact_mass", "inertia", "inv_mass",
-                 "inv_inertia", "inserted_at", "material", "body", "flags", "ids")
+                 "inv_inertia", "inserted_at", "material", "body", "flags", "ids", "image")
 
 
 def study_hash(text: str) -> str:
@@ -43,6 +43,10 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         data[f"state_{f}"] = getattr(st, f)[: st.n]
     for name, hist in nl.history.items():
         data[f"nl_hist_{name}"] = hist
+    if sim.periodic is not None:
+        p = sim.periodic
+        data.update(pbc_origin=p.origin, pbc_shift=p.shift, pbc_old_sorted=p._old_sorted,
+                    pbc_old_order=p._old_order)
     for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
         data[f"{tag}_keys"] = wh._old_keys
         data[f"{tag}_hist"] = wh._old_hist
@@ -80,6 +84,9 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         nl = sim.neighbours
         nl.row_start = z["nl_row_start"].copy()
         nl.col = z["nl_col"].copy()
+        # a new pair list: whatever is cached for the old one (the thread chunks of
+        # granflow.parallel) must be rebuilt, or the kernels run on stale chunk rows
+        nl.version += 1
         nl.builds = int(s[7])
         nl.needs_build = bool(s[8])
         for name in nl.history:
@@ -92,6 +99,14 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
             wh._old_keys = z[f"{tag}_keys"].copy()
             wh._old_hist = z[f"{tag}_hist"].copy()
+        if sim.periodic is not None:
+            p = sim.periodic
+            p.origin = z["pbc_origin"].copy()
+            p.shift = z["pbc_shift"].copy()
+            p.n_ghosts = len(p.origin)
+            p._old_sorted = z["pbc_old_sorted"].copy()
+            p._old_order = z["pbc_old_order"].copy()
+            p.fill(st)
     # wall candidates are a filter that is valid whenever it is taken (see
     # Simulation._wall_candidates), so recomputing them changes no result
     sim._wall_candidates()

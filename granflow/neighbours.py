@@ -43,8 +43,13 @@ class NeighbourList:
         d2 = nk.max_displacement_sq(state.n, state.position, state.position_at_build)
         return d2 > (0.5 * self.skin) ** 2
 
-    def build(self, state: ParticleState) -> None:
-        n = state.n
+    def build(self, state: ParticleState, periodic=None) -> None:
+        """Rebuild from the live particles and, with a periodic domain, its ghosts
+        (stored after the live particles, see :mod:`granflow.periodic`)."""
+        n_real = state.n
+        n_ghosts = periodic.n_ghosts if periodic is not None else 0
+        origin = periodic.origin[:n_ghosts] if periodic is not None else np.zeros(0, np.int64)
+        n = n_real + n_ghosts
         pos = state.position
         if n == 0:
             self._replace(np.zeros(1, np.int64), np.zeros(0, np.int64),
@@ -70,10 +75,13 @@ class NeighbourList:
             n, pos, level, n_levels, lo, cell_size, table_size, table_offset)
         row_start, col = nk.build_pairs(
             n, pos, radius, state.body, state.flags, level, n_levels, lo, cell_size,
-            table_size, table_offset, cell, bucket_start, items, self.skin)
-        src, sign = nk.match_pairs(n, self.row_start, self.col, row_start, col)
+            table_size, table_offset, cell, bucket_start, items, self.skin, n_real, origin)
+        if periodic is None:
+            src, sign = nk.match_pairs(n, self.row_start, self.col, row_start, col)
+        else:
+            src, sign = periodic.match(row_start, col, state)
         self._replace(row_start, col, src, sign)
-        state.position_at_build[:n] = pos[:n]
+        state.position_at_build[:n_real] = pos[:n_real]
         self.builds += 1
         self.needs_build = False
 

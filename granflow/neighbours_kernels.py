@@ -56,8 +56,14 @@ def bin_particles(n, pos, level, n_levels, lo, cell_size, table_size, table_offs
 
 @numba.njit(cache=True, inline="always")
 def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
-                table_offset, cell, bucket_start, items, skin, out, start, write):
-    """Count (and, if ``write``, store from ``out[start]``) the partners row i finds."""
+                table_offset, cell, bucket_start, items, skin, n_real, origin, out, start,
+                write):
+    """Count (and, if ``write``, store from ``out[start]``) the partners row i finds.
+
+    Indices from ``n_real`` on are periodic ghosts (images of ``origin[g - n_real]``):
+    two ghosts never pair, and a particle pairs with a ghost only when its index is below
+    the ghost's original, so each pair across a periodic face is listed once.
+    """
     found = 0
     Li = level[i]
     xi = pos[i, 0]
@@ -87,6 +93,11 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
                             continue
                         if L == Li and j >= i:
                             continue
+                        if i >= n_real:
+                            if j >= n_real or j >= origin[i - n_real]:
+                                continue
+                        elif j >= n_real and i >= origin[j - n_real]:
+                            continue
                         if bi >= 0 and body[j] == bi:
                             continue  # no contacts within a rigid body
                         if fixed_i and (flags[j] & 1):
@@ -104,21 +115,22 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
 
 @numba.njit(cache=True, parallel=True)
 def build_pairs(n, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
-                table_offset, cell, bucket_start, items, skin):
+                table_offset, cell, bucket_start, items, skin, n_real, origin):
     """CSR neighbour list: partners of row i are col[row_start[i]:row_start[i+1]]."""
     counts = np.zeros(n + 1, np.int64)
     dummy = np.empty(0, np.int64)
     for i in numba.prange(n):
         counts[i + 1] = _search_row(i, pos, radius, body, flags, level, n_levels, lo,
                                     cell_size, table_size, table_offset, cell,
-                                    bucket_start, items, skin, dummy, 0, False)
+                                    bucket_start, items, skin, n_real, origin, dummy, 0,
+                                    False)
     for i in range(n):
         counts[i + 1] += counts[i]
     col = np.empty(counts[n], np.int64)
     for i in numba.prange(n):
         _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size,
-                    table_size, table_offset, cell, bucket_start, items, skin, col,
-                    counts[i], True)
+                    table_size, table_offset, cell, bucket_start, items, skin, n_real, origin,
+                    col, counts[i], True)
     return counts, col
 
 

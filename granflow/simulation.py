@@ -41,6 +41,7 @@ from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
 from granflow.materials import MaterialTable
 from granflow.neighbours import NeighbourList
 from granflow.parallel import ChunkedPairs
+from granflow.periodic import PeriodicDomain
 from granflow.registry import Registry, load_registry
 from granflow.state import ParticleState
 from granflow.study import LoadedStudy, StudyError
@@ -96,6 +97,8 @@ def _plugin_error(where: str, exc: Exception) -> StudyError:
     text = str(exc)
     if isinstance(exc, FileNotFoundError) and exc.filename:
         text = f"file {str(exc.filename)!r} not found"
+    if text.startswith(where):  # the plugin already said where
+        return StudyError(text)
     return StudyError(f"{where}: {text}")
 
 
@@ -203,6 +206,19 @@ class Simulation:
 
         # neighbour search and contact buffers
         skin = run.skin if run.skin is not None else 0.4 * float(st.live("radius").min())
+        sim.periodic = None
+        if study.periodic:
+            problems = []
+            for axis, (lo, hi) in study.periodic.items():
+                if not hi > lo:
+                    problems.append(f"periodic.{axis}: [{lo}, {hi}] needs upper > lower")
+            if problems:
+                raise StudyError(problems)
+            sim.periodic = PeriodicDomain(dict(study.periodic))
+            sim.ghost_reach = 2.0 * float(st.live("radius").max()) + skin
+            problem = sim.periodic.check_reach(sim.ghost_reach)
+            if problem:
+                raise StudyError(f"periodic: {problem}")
         sim.neighbours = NeighbourList(skin)
         sim.neighbours.register_history("contact", sim.contact_law.history_width)
         if sim.rolling_law is not None:
@@ -345,11 +361,18 @@ class Simulation:
     def _forces(self) -> None:
         st = self.state
         nl = self.neighbours
+        pbc = self.periodic
         if nl.needs_build or nl.moved_too_far(st):
-            nl.build(st)
+            if pbc is not None:
+                # inserted or grown particles may need a deeper ghost layer
+                reach = 2.0 * float(st.radius[: st.n].max()) + nl.skin
+                pbc.rebuild(st, max(reach, self.ghost_reach))
+            nl.build(st, pbc)
             self._wall_candidates()
-        n = st.n
-        reset_forces(n, st.force, st.torque, st.mass, self.gravity, st.flags)
+        elif pbc is not None:
+            pbc.update(st)
+        reset_forces(st.n, st.force, st.torque, st.mass, self.gravity, st.flags)
+        n = st.n + (pbc.n_ghosts if pbc is not None else 0)  # ghosts take pair forces
         m = nl.n_pairs
         if self.pair_fn.shape[0] != m:
             self.pair_fn = np.zeros(m)
@@ -388,6 +411,8 @@ class Simulation:
                                st.mass, st.inertia, st.material, rparams, self.dt,
                                self.wc_fn, self.wc_kn, rhist, st.torque)
             self.wall_rolling_history.end(wc.count, self.wc_fn)
+        if pbc is not None:
+            pbc.fold(st)  # what the ghosts received goes to their originals
         for bond in self.bonds:
             bond.add_forces(self)
         for op in self.operations:
@@ -519,8 +544,14 @@ class Simulation:
                                  float(st.mass[k]), int(reason)))
         if self.writer is not None:
             self.writer.mark_removed(st.ids[idx], self.time, int(reason))
+        n_old = st.n
         new_index = st.remove(np.asarray(mask[: st.n], bool))
-        self.neighbours.particles_removed(new_index, st.n)
+        if self.periodic is None:
+            self.neighbours.particles_removed(new_index, st.n)
+        else:
+            ext = self.periodic.particles_removed(new_index, n_old, st.n)
+            self.neighbours.particles_removed(ext, st.n + self.periodic.n_ghosts)
+            self.periodic.remember_list(self.neighbours.row_start, self.neighbours.col, st)
         return len(idx)
 
     def radii_changed(self) -> None:

@@ -36,10 +36,12 @@ class ParticleState:
                    "inserted_at": np.float64, "material": np.int32, "body": np.int64,
                    "flags": np.uint8, "ids": np.int64}
         new3 = {f: np.zeros((capacity, 3)) for f in fields3}
+        #: periodic image flags: how many periods each particle was wrapped by, per axis
+        new3["image"] = np.zeros((capacity, 3), np.int32)
         new1 = {f: np.zeros(capacity, dt) for f, dt in fields1.items()}
         new1["body"][:] = -1
         if old is not None:
-            for f in fields3:
+            for f in (*fields3, "image"):
                 new3[f][:n] = getattr(self, f)[:n]
             for f in fields1:
                 new1[f][:n] = getattr(self, f)[:n]
@@ -62,6 +64,7 @@ class ParticleState:
         self.force[s] = 0.0
         self.torque[s] = 0.0
         self.position_at_build[s] = batch.position
+        self.image[s] = 0
         self.radius[s] = r
         self.mass[s] = m
         self.contact_mass[s] = m
@@ -90,7 +93,8 @@ class ParticleState:
         for name in ("position", "velocity", "angular_velocity", "force", "torque",
                      "position_at_build", "radius", "mass", "contact_mass", "inertia",
                      "inv_mass",
-                     "inv_inertia", "inserted_at", "material", "body", "flags", "ids"):
+                     "inv_inertia", "inserted_at", "material", "body", "flags", "ids",
+                     "image"):
             a = getattr(self, name)
             a[:new_n] = a[: self.n][keep]
         self.n = new_n

@@ -14,7 +14,7 @@ import copy
 import math
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any, Union
+from typing import Annotated, Any, Literal, Union
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
@@ -178,6 +178,9 @@ class Output(_Strict):
 def _union(configs: list[type[BaseModel]]) -> Any:
     if len(configs) == 1:
         return configs[0]
+    # sorted by tag: plugins load in no fixed order (pluggy keeps them in a set), and the
+    # union's order shows in the JSON Schema and in the list of valid tags of an error
+    configs = sorted(configs, key=lambda c: str(c.model_fields["type"].default))
     return Annotated[Union[tuple(configs)], Field(discriminator="type")]  # noqa: UP007
 
 
@@ -191,6 +194,9 @@ def build_study_model(registry: Registry) -> type[BaseModel]:
         "interaction_defaults": (InteractionDefaults | None, None),
         "interactions": (list[Interaction], []),
         "gravity": (tuple[float, float, float], (0.0, 0.0, -9.81)),
+        "periodic": (dict[Literal["x", "y", "z"], tuple[float, float]] | None, Field(
+            None, description="periodic directions and their bounds [m], "
+            "e.g. {y: [0.0, 0.06]}")),
         "run": (Run, ...),
         "guard": (Guard, Guard()),
         "output": (Output | None, None),
