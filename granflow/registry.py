@@ -116,7 +116,9 @@ def load_registry() -> Registry:
     pm.check_pending()
     registry = Registry()
     distinfo = pm.list_plugin_distinfo()
-    for plugin in pm.get_plugins():
+    # pluggy keeps plugins in a set: sort them so listings and schemas are stable
+    plugins = sorted(pm.get_plugins(), key=lambda p: pm.get_name(p) or "")
+    for plugin in plugins:
         registry._current_dist = _distribution_of(plugin, distinfo)
         impl = getattr(plugin, "granflow_register", None)
         if impl is not None:

@@ -577,10 +577,13 @@ class Simulation:
         guard = self.study.guard
         if s[5] > 0:
             n = st.n
-            finite = (np.isfinite(st.position[:n]).all(axis=1)
-                      & np.isfinite(st.velocity[:n]).all(axis=1)
+            # a NaN spreads through the contacts within one step: name a particle whose
+            # position went bad first, those are the ones it started from
+            pos_ok = np.isfinite(st.position[:n]).all(axis=1)
+            finite = (pos_ok & np.isfinite(st.velocity[:n]).all(axis=1)
                       & np.isfinite(st.angular_velocity[:n]).all(axis=1))
-            bad = int(np.flatnonzero(~finite)[0])
+            bad = int(np.flatnonzero(~pos_ok)[0] if (~pos_ok).any()
+                      else np.flatnonzero(~finite)[0])
             raise InstabilityError(
                 f"unstable {self._where()}: {int(s[5])} particle(s) have a non-finite position or "
                 f"velocity, first particle {int(st.ids[bad])}. {self._dt_advice()}")
@@ -626,8 +629,10 @@ class Simulation:
 
     def _dt_advice(self) -> str:
         rep = self.dt_report
-        return (f"dt = {self.dt:.4g} s is {100 * self.dt / rep.rayleigh_time:.3g} % of the "
-                f"Rayleigh time; try dt <= {0.1 * rep.rayleigh_time:.3g} s (10 %) or a "
+        frac = self.dt / rep.rayleigh_time
+        suggest = min(0.1, 0.5 * frac)  # never advise the dt that just failed
+        return (f"dt = {self.dt:.4g} s is {100 * frac:.3g} % of the Rayleigh time; try "
+                f"dt <= {suggest * rep.rayleigh_time:.3g} s ({100 * suggest:.3g} %) or a "
                 f"smaller stiffness.")
 
     # ------------------------------------------------------------------ running
@@ -644,8 +649,9 @@ class Simulation:
             while self.step_count < self.total_steps:
                 self.step()
                 particle_steps += self.state.n
-                if self.writer is not None and self.step_count % self.output_every == 0:
-                    self.write_frame()
+                if self.writer is not None and (self.step_count % self.output_every == 0
+                                                or self.step_count == self.total_steps):
+                    self.write_frame()  # and always the final state
                 now = _time.perf_counter()
                 if progress is not None and now - last >= progress_every:
                     last = now

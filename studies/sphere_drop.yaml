@@ -6,6 +6,9 @@ materials:
   glass: {density: 2500.0, youngs_modulus: 6.0e10, poissons_ratio: 0.23}
   steel: {density: 7800.0, youngs_modulus: 2.1e11, poissons_ratio: 0.3}
 interactions:
+  - materials: [glass, glass]
+    restitution: 0.8
+    friction: 0.3
   - materials: [glass, steel]
     restitution: 0.8
     friction: 0.3

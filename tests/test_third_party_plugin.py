@@ -1,0 +1,124 @@
+"""A contact law from another distribution plugs in through the entry-point group alone.
+
+tests/third_party_plugin (distribution ``granflow-example-law`` 0.2.0, contact law
+``example_linear_elastic``) is installed with pip into a temporary directory, never into
+the test environment, and used by ``granflow`` subprocesses that have that directory on
+PYTHONPATH: ``granflow plugins`` lists it and ``granflow run`` runs a study with it.
+
+``pip install --no-build-isolation`` builds with the setuptools of this environment, which
+needs a ``bdist_wheel`` command: setuptools >= 70.1 has one, older ones take it from the
+``wheel`` package. Without either the test is skipped, saying so.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+from granflow.registry import load_registry
+
+ROOT = Path(__file__).resolve().parent.parent
+PLUGIN_SRC = ROOT / "tests" / "third_party_plugin"
+
+
+def _can_build() -> str | None:
+    """Why pip cannot build the plugin here, or None."""
+    if importlib.util.find_spec("setuptools") is None:
+        return "setuptools is not installed"
+    if (importlib.util.find_spec("setuptools.command.bdist_wheel") is None
+            and importlib.util.find_spec("wheel") is None):
+        return ("pip --no-build-isolation needs bdist_wheel: install setuptools >= 70.1 or "
+                "the wheel package (the test extra should list one of them)")
+    return None
+
+
+@pytest.fixture(scope="module")
+def plugin_env(tmp_path_factory) -> dict:
+    """Environment for subprocesses that see the installed example plugin."""
+    reason = _can_build()
+    if reason:
+        pytest.skip(reason)
+    work = tmp_path_factory.mktemp("plugin")
+    # build from a copy: setuptools writes build/ and *.egg-info beside the sources
+    src = work / "src"
+    shutil.copytree(PLUGIN_SRC, src, ignore=shutil.ignore_patterns(
+        "__pycache__", "build", "*.egg-info", "tests"))
+    target = work / "site"
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
+         "--no-index", "--disable-pip-version-check", "--quiet", "--target", str(target),
+         str(src)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (target / "granflow_example_law").is_dir()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(target)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    return env
+
+
+def granflow(env: dict, *args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "granflow.cli", *map(str, args)],
+                          capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+
+
+def test_plugins_lists_the_third_party_law(plugin_env):
+    proc = granflow(plugin_env, "plugins")
+    assert proc.returncode == 0, proc.stderr
+    rows = {tuple(line.split()) for line in proc.stdout.splitlines()}
+    assert ("example_linear_elastic", "contact", "granflow-example-law", "0.2.0") in rows
+    # the built-in laws are still there, from granflow
+    assert any(r[:3] == ("hertz_mindlin", "contact", "granflow") for r in rows)
+
+
+STUDY = """\
+name: third-party-law
+materials:
+  glass: {density: 2500.0, youngs_modulus: 1.0e7, poissons_ratio: 0.25}
+interactions:
+  - {materials: [glass, glass], restitution: 0.5, friction: 0.3}
+contact: {type: example_linear_elastic, stiffness: 1.0e4}
+particles:
+  - type: explicit
+    material: glass
+    radius: 0.005
+    positions: [[0.0, 0.0, 0.0], [0.011, 0.0, 0.0]]
+    velocities: [[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]]
+gravity: [0.0, 0.0, 0.0]
+run: {dt: 1.0e-5, steps: 300}
+output: {path: law.nc, every_steps: 10}
+"""
+
+
+def test_run_with_the_third_party_law(plugin_env, tmp_path):
+    study = tmp_path / "study.yaml"
+    study.write_text(STUDY)
+    proc = granflow(plugin_env, "run", study, "-q", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "done: 300 steps" in proc.stdout
+    with xr.open_dataset(tmp_path / "law.nc") as ds:
+        assert "example_linear_elastic (contact) from granflow-example-law 0.2.0" in (
+            ds.attrs["plugins"])
+        assert ds["contact_count"].values.max() == 1  # they met ...
+        assert ds["contact_count"].values[-1] == 0    # ... and parted
+        v = ds["velocity"].values[-1]
+    # The law has no damping, so it ignores the study's restitution 0.5 and the spheres
+    # part at their approach speed. dt = 1e-5 s is 1.2 % of the contact time
+    # pi sqrt(m*/k) = 8.1e-4 s; velocity Verlet's error there is ~1e-4 (second order),
+    # so 1e-3 tells an elastic rebound from any dissipation worth the name.
+    assert v[1, 0] - v[0, 0] == pytest.approx(1.0, rel=1e-3)
+    assert v[0, 0] == pytest.approx(-v[1, 0], rel=1e-12)  # momentum: equal masses
+
+
+def test_test_environment_stays_clean(plugin_env):
+    """The install went to a temporary directory: this process sees no such plugin."""
+    with pytest.raises(importlib.metadata.PackageNotFoundError):
+        importlib.metadata.distribution("granflow-example-law")
+    assert "example_linear_elastic" not in load_registry().plugins["contact"]
