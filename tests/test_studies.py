@@ -23,7 +23,8 @@ def test_there_are_studies():
 
 
 @pytest.mark.parametrize("path", ALL, ids=lambda p: p.relative_to(STUDIES).as_posix())
-def test_study_validates_and_runs_a_few_steps(path, tmp_path):
+def test_study_validates_and_runs_a_few_steps(path, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # analyses write their tables to the working directory
     loaded = load_study(path)
     sim = Simulation.from_study(loaded)
     assert sim.state.n > 0 and sim.total_steps > 0
