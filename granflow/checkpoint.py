@@ -8,6 +8,7 @@ the same result as an uninterrupted one.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,9 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         data[f"state_{f}"] = getattr(st, f)[: st.n]
     for name, hist in nl.history.items():
         data[f"nl_hist_{name}"] = hist
+    data["operations"] = np.array(json.dumps(
+        [op.state_dict() for op in sim.operations], default=_jsonable))
+    data["removed"] = np.array(sim.removed, dtype=np.float64).reshape(-1, 5)
     if sim.periodic is not None:
         p = sim.periodic
         data.update(pbc_origin=p.origin, pbc_shift=p.shift, pbc_old_sorted=p._old_sorted,
@@ -56,6 +60,14 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__} in a checkpoint")
 
 
 def load_checkpoint(sim: Any, path: Path) -> None:
@@ -99,6 +111,10 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         for tag, wh in (("wall", sim.wall_history), ("wall_rolling", sim.wall_rolling_history)):
             wh._old_keys = z[f"{tag}_keys"].copy()
             wh._old_hist = z[f"{tag}_hist"].copy()
+        for op, state in zip(sim.operations, json.loads(str(z["operations"])), strict=True):
+            op.load_state_dict(state)
+        sim.removed = [(float(t), int(i), int(m), float(mass), int(r))
+                       for t, i, m, mass, r in z["removed"]]
         if sim.periodic is not None:
             p = sim.periodic
             p.origin = z["pbc_origin"].copy()

@@ -286,3 +286,11 @@ class Operation(Plugin):
 
     def after_step(self, sim: Any) -> None:
         """Analyses on the completed step."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """What the operation must keep across a checkpoint and resume (JSON values:
+        numbers, strings, lists, dicts; numpy arrays are stored as lists)."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned."""

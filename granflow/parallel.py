@@ -61,6 +61,11 @@ def add_buffers(n, buffers, target):
                 target[i, c] += buffers[t, i, c]
 
 
+#: pair lists shorter than this run on one thread (measured: splitting a list of a few
+#: thousand pairs costs more in buffer passes and thread hand-offs than it saves)
+SERIAL_BELOW_PAIRS = 20000
+
+
 def releases_gil(kernel) -> bool:
     return bool(getattr(kernel, "targetoptions", {}).get("nogil", False))
 
@@ -90,6 +95,11 @@ class ChunkedPairs:
                   stats, torque_only=False):
         """Call ``kernel(row_start_t, col, *before, [force_t], torque_t, *after)`` for
         every chunk t; ``version`` changes whenever the neighbour list does."""
+        if self.threads == 1 or col.shape[0] < SERIAL_BELOW_PAIRS:
+            # small lists: buffers and thread hand-offs would cost more than they save
+            kernel(row_start, col, *before, *((torque,) if torque_only else (force, torque)),
+                   *after)
+            return
         self.prepare(version, row_start, torque.shape[0])
         zero_buffers(n, self.torque)
         if not torque_only:

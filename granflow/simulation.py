@@ -518,6 +518,8 @@ class Simulation:
         ids = st.add(batch, self.materials.density, self.time)
         sl = slice(first, st.n)
         m = st.mass[sl]
+        # their weight acts from the first half kick on (the step's force pass comes later)
+        st.force[sl] = m[:, None] * self.gravity
         ke = 0.5 * float((m[:, None] * st.velocity[sl] ** 2).sum()
                          + (st.inertia[sl, None] * st.angular_velocity[sl] ** 2).sum())
         pe = -float((m[:, None] * st.position[sl] * self.gravity).sum())
@@ -556,6 +558,12 @@ class Simulation:
 
     def radii_changed(self) -> None:
         """Call after changing radii during a run: the neighbour list is rebuilt."""
+        self.neighbours.needs_build = True
+
+    def walls_changed(self) -> None:
+        """Call after changing a wall's geometry other than through its ``motion`` (an
+        opening opened, a wall teleported or stopped): the particles each wall is
+        checked against are found again at the next step."""
         self.neighbours.needs_build = True
 
     @property

@@ -1,0 +1,432 @@
+"""Pieces the boundary operations share: wall lookup, the per-simulation ledger of what was
+charged and consumed, random generators, centre-in regions, frame cadence and CSV logs.
+
+The ledger
+----------
+The kernel logs every removal (``sim.removed``: time, id, material, mass, reason) but
+neither insertions during a run nor the mass a particle loses when it shrinks keeping
+its density. :class:`Ledger` keeps those for the operations of this package:
+
+* ``charged``: the particles present when the first boundary operation attached, plus
+  every insertion made through :meth:`Ledger.insert` (the charging operations use it).
+  Insertions by other plugins are picked up by :meth:`Ledger.sync` from the permanent
+  ids (``state.next_id``), at the mass they have when the ledger first sees them
+  (present) or were removed with (``sim.removed``);
+* ``consumed``: mass lost by :meth:`Ledger.set_radius` (shrinking at constant density);
+* ``removed``: read from ``sim.removed``.
+
+so that ``charged = present + removed + consumed`` (mass) and ``charged = present +
+removed`` (count) hold to round-off at any time; :mod:`.balance` checks it at frames.
+One ledger per simulation, kept in a weak mapping (nothing is stored on ``sim``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import weakref
+import zlib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+from granflow.interfaces import ParticleBatch
+from granflow.output import RemovalReason
+from granflow.study import StudyError
+
+# ----------------------------------------------------------------------------- field types
+
+def _finite(v: float) -> float:
+    if not math.isfinite(v):
+        raise ValueError(f"{v!r} is not a finite number")
+    return v
+
+
+def _positive(v: float) -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{v!r} is not > 0")
+    return v
+
+
+def _non_negative(v: float) -> float:
+    if not (math.isfinite(v) and v >= 0):
+        raise ValueError(f"{v!r} is not >= 0")
+    return v
+
+
+def _unit(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    for c in v:
+        _finite(c)
+    n = math.sqrt(sum(c * c for c in v))
+    if not n > 0:
+        raise ValueError(f"{list(v)!r} is not a valid direction; give a non-zero vector")
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+Positive = Annotated[float, AfterValidator(_positive)]
+NonNegative = Annotated[float, AfterValidator(_non_negative)]
+Vec3 = tuple[Finite, Finite, Finite]
+Direction = Annotated[tuple[float, float, float], AfterValidator(_unit)]
+
+REASONS = {"outlet": RemovalReason.OUTLET, "removed_by_plugin": RemovalReason.REMOVED_BY_PLUGIN,
+           "left_domain": RemovalReason.LEFT_DOMAIN}
+ReasonName = Literal["outlet", "removed_by_plugin", "left_domain"]
+
+
+# ----------------------------------------------------------------------------- lookups
+
+def where(sim: Any, op: Any) -> str:
+    """``operations[i]`` of an operation, for error messages."""
+    for i, other in enumerate(getattr(sim, "operations", [])):
+        if other is op:
+            return f"operations[{i}]"
+    return "operations[?]"
+
+
+def op_index(sim: Any, op: Any) -> int:
+    for i, other in enumerate(getattr(sim, "operations", [])):
+        if other is op:
+            return i
+    return 0
+
+
+def find_walls(sim: Any, op: Any, names: list[str], field: str = "walls") -> list[Any]:
+    by_name = {w.name: w for w in sim.walls}
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        valid = ", ".join(by_name) or "none defined"
+        raise StudyError(f"{where(sim, op)}.{field}: unknown wall(s) "
+                         f"{', '.join(map(repr, missing))}; walls: {valid}")
+    return [by_name[n] for n in names]
+
+
+def material_indices(sim: Any, op: Any, names: list[str] | None,
+                     field: str = "materials") -> np.ndarray | None:
+    """Indices of the named materials (None: all materials)."""
+    if names is None:
+        return None
+    known = tuple(sim.materials.names)
+    missing = [n for n in names if n not in known]
+    if missing:
+        raise StudyError(f"{where(sim, op)}.{field}: unknown material(s) "
+                         f"{', '.join(map(repr, missing))}; materials: {', '.join(known)}")
+    return np.array([known.index(n) for n in names], dtype=np.int32)
+
+
+def material_mask(material: np.ndarray, indices: np.ndarray | None) -> np.ndarray:
+    if indices is None:
+        return np.ones(len(material), dtype=bool)
+    return np.isin(material, indices)
+
+
+_OWNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def claim_walls(sim: Any, op: Any, walls: list[Any]) -> None:
+    """Record that ``op`` moves ``walls``; two operations may not move one wall (each
+    sets ``wall.motion``, so the second would overwrite the first)."""
+    owners = _OWNERS.setdefault(sim, {})
+    for w in walls:
+        other = owners.get(w.name)
+        if other is not None and other is not op:
+            raise StudyError(
+                f"{where(sim, op)}.walls: wall {w.name!r} is already moved by "
+                f"{where(sim, other)}; one operation per wall (combine motions in one "
+                f"move_walls with a `sum` velocity)")
+        owners[w.name] = op
+
+
+def geometry_changed(sim: Any) -> None:
+    """A wall's contact geometry changed without a motion the kernel can see (an opening
+    opened or closed, a moved wall came to rest): ask for a neighbour rebuild, which also
+    recomputes the kernel's per-wall contact candidates (the kernel checks a wall whose
+    ``motion`` is all zero only against the particles near it at the last build)."""
+    sim.radii_changed()
+
+
+def set_motion(sim: Any, walls: list[Any], velocity: np.ndarray, omega: np.ndarray,
+               origin: np.ndarray, was_moving: bool) -> bool:
+    """Set ``wall.motion`` of ``walls``; returns whether they move. A wall that stops
+    after moving triggers :func:`geometry_changed` (its candidates are stale)."""
+    rotating = bool(np.any(omega))
+    for w in walls:
+        w.motion[0:3] = velocity
+        w.motion[3:6] = omega
+        w.motion[6:9] = origin if rotating else 0.0
+    moving = bool(np.any(velocity)) or rotating
+    if was_moving and not moving:
+        geometry_changed(sim)
+    return moving
+
+
+def make_rng(sim: Any, op: Any, seed: int = 0) -> np.random.Generator:
+    """A generator seeded by the study seed, the operation's place and its own seed."""
+    salt = zlib.crc32(type(op).__name__.encode())
+    return np.random.default_rng([int(sim.study.seed), op_index(sim, op), int(seed), salt])
+
+
+def is_frame_step(sim: Any) -> bool:
+    """Whether the step just completed (call in ``after_step``) is an output frame step."""
+    every = int(getattr(sim, "output_every", 0) or 0)
+    return every > 0 and sim.step_count % every == 0
+
+
+def up_axis(sim: Any, op: Any) -> None:
+    """Operations that talk of heights need gravity along -z."""
+    g = np.asarray(sim.gravity, dtype=np.float64)
+    if np.linalg.norm(g) > 0 and not (abs(g[0]) + abs(g[1]) <= 1e-12 * abs(g[2]) and g[2] < 0):
+        raise StudyError(f"{where(sim, op)}: heights are along z, so gravity must point to "
+                         f"-z; got gravity {g.tolist()}")
+
+
+class CsvLog:
+    """Rows appended to a CSV file (path relative to the working directory).
+
+    The file is created (header first) only when a row is written while the run steps,
+    so that building a simulation (``granflow validate``) leaves no file behind; rows
+    logged before that (``defer=True``, e.g. the state at t = 0 seen in ``attach``) wait
+    and go first."""
+
+    def __init__(self, path: str | None, header: list[str]) -> None:
+        self.path = Path(path) if path else None
+        self.header = header
+        self._started = False
+        self._waiting: list[list[Any]] = []
+
+    def row(self, values: list[Any], defer: bool = False) -> None:
+        if self.path is None:
+            return
+        if defer:
+            self._waiting.append(values)
+            return
+        mode = "a"
+        if not self._started:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            mode = "w"
+        with open(self.path, mode, newline="") as fh:
+            out = csv.writer(fh)
+            if not self._started:
+                out.writerow(self.header)
+                self._started = True
+            for vals in [*self._waiting, values]:
+                out.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in vals])
+        self._waiting = []
+
+
+# ----------------------------------------------------------------------------- regions
+# A point belongs to a region when the particle's centre is inside (removal zones, shrink
+# lines); the insertion plugin's regions instead hold whole spheres.
+
+class _Region(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def volume(self) -> float:
+        raise NotImplementedError
+
+
+class BoxZone(_Region):
+    shape: Literal["box"] = "box"
+    lower: Vec3
+    upper: Vec3
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BoxZone:
+        for axis, lo, hi in zip("xyz", self.lower, self.upper, strict=True):
+            if not hi > lo:
+                raise ValueError(f"upper {axis} = {hi} is not > lower {axis} = {lo}")
+        return self
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        lo, hi = np.asarray(self.lower), np.asarray(self.upper)
+        return np.all((points >= lo) & (points <= hi), axis=1)
+
+    def volume(self) -> float:
+        return float(np.prod(np.subtract(self.upper, self.lower)))
+
+
+class CylinderZone(_Region):
+    """Vertical cylinder (or annulus with ``inner_radius``) about (x, y) = ``center``."""
+
+    shape: Literal["cylinder"] = "cylinder"
+    center: tuple[Finite, Finite]
+    radius: Positive
+    inner_radius: NonNegative = 0.0
+    z_min: Finite
+    z_max: Finite
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CylinderZone:
+        if not self.z_max > self.z_min:
+            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
+        if not self.inner_radius < self.radius:
+            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
+        return self
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        rho2 = (points[:, 0] - self.center[0]) ** 2 + (points[:, 1] - self.center[1]) ** 2
+        return ((rho2 <= self.radius**2) & (rho2 >= self.inner_radius**2)
+                & (points[:, 2] >= self.z_min) & (points[:, 2] <= self.z_max))
+
+    def volume(self) -> float:
+        return math.pi * (self.radius**2 - self.inner_radius**2) * (self.z_max - self.z_min)
+
+
+class SphereZone(_Region):
+    shape: Literal["sphere"] = "sphere"
+    center: Vec3
+    radius: Positive
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        return ((points - np.asarray(self.center)) ** 2).sum(axis=1) <= self.radius**2
+
+    def volume(self) -> float:
+        return 4.0 / 3.0 * math.pi * self.radius**3
+
+
+class HalfSpaceZone(_Region):
+    """Every point on the side ``normal`` points to of the plane through ``point``."""
+
+    shape: Literal["half_space"] = "half_space"
+    point: Vec3
+    normal: Direction
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        return (points - np.asarray(self.point)) @ np.asarray(self.normal) >= 0.0
+
+    def volume(self) -> float:
+        return math.inf
+
+
+Zone = Annotated[BoxZone | CylinderZone | SphereZone | HalfSpaceZone,
+                 Field(discriminator="shape")]
+
+
+# ----------------------------------------------------------------------------- ledger
+
+class Ledger:
+    """What the boundary operations charged and consumed in one simulation."""
+
+    def __init__(self, sim: Any) -> None:
+        self.rebase(sim)
+
+    def rebase(self, sim: Any) -> None:
+        """Start the books afresh from the particles present now (and forget earlier
+        removals): used when a run is resumed from a checkpoint, which holds no
+        operation state and no removal log."""
+        st = sim.state
+        self.charged_count = int(st.n)
+        self.charged_mass = float(st.mass[: st.n].sum())
+        #: ids below this are accounted for in charged_*
+        self.known_next_id = int(st.next_id)
+        self.consumed_mass = 0.0
+        self.consumed_count = 0  # radius changes made (not particles lost)
+        self._seen_removed = 0
+        self.removed_count = 0
+        self.removed_mass = 0.0
+        self.removed_by_reason: dict[int, list[float]] = {}
+        self.removed_by_material: dict[int, list[float]] = {}
+        self._seen_removed = len(sim.removed)
+
+    # --- insertions
+    def insert(self, sim: Any, batch: ParticleBatch) -> np.ndarray:
+        """``sim.insert(batch)`` and record the charged count and mass."""
+        self.sync(sim)
+        st = sim.state
+        first = st.n
+        ids = sim.insert(batch)
+        # velocity Verlet needs F(t) of a new particle for the first half kick; the
+        # kernel leaves it 0, so the step would miss half a kick of weight and the energy
+        # guard would see kinetic energy that no potential energy paid for. The new
+        # particles overlap nothing (they were placed clear), so F(t) is their weight.
+        new = slice(first, st.n)
+        st.force[new] = st.mass[new, None] * np.asarray(sim.gravity)[None, :]
+        st.torque[new] = 0.0
+        self.charged_count += len(ids)
+        self.charged_mass += float(st.mass[first: st.n].sum())
+        self.known_next_id = int(st.next_id)
+        return ids
+
+    def sync(self, sim: Any) -> None:
+        """Count insertions made by others (ids the ledger has not seen)."""
+        st = sim.state
+        if st.next_id == self.known_next_id:
+            return
+        lo, hi = self.known_next_id, int(st.next_id)
+        ids = st.ids[: st.n]
+        new = (ids >= lo) & (ids < hi)
+        self.charged_count += int(new.sum())
+        self.charged_mass += float(st.mass[: st.n][new].sum())
+        present = set(ids[new].tolist())
+        for _, pid, _, mass, _ in sim.removed[self._seen_removed:]:
+            if lo <= pid < hi and pid not in present:
+                self.charged_count += 1
+                self.charged_mass += mass
+        self.known_next_id = hi
+
+    # --- radius changes
+    def set_radius(self, sim: Any, index: np.ndarray, radius: np.ndarray, keep: str) -> None:
+        """``state.set_radius`` and record the mass it takes away (keep="density")."""
+        st = sim.state
+        before = float(st.mass[index].sum())
+        st.set_radius(index, radius, sim.materials.density, keep=keep)
+        self.consumed_mass += before - float(st.mass[index].sum())
+        self.consumed_count += len(index)
+        sim.radii_changed()
+
+    # --- removals
+    def read_removed(self, sim: Any) -> None:
+        self.sync(sim)
+        for _, _, mat, mass, reason in sim.removed[self._seen_removed:]:
+            self.removed_count += 1
+            self.removed_mass += mass
+            r = self.removed_by_reason.setdefault(int(reason), [0, 0.0])
+            r[0] += 1
+            r[1] += mass
+            m = self.removed_by_material.setdefault(int(mat), [0, 0.0])
+            m[0] += 1
+            m[1] += mass
+        self._seen_removed = len(sim.removed)
+
+    def balance(self, sim: Any) -> dict[str, float]:
+        """Charged, present, removed, consumed (count and mass) and the residuals."""
+        self.read_removed(sim)
+        st = sim.state
+        present_mass = float(st.mass[: st.n].sum())
+        return {
+            "charged_count": self.charged_count, "present_count": int(st.n),
+            "removed_count": self.removed_count,
+            "count_residual": self.charged_count - int(st.n) - self.removed_count,
+            "charged_mass": self.charged_mass, "present_mass": present_mass,
+            "removed_mass": self.removed_mass, "consumed_mass": self.consumed_mass,
+            "mass_residual": self.charged_mass - present_mass - self.removed_mass
+            - self.consumed_mass,
+        }
+
+
+_LEDGERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def ledger(sim: Any) -> Ledger:
+    """The simulation's ledger (created on first use: call it in ``attach``)."""
+    led = _LEDGERS.get(sim)
+    if led is None:
+        led = _LEDGERS[sim] = Ledger(sim)
+        # removals logged before the ledger existed: those particles were charged too
+        led._seen_removed = 0
+        for _, _, _, mass, _ in sim.removed:
+            led.charged_count += 1
+            led.charged_mass += mass
+    return led
+
+
+def live_batch(sim: Any) -> ParticleBatch:
+    """The live particles as a batch (positions, radii, materials), for insertions."""
+    st = sim.state
+    return ParticleBatch(st.position[: st.n].copy(), st.radius[: st.n].copy(),
+                         st.material[: st.n].copy())

@@ -1,0 +1,505 @@
+"""Charging during a run: ``charge_layers`` (layered charging at the top of a bed) and
+``feed`` (a continuous mass rate through an inlet region)::
+
+    - type: charge_layers
+      footprint: {shape: box, lower: [0, 0], upper: [0.3, 0.3]}
+      #  {shape: cylinder, center: [0, 0], radius: 0.5}
+      #  {shape: sector, center: [0, 0], radius: 0.13, start_angle: 0, angle: 45}  (degrees)
+      base: 0.0                  # floor height used while the footprint holds nothing [m]
+      layers:                    # charged in turn, one per firing of `when`
+        - {material: coke, size: {kind: normal, of: diameter, mean: 0.02, std: 0.001},
+           mass: 2.0}            # or count: 700, or thickness: 0.05 (settled, at
+                                 # bulk_solid_fraction, default 0.6)
+        - {material: pellet, size: {kind: constant, diameter: 0.005}, thickness: 0.05}
+        - {material: tracer, size: {kind: constant, diameter: 0.005}, count: 200}
+      repeat: 3                  # times through the list (null: forever)
+      when: {kind: every, interval: 2.0}
+      stock_line: 0.45           # optional: charge only while the bed top is below [m]
+      settled_speed: 0.2         # optional: faster particles are still falling and do
+                                 # not count for the bed top [m/s]
+      gap: 0.0                   # clearance above the bed top [m]
+      fill_fraction: 0.2         # solid fraction of the insertion slab
+      velocity: [0, 0, -0.5]     # optional initial velocity [m/s]
+
+    - type: feed
+      material: pellet
+      size: {kind: discrete, of: diameter, values: [0.015, 0.02, 0.025],
+             number_fractions: [0.3333333, 0.3333333, 0.3333334]}
+      rate: {kind: table, times: [0, 7.5], values: [10.0, 0.0], interpolation: previous}
+      region: {shape: cylinder, center: [0, 0], radius: 0.4, z_min: 1.0, z_max: 1.2}
+      velocity: [0, 0, -1.0]
+      when: {kind: every_steps, steps: 200}
+
+Layers. A layer's particles are drawn from its size distribution (the count whose total
+mass is closest to ``mass``; ``thickness`` asks for ``bulk_solid_fraction x density x
+footprint area x thickness`` kg). They are placed by the insertion plugin's random fill
+(``granflow_insertion.random_fill``: random sequential addition, no overlap with each
+other, with every particle already present, or with a wall) in a slab over the
+footprint from ``top + gap`` up, where ``top`` is the highest particle surface
+``max(z + r)`` of the particles whose centre lies over the footprint (with
+``settled_speed``: of those not faster than it, so that a layer still falling does not
+hold the next one back; the fill keeps clear of every particle present all the same;
+``base`` when none), ``fill_fraction`` of the slab's volume filled (the slab height
+follows). If the fill jams, the slab is doubled in height (three times at most). The
+layer then falls onto whatever lies below. Heights are along z and gravity must point to -z.
+
+``when`` makes a layer due at each firing; a due layer waits (at most one waits) while
+the bed top is at or above ``stock_line``. Charged layers are listed in ``layers_charged``
+(time, layer index, material, count, mass, slab bottom and top).
+
+Feed. The mass owed is the exact integral of ``rate`` since the start. At each firing of
+``when`` the particles whose masses fit in what is owed (sizes drawn in advance, one at a
+time, so the owed mass never goes negative) are placed in ``region`` by the random fill;
+if the region is too crowded (the fill jams) the batch is halved until it fits, and what
+could not be placed waits for the next firing (``backlog`` [kg]). The achieved mass
+therefore trails the asked one by less than one particle plus the backlog.
+
+Every inserted particle goes through the boundary ledger (:mod:`._common`), so the mass
+balance knows it was charged.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from granflow.interfaces import InsertionContext, Operation, ParticleBatch, PluginConfig
+from granflow.schedule import TriggerSpec, ValueSpec
+from granflow_insertion.distributions import SizeDistribution
+from granflow_insertion.random_fill import RandomFillInsertion
+from granflow_insertion.regions import BoxRegion, CylinderRegion, Region
+
+from ._common import (
+    CsvLog,
+    Finite,
+    NonNegative,
+    Positive,
+    Vec3,
+    ledger,
+    live_batch,
+    make_rng,
+    material_indices,
+    up_axis,
+    where,
+)
+
+#: a layer's slab is doubled this many times at most when the fill jams
+SLAB_RETRIES = 3
+#: a batch of the feed is halved this many times at most when the inlet is crowded
+FEED_HALVINGS = 12
+
+
+class _GivenRadii(RandomFillInsertion):
+    """The random fill with radii drawn by the operation (so a mass target is met)."""
+
+    def __init__(self, config: RandomFillInsertion.Config, radii: np.ndarray) -> None:
+        super().__init__(config)
+        self._radii = radii
+
+    def radii(self, ctx: InsertionContext) -> np.ndarray:
+        return np.sort(self._radii)[::-1].copy()
+
+
+def _draw_for_mass(size: Any, rng: np.random.Generator, mass: float, density: float
+                   ) -> np.ndarray:
+    """Radii whose total mass is closest to ``mass`` (at least one)."""
+    chunks: list[np.ndarray] = []
+    total, n = 0.0, 0
+    while total < mass:
+        mean = total / n if n else density * 4.0 / 3.0 * math.pi * size.max_radius() ** 3
+        more = int(min((mass - total) / mean * 1.05, 10_000_000)) + 16
+        chunk = size.sample(rng, more)
+        chunks.append(chunk)
+        total += float(np.sum(density * 4.0 / 3.0 * math.pi * chunk**3))
+        n += more
+    radius = np.concatenate(chunks)
+    cum = np.cumsum(density * 4.0 / 3.0 * math.pi * radius**3)
+    k = int(np.searchsorted(cum, mass))
+    if k > 0 and mass - cum[k - 1] < cum[k] - mass:
+        k -= 1
+    return radius[: k + 1]
+
+
+# ----------------------------------------------------------------------------- footprints
+
+class SectorRegion(BaseModel):
+    """A vertical sector of a cylinder, duck-typed as an insertion region (the random fill
+    calls bounds, volume, fits and sample)."""
+
+    model_config = ConfigDict(extra="forbid")
+    shape: Literal["sector"] = "sector"
+    center: tuple[float, float]
+    radius: float
+    start_angle: float  # [deg]
+    angle: float        # [deg]
+    z_min: float
+    z_max: float
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        cx, cy = self.center
+        a0 = math.radians(self.start_angle)
+        a1 = a0 + math.radians(self.angle)
+        phis = [a0, a1] + [k * math.pi / 2 for k in range(-8, 9) if a0 < k * math.pi / 2 < a1]
+        xs = [0.0] + [self.radius * math.cos(p) for p in phis]
+        ys = [0.0] + [self.radius * math.sin(p) for p in phis]
+        return (np.array([cx + min(xs), cy + min(ys), self.z_min]),
+                np.array([cx + max(xs), cy + max(ys), self.z_max]))
+
+    def volume(self) -> float:
+        return 0.5 * math.radians(self.angle) * self.radius**2 * (self.z_max - self.z_min)
+
+    def fits(self, radius: float) -> bool:
+        half = 0.5 * math.radians(self.angle)
+        # the largest circle in the sector touches both sides and the arc
+        inscribed = self.radius * math.sin(half) / (1.0 + math.sin(half)) if half < math.pi / 2 \
+            else self.radius / 2
+        return inscribed >= radius and self.z_max - self.z_min >= 2.0 * radius
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        u = rng.random((len(radius), 3))
+        rho = np.maximum(self.radius - radius, 0.0) * np.sqrt(u[:, 0])
+        phi = math.radians(self.start_angle) + math.radians(self.angle) * u[:, 1]
+        z = self.z_min + radius + u[:, 2] * (self.z_max - self.z_min - 2.0 * radius)
+        return np.column_stack([self.center[0] + rho * np.cos(phi),
+                                self.center[1] + rho * np.sin(phi), z])
+
+    def contains(self, points: np.ndarray, radius: np.ndarray,
+                 jitter: float = 0.0) -> np.ndarray:
+        dx = points[:, 0] - self.center[0]
+        dy = points[:, 1] - self.center[1]
+        phi = np.degrees(np.arctan2(dy, dx)) - self.start_angle
+        phi = np.mod(phi, 360.0)
+        return ((np.hypot(dx, dy) + radius <= self.radius) & (phi <= self.angle)
+                & (points[:, 2] - radius >= self.z_min) & (points[:, 2] + radius <= self.z_max))
+
+
+class _Foot(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    def area(self) -> float:
+        raise NotImplementedError
+
+    def over(self, xy: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def slab(self, z0: float, z1: float) -> tuple[dict, Any]:
+        """(region dict a random-fill config accepts, region object to fill)."""
+        raise NotImplementedError
+
+
+class BoxFoot(_Foot):
+    shape: Literal["box"] = "box"
+    lower: tuple[Finite, Finite]
+    upper: tuple[Finite, Finite]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BoxFoot:
+        for axis, lo, hi in zip("xy", self.lower, self.upper, strict=True):
+            if not hi > lo:
+                raise ValueError(f"upper {axis} = {hi} is not > lower {axis} = {lo}")
+        return self
+
+    def area(self) -> float:
+        return (self.upper[0] - self.lower[0]) * (self.upper[1] - self.lower[1])
+
+    def over(self, xy: np.ndarray) -> np.ndarray:
+        return ((xy[:, 0] >= self.lower[0]) & (xy[:, 0] <= self.upper[0])
+                & (xy[:, 1] >= self.lower[1]) & (xy[:, 1] <= self.upper[1]))
+
+    def slab(self, z0: float, z1: float):
+        d = {"shape": "box", "lower": [*self.lower, z0], "upper": [*self.upper, z1]}
+        return d, BoxRegion.model_validate(d)
+
+
+class CylinderFoot(_Foot):
+    shape: Literal["cylinder"] = "cylinder"
+    center: tuple[Finite, Finite]
+    radius: Positive
+
+    def area(self) -> float:
+        return math.pi * self.radius**2
+
+    def over(self, xy: np.ndarray) -> np.ndarray:
+        return np.hypot(xy[:, 0] - self.center[0], xy[:, 1] - self.center[1]) <= self.radius
+
+    def slab(self, z0: float, z1: float):
+        d = {"shape": "cylinder", "center": list(self.center), "radius": self.radius,
+             "z_min": z0, "z_max": z1}
+        return d, CylinderRegion.model_validate(d)
+
+
+class SectorFoot(_Foot):
+    shape: Literal["sector"] = "sector"
+    center: tuple[Finite, Finite]
+    radius: Positive
+    start_angle: Finite = Field(0.0, description="[deg] from +x, counter-clockwise")
+    angle: Positive = Field(description="[deg], <= 180")
+
+    @model_validator(mode="after")
+    def _angle(self) -> SectorFoot:
+        if not self.angle <= 180.0:
+            raise ValueError(f"angle {self.angle} is not <= 180 degrees")
+        return self
+
+    def area(self) -> float:
+        return 0.5 * math.radians(self.angle) * self.radius**2
+
+    def over(self, xy: np.ndarray) -> np.ndarray:
+        dx, dy = xy[:, 0] - self.center[0], xy[:, 1] - self.center[1]
+        phi = np.mod(np.degrees(np.arctan2(dy, dx)) - self.start_angle, 360.0)
+        return (np.hypot(dx, dy) <= self.radius) & (phi <= self.angle)
+
+    def slab(self, z0: float, z1: float):
+        d = {"shape": "cylinder", "center": list(self.center), "radius": self.radius,
+             "z_min": z0, "z_max": z1}
+        return d, SectorRegion(center=self.center, radius=self.radius,
+                               start_angle=self.start_angle, angle=self.angle,
+                               z_min=z0, z_max=z1)
+
+
+Footprint = Annotated[BoxFoot | CylinderFoot | SectorFoot, Field(discriminator="shape")]
+
+
+class Layer(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    material: str
+    size: SizeDistribution
+    mass: Positive | None = Field(None, description="[kg]")
+    count: int | None = Field(None, description="particles")
+    thickness: Positive | None = Field(None, description="settled thickness [m]")
+    bulk_solid_fraction: Positive = Field(0.6, description="for thickness")
+    name: str | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> Layer:
+        if sum(x is not None for x in (self.mass, self.count, self.thickness)) != 1:
+            raise ValueError("give exactly one of mass, count or thickness")
+        if self.count is not None and self.count <= 0:
+            raise ValueError(f"count {self.count} is not > 0")
+        if not self.bulk_solid_fraction < 1.0:
+            raise ValueError(f"bulk_solid_fraction {self.bulk_solid_fraction} is not < 1")
+        return self
+
+
+def _fill(sim: Any, location: str, material: str, size: Any, radii: np.ndarray,
+          region_dict: dict, region_obj: Any, velocity: Any, max_attempts: int,
+          rng: np.random.Generator) -> ParticleBatch:
+    cfg = RandomFillInsertion.Config(type="random_fill", material=material,
+                                     region=region_dict, size=size, count=len(radii),
+                                     velocity=velocity, max_attempts=max_attempts)
+    if not isinstance(region_obj, (BoxRegion, CylinderRegion)):
+        cfg = cfg.model_copy(update={"region": region_obj})
+    directory = getattr(getattr(sim, "loaded", None), "directory", Path("."))
+    ctx = InsertionContext(sim.materials, sim.walls, live_batch(sim), rng, directory, location)
+    return _GivenRadii(cfg, radii).generate(ctx)
+
+
+class ChargeLayers(Operation):
+    summary = "layered charging on top of the bed (mass / count / thickness) on a schedule"
+
+    class Config(PluginConfig):
+        type: Literal["charge_layers"] = "charge_layers"
+        footprint: Footprint
+        base: Finite = Field(description="floor height while the footprint is empty [m]")
+        layers: list[Layer] = Field(min_length=1)
+        repeat: int | None = Field(1, description="times through the list; null: forever")
+        when: TriggerSpec
+        stock_line: float | None = None
+        settled_speed: Positive | None = Field(
+            None, description="particles faster than this [m/s] are still falling and do "
+            "not count for the bed top (default: every particle counts)")
+        gap: NonNegative = 0.0
+        fill_fraction: Positive = 0.2
+        velocity: Vec3 | None = None
+        max_attempts: int = 2000
+        seed: int = 0
+        log: str | None = None
+
+        @model_validator(mode="after")
+        def _check(self) -> ChargeLayers.Config:
+            if self.repeat is not None and self.repeat <= 0:
+                raise ValueError(f"repeat {self.repeat} is not > 0 (or null: forever)")
+            if not self.fill_fraction < 0.4:
+                raise ValueError(f"fill_fraction {self.fill_fraction} is not < 0.4: random "
+                                 f"sequential addition jams near 0.3-0.38")
+            if self.max_attempts <= 0:
+                raise ValueError(f"max_attempts {self.max_attempts} is not > 0")
+            return self
+
+    def attach(self, sim: Any) -> None:
+        up_axis(sim, self)
+        c = self.config
+        for j, layer in enumerate(c.layers):
+            material_indices(sim, self, [layer.material], field=f"layers[{j}].material")
+        self.ledger = ledger(sim)
+        self.rng = make_rng(sim, self, c.seed)
+        self.next_layer = 0
+        self.due = False
+        self.layers_charged: list[tuple[float, int, str, int, float, float, float]] = []
+        self._log = CsvLog(c.log, ["time", "layer", "material", "count", "mass", "z_bottom",
+                                   "z_top"])
+
+    @property
+    def done(self) -> bool:
+        c = self.config
+        return c.repeat is not None and self.next_layer >= c.repeat * len(c.layers)
+
+    def bed_top(self, sim: Any) -> float:
+        """Highest particle surface over the footprint (``base`` when none) [m]."""
+        st = sim.state
+        n = st.n
+        if n == 0:
+            return self.config.base
+        over = self.config.footprint.over(st.position[:n, :2])
+        if self.config.settled_speed is not None:
+            v2 = (st.velocity[:n] ** 2).sum(axis=1)
+            over &= v2 <= self.config.settled_speed**2
+        if not over.any():
+            return self.config.base
+        return max(float((st.position[:n, 2][over] + st.radius[:n][over]).max()),
+                   self.config.base)
+
+    def before_step(self, sim: Any) -> None:
+        c = self.config
+        if self.done:
+            return
+        if c.when.fires_sim(sim):
+            self.due = True
+        if not self.due:
+            return
+        top = self.bed_top(sim)
+        if c.stock_line is not None and top >= c.stock_line:
+            return
+        self.charge(sim, self.next_layer % len(c.layers), top)
+        self.next_layer += 1
+        self.due = False
+
+    def layer_radii(self, sim: Any, layer: Layer) -> np.ndarray:
+        density = float(sim.materials.density[sim.materials.index(layer.material)])
+        if layer.count is not None:
+            return layer.size.sample(self.rng, layer.count)
+        mass = layer.mass
+        if mass is None:
+            mass = (layer.bulk_solid_fraction * density * self.config.footprint.area()
+                    * layer.thickness)
+        return _draw_for_mass(layer.size, self.rng, mass, density)
+
+    def charge(self, sim: Any, j: int, top: float) -> np.ndarray:
+        """Charge layer ``j`` above ``top`` now; returns the new ids."""
+        c = self.config
+        layer = c.layers[j]
+        radii = self.layer_radii(sim, layer)
+        volume = float(np.sum(4.0 / 3.0 * math.pi * radii**3))
+        height = volume / (c.fill_fraction * c.footprint.area()) + 2.0 * float(radii.max())
+        z0 = top + c.gap
+        location = f"{where(sim, self)}.layers[{j}]"
+        for attempt in range(SLAB_RETRIES + 1):
+            region_dict, region = c.footprint.slab(z0, z0 + height)
+            try:
+                batch = _fill(sim, location, layer.material, layer.size, radii, region_dict,
+                              region, c.velocity, c.max_attempts, self.rng)
+                break
+            except ValueError as exc:
+                if attempt == SLAB_RETRIES:
+                    raise RuntimeError(
+                        f"{location}: could not place {len(radii)} particles in a slab "
+                        f"{height:.3g} m high above z = {z0:.4g} m: {exc}") from None
+                height *= 2.0
+        ids = self.ledger.insert(sim, batch)
+        st = sim.state
+        mass = float(st.mass[st.n - len(ids): st.n].sum())
+        row = (float(sim.time), j, layer.material, len(ids), mass, z0, z0 + height)
+        self.layers_charged.append(row)
+        self._log.row(list(row))
+        return ids
+
+
+class Feed(Operation):
+    summary = "continuous feed at a mass rate through an inlet region"
+
+    class Config(PluginConfig):
+        type: Literal["feed"] = "feed"
+        material: str
+        size: SizeDistribution
+        rate: ValueSpec = Field(description="[kg/s]")
+        region: Region
+        velocity: Vec3 | None = None
+        when: TriggerSpec = Field(default_factory=lambda: {"kind": "every_steps",
+                                                           "steps": 100},
+                                  validate_default=True)
+        max_attempts: int = 200
+        seed: int = 0
+
+    def attach(self, sim: Any) -> None:
+        c = self.config
+        (self.material,) = material_indices(sim, self, [c.material], field="material")
+        self.density = float(sim.materials.density[self.material])
+        self.ledger = ledger(sim)
+        self.rng = make_rng(sim, self, c.seed)
+        self.owed = 0.0          # mass asked for and not yet inserted [kg]
+        self.inserted_mass = 0.0
+        self.inserted_count = 0
+        self._accounted_to = float(sim.time)
+        self._pending: list[float] = []
+
+    @property
+    def backlog(self) -> float:
+        """Mass owed that a crowded inlet could not take yet (beyond the next particle)."""
+        return max(self.owed - self._mass(self._peek()), 0.0)
+
+    def _mass(self, r: float) -> float:
+        return self.density * 4.0 / 3.0 * math.pi * r**3
+
+    def _peek(self) -> float:
+        if not self._pending:
+            self._pending.append(float(self.config.size.sample(self.rng, 1)[0]))
+        return self._pending[0]
+
+    def before_step(self, sim: Any) -> None:
+        c = self.config
+        if not c.when.fires_sim(sim):
+            return
+        t_end = float(sim.time) + float(sim.dt)
+        self.owed += c.rate.integral(self._accounted_to, t_end)
+        self._accounted_to = t_end
+        take: list[float] = []
+        owed = self.owed
+        k = 0
+        while True:
+            if k == len(self._pending):
+                self._pending.append(float(c.size.sample(self.rng, 1)[0]))
+            m = self._mass(self._pending[k])
+            if m > owed:
+                break
+            take.append(self._pending[k])
+            owed -= m
+            k += 1
+        if not take:
+            return
+        radii = np.array(take)
+        region_dict = c.region.model_dump()
+        placed = None
+        count = len(radii)
+        for _ in range(FEED_HALVINGS + 1):
+            try:
+                placed = _fill(sim, f"{where(sim, self)}", c.material, c.size, radii[:count],
+                               region_dict, c.region, c.velocity, c.max_attempts, self.rng)
+                break
+            except ValueError:
+                if count == 1:
+                    break
+                count = max(count // 2, 1)
+        if placed is None:
+            return
+        st = sim.state
+        ids = self.ledger.insert(sim, placed)
+        mass = float(st.mass[st.n - len(ids): st.n].sum())
+        # the placed radii are the first `count` drawn; the rest wait
+        del self._pending[:count]
+        self.owed -= mass
+        self.inserted_mass += mass
+        self.inserted_count += len(ids)

@@ -1,0 +1,152 @@
+"""Force-controlled (servo) walls: a pressure plate that holds a force on a bed::
+
+    - type: servo_wall
+      walls: [lid]
+      direction: [0, 0, -1]     # the way the plate advances into the bed
+      pressure: 2000.0          # [Pa] (a value: may ramp), with
+      area: 0.09                # [m^2]; or force: 180.0 [N]
+      gain: 2.0e-4              # [m/s per N]
+      max_speed: 0.05           # [m/s]
+      integral_gain: 0.0        # [m/s^2 per N]
+      start: 0.0                # [s] before this the wall stands still
+
+Control law, evaluated in ``before_step`` at time t from the force of the last force
+evaluation (``sim.wall_force``, the bed configuration at t)::
+
+    F(t)  = -(sum of sim.wall_force over the walls) . direction     (>= 0: the bed pushes
+                                                                     the plate back)
+    e(t)  = F_target(t) - F(t)
+    v(t)  = clamp(gain e(t) + integral_gain I(t), -max_speed, max_speed)
+    I    += e(t) dt          (only while v is not clamped: no wind-up)
+
+and the walls move by ``v dt`` along ``direction`` in this step, with ``wall.motion``
+set to exactly that velocity (the velocity is constant within the step, so contacts see
+the true plate velocity). The plate moves every step by a continuously varying amount,
+so there is no stepping artefact (cf. the thesis' EDEM piston, whose pressure decayed).
+
+Response. Near equilibrium the bed acts as a spring of stiffness K = dF/dx (N/m, the
+bed's compliance under the plate), so ``dF/dt = K v = K gain e``: the force approaches
+the target exponentially with time constant ``tau = 1 / (gain K)`` (first order, no
+overshoot) until the speed limit, which caps the approach speed far from the target.
+The discrete loop is stable for ``gain K dt < 2`` and monotone for ``gain K dt < 1``,
+but the bed is not an instantaneous spring: stress travels through it in about
+``H / c`` (height over the bed's wave speed) and the contacts are damped, so choose
+``tau`` well above that (tens of bed transit times; ``gain = 1 / (K tau)``). With the
+proportional law alone a bed that yields at a steady speed ``u`` (a descending bed)
+leaves a steady error ``u / gain``; ``integral_gain`` removes it (then the loop is second
+order: keep ``integral_gain <= gain / (4 tau)`` for a damping ratio >= 1).
+
+Measured (``tests/test_boundaries.py``): 250 spheres of 5 mm (E = 5 MPa) in a 0.04 m
+square box, target 2 kPa (3.2 N), gain 0.03 m/s/N, max_speed 0.1 m/s: the bed's
+stiffness under the plate while loading is ~1.9e3 N/m, so tau ~ 17 ms; the force passes
+10 % of the target 0.12 s in (approach at gain x target = 0.096 m/s), stays within 2 %
+from 72 ms later on and within 0.3 % over the last 100 ms of the run.
+
+Measured as attributes: ``force`` (the last F), ``target``, ``velocity`` and
+``displacement`` (along direction); ``log:`` writes them at every output frame.
+Note: the plate's position is the operation's state; a run resumed from a checkpoint
+restarts the plate at its configured place (the kernel checkpoints no operation state).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from granflow.interfaces import Operation, PluginConfig
+from granflow.schedule import ValueSpec
+
+from ._common import (
+    CsvLog,
+    Direction,
+    Finite,
+    NonNegative,
+    Positive,
+    claim_walls,
+    find_walls,
+    is_frame_step,
+    set_motion,
+)
+
+
+class ServoWall(Operation):
+    summary = "force / pressure controlled wall (proportional-integral velocity law)"
+
+    class Config(PluginConfig):
+        type: Literal["servo_wall"] = "servo_wall"
+        walls: list[str] = Field(min_length=1, description="walls moved together")
+        direction: Direction = Field(description="the way the walls advance into the bed")
+        force: ValueSpec | None = Field(None, description="target force [N]")
+        pressure: ValueSpec | None = Field(None, description="target pressure [Pa]")
+        area: Positive | None = Field(None, description="area the pressure acts on [m^2]")
+        gain: Positive = Field(description="[m/s per N]")
+        max_speed: Positive = Field(description="[m/s]")
+        integral_gain: NonNegative = Field(0.0, description="[m/s^2 per N]")
+        start: Finite = Field(0.0, description="time control starts [s]")
+        log: str | None = Field(None, description="CSV of time, force, target, velocity, "
+                                "displacement at every output frame")
+
+        @model_validator(mode="after")
+        def _target(self) -> ServoWall.Config:
+            if (self.force is None) == (self.pressure is None):
+                raise ValueError("give exactly one of force or pressure")
+            if self.pressure is not None and self.area is None:
+                raise ValueError("pressure needs area (the force is pressure x area)")
+            if self.force is not None and self.area is not None:
+                raise ValueError("area is only used with pressure")
+            return self
+
+    def attach(self, sim: Any) -> None:
+        self.walls = find_walls(sim, self, list(self.config.walls))
+        claim_walls(sim, self, self.walls)
+        self.e = np.array(self.config.direction, dtype=np.float64)
+        self.force = 0.0
+        self.target = self.target_at(0.0)
+        self.velocity = 0.0
+        self.displacement = 0.0
+        self.integral = 0.0
+        self._moving = False
+        self._log = CsvLog(self.config.log, ["time", "force", "target", "velocity",
+                                             "displacement"])
+
+    def target_at(self, t: float) -> float:
+        c = self.config
+        if c.force is not None:
+            return float(c.force.at(t))
+        return float(c.pressure.at(t)) * c.area
+
+    def measured(self, sim: Any) -> float:
+        """Force the bed exerts against the advance direction [N]."""
+        f = np.zeros(3)
+        for w in self.walls:
+            f += sim.wall_force[w.index]
+        return -float(f @ self.e)
+
+    def before_step(self, sim: Any) -> None:
+        c = self.config
+        t, dt = float(sim.time), float(sim.dt)
+        self.force = self.measured(sim)
+        self.target = self.target_at(t)
+        if t < c.start - 1e-6 * dt:
+            v = 0.0
+        else:
+            err = self.target - self.force
+            raw = c.gain * err + c.integral_gain * self.integral
+            v = min(max(raw, -c.max_speed), c.max_speed)
+            if v == raw:
+                self.integral += err * dt
+        self.velocity = v
+        d = v * dt * self.e
+        for w in self.walls:
+            if v != 0.0:
+                w.move(d)
+        self._moving = set_motion(sim, self.walls, v * self.e, np.zeros(3), np.zeros(3),
+                                  self._moving)
+        self.displacement += v * dt
+
+    def after_step(self, sim: Any) -> None:
+        if self._log.path is not None and is_frame_step(sim):
+            self._log.row([float(sim.time), self.measured(sim), self.target_at(sim.time),
+                           self.velocity, self.displacement])

@@ -1,0 +1,84 @@
+# 45-degree sector of the cold blast-furnace model (vertical-section study, seed 002),
+# REDUCED.
+#
+# The furnace of Table 1 (hearth 0.213 m wide and high, bosh 0.160 m, belly 0.267 m wide
+# and 0.054 m high, shaft 0.333 m, throat 0.200 m wide and 0.100 m high; 0.86 m in all)
+# cut to one eighth: a `sector` wall gives the two cut planes (frictionless, as in
+# "sector model 1", with the apex rounded to a 5 mm arc as in the paper) and the
+# kernel's cylinder and cone walls the furnace wall ("wall D"). Burden is charged at the
+# top in layers with a thin tracer layer after every burden layer (timelines), whenever
+# the stock line has fallen below 0.80 m; from 1.5 s it is discharged below the tuyeres
+# (a removal zone at the hearth top near the wall, a controlled mass rate), so the
+# burden descends and the tracer layers trace the solid flow (plug flow above,
+# convergence into the tuyere region below the bosh).
+#
+# Reduced: 10 mm grains (paper: 2.5 mm coke, 1.25 mm ore), ~5000 of them, one burden
+# material of sector model 1's coke (1100 kg/m^3) and a tracer of the same properties,
+# a discharge of 0.1 kg/s (the throat descends ~4 cm/s, the experiment's 3.45e-4 m/s
+# would take hours of simulated time), 3 s. To switch to "sector model 2" (wall effect
+# on one cut plane) give the plane friction 0.156 by replacing the sector wall with two
+# plane walls through the axis, normals [0, 1, 0] and [sin 45, -cos 45, 0], of
+# different materials.
+#   granflow run studies/boundaries/sector_cold_model.yaml
+# Full-scale variant: sector_cold_model_full.yaml.
+name: sector-cold-model-reduced
+seed: 2
+materials:
+  burden: {density: 1100.0, youngs_modulus: 2.42e7, poissons_ratio: 0.21}   # G = 1e7 Pa
+  tracer: {density: 1100.0, youngs_modulus: 2.42e7, poissons_ratio: 0.21}
+  cut: {density: 7600.0, youngs_modulus: 2.42e7, poissons_ratio: 0.21}
+  furnace: {density: 7600.0, youngs_modulus: 2.42e7, poissons_ratio: 0.21}
+interaction_defaults: {restitution: 0.3, friction: 0.63, rolling_friction: 0.05}  # c-c
+interactions:
+  - {materials: [burden, cut], friction: 0.0, rolling_friction: 0.0}
+  - {materials: [tracer, cut], friction: 0.0, rolling_friction: 0.0}
+  - {materials: [burden, furnace], friction: 0.56}
+  - {materials: [tracer, furnace], friction: 0.56}
+contact: {type: hertz_mindlin}
+rolling: {type: constant_torque}
+particles:
+  # one grain on the hearth floor so the study has a particle at t = 0
+  - {type: explicit, material: burden, radius: 0.005, positions: [[0.06, 0.02, 0.005]]}
+walls:
+  - {type: sector, name: cuts, material: cut, axis_point: [0.0, 0.0, 0.0], axis: [0.0, 0.0, 1.0],
+     start_angle: 0.0, angle: 45.0, apex_radius: 0.0025}
+  - {type: cylinder, name: hearth, material: furnace, axis_point: [0.0, 0.0, 0.0],
+     axis: [0.0, 0.0, 1.0], radius: 0.1065, length_min: 0.0, length_max: 0.213, bottom: true}
+  - {type: cone, name: bosh, material: furnace, axis_point: [0.0, 0.0, 0.0], axis: [0.0, 0.0, 1.0],
+     radius_min: 0.1065, radius_max: 0.1335, length_min: 0.213, length_max: 0.373}
+  - {type: cylinder, name: belly, material: furnace, axis_point: [0.0, 0.0, 0.0],
+     axis: [0.0, 0.0, 1.0], radius: 0.1335, length_min: 0.373, length_max: 0.427}
+  - {type: cone, name: shaft, material: furnace, axis_point: [0.0, 0.0, 0.0], axis: [0.0, 0.0, 1.0],
+     radius_min: 0.1335, radius_max: 0.100, length_min: 0.427, length_max: 0.760}
+  # the throat, extended above the furnace top (0.86 m) to hold the charging slabs
+  - {type: cylinder, name: throat, material: furnace, axis_point: [0.0, 0.0, 0.0],
+     axis: [0.0, 0.0, 1.0], radius: 0.100, length_min: 0.760, length_max: 1.5}
+operations:
+  - type: charge_layers
+    footprint: {shape: sector, center: [0.0, 0.0], radius: 0.1, start_angle: 0.0, angle: 45.0}
+    base: 0.0
+    layers:
+      - {material: burden, thickness: 0.06, size: {kind: constant, diameter: 0.010}}
+      - {material: tracer, thickness: 0.012, size: {kind: constant, diameter: 0.010}}
+    repeat: null
+    when: {kind: every, interval: 0.05}
+    stock_line: 0.80
+    settled_speed: 0.3     # a layer still falling does not count for the stock line
+    log: sector_cold_model_layers.csv
+  - type: remove_zone   # discharge below the tuyeres: the hearth top, near the wall
+    region: {shape: cylinder, center: [0.0, 0.0], radius: 0.11, inner_radius: 0.06,
+             z_min: 0.15, z_max: 0.213}
+    mode: mass_rate
+    rate: 0.1
+    order: lowest
+    when: {kind: after, time: 1.5}
+    reason: outlet
+  - {type: mass_balance, log: sector_cold_model_balance.csv}
+gravity: [0.0, 0.0, -9.81]
+run:
+  dt: 2.5e-5          # 14 % of the grains' Rayleigh time (1.8e-4 s)
+  duration: 3.0
+  impact_speed: 3.0
+output:
+  path: sector_cold_model.nc
+  every: 0.05

@@ -1,0 +1,431 @@
+"""Process boundaries in running simulations (plugins/granflow_boundaries).
+
+Small beds (60-500 spheres of 4-5 mm, Young's modulus 5 MPa so that dt = 4e-5 s is
+~15 % of the Rayleigh time) keep each test to a few seconds. Tolerances are stated where
+they are used, with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from granflow.output import RemovalReason
+from granflow.simulation import Simulation
+from granflow.study import StudyError, load_study
+
+L = 0.05  # box side [m]
+BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
+
+
+def box_walls(lx: float, ly: float, material: str = "side") -> list[dict]:
+    return [
+        {"type": "plane", "name": "xlo", "material": material, "point": [0, 0, 0],
+         "normal": [1, 0, 0]},
+        {"type": "plane", "name": "xhi", "material": material, "point": [lx, 0, 0],
+         "normal": [-1, 0, 0]},
+        {"type": "plane", "name": "ylo", "material": material, "point": [0, 0, 0],
+         "normal": [0, 1, 0]},
+        {"type": "plane", "name": "yhi", "material": material, "point": [0, ly, 0],
+         "normal": [0, -1, 0]},
+    ]
+
+
+def study(**over) -> dict:
+    """Beads in a square box with frictionless sides (so a bed moves as a block)."""
+    data = {
+        "name": "boundaries", "seed": 3,
+        "materials": {"beads": dict(BEADS), "side": dict(BEADS, density=7800.0),
+                      "plate": dict(BEADS, density=7800.0)},
+        "interactions": [
+            {"materials": ["beads", "beads"], "restitution": 0.5, "friction": 0.5},
+            {"materials": ["beads", "side"], "restitution": 0.5, "friction": 0.0},
+            {"materials": ["beads", "plate"], "restitution": 0.5, "friction": 0.5}],
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "random_fill", "material": "beads",
+                       "region": {"shape": "box", "lower": [0, 0, 0], "upper": [L, L, 0.06]},
+                       "size": {"kind": "uniform", "of": "diameter", "min": 0.0045,
+                                "max": 0.0055}, "count": 250}],
+        "walls": box_walls(L, L) + [{"type": "plane", "name": "bottom", "material": "plate",
+                                     "point": [0, 0, 0], "normal": [0, 0, 1]}],
+        "run": {"dt": 4e-5, "duration": 0.1},
+    }
+    data.update(over)
+    return data
+
+
+def build(write_study, data: dict) -> Simulation:
+    return Simulation.from_study(load_study(write_study(data)))
+
+
+# ----------------------------------------------------------------------------- moving plate
+
+def test_bed_on_a_descending_plate_moves_with_it(write_study):
+    v = 0.05
+    t_on, t_full = 0.2, 0.22  # settle, then ramp the plate speed up over 20 ms
+    data = study(run={"dt": 4e-5, "duration": 0.37}, operations=[
+        {"type": "move_walls", "walls": ["bottom"],
+         "velocity": [0, 0, {"kind": "ramp", "start": t_on, "end": t_full, "from": 0.0,
+                             "to": -v}]}])
+    sim = build(write_study, data)
+    st = sim.state
+    weight = float(st.mass[: st.n].sum()) * 9.81
+    plate = sim.walls[4]
+    mover = sim.operations[0]
+    vz, force, overlap = [], [], []
+    while sim.step_count < sim.total_steps:
+        sim.step()
+        t = sim.time
+        # the plate is where the integral of its velocity says, to round-off
+        expected = -v * (max(min(t, t_full) - t_on, 0) ** 2 / (2 * (t_full - t_on))
+                         + max(t - t_full, 0))
+        assert abs(plate._points[0, 2] - expected) < 1e-15 + 1e-12 * abs(expected)
+        assert abs(mover.displacement(t)[2] - expected) < 1e-15
+        if t > t_full + 0.045:  # 45 ms after the ramp: ~90 contact times
+            vz.append(float(st.velocity[: st.n, 2].mean()))
+            force.append(float(sim.wall_force[4, 2]))
+            overlap.append(max(sim.pair_stats[1], sim.wall_stats[1]))
+    vz = np.array(vz)
+    # the bed descends at the plate speed: mean vertical velocity within 2 % of v at every
+    # step (the fresh bed still compacts a little: measured <= 1.05 %), and within 0.5 % on
+    # average over the 100 ms of steady descent (measured 0.14 %)
+    assert np.abs(vz + v).max() < 0.02 * v
+    assert abs(vz.mean() + v) < 0.005 * v
+    # contact forces stay bounded: at constant speed the plate carries the bed's weight
+    # (frictionless sides): on average within 0.5 % (measured 0.01 %), at every step within
+    # 10 % (a local collapse of the fresh bed gives a 5.5 % spike at 0.287 s: measured), and
+    # overlaps stay below 2 % of a radius (measured 1.2 %; a static bed: ~0.6 %)
+    force = -np.array(force)
+    assert abs(force.mean() - weight) < 0.005 * weight
+    assert np.abs(force - weight).max() < 0.1 * weight
+    assert max(overlap) < 0.02
+    # the wall's motion is what contacts see: the plate velocity
+    assert np.allclose(plate.motion[:3], [0, 0, -v], rtol=1e-12)
+
+
+def test_rotating_wall_orientation_is_exact(write_study):
+    omega = 3.0  # rad/s about z through (0.1, 0, 0), plus a drift along y
+    data = study(
+        particles=[{"type": "explicit", "material": "beads", "radius": 0.002,
+                    "positions": [[0.5, 0.5, 0.5]]}],
+        walls=[{"type": "plane", "name": "vane", "material": "plate", "point": [0.1, 0, 0],
+                "normal": [1, 0, 0]}],
+        gravity=[0.0, 0.0, 0.0], run={"dt": 1e-4, "steps": 1000, "impact_speed": 1.0},
+        operations=[{"type": "move_walls", "walls": ["vane"], "velocity": [0, 0.01, 0],
+                     "angular_velocity": omega, "axis": [0, 0, 1], "origin": [0.1, 0, 0]}])
+    sim = build(write_study, data)
+    for _ in range(1000):
+        sim.step()
+    wall = sim.walls[0]
+    theta = omega * sim.time
+    # the rotation is applied in 1000 increments: each rounds the normal once (and it
+    # is renormalised), so the error is ~1000 x 1e-16
+    assert np.allclose(wall._normals[0], [math.cos(theta), math.sin(theta), 0], atol=1e-12)
+    origin = np.array([0.1, 0.01 * sim.time, 0])
+    assert np.allclose(wall.motion[6:9], origin, atol=1e-15)
+    assert abs((wall._points[0] - origin) @ wall._normals[0]) < 1e-12
+    assert np.allclose(wall.motion[3:6], [0, 0, omega], rtol=1e-12)
+
+
+def test_a_wall_has_one_mover(write_study):
+    data = study(operations=[
+        {"type": "move_walls", "walls": ["bottom"], "velocity": [0, 0, -0.01]},
+        {"type": "vibrate_walls", "walls": ["bottom"], "amplitude": 0.001, "frequency": 5}])
+    with pytest.raises(StudyError, match=r"operations\[1\].walls: wall 'bottom' is already "
+                                         r"moved by operations\[0\]"):
+        build(write_study, data)
+    data = study(operations=[{"type": "move_walls", "walls": ["floor"]}])
+    with pytest.raises(StudyError, match=r"operations\[0\].walls: unknown wall\(s\) 'floor'"):
+        build(write_study, data)
+
+
+# ----------------------------------------------------------------------------- vibration
+
+def hertz_energy(sim: Simulation) -> float:
+    """Kinetic + gravitational + Hertz elastic energy of the spheres (plane wall 0)."""
+    st = sim.state
+    n = st.n
+    m, x, r = st.mass[:n], st.position[:n], st.radius[:n]
+    ke = 0.5 * float((m[:, None] * st.velocity[:n] ** 2).sum()
+                     + (st.inertia[:n, None] * st.angular_velocity[:n] ** 2).sum())
+    pe = float((m * 9.81 * x[:, 2]).sum())
+    e_star = BEADS["youngs_modulus"] / (2 * (1 - BEADS["poissons_ratio"] ** 2))
+    z_plate = sim.walls[0]._points[0, 2]
+    el = 0.0
+    for i in range(n):
+        d = r[i] - (x[i, 2] - z_plate)
+        if d > 0:
+            el += 8 / 15 * e_star * math.sqrt(r[i]) * d**2.5
+    for i, j in cKDTree(x).query_pairs(2 * r.max()):
+        d = r[i] + r[j] - np.linalg.norm(x[i] - x[j])
+        if d > 0:
+            el += 8 / 15 * e_star * math.sqrt(r[i] * r[j] / (r[i] + r[j])) * d**2.5
+    return ke + pe + el
+
+
+def test_vibrated_wall_follows_the_sine_and_its_work_is_the_energy_gained(write_study):
+    a, f, phase, z0 = 0.002, 20.0, 0.3, 0.1
+    data = study(
+        particles=[{"type": "explicit", "material": "beads", "radius": 0.0025,
+                    "positions": [[0, 0, z0 + 0.003], [0, 0, z0 + 0.0085],
+                                  [0, 0, z0 + 0.014]]}],
+        # elastic, frictionless: the only energy source or sink is the wall
+        interactions=[{"materials": ["beads", "plate"], "restitution": 1.0, "friction": 0.0},
+                      {"materials": ["beads", "beads"], "restitution": 1.0,
+                       "friction": 0.0}],
+        walls=[{"type": "plane", "name": "sieve", "material": "plate", "point": [0, 0, z0],
+                "normal": [0, 0, 1]}],
+        run={"dt": 4e-5, "duration": 0.2, "impact_speed": 1.0},
+        operations=[{"type": "vibrate_walls", "walls": ["sieve"], "amplitude": a,
+                     "frequency": f, "phase": phase}])
+    sim = build(write_study, data)
+    op = sim.operations[0]
+    wall = sim.walls[0]
+    e0 = hertz_energy(sim)
+    w = 2 * math.pi * f
+    worst = 0.0
+    while sim.step_count < sim.total_steps:
+        sim.step()
+        exact = z0 + a * (math.sin(w * sim.time + phase) - math.sin(phase))
+        worst = max(worst, abs(wall._points[0, 2] - exact))
+        # the velocity contacts saw in this step is the exact derivative at mid-step
+        mid = sim.time - 0.5 * sim.dt
+        assert abs(wall.motion[2] - a * w * math.cos(w * mid + phase)) < 1e-15
+    # position: one rounding of the stored z (~0.1 m, ulp 1.4e-17) per step over 5000
+    # steps, no drift since each step moves to the exact position (measured 3e-16 m)
+    assert worst < 1e-14
+    gained = hertz_energy(sim) - e0
+    assert op.work > 1e-5  # the wall did pump energy in (~2e-4 J)
+    # trapezoidal work vs energy gained: both O(dt^2) accurate (dt ~ 1/13 of a contact
+    # time); measured 8e-5 relative; 1e-3 leaves room and still fails for a work sum off
+    # by one step's force
+    assert abs(gained - op.work) < 1e-3 * op.work
+
+
+# ----------------------------------------------------------------------------- servo
+
+def test_servo_plate_reaches_and_holds_the_target_pressure(write_study):
+    side, pressure = 0.04, 2000.0
+    target = pressure * side * side  # 3.2 N on a bed weighing ~0.6 N
+    data = study(
+        particles=[{"type": "lattice", "material": "beads",
+                    "region": {"shape": "box", "lower": [0, 0, 0],
+                               "upper": [side, side, 0.035]},
+                    "size": {"kind": "constant", "diameter": 0.005}, "packing": "hcp",
+                    "jitter": 0.0002}],
+        walls=box_walls(side, side) + [
+            {"type": "plane", "name": "bottom", "material": "plate", "point": [0, 0, 0],
+             "normal": [0, 0, 1]},
+            # just above the lattice; the plate follows the bed down as it settles
+            {"type": "plane", "name": "lid", "material": "plate", "point": [0, 0, 0.0335],
+             "normal": [0, 0, -1]}],
+        run={"dt": 4e-5, "duration": 0.36},
+        operations=[{"type": "servo_wall", "walls": ["lid"], "direction": [0, 0, -1],
+                     "pressure": pressure, "area": side * side, "gain": 0.03,
+                     "max_speed": 0.1}])
+    sim = build(write_study, data)
+    servo = sim.operations[0]
+    lid = sim.walls[5]
+    times, forces = [], []
+    z_before = lid._points[0, 2]
+    while sim.step_count < sim.total_steps:
+        sim.step()
+        times.append(sim.time)
+        forces.append(servo.measured(sim))
+        # the plate moved by exactly the commanded velocity, clamped at the limit
+        assert abs(servo.velocity) <= 0.1
+        assert abs(z_before - lid._points[0, 2] - servo.velocity * sim.dt) < 1e-16
+        assert lid.motion[2] == -servo.velocity
+        z_before = lid._points[0, 2]
+    times, forces = np.array(times), np.array(forces)
+    touch = times[np.argmax(forces > 0.1 * target)]  # the plate meets the bed
+    err = np.abs(forces - target) / target
+    settled = times[err >= 0.02].max()  # last time it was off by 2 % or more
+    # settling time (from 10 % of the target to staying within 2 %): tau = 1 / (gain K)
+    # with the bed's stiffness under the plate K ~ 2e3 N/m is ~17 ms; the bed still
+    # compacts, so measured 72 ms; 150 ms bounds it
+    assert settled - touch < 0.15
+    # then it holds within 2 % at every step for the rest of the run (> 100 ms), and in
+    # the last 100 ms within 0.5 % (measured 0.3 %: force-chain noise)
+    assert times[-1] - settled > 0.1
+    assert err[times > times[-1] - 0.1].max() < 0.005
+    # the bottom carries the target plus the bed's weight (sides are frictionless)
+    weight = float(sim.state.mass[: sim.state.n].sum()) * 9.81
+    assert -sim.wall_force[4, 2] == pytest.approx(target + weight, rel=0.02)
+
+
+# ----------------------------------------------------------------------------- balance
+
+def balance_study(logs) -> dict:
+    """A box with an outlet floor: a first fill, layers charged on a schedule, a feed, a
+    removal zone at a mass rate, shrink lines and an outlet that opens and closes."""
+    return study(
+        seed=5,
+        materials={"a": dict(BEADS), "b": dict(BEADS, density=1500.0),
+                   "steel": dict(BEADS, density=7800.0)},
+        interactions=[],
+        interaction_defaults={"restitution": 0.5, "friction": 0.3},
+        particles=[{"type": "random_fill", "material": "a",
+                    "region": {"shape": "box", "lower": [0, 0, 0], "upper": [L, L, 0.03]},
+                    "size": {"kind": "constant", "diameter": 0.005}, "count": 60}],
+        walls=box_walls(L, L, "steel") + [
+            {"type": "outlet_plane", "name": "floor", "material": "steel",
+             "point": [0, 0, 0], "normal": [0, 0, 1],
+             "openings": [{"name": "hole", "shape": "circle", "center": [0.025, 0.025],
+                           "radius": 0.012}]}],
+        run={"dt": 4e-5, "duration": 0.4, "impact_speed": 1.5},
+        operations=[
+            {"type": "charge_layers", "footprint": {"shape": "box", "lower": [0, 0],
+                                                    "upper": [L, L]},
+             "base": 0.0, "repeat": 2, "when": {"kind": "every", "interval": 0.08, "end": 0.3},
+             "layers": [{"material": "b", "mass": 0.01,
+                         "size": {"kind": "uniform", "of": "diameter", "min": 0.0045,
+                                  "max": 0.0055}},
+                        {"material": "a", "count": 80,
+                         "size": {"kind": "constant", "diameter": 0.005}}]},
+            {"type": "feed", "material": "a", "size": {"kind": "constant", "diameter": 0.004},
+             "rate": {"kind": "table", "times": [0.1, 0.22], "values": [0.05, 0.0],
+                      "interpolation": "previous"},
+             "region": {"shape": "box", "lower": [0, 0, 0.08], "upper": [L, L, 0.1]},
+             "when": {"kind": "every_steps", "steps": 50}},
+            {"type": "remove_zone", "region": {"shape": "sphere", "center": [0, 0, 0],
+                                               "radius": 0.02},
+             "materials": ["a"], "mode": "mass_rate", "rate": 0.01,
+             "when": {"kind": "after", "time": 0.1}},
+            {"type": "shrink", "materials": ["b"], "lines": [
+                {"height": 0.03, "scale": 0.9},
+                {"height": 0.02, "radius": 0.002, "keep": "mass"},
+                {"height": 0.012, "remove": True}]},
+            {"type": "outlet", "wall": "floor", "open": {"kind": "between", "start": 0.25,
+                                                        "end": 0.35},
+             "log": str(logs / "outflow.csv")},
+            {"type": "mass_balance", "log": str(logs / "balance.csv")}])
+
+
+def test_mass_balance_through_charging_outflow_removal_and_shrinking(write_study, tmp_path):
+    sim = build(write_study, balance_study(tmp_path))
+    charge, feed, zone, shrink, outlet, balance = sim.operations
+    st = sim.state
+    gaps = []
+    while sim.step_count < sim.total_steps:
+        first_new = st.next_id
+        n_before = len(charge.layers_charged) + feed.inserted_count
+        sim.step()
+        if len(charge.layers_charged) + feed.inserted_count > n_before:
+            # particles charged this step overlap nothing already there (touching allowed)
+            ids = st.ids[: st.n]
+            new = ids >= first_new
+            tree = cKDTree(st.position[: st.n])
+            r = st.radius[: st.n]
+            for i, j in tree.query_pairs(2 * r.max()):
+                if new[i] or new[j]:
+                    # kick-drift moved them by one step since: up to v dt ~ 1e-4 of r
+                    gaps.append(np.linalg.norm(st.position[i] - st.position[j]) - r[i] - r[j])
+    # every mechanism acted
+    assert len(charge.layers_charged) == 4
+    assert [row[2] for row in charge.layers_charged] == ["b", "a", "b", "a"]
+    assert feed.inserted_count > 50 and zone.count > 5 and outlet.count > 20
+    assert shrink.changed[0] > 100 and shrink.changed[2] > 50
+    assert min(gaps) > -1e-4 * 0.0025
+    # charged = present + removed at every frame (101 checks: at t = 0 and each 1 % of the
+    # run): exactly in count, to round-off in mass (sums of ~700 masses: ~1e-16 relative)
+    assert len(balance.rows) == 101
+    for row in balance.rows:
+        assert row["count_residual"] == 0
+        assert abs(row["mass_residual"]) < 1e-12 * row["charged_mass"]
+    last = balance.last
+    assert last["charged_count"] == 60 + sum(r[3] for r in charge.layers_charged) \
+        + feed.inserted_count
+    assert last["removed_count"] == len(sim.removed)
+    # removal reasons: the outlet's outflow, the zone and the last shrink line
+    by_reason = {}
+    for _, _, _, mass, reason in sim.removed:
+        by_reason[reason] = by_reason.get(reason, 0.0) + mass
+    assert by_reason[int(RemovalReason.OUTLET)] == pytest.approx(outlet.mass, rel=1e-12)
+    assert last["outlet_mass"] == pytest.approx(outlet.mass, rel=1e-12)
+    assert last["plugin_mass"] == pytest.approx(zone.mass + sum(
+        m for _, _, mat, m, reason in sim.removed
+        if reason == int(RemovalReason.REMOVED_BY_PLUGIN) and mat == 1), rel=1e-12)
+    # shrinking at constant density (first line, scale 0.9) consumed 1 - 0.9^3 of the
+    # mass of the b particles that crossed it; the keep-mass line consumed nothing
+    assert last["consumed_mass"] > 0
+    # nothing is left below the outlet plate or overlapping the closed opening
+    d, u, v = sim.walls[4].plane_coordinates(st.position[: st.n])
+    assert (d > -st.radius[: st.n]).all()
+    # the logs: one balance row per check, one outflow row per frame (after t = 0)
+    rows = np.genfromtxt(tmp_path / "balance.csv", delimiter=",", names=True)
+    assert len(rows) == 101 and rows["mass_residual"][-1] == last["mass_residual"]
+    out = np.genfromtxt(tmp_path / "outflow.csv", delimiter=",", names=True)
+    assert len(out) == 100 and out["mass"][-1] == pytest.approx(outlet.mass, rel=1e-15)
+    # the logged mass rate integrates back to the outflow (rate x frame interval)
+    dt_frame = np.diff(np.concatenate([[0.0], out["time"]]))
+    assert (out["mass_rate"] * dt_frame).sum() == pytest.approx(outlet.mass, rel=1e-12)
+
+
+def test_mass_rate_removal_and_feed_rate(write_study):
+    rate = 0.02  # kg/s: one 5 mm bead (1.64e-4 kg) every ~8 ms
+    data = study(run={"dt": 4e-5, "duration": 0.12}, operations=[
+        {"type": "remove_zone", "region": {"shape": "box", "lower": [0, 0, -1],
+                                           "upper": [L, L, 1]},
+         "mode": "mass_rate", "rate": rate, "order": "oldest", "reason": "outlet"},
+        {"type": "feed", "material": "beads", "size": {"kind": "constant", "diameter": 0.004},
+         "rate": {"kind": "ramp", "start": 0.0, "end": 0.12, "from": 0.0, "to": 0.06},
+         "region": {"shape": "box", "lower": [0, 0, 0.07], "upper": [L, L, 0.09]},
+         "when": {"kind": "every_steps", "steps": 25}}])
+    sim = build(write_study, data)
+    zone, feed = sim.operations
+    m_max = 2500 * 4 / 3 * math.pi * 0.00275**3
+    while sim.step_count < sim.total_steps:
+        sim.step()
+    # removed: the asked mass to within one particle (the zone never ran dry)
+    assert zone.shortfall == 0.0
+    assert abs(zone.mass - rate * sim.time) <= m_max
+    assert all(reason == int(RemovalReason.OUTLET) for *_, reason in sim.removed)
+    # fed: integral of the ramp, 0.06 / 0.2 * t^2 / 2, up to the last firing, to within
+    # one particle (the inlet was never crowded: no backlog)
+    m_feed = 2500 * 4 / 3 * math.pi * 0.002**3
+    t_last = feed._accounted_to
+    asked = 0.5 * 0.06 / 0.12 * t_last**2
+    assert feed.backlog == 0.0
+    assert 0.0 <= asked - feed.inserted_mass <= m_feed
+
+
+def test_shrink_lines_in_order_keeping_mass_or_density(write_study):
+    r0 = 0.01
+    data = study(
+        particles=[{"type": "explicit", "material": "beads", "radius": r0,
+                    "positions": [[0.02, 0.02, 0.5], [0.08, 0.02, 0.3]]}],
+        walls=[], run={"dt": 2e-4, "duration": 0.35, "impact_speed": 5.0},
+        operations=[{"type": "shrink", "materials": ["beads"], "lines": [
+            {"height": 0.45, "radius": 0.0075},
+            {"height": 0.35, "scale": 0.5, "keep": "mass"},
+            {"height": 0.2, "remove": True}]}, {"type": "mass_balance"}])
+    sim = build(write_study, data)
+    st = sim.state
+    m0 = float(st.mass[0])
+    shrink = sim.operations[0]
+    seen = []
+    while sim.step_count < sim.total_steps:
+        # the lines act in before_step on the positions the step starts from
+        z_start = float(st.position[0, 2]) if st.n == 2 else None
+        sim.step()
+        if st.n == 2:
+            seen.append((z_start, st.radius[0], st.mass[0]))
+    z, r, m = map(np.array, zip(*seen, strict=True))
+    # the upper sphere: r0 until it crosses 0.45, 0.0075 (density kept: mass x 0.42)
+    # until 0.35, then half that at the same mass
+    rho = BEADS["density"]
+    assert (r[z >= 0.45] == r0).all()
+    band = (z < 0.45) & (z >= 0.35)
+    assert np.allclose(r[band], 0.0075) and np.allclose(m[band], rho * 4 / 3 * math.pi
+                                                        * 0.0075**3, rtol=1e-14)
+    assert np.allclose(r[z < 0.35], 0.00375)
+    assert np.allclose(m[z < 0.35], rho * 4 / 3 * math.pi * 0.0075**3, rtol=1e-14)
+    # the lower sphere started between lines 1 and 2 and got line 1 at the first step,
+    # then passed 0.2 and was removed; the upper one too by the end
+    assert shrink.changed == [2, 2, 2] and st.n == 0
+    consumed = sim.operations[1].last["consumed_mass"]
+    assert consumed == pytest.approx(2 * m0 * (1 - (0.0075 / r0) ** 3), rel=1e-12)
