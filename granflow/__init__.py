@@ -6,12 +6,16 @@ the ``granflow`` entry-point group (see :mod:`granflow.hooks`).
 """
 
 import os
+import sys
 
 # Prefer OpenMP for numba's parallel loops: a step launches several short parallel
 # kernels, and measured on a 2-core machine a launch between serial work costs about
-# 5 us with OpenMP against about 100 us with TBB and 200 us with numba's workqueue.
-# Must be set before numba is first imported; a user's own setting wins.
-os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+# 5 us with OpenMP against about 100 us with TBB and 200 us with numba's workqueue
+# (with TBB memory was also seen to grow ~7 kB a call). A user's own setting wins.
+if "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
+    os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp tbb workqueue"
+    if "numba" in sys.modules:  # numba has already read its config: tell it directly
+        sys.modules["numba"].config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 # The contact-law kernels run on Python threads (granflow.parallel); OpenMP workers that
 # spin after a parallel loop would steal their cores, so let them sleep instead.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -44,6 +46,63 @@ def _build(loaded, output: Path | None):
         return Simulation.from_study(loaded, output_path=output)
     except StudyError as exc:
         _fail(f"{loaded.source}: {exc}")
+
+
+def _last_frame_time(path: Path) -> float | None:
+    """Time of the last complete frame of an output file (None if there is none)."""
+    import netCDF4
+    import numpy as np
+
+    try:
+        with netCDF4.Dataset(path, "r") as ds:
+            times = np.ma.filled(ds["time"][:], np.nan).astype(float)
+    except (OSError, KeyError, IndexError):
+        return None
+    times = times[np.isfinite(times)]
+    return float(times[-1]) if times.size else None
+
+
+class _StopBetweenSteps:
+    """Ctrl-C (SIGINT) stops the run between two steps, never inside a kernel.
+
+    Python raises KeyboardInterrupt wherever the signal handler happens to run; inside a
+    numba kernel call that surfaces as ``SystemError: CPUDispatcher(...) returned a result
+    with an exception set`` instead, which no ``except KeyboardInterrupt`` catches. So
+    the handler only sets a flag, and this object, called by the time loop after every
+    step, raises KeyboardInterrupt there (after that step's frame and restart file). A
+    second Ctrl-C interrupts at once. It also calls ``progress`` every ``every`` seconds.
+    """
+
+    def __init__(self, progress, every: float = 0.5) -> None:
+        self.progress = progress
+        self.every = every
+        self.requested = False
+        self._last = time.perf_counter()
+        self._previous = None
+
+    def __call__(self, sim) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        if self.progress is not None:
+            now = time.perf_counter()
+            if now - self._last >= self.every:
+                self._last = now
+                self.progress(sim)
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _StopBetweenSteps:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 class _Progress:
@@ -112,14 +171,19 @@ def run(
     typer.echo(f"{sim.state.n} particles, {len(sim.walls)} walls, {sim.total_steps} steps "
                f"of {sim.dt:.4g} s (setup incl. compilation {setup:.1f} s)", err=True)
     progress = None if quiet else _Progress(sim)
+    stop = _StopBetweenSteps(progress)
     try:
-        summary = sim.run(progress=progress)
+        with stop:
+            summary = sim.run(progress=stop, progress_every=0.0)
     except InstabilityError as exc:
         if progress:
             progress.finish()
         sim.close()
-        written = f"; output valid up to t = {sim.time:.6g} s in {sim.output_path}" \
-            if sim.output_path else ""
+        written = ""
+        if sim.output_path:
+            last = _last_frame_time(sim.output_path)
+            written = (f" The output {sim.output_path} is valid up to its last frame"
+                       + (f", t = {last:.6g} s." if last is not None else "."))
         _fail(f"{exc}{written}", code=3)
     except KeyboardInterrupt:
         if progress:
@@ -189,6 +253,79 @@ def info(path: Path = typer.Argument(..., help="a granflow netCDF output")) -> N
         typer.echo(describe(path))
     except (ValueError, OSError) as exc:
         _fail(str(exc))
+
+
+@app.command()
+def accuracy(
+    study: Path = typer.Argument(..., help="study file (YAML)"),
+    set_: list[str] = typer.Option([], "--set", help="override a field: dotted.path=value"),
+    dt_fractions: str = typer.Option(
+        "0.01,0.02,0.05,0.1,0.2,0.3,0.4", "--dt-fractions",
+        help="time steps to try, as fractions of the Rayleigh time (comma-separated)"),
+    moduli: str = typer.Option(
+        "1,0.1,0.01", "--moduli",
+        help="Young's (and so shear) modulus factors to try (Lommen et al. 2014)"),
+    skins: str = typer.Option(
+        "0.05,0.1,0.2,0.4", "--skins",
+        help="neighbour skins to try, in smallest diameters ('' for none)"),
+    reference: float = typer.Option(
+        0.005, "--reference", help="dt of the reference run, as a fraction of the Rayleigh "
+        "time"),
+    case: str = typer.Option("auto", "--case",
+                             help="bed, impact (a two-sphere collision) or auto"),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="prefix of the CSV and PNG written "
+        "(default: <study name>_accuracy in the working directory)"),
+    threads: int | None = typer.Option(None, "--threads", min=1,
+                                          help="numba threads (default: all cores)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="no line per finished run"),
+) -> None:
+    """Sweep dt, stiffness and skin on a study: wall time against error (table, CSV, PNG)."""
+    import math
+
+    from granflow import accuracy as acc
+    from granflow.study import StudyError
+
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+    def floats(text: str, option: str) -> list[float]:
+        try:
+            values = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            _fail(f"{option}: {text!r} is not a comma-separated list of numbers")
+        if any(not (v > 0) for v in values):
+            _fail(f"{option}: every value must be > 0 (got {text!r})")
+        return values
+
+    fractions = floats(dt_fractions, "--dt-fractions")
+    factors = floats(moduli, "--moduli")
+    skin_list = floats(skins, "--skins")
+    _load(study, set_)  # report study errors before the first run
+
+    def progress(res) -> None:
+        if not quiet:
+            err = ("" if math.isnan(res.error)
+                   else f", max rel. error {100 * res.error:.3g} %")
+            typer.echo(f"  {res.setting.label}: {res.status}, {res.wall_seconds:.3g} s{err}",
+                       err=True)
+
+    try:
+        report = acc.sweep(study, set_, fractions, factors, skin_list, reference, case,
+                           progress=progress)
+    except StudyError as exc:
+        _fail(f"{study}: {exc}")
+    typer.echo(acc.format_table(report))
+    prefix = output if output is not None else Path(f"{study.stem}_accuracy")
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    csv_path = prefix.with_name(prefix.name + ".csv")
+    png_path = prefix.with_name(prefix.name + ".png")
+    acc.write_csv(report, csv_path)
+    typer.echo(f"wrote {csv_path}")
+    note = acc.plot(report, png_path)
+    typer.echo(note if note else f"wrote {png_path}")
 
 
 @app.command()

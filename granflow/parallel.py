@@ -75,7 +75,7 @@ class ChunkedPairs:
 
     def __init__(self, threads: int) -> None:
         self.threads = max(1, threads)
-        self.pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self.pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._key = None
         self.row_starts = None
         self.force = np.zeros((0, 0, 3))
@@ -114,7 +114,9 @@ class ChunkedPairs:
                 args = args[:-1] + (self.stats[t],)
             jobs.append(args)
         if self.pool is not None and releases_gil(kernel):
-            futures = [self.pool.submit(kernel, *a) for a in jobs]
+            # chunk 0 runs on the calling thread while the pool takes the others
+            futures = [self.pool.submit(kernel, *a) for a in jobs[1:]]
+            kernel(*jobs[0])
             for fut in futures:
                 fut.result()
         else:

@@ -632,6 +632,10 @@ class Simulation:
             overlap = ratio * ri
         crit = self.contact_law.critical_time_step(int(st.material[i]), mj, r_eff, m_eff,
                                                    overlap)
+        if self.dt < 0.1 * crit:
+            return (f"The time step is not the cause (its bound at that overlap is "
+                    f"{crit:.3g} s): the contact is too soft for the load; raise the "
+                    f"Young's modulus or guard.max_overlap_fraction. ")
         return (f"At that overlap the contact's stability bound is {crit:.3g} s; "
                 f"a dt below {0.1 * crit:.3g} s would resolve it. ")
 

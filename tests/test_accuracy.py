@@ -1,0 +1,156 @@
+"""The speed-against-error sweep (:mod:`granflow.accuracy`, ``granflow accuracy``): bed
+metrics on known packings, a tiny sweep of each case, the command line."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from granflow import accuracy as acc
+from granflow.cli import app
+
+ROOT = Path(__file__).resolve().parent.parent
+TWO_SPHERE = ROOT / "studies" / "two_sphere_impact.yaml"
+
+
+def simple_cubic(n: int, r: float = 0.001, touch: float = 1.0) -> np.ndarray:
+    a = 2 * r * touch
+    g = (np.arange(n) + 0.5) * a
+    return np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+# ----------------------------------------------------------------------------- metrics
+
+def test_metrics_of_a_simple_cubic_packing():
+    r = 0.001
+    pos = simple_cubic(12, r, touch=0.999)  # neighbours overlap slightly: 6 contacts
+    rad = np.full(len(pos), r)
+    m = acc.bed_metrics(pos, rad, floor=0.0)
+    a = 2 * r * 0.999
+    # the top of the highest layer, everywhere
+    assert m["bed_height"] == pytest.approx(11.5 * a + r)
+    # pi/6 of the cube (a little more: the spacing is 0.999 d), sampled spheres at the cut
+    assert m["solid_fraction"] == pytest.approx(math.pi / 6 / 0.999**3, rel=0.01)
+    assert m["coordination"] == 6.0
+    assert m["particles_in_region"] > 0
+
+
+def test_solid_fraction_counts_cut_spheres_by_volume():
+    r = 0.001
+    pos = np.array([[0.0, 0.0, 0.0]])
+    # a box of side r holding exactly one octant of the sphere: (pi r^3 / 6) / r^3
+    phi = acc.solid_fraction(pos, np.array([r]), [0, 0, 0], [r, r, r])
+    assert phi == pytest.approx(math.pi / 6, rel=0.03)
+    # and a sphere wholly inside counts whole
+    phi = acc.solid_fraction(np.array([[2 * r] * 3]), np.array([r]), [0] * 3, [4 * r] * 3)
+    assert phi == pytest.approx(math.pi / 48)
+
+
+def test_contact_counts_with_a_wide_size_ratio():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 0.01, (400, 3))
+    rad = rng.choice([0.0002, 0.0011, 0.004], 400)
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    touching = d < rad[:, None] + rad[None]
+    np.fill_diagonal(touching, False)
+    np.testing.assert_array_equal(acc.contact_counts(pos, rad), touching.sum(axis=1))
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+def test_impact_sweep_returns_sane_numbers(tmp_path):
+    report = acc.sweep(TWO_SPHERE, [], dt_fractions=(0.05, 0.3, 1.5), moduli=(1.0, 0.1),
+                       skins=(0.1,), reference_fraction=0.02)
+    assert report.case == "impact"
+    a = report.analytic
+    assert a["restitution"] == 0.5 and a["impact_speed"] == pytest.approx(20.0)
+    ref = report.reference
+    assert ref.status == "ok"
+    assert ref.metrics["contact_duration"] == pytest.approx(a["contact_duration"], rel=0.01)
+    assert ref.metrics["max_overlap"] == pytest.approx(a["max_overlap"], rel=0.01)
+    assert ref.metrics["restitution"] == pytest.approx(0.5, abs=0.01)
+    by = {r.setting.label: r for r in report.results}
+    assert by["dt 150 % E x1"].status == "refused"
+    assert "run.dt" in by["dt 150 % E x1"].message
+    fine, coarse = by["dt 5 % E x1"], by["dt 30 % E x1"]
+    assert fine.status == coarse.status == "ok"
+    assert fine.error < coarse.error < 0.1           # error grows with dt
+    assert fine.steps == pytest.approx(6 * coarse.steps, rel=0.01)  # and the cost falls
+    assert fine.wall_seconds > 0 and coarse.wall_seconds > 0  # (times: not compared, the
+    # machine may be busy)
+    soft = by["dt 5 % E x0.1"]
+    assert soft.status == "ok"
+    # a tenth of the stiffness: the contact lasts 10^0.4 = 2.5 x longer, restitution kept
+    assert soft.metrics["contact_duration"] == pytest.approx(
+        a["contact_duration"] * 10**0.4, rel=0.02)
+    assert soft.metrics["restitution"] == pytest.approx(0.5, abs=0.02)
+    assert soft.errors["contact_duration"] > 1.0
+    skin = by["skin 0.1 d"]
+    assert skin.status == "ok" and skin.setting.skin == pytest.approx(0.1 * 0.02)
+    assert skin.error == pytest.approx(by["study"].error, rel=1e-6)  # skin changes nothing
+
+    table = acc.format_table(report)
+    assert "refused" in table and "analytic" in table
+    acc.write_csv(report, tmp_path / "s.csv")
+    rows = list(csv.DictReader((tmp_path / "s.csv").open()))
+    assert len(rows) == len(report.results) + 1
+    assert {r["status"] for r in rows} == {"ok", "refused"}
+    note = acc.plot(report, tmp_path / "s.png")
+    assert note is not None or (tmp_path / "s.png").stat().st_size > 1000
+
+
+def small_bed(write_study) -> Path:
+    """125 spheres dropped a little into a box: a bed in a few thousand steps."""
+    r = 0.002
+    g = [0.0025 + 0.0045 * i for i in range(5)]
+    pos = [[x, y, 0.0025 + 0.0045 * k] for x in g for y in g for k in range(5)]
+    return write_study({
+        "name": "small-bed", "seed": 1,
+        "materials": {"beads": {"density": 2500.0, "youngs_modulus": 5.0e6,
+                                "poissons_ratio": 0.25}},
+        "interactions": [{"materials": ["beads", "beads"], "restitution": 0.3,
+                          "friction": 0.5}],
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "explicit", "material": "beads", "radius": r,
+                       "positions": pos}],
+        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
+                   "upper": [0.0235, 0.0235, 0.05], "open_top": True, "material": "beads"}],
+        "gravity": [0.0, 0.0, -9.81],
+        "run": {"dt_rayleigh_fraction": 0.1, "duration": 0.08},
+    })
+
+
+def test_bed_sweep_returns_sane_numbers(write_study):
+    path = small_bed(write_study)
+    report = acc.sweep(path, [], dt_fractions=(0.2, 0.4), moduli=(1.0,), skins=(),
+                       reference_fraction=0.05)
+    assert report.case == "bed"
+    assert report.metric_names == acc.BED_METRICS
+    for r in report.all_results:
+        assert r.status == "ok", r.message
+        m = r.metrics
+        assert 0.3 < m["solid_fraction"] < 0.75
+        assert 0.01 < m["bed_height"] < 0.025
+        assert 0.0 <= m["coordination"] <= 12.0
+        # the floor carries the weight, less what the side walls hold by friction
+        assert 0.5 < m["floor_force"] < 1.05
+        assert all(math.isfinite(e) and e >= 0.0 for e in r.errors.values())
+    assert report.reference.error == 0.0
+    assert max(r.error for r in report.results) < 0.5
+
+
+def test_accuracy_command(tmp_path):
+    out = tmp_path / "acc"
+    res = CliRunner().invoke(app, ["accuracy", str(TWO_SPHERE), "--dt-fractions",
+                                   "0.05,2", "--moduli", "1", "--skins", "",
+                                   "--reference", "0.02", "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    assert "dt 200 % E x1" in res.stdout and "refused" in res.stdout
+    assert (tmp_path / "acc.csv").is_file()
+    bad = CliRunner().invoke(app, ["accuracy", str(TWO_SPHERE), "--moduli", "1,x"])
+    assert bad.exit_code == 2 and "--moduli" in bad.output
