@@ -1,0 +1,168 @@
+"""Kernel-level numba functions of the kernel package against plain-Python oracles.
+
+Tolerances: the integrator and reductions do the same floating-point operations as the
+oracles except for summation order (parallel reductions), so 1e-12 relative; index and
+key kernels must match exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granflow import integrate_kernels as ik
+from granflow import parallel
+from granflow import periodic_kernels as pk
+from granflow import wall_history as wh
+from granflow.interfaces import WallContacts
+
+RNG = np.random.default_rng(2024)
+
+
+def state(n=64):
+    pos = RNG.normal(size=(n, 3))
+    vel = RNG.normal(size=(n, 3))
+    omega = RNG.normal(size=(n, 3))
+    force = RNG.normal(size=(n, 3))
+    torque = RNG.normal(size=(n, 3))
+    mass = RNG.uniform(0.5, 2.0, n)
+    inertia = RNG.uniform(0.1, 0.3, n)
+    flags = np.where(RNG.random(n) < 0.2, RNG.integers(1, 4, n), 0).astype(np.uint8)
+    return pos, vel, omega, force, torque, mass, inertia, flags
+
+
+def test_kick_drift_and_kick_match_oracle():
+    pos, vel, omega, force, torque, mass, inertia, flags = state()
+    dt, g = 1e-3, np.array([0.0, 0.0, -9.81])
+    ref = [a.copy() for a in (pos, vel, omega)]
+    for i in range(len(mass)):
+        if flags[i] & 3:
+            continue
+        ref[1][i] += 0.5 * dt * force[i] / mass[i]
+        ref[2][i] += 0.5 * dt * torque[i] / inertia[i]
+        ref[0][i] += dt * ref[1][i]
+    ik.kick_drift(len(mass), dt, pos, vel, omega, force, torque, 1 / mass, 1 / inertia, flags)
+    for a, b in zip((pos, vel, omega), ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=0)
+    out = np.zeros(6)
+    ik.kick(len(mass), dt, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
+            1 / inertia, flags, g, out)
+    for i in range(len(mass)):
+        if not flags[i] & 3:
+            ref[1][i] += 0.5 * dt * force[i] / mass[i]
+            ref[2][i] += 0.5 * dt * torque[i] / inertia[i]
+    np.testing.assert_allclose(vel, ref[1], rtol=1e-14)
+    ke_t = 0.5 * np.sum(mass * (ref[1] ** 2).sum(axis=1))
+    ke_r = 0.5 * np.sum(inertia * (ref[2] ** 2).sum(axis=1))
+    pe = -np.sum(mass * (ref[0] @ g))
+    np.testing.assert_allclose(out[:4], [ke_t, ke_r, pe, np.sqrt((ref[1] ** 2).sum(1).max())],
+                               rtol=1e-12)
+    assert out[5] == 0
+    vel[3, 1] = np.nan
+    ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
+            1 / inertia, flags, g, out)
+    assert out[5] == 1
+
+
+def test_reset_forces_gives_weight_except_to_frozen():
+    pos, vel, omega, force, torque, mass, inertia, flags = state()
+    g = np.array([0.0, -1.0, -9.81])
+    ik.reset_forces(len(mass), force, torque, mass, g, flags)
+    expected = np.where((flags & 1)[:, None] == 1, 0.0, mass[:, None] * g)
+    np.testing.assert_array_equal(force, expected)
+    assert not torque.any()
+
+
+def test_wall_history_carry_matches_dict_oracle():
+    contacts = WallContacts(32)
+    contacts.count = 20
+
+    def unique_contacts():  # a step never lists one particle-primitive pair twice
+        keys = RNG.choice(50, 20, replace=False)
+        contacts.particle[:20] = keys // 5
+        contacts.primitive[:20] = keys % 5
+
+    unique_contacts()
+    ids = np.arange(100, 110)
+    h = wh.WallHistory(3)
+    old = {}
+    hist = h.begin(contacts, ids, 5)
+    assert not hist[:20].any()
+    hist[:20] = RNG.normal(size=(20, 3))
+    fn = np.where(RNG.random(32) < 0.7, 1.0, 0.0)
+    for k in range(20):
+        if fn[k] > 0:
+            old[(ids[contacts.particle[k]], contacts.primitive[k])] = hist[k].copy()
+    h.end(20, fn)
+    unique_contacts()  # a new set of contacts, some of them kept
+    hist = h.begin(contacts, ids, 5)
+    for k in range(20):
+        key = (ids[contacts.particle[k]], contacts.primitive[k])
+        np.testing.assert_array_equal(hist[k], old.get(key, np.zeros(3)))
+
+
+def test_chunked_pairs_match_one_thread():
+    """Splitting rows over threads with private buffers sums to the same forces."""
+    n = 300
+    row_start = np.zeros(n + 1, np.int64)
+    row_start[1:] = np.cumsum(RNG.integers(0, 9, n))
+    col = RNG.integers(0, n, row_start[-1])
+    weights = RNG.normal(size=len(col))
+
+    def kernel(row_start, col, w, force, torque, stats):
+        for i in range(len(row_start) - 1):
+            for k in range(row_start[i], row_start[i + 1]):
+                force[i, 0] += w[k]
+                force[col[k], 1] -= w[k]
+                torque[col[k], 2] += 2 * w[k]
+        stats[0] = row_start[-1] - row_start[0]
+
+    ref_f, ref_t, ref_s = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)
+    kernel(row_start, col, weights, ref_f, ref_t, ref_s)
+    chunks = parallel.ChunkedPairs(3)
+    starts = parallel.chunk_row_starts(row_start, 3)
+    assert sum(s[-1] - s[0] for s in starts) == len(col)  # every pair in one chunk
+    old = parallel.SERIAL_BELOW_PAIRS
+    parallel.SERIAL_BELOW_PAIRS = 0
+    try:
+        f, t, s = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)
+        chunks.run_pairs(kernel, 1, n, row_start, col, (weights,), (s,), f, t, s)
+    finally:
+        parallel.SERIAL_BELOW_PAIRS = old
+    np.testing.assert_allclose(f, ref_f, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(t, ref_t, rtol=1e-12, atol=1e-12)
+    assert s[0] == len(col)
+
+
+def test_periodic_wrap_and_ghosts_match_oracle():
+    n = 200
+    pos = RNG.uniform(-0.05, 0.15, (n, 3))
+    image = np.zeros((n, 3), np.int32)
+    axes = np.array([0, 2])
+    lower = np.array([0.0, 0.0])
+    length = np.array([0.1, 0.1])
+    ref = pos.copy()
+    ref_image = np.zeros((n, 3), np.int32)
+    for a, ax in enumerate(axes):
+        k = np.floor((ref[:, ax] - lower[a]) / length[a]).astype(int)
+        ref[:, ax] -= k * length[a]
+        ref_image[:, ax] += k
+    pk.wrap(n, pos, image, axes, lower, length)
+    np.testing.assert_allclose(pos, ref, atol=1e-15)
+    np.testing.assert_array_equal(image, ref_image)
+    reach = 0.01
+    g = pk.count_ghosts(n, pos, axes, lower, length, reach)
+    origin = np.zeros(g, np.int64)
+    shift = np.zeros((g, 3), np.int64)
+    assert pk.make_ghosts(n, pos, axes, lower, length, reach, origin, shift) == g
+    expected = set()
+    for i in range(n):
+        options = []
+        for a, ax in enumerate(axes):
+            x = pos[i, ax]
+            options.append([0] + ([1] if x - lower[a] < reach else
+                                  [-1] if lower[a] + length[a] - x < reach else []))
+        for sx in options[0]:
+            for sz in options[1]:
+                if sx or sz:
+                    expected.add((i, sx, 0, sz))
+    assert {(int(o), *map(int, s)) for o, s in zip(origin, shift, strict=True)} == expected
