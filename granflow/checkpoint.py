@@ -47,6 +47,9 @@ def save_checkpoint(sim: Any, path: Path) -> None:
     data["operations"] = np.array(json.dumps(
         [op.state_dict() for op in sim.operations], default=_jsonable))
     data["removed"] = np.array(sim.removed, dtype=np.float64).reshape(-1, 5)
+    for prefix, obj in _stateful(sim):
+        for key, value in obj.state_arrays().items():
+            data[f"{prefix}_{key}"] = value
     if sim.periodic is not None:
         p = sim.periodic
         data.update(pbc_origin=p.origin, pbc_shift=p.shift, pbc_old_sorted=p._old_sorted,
@@ -60,6 +63,15 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _stateful(sim: Any):
+    """Extensions (rigid bodies), bonds and operations that keep arrays of their own."""
+    for prefix, objects in (("ext", sim.extensions), ("bond", sim.bonds),
+                            ("op", sim.operations)):
+        for i, obj in enumerate(objects):
+            if hasattr(obj, "state_arrays"):
+                yield f"{prefix}{i}", obj
 
 
 def _jsonable(value: Any) -> Any:
@@ -113,6 +125,10 @@ def load_checkpoint(sim: Any, path: Path) -> None:
             wh._old_hist = z[f"{tag}_hist"].copy()
         for op, state in zip(sim.operations, json.loads(str(z["operations"])), strict=True):
             op.load_state_dict(state)
+        for prefix, obj in _stateful(sim):
+            head = f"{prefix}_"
+            obj.load_state_arrays({k[len(head):]: z[k].copy() for k in z.files
+                                   if k.startswith(head)})
         sim.removed = [(float(t), int(i), int(m), float(mass), int(r))
                        for t, i, m, mass, r in z["removed"]]
         if sim.periodic is not None:

@@ -1,8 +1,35 @@
-"""Built-in granflow plugin package (its plugins are registered as they are written)."""
+"""Built-in bodies plugin: non-spherical (multi-sphere) and softening bodies.
+
+* insertion ``bodies`` (:class:`BodiesInsertion`): bodies of a template at random
+  positions and orientations with a size distribution, without overlaps; rigid or
+  softening (``rigid: false``);
+* operation ``rigid_bodies`` (:class:`RigidBodiesOperation`): makes the rigid ones
+  rigid bodies of the kernel (:class:`granflow.bodies.RigidBodies`);
+* operations ``freeze`` / ``release`` (:class:`FreezeOperation`,
+  :class:`ReleaseOperation`): freeze particles at a time or once they are at rest, and
+  let them move again;
+* bond ``joint_springs`` (:class:`JointSprings`): Natsui's ADEM joint springs between
+  the sub-spheres of each softening body.
+
+Templates (built-in coke shapes, explicit spheres, STL and ellipsoid lattice fills) are in
+:mod:`granflow_bodies.templates`; plain-Python oracles of every kernel in
+:mod:`granflow_bodies.reference`.
+"""
 
 from granflow.hooks import hookimpl
+
+from .insertion import BodiesInsertion
+from .joint_springs import JointSprings
+from .operations import FreezeOperation, ReleaseOperation, RigidBodiesOperation
+
+__all__ = ["BodiesInsertion", "FreezeOperation", "JointSprings", "ReleaseOperation",
+           "RigidBodiesOperation"]
 
 
 @hookimpl
 def granflow_register(registry):
-    """Nothing registered yet."""
+    registry.add("insertion", BodiesInsertion)
+    registry.add("operation", RigidBodiesOperation)
+    registry.add("operation", FreezeOperation)
+    registry.add("operation", ReleaseOperation)
+    registry.add("bond", JointSprings)

@@ -1,0 +1,627 @@
+"""Rigid multi-sphere bodies: templates, their mass properties, and the kernel extension
+that integrates bodies and moves their member spheres.
+
+Templates
+---------
+A :class:`BodyTemplate` is a set of sub-spheres (centres and radii, overlaps allowed). A
+lattice fill (spheres of diameter d_p on a cubic lattice of spacing d_p, Natsui) stands
+for the solid it fills: each point for a cube of side d_p, so its mass properties are
+those of the cubes (:func:`voxel_mass_properties`, Natsui Eq. 16; mass rho N d_p^3, which
+is how Natsui's Table 1 relates 6703 points at 1 mm to d_v = 23.39 mm). Any other
+template's mass properties are those of the *union* of its spheres (overlaps counted
+once), found by :func:`union_mass_properties`. Spheres that overlap none of the others (a
+lattice fill of touching spheres, a dumbbell) are summed exactly (sphere moments plus the
+parallel-axis terms). Otherwise a column quadrature is used: exact along z (the chords of
+the spheres through each column are merged exactly) and the midpoint rule over an (x, y)
+grid of columns of side ``h``, by default ``h = r_min / 128`` (at most 4000 columns a
+side). Its error, measured in ``tests/test_bodies.py`` against the analytic single
+sphere, non-overlapping dumbbell, two overlapping spheres (lens formula) and the 7-sphere
+coke (ray-integrated reference), is 3e-6 to 1.5e-5 (relative) in the volume and the
+principal moments at the default resolution, and up to 3.1e-5 on grids that do not
+start at a sphere's edge (h = r/160, r/192); it falls roughly like ``(h / r)^1.5``, with
+scatter. The template is then expressed in its principal frame: the body frame has its
+origin at the centre of mass and its axes along the principal axes (right handed), so
+the inertia tensor is ``diag(I1, I2, I3)``.
+
+Bodies in the simulation
+------------------------
+:class:`RigidBodies` is a kernel *extension* (``sim.extensions``): the time loop calls
+``drift(sim)`` right after the spheres' kick-drift and ``kick(sim)`` right after their
+second kick (see :mod:`granflow.simulation`). Bodies are stored as a structure of arrays
+(permanent id, template, centre of mass, orientation quaternion, velocity, world angular
+momentum and angular velocity, mass, principal inertia, member index range and
+body-frame member offsets).
+
+Each member sphere is a particle of the state with
+
+* ``flags |= BODY_MEMBER`` (the sphere integrator skips it; the body moves it),
+* ``body = `` the body's permanent id (the neighbour list skips pairs within one body),
+* ``contact_mass = `` the body's mass (what contact damping sees),
+* ``mass`` = a share of the body mass: density x the template's ``member_volume``
+  (the body volume in proportion to r^3, or a lattice fill's cubes). The shares sum to
+  the body mass, so the members' weights sum to the body's weight; their spurious moment
+  about the centre of mass is removed in the gather (see :mod:`granflow.bodies_kernels`).
+
+The kernel's step energies count each member as a free sphere; ``kick`` replaces the
+members' share by the body's exact kinetic (``M V^2/2 + omega.L/2``) and potential
+(``-M g.X``) energy, so the energy guard and the output's energies are those of the
+bodies. Freezing all members of a body (``state.set_fixed``) freezes the body.
+
+A body whose member is removed (an outlet, say) is removed whole, at the next drift.
+
+Checkpoints: :meth:`RigidBodies.state_arrays` / :meth:`RigidBodies.load_state_arrays`
+give and take everything the bodies need to continue bit for bit (the templates come
+from the study again); load them after the particle state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from granflow import bodies_kernels as bk
+from granflow.state import BODY_MEMBER, FIXED
+
+#: default quadrature: column side as a fraction of the smallest sub-sphere radius
+DEFAULT_COLUMNS_PER_RADIUS = 128
+#: at most this many columns along one side of the (x, y) grid
+MAX_COLUMNS_PER_SIDE = 4000
+
+
+# ----------------------------------------------------------------------------- mass properties
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Mass properties of a sphere union per unit density, in the template's frame."""
+
+    volume: float
+    centre: np.ndarray            # (3,) centre of mass
+    inertia_tensor: np.ndarray    # (3, 3) about the centre of mass, per unit density
+    principal_moments: np.ndarray  # (3,) ascending
+    principal_axes: np.ndarray    # (3, 3) columns: body axes in the template frame
+    column_side: float            # quadrature resolution h [m]
+
+    @property
+    def volume_equivalent_diameter(self) -> float:
+        return float((6.0 * self.volume / np.pi) ** (1.0 / 3.0))
+
+
+def union_moments(centres: np.ndarray, radii: np.ndarray,
+                  h: float | None = None) -> tuple[np.ndarray, float]:
+    """Raw volume moments [V, Sx, Sy, Sz, Sxx, Syy, Szz, Sxy, Sxz, Syz] of the union of
+    spheres and the column side used (see :func:`bodies_kernels.union_column_moments`)."""
+    centres = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
+    radii = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+    if len(radii) == 0 or not np.all(radii > 0):
+        raise ValueError("a body needs at least one sub-sphere, every radius > 0")
+    lo = (centres[:, :2] - radii[:, None]).min(axis=0)
+    hi = (centres[:, :2] + radii[:, None]).max(axis=0)
+    extent = float((hi - lo).max())
+    if h is None:
+        h = float(radii.min()) / DEFAULT_COLUMNS_PER_RADIUS
+        h = max(h, extent / MAX_COLUMNS_PER_SIDE)
+    nx, ny = (np.ceil((hi - lo) / h).astype(np.int64) + 1).tolist()
+    # (x, y) bins about two of the largest radii wide; each sphere goes to every bin its
+    # disc's bounding square touches
+    bin_h = max(2.0 * float(radii.max()), extent / 256.0)
+    bnx, bny = (np.floor((hi - lo) / bin_h).astype(np.int64) + 1).tolist()
+    b0 = np.floor((centres[:, :2] - radii[:, None] - lo) / bin_h).astype(np.int64)
+    b1 = np.floor((centres[:, :2] + radii[:, None] - lo) / bin_h).astype(np.int64)
+    b0 = np.clip(b0, 0, [bnx - 1, bny - 1])
+    b1 = np.clip(b1, 0, [bnx - 1, bny - 1])
+    cells, items = [], []
+    for j in range(len(radii)):
+        bx, by = np.meshgrid(np.arange(b0[j, 0], b1[j, 0] + 1),
+                             np.arange(b0[j, 1], b1[j, 1] + 1), indexing="ij")
+        c = (bx * bny + by).ravel()
+        cells.append(c)
+        items.append(np.full(len(c), j, np.int64))
+    cells_a = np.concatenate(cells)
+    items_a = np.concatenate(items)
+    order = np.argsort(cells_a, kind="stable")
+    bin_start = np.zeros(bnx * bny + 1, np.int64)
+    np.add.at(bin_start, cells_a + 1, 1)
+    bin_start = np.cumsum(bin_start)
+    moments = bk.union_column_moments(centres, radii, float(lo[0]), float(lo[1]), float(h),
+                                      int(nx), int(ny), lo.astype(np.float64), bin_h,
+                                      int(bnx), int(bny), bin_start, items_a[order])
+    return moments, float(h)
+
+
+def mass_properties_from_moments(moments: np.ndarray, h: float = 0.0) -> MassProperties:
+    V = float(moments[0])
+    c = moments[1:4] / V
+    # second moments about the centre of mass
+    S = np.array([[moments[4], moments[7], moments[8]],
+                  [moments[7], moments[5], moments[9]],
+                  [moments[8], moments[9], moments[6]]]) - V * np.outer(c, c)
+    inertia = np.trace(S) * np.eye(3) - S
+    return _principal(V, c, inertia, h)
+
+
+def _principal(V: float, c: np.ndarray, inertia: np.ndarray, h: float) -> MassProperties:
+    inertia = 0.5 * (inertia + inertia.T)
+    w, A = np.linalg.eigh(inertia)
+    # deterministic, right-handed axes: largest component of each axis positive
+    for k in range(3):
+        if A[np.argmax(np.abs(A[:, k])), k] < 0:
+            A[:, k] = -A[:, k]
+    if np.linalg.det(A) < 0:
+        A[:, 2] = -A[:, 2]
+    return MassProperties(V, c, inertia, w, A, h)
+
+
+def union_mass_properties(centres: np.ndarray, radii: np.ndarray, h: float | None = None,
+                          method: str = "auto") -> MassProperties:
+    """Volume, centre of mass, inertia tensor per unit density and principal axes of the
+    union of (possibly overlapping) spheres.
+
+    ``method``: ``"exact"`` sums the spheres (right only when none overlap),
+    ``"quadrature"`` always integrates the union, ``"auto"`` sums when no two spheres
+    overlap (touching allowed) and integrates otherwise."""
+    centres = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
+    radii = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+    if method not in ("auto", "exact", "quadrature"):
+        raise ValueError(f"method: {method!r} is not 'auto', 'exact' or 'quadrature'")
+    if method == "exact" or (method == "auto" and not spheres_overlap(centres, radii)):
+        return sphere_sum_properties(centres, radii)
+    moments, h = union_moments(centres, radii, h)
+    return mass_properties_from_moments(moments, h)
+
+
+#: overlaps below this fraction of r_i + r_j count as touching (lattice rounding)
+TOUCH_TOLERANCE = 1e-9
+
+
+def spheres_overlap(centres: np.ndarray, radii: np.ndarray) -> bool:
+    """Whether any two of the spheres overlap (by more than rounding)."""
+    from scipy.spatial import cKDTree
+
+    if len(radii) < 2:
+        return False
+    pairs = cKDTree(centres).query_pairs(2.0 * float(radii.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return False
+    rsum = radii[pairs[:, 0]] + radii[pairs[:, 1]]
+    d = np.linalg.norm(centres[pairs[:, 0]] - centres[pairs[:, 1]], axis=1)
+    return bool(np.any(rsum - d > TOUCH_TOLERANCE * rsum))
+
+
+def voxel_mass_properties(centres: np.ndarray, spacing: float) -> MassProperties:
+    """Mass properties (per unit density) of cubes of side ``spacing`` centred on lattice
+    points, as Natsui et al. (2019) Eq. (16): each calculation point stands for a cube
+    of the lattice, with its own inertia d^2/6 m plus the parallel-axis term. Exact for
+    the voxel union (the cubes tile space without overlap)."""
+    centres = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
+    v = spacing**3
+    V = v * len(centres)
+    c = centres.mean(axis=0)
+    r = centres - c
+    S = v * (r.T @ r)
+    # each cube about its own centre: v d^2 / 6 about every axis; then parallel axes
+    inertia = (np.trace(S) + V * spacing**2 / 6.0) * np.eye(3) - S
+    return _principal(V, c, inertia, 0.0)
+
+
+def sphere_sum_properties(centres: np.ndarray, radii: np.ndarray) -> MassProperties:
+    """Exact mass properties of non-overlapping spheres (per unit density)."""
+    v = 4.0 / 3.0 * np.pi * radii**3
+    V = float(v.sum())
+    c = (v[:, None] * centres).sum(axis=0) / V
+    r = centres - c
+    inertia = np.zeros((3, 3))
+    for k in range(len(v)):
+        inertia += v[k] * ((r[k] @ r[k] + 0.4 * radii[k] ** 2) * np.eye(3)
+                           - np.outer(r[k], r[k]))
+    return _principal(V, c, inertia, 0.0)
+
+
+# ----------------------------------------------------------------------------- templates
+
+
+class BodyTemplate:
+    """A rigid shape made of sub-spheres, with its mass properties.
+
+    ``centres`` (k, 3) and ``radii`` (k,) are in the template's own frame [m]; the body
+    frame (:attr:`offsets`) is the principal frame about the centre of mass.
+    ``properties`` may be given when they are known (to skip the quadrature)."""
+
+    def __init__(self, name: str, centres: np.ndarray, radii: np.ndarray,
+                 properties: MassProperties | None = None, h: float | None = None,
+                 info: dict[str, Any] | None = None,
+                 member_volume: np.ndarray | None = None) -> None:
+        self.name = name
+        self.centres = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
+        self.radii = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+        if len(self.radii) != len(self.centres):
+            raise ValueError(f"template {name!r}: {len(self.centres)} centres but "
+                             f"{len(self.radii)} radii")
+        self.properties = properties or union_mass_properties(self.centres, self.radii, h)
+        p = self.properties
+        #: member offsets in the body (principal) frame
+        self.offsets = np.ascontiguousarray((self.centres - p.centre) @ p.principal_axes)
+        #: radius of the sphere about the centre of mass that holds every sub-sphere
+        self.bounding_radius = float(np.max(np.linalg.norm(self.offsets, axis=1)
+                                            + self.radii))
+        #: free-form facts about the template (sub-sphere spacing, sphericity ...)
+        self.info: dict[str, Any] = dict(info or {})
+        #: the volume each member stands for (they sum to the body's volume): by default
+        #: the body volume shared in proportion to r^3; a lattice fill gives each member
+        #: its lattice cube (Natsui Eq. 16)
+        if member_volume is None:
+            w = self.radii**3
+            member_volume = self.properties.volume * w / w.sum()
+        self.member_volume = np.ascontiguousarray(member_volume, dtype=np.float64)
+        if self.member_volume.shape != self.radii.shape:
+            raise ValueError(f"template {name!r}: member_volume has the wrong length")
+
+    @property
+    def count(self) -> int:
+        return len(self.radii)
+
+    @property
+    def volume(self) -> float:
+        return self.properties.volume
+
+    @property
+    def volume_equivalent_diameter(self) -> float:
+        return self.properties.volume_equivalent_diameter
+
+    @property
+    def principal_moments(self) -> np.ndarray:
+        """Principal moments per unit density [m^5]."""
+        return self.properties.principal_moments
+
+    def describe(self) -> str:
+        p = self.properties
+        return (f"template {self.name!r}: {self.count} sub-spheres, union volume "
+                f"{p.volume:.6g} m^3, volume-equivalent diameter "
+                f"{p.volume_equivalent_diameter:.6g} m, principal moments / density "
+                f"{', '.join(f'{v:.6g}' for v in p.principal_moments)} m^5")
+
+
+# ----------------------------------------------------------------------------- orientation
+
+
+def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` uniformly random unit quaternions (Shoemake's method), shape (n, 4)."""
+    u1, u2, u3 = rng.random((3, n))
+    a, b = np.sqrt(1.0 - u1), np.sqrt(u1)
+    # uniform on the unit 3-sphere, so uniform over rotations (any order of components)
+    return np.stack([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
+                     b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)], axis=1)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    out = np.empty((3, 3))
+    bk.quat_to_matrix(np.ascontiguousarray(q, dtype=np.float64), out)
+    return out
+
+
+def quats_to_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (k, 3, 3) of unit quaternions ``q`` (k, 4)."""
+    w, x, y, z = np.asarray(q, dtype=np.float64).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)],
+        axis=1)
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (k, 3) by the unit quaternion ``q`` (4,)."""
+    return np.asarray(v) @ quat_to_matrix(q).T
+
+
+# ----------------------------------------------------------------------------- extension
+
+
+_FLOAT3 = ("position", "velocity", "angular_momentum", "omega", "inertia", "gravity_moment",
+           "force", "torque")
+_FLOAT1 = ("mass",)
+_INT1 = ("ids", "template", "member_start", "member_count", "member_first_id",
+         "offset_start")
+
+
+@dataclass
+class NewBodies:
+    """Bodies to add whose members are already particles ``member_start[b] ..`` of the
+    state (placed by the caller at ``position + R(quaternion) offset``)."""
+
+    template: np.ndarray        # (nb,) int: index into RigidBodies.templates
+    scale: np.ndarray           # (nb,) length scale of each body relative to its template
+    density: np.ndarray         # (nb,) [kg/m^3]
+    position: np.ndarray        # (nb, 3) centre of mass
+    quaternion: np.ndarray      # (nb, 4)
+    member_start: np.ndarray    # (nb,) int: particle index of the first member
+    velocity: np.ndarray | None = None         # (nb, 3)
+    angular_velocity: np.ndarray | None = None  # (nb, 3) world
+
+
+class RigidBodies:
+    """The rigid bodies of a simulation: a kernel extension with ``drift`` / ``kick``.
+
+    Create it with :meth:`attach_to` (once per simulation), register templates with
+    :meth:`add_template` and make bodies of already inserted member spheres with
+    :meth:`add_bodies`."""
+
+    def __init__(self, capacity: int = 64) -> None:
+        self.n = 0
+        self.next_id = 0
+        self.templates: list[BodyTemplate] = []
+        self._allocate(max(capacity, 16))
+        self.offset = np.zeros((0, 3))
+        self._seen = (-1, -1)  # (state.n, state.next_id) the member indices are valid for
+        self._corr = np.zeros((0, 5))
+
+    # -------------------------------------------------------------- storage
+    def _allocate(self, capacity: int) -> None:
+        n = self.n
+        for f in _FLOAT3:
+            old = self.__dict__.get(f)
+            new = np.zeros((capacity, 3))
+            if old is not None:
+                new[:n] = old[:n]
+            setattr(self, f, new)
+        old = self.__dict__.get("quaternion")
+        q = np.zeros((capacity, 4))
+        q[:, 0] = 1.0
+        if old is not None:
+            q[:n] = old[:n]
+        self.quaternion = q
+        for f in _FLOAT1:
+            old = self.__dict__.get(f)
+            new = np.zeros(capacity)
+            if old is not None:
+                new[:n] = old[:n]
+            setattr(self, f, new)
+        for f in _INT1:
+            old = self.__dict__.get(f)
+            new = np.zeros(capacity, np.int64)
+            if old is not None:
+                new[:n] = old[:n]
+            setattr(self, f, new)
+        self.capacity = capacity
+
+    def live(self, name: str) -> np.ndarray:
+        return getattr(self, name)[: self.n]
+
+    # -------------------------------------------------------------- setup
+    @classmethod
+    def attach_to(cls, sim: Any) -> RigidBodies:
+        """The simulation's RigidBodies extension, created and appended if missing."""
+        for ext in sim.extensions:
+            if isinstance(ext, RigidBodies):
+                return ext
+        ext = cls()
+        sim.extensions.append(ext)
+        return ext
+
+    def add_template(self, template: BodyTemplate) -> int:
+        for k, t in enumerate(self.templates):
+            if t is template:
+                return k
+        self.templates.append(template)
+        return len(self.templates) - 1
+
+    def add_bodies(self, sim: Any, new: NewBodies, energy: str = "reference") -> np.ndarray:
+        """Turn member spheres already in ``sim.state`` into rigid bodies; returns the
+        new body ids.
+
+        Corrects the simulation's energy bookkeeping, where the members were counted as
+        free spheres of their own mass: by the difference to the bodies' exact energy,
+        in ``sim.energy_reference`` (``energy="reference"``: bodies made before the run,
+        after the reference was taken) or ``sim.energy_injected`` (``"injected"``:
+        bodies inserted during the run with ``sim.insert``)."""
+        if energy not in ("reference", "injected"):
+            raise ValueError(f"energy: {energy!r} is not 'reference' or 'injected'")
+        st = sim.state
+        k = len(new.template)
+        if k == 0:
+            return np.zeros(0, np.int64)
+        if self.n + k > self.capacity:
+            self._allocate(max(2 * self.capacity, self.n + k))
+        g = np.asarray(sim.gravity, dtype=np.float64)
+        before = _member_energy(st, self._member_rows(new), g)
+        sl = slice(self.n, self.n + k)
+        counts = np.array([self.templates[t].count for t in new.template], np.int64)
+        ostart = len(self.offset) + np.concatenate([[0], np.cumsum(counts)[:-1]])
+        offsets = [self.templates[t].offsets * s for t, s in zip(new.template, new.scale,
+                                                                 strict=True)]
+        self.offset = np.ascontiguousarray(np.concatenate([self.offset, *offsets]))
+        ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
+        self.ids[sl] = ids
+        self.next_id += k
+        self.template[sl] = new.template
+        self.member_start[sl] = new.member_start
+        self.member_count[sl] = counts
+        self.member_first_id[sl] = st.ids[new.member_start]
+        self.offset_start[sl] = ostart
+        self.position[sl] = new.position
+        q = np.asarray(new.quaternion, dtype=np.float64)
+        self.quaternion[sl] = q / np.linalg.norm(q, axis=1)[:, None]
+        vel = np.zeros((k, 3)) if new.velocity is None else new.velocity
+        self.velocity[sl] = vel
+        for b in range(k):
+            t = self.templates[new.template[b]]
+            s, rho = float(new.scale[b]), float(new.density[b])
+            bi = self.n + b
+            self.mass[bi] = rho * t.volume * s**3
+            self.inertia[bi] = rho * t.principal_moments * s**5
+            r = t.radii * s
+            share = rho * t.member_volume * s**3
+            rows = slice(int(new.member_start[b]), int(new.member_start[b]) + t.count)
+            st.mass[rows] = share
+            st.inv_mass[rows] = 1.0 / share
+            st.inertia[rows] = 0.4 * share * r**2
+            st.inv_inertia[rows] = 1.0 / st.inertia[rows]
+            st.contact_mass[rows] = self.mass[bi]
+            st.body[rows] = ids[b]
+            st.flags[rows] |= BODY_MEMBER
+            self.gravity_moment[bi] = (share[:, None] * t.offsets * s).sum(axis=0) \
+                / self.mass[bi]
+            w = np.zeros(3) if new.angular_velocity is None else new.angular_velocity[b]
+            R = quat_to_matrix(self.quaternion[bi])
+            I_world = R @ np.diag(self.inertia[bi]) @ R.T
+            self.angular_momentum[bi] = I_world @ w
+            self.omega[bi] = w
+        self.n += k
+        bk.place_members(self.n, st.position, st.velocity, st.angular_velocity,
+                         self.position, self.quaternion, self.velocity, self.omega,
+                         self.member_start, self.member_count, self.offset_start, self.offset)
+        after = self._body_energy(slice(self.n - k, self.n), g)
+        delta = after - before
+        if energy == "reference":
+            sim.energy_reference = getattr(sim, "energy_reference", 0.0) + delta
+        else:
+            sim.energy_injected = getattr(sim, "energy_injected", 0.0) + delta
+        sim.neighbours.needs_build = True
+        self._seen = (st.n, st.next_id)
+        return ids
+
+    def _member_rows(self, new: NewBodies) -> np.ndarray:
+        counts = [self.templates[t].count for t in new.template]
+        return np.concatenate([np.arange(s, s + c) for s, c in zip(new.member_start, counts,
+                                                                   strict=True)])
+
+    def _body_energy(self, sl: slice, g: np.ndarray) -> float:
+        m = self.mass[sl]
+        ke = 0.5 * float((m[:, None] * self.velocity[sl] ** 2).sum())
+        ke += 0.5 * float((self.omega[sl] * self.angular_momentum[sl]).sum())
+        pe = -float((m[:, None] * self.position[sl] * g).sum())
+        return ke + pe
+
+    # -------------------------------------------------------------- bookkeeping
+    def _sync(self, sim: Any) -> None:
+        """Re-find member indices after particles were removed (stable compaction);
+        remove bodies that lost a member."""
+        st = sim.state
+        if self._seen == (st.n, st.next_id) or self.n == 0:
+            return
+        if st.n == 0:  # every particle is gone, and every body with them
+            self._keep(np.zeros(self.n, bool))
+            self._seen = (st.n, st.next_id)
+            return
+        ids = st.ids[: st.n]
+        first = np.searchsorted(ids, self.member_first_id[: self.n])
+        last_id = self.member_first_id[: self.n] + self.member_count[: self.n] - 1
+        last = np.searchsorted(ids, last_id)
+        ok = ((first < st.n) & (last < st.n)
+              & (ids[np.minimum(first, st.n - 1)] == self.member_first_id[: self.n])
+              & (ids[np.minimum(last, st.n - 1)] == last_id)
+              & (last - first + 1 == self.member_count[: self.n]))
+        if not ok.all():
+            # remove what is left of broken bodies, then keep the whole ones
+            doomed = np.zeros(st.n, bool)
+            for b in np.flatnonzero(~ok):
+                lo = np.searchsorted(ids, self.member_first_id[b])
+                hi = np.searchsorted(ids, last_id[b], side="right")
+                doomed[lo:hi] = True
+            self._keep(ok)
+            if doomed.any():
+                from granflow.output import RemovalReason
+
+                sim.remove(doomed, RemovalReason.REMOVED_BY_PLUGIN)
+            ids = st.ids[: st.n]
+            first = np.searchsorted(ids, self.member_first_id[: self.n])
+        self.member_start[: self.n] = first
+        self._seen = (st.n, st.next_id)
+
+    def _keep(self, ok: np.ndarray) -> None:
+        k = int(ok.sum())
+        rows = np.flatnonzero(ok)
+        counts = self.member_count[rows]
+        new_off = [self.offset[s: s + c] for s, c in zip(self.offset_start[rows], counts,
+                                                          strict=True)]
+        for f in (*_FLOAT3, *_FLOAT1, *_INT1, "quaternion"):
+            a = getattr(self, f)
+            a[:k] = a[rows]
+        self.offset = (np.ascontiguousarray(np.concatenate(new_off)) if k
+                       else np.zeros((0, 3)))
+        self.offset_start[:k] = np.concatenate([[0], np.cumsum(counts)[:-1]]) if k else 0
+        self.n = k
+
+    # -------------------------------------------------------------- time loop phases
+    def drift(self, sim: Any) -> None:
+        """First half kick and drift of the bodies; members placed at t + dt."""
+        self._sync(sim)
+        if self.n == 0:
+            return
+        st = sim.state
+        bk.bodies_drift(self.n, sim.dt, sim.gravity, st.position, st.velocity,
+                        st.angular_velocity, st.force, st.torque, st.flags, self.position,
+                        self.quaternion, self.velocity, self.angular_momentum, self.omega,
+                        self.mass, self.inertia, self.gravity_moment, self.member_start,
+                        self.member_count, self.offset_start, self.offset, self.force,
+                        self.torque)
+
+    def kick(self, sim: Any) -> None:
+        """Second half kick from the members' forces at t + dt; members' velocities."""
+        if self.n == 0:
+            return
+        st = sim.state
+        if self._corr.shape[0] < self.n:
+            self._corr = np.zeros((self.capacity, 5))
+        corr = self._corr
+        bk.bodies_kick(self.n, sim.dt, sim.gravity, st.position, st.velocity,
+                       st.angular_velocity, st.force, st.torque, st.mass, st.inertia,
+                       st.flags, self.position, self.quaternion, self.velocity,
+                       self.angular_momentum, self.omega, self.mass, self.inertia,
+                       self.gravity_moment, self.member_start, self.member_count,
+                       self.offset_start, self.offset, self.force, self.torque, corr)
+        c = corr[: self.n]
+        s = sim.last_stats
+        s[0] += float(c[:, 0].sum())
+        s[1] += float(c[:, 1].sum())
+        s[2] += float(c[:, 2].sum())
+        b = int(np.argmax(c[:, 3]))
+        if c[b, 3] > s[3] ** 2:
+            s[3] = float(np.sqrt(c[b, 3]))
+            s[4] = float(c[b, 4])
+
+    # -------------------------------------------------------------- diagnostics
+    def kinetic_energy(self) -> tuple[float, float]:
+        """Translational and rotational kinetic energy of all bodies [J]."""
+        n = self.n
+        ke_t = 0.5 * float((self.mass[:n, None] * self.velocity[:n] ** 2).sum())
+        ke_r = 0.5 * float((self.omega[:n] * self.angular_momentum[:n]).sum())
+        return ke_t, ke_r
+
+    def frozen(self, sim: Any) -> np.ndarray:
+        return (sim.state.flags[self.member_start[: self.n]] & FIXED) != 0
+
+    # -------------------------------------------------------------- checkpoints
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue bit for bit (templates are rebuilt from the
+        study, so only their count is stored as a check)."""
+        out = {f: getattr(self, f)[: self.n].copy() for f in (*_FLOAT3, *_FLOAT1, *_INT1,
+                                                             "quaternion")}
+        out["offset"] = self.offset.copy()
+        out["scalars"] = np.array([self.n, self.next_id, len(self.templates)], np.int64)
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        n, next_id, n_templates = (int(v) for v in arrays["scalars"])
+        if n_templates != len(self.templates):
+            raise ValueError(f"checkpoint holds bodies of {n_templates} templates, the "
+                             f"study makes {len(self.templates)}")
+        if n > self.capacity:
+            self._allocate(n)
+        for f in (*_FLOAT3, *_FLOAT1, *_INT1, "quaternion"):
+            getattr(self, f)[:n] = arrays[f]
+        self.offset = np.ascontiguousarray(arrays["offset"], dtype=np.float64)
+        self.n = n
+        self.next_id = next_id
+        self._seen = (-1, -1)
+
+
+def _member_energy(st: Any, rows: np.ndarray, g: np.ndarray) -> float:
+    """Energy the step statistics count for particles ``rows`` as free spheres."""
+    m = st.mass[rows]
+    ke = 0.5 * float((m[:, None] * st.velocity[rows] ** 2).sum()
+                     + (st.inertia[rows, None] * st.angular_velocity[rows] ** 2).sum())
+    pe = -float((m[:, None] * st.position[rows] * g).sum())
+    return ke + pe

@@ -1,0 +1,448 @@
+"""Numba kernels of the rigid (multi-sphere) bodies: quadrature of a sphere union's mass
+properties, and the body phases of the velocity-Verlet step.
+
+Conventions
+-----------
+* A quaternion is ``(w, x, y, z)`` with ``w >= 0`` not enforced; it maps the body frame
+  (principal axes, origin at the centre of mass) to the world: ``x_world = R(q) x_body``
+  with ``R`` of Natsui et al. (2019) Eq. (10).
+* A body's angular momentum ``L`` is kept in the world frame; its angular velocity is
+  ``omega = R diag(1/I) R^T L`` (Natsui Eq. (14): the inverse inertia tensor rotated to
+  the current orientation, ``I^-1(t) = R I_init^-1 R^T``).
+* Members of body ``b`` are the particles ``start[b] .. start[b] + count[b] - 1`` of the
+  particle state; their body-frame offsets are ``offset[ostart[b] + k]``.
+
+Rotation scheme
+---------------
+Natsui's Eqs. (9)-(13) turn the quaternion by ``|omega| dt`` about ``omega`` with omega
+frozen over the step. For an asymmetric body, omega is not constant even without torque
+(the body's angular velocity precesses about ``L``), so that update is only first order in
+the orientation and lets the kinetic energy of a free asymmetric body drift. We use
+instead the symmetric splitting of Dullweber, Leimkuhler & McLachlan (J. Chem. Phys. 107,
+5840, 1997): the free-rotor Hamiltonian ``T = sum_k Pi_k^2 / (2 I_k)`` (``Pi`` the
+body-frame angular momentum) is split into its three axial parts, each of which is an
+exact rotation about one principal axis, composed as
+
+    R1(dt/2) R2(dt/2) R3(dt) R2(dt/2) R1(dt/2).
+
+Each sub-rotation leaves the world angular momentum unchanged, so the scheme conserves
+``L`` to round-off in torque-free motion; it is symplectic and time reversible, so the
+energy error stays bounded (O(dt^2), no secular drift). Torques enter as half kicks of
+``L`` (``L += dt/2 T``) around it, the rotational counterpart of the spheres'
+kick-drift-kick.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# ----------------------------------------------------------------------------- quaternions
+
+
+@numba.njit(cache=True, inline="always")
+def _rot(q0, q1, q2, q3, x, y, z):
+    """R(q) (x, y, z) for a unit quaternion."""
+    # t = 2 q_v x v ; v' = v + q0 t + q_v x t
+    tx = 2.0 * (q2 * z - q3 * y)
+    ty = 2.0 * (q3 * x - q1 * z)
+    tz = 2.0 * (q1 * y - q2 * x)
+    return (x + q0 * tx + (q2 * tz - q3 * ty),
+            y + q0 * ty + (q3 * tx - q1 * tz),
+            z + q0 * tz + (q1 * ty - q2 * tx))
+
+
+@numba.njit(cache=True, inline="always")
+def _rot_t(q0, q1, q2, q3, x, y, z):
+    """R(q)^T (x, y, z): the rotation by the conjugate quaternion."""
+    return _rot(q0, -q1, -q2, -q3, x, y, z)
+
+
+@numba.njit(cache=True)
+def quat_to_matrix(q, out):
+    """Rotation matrix (3, 3) of the unit quaternion ``q`` (Natsui Eq. (10))."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[0, 1] = 2.0 * (x * y - w * z)
+    out[0, 2] = 2.0 * (x * z + w * y)
+    out[1, 0] = 2.0 * (x * y + w * z)
+    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[1, 2] = 2.0 * (y * z - w * x)
+    out[2, 0] = 2.0 * (x * z - w * y)
+    out[2, 1] = 2.0 * (y * z + w * x)
+    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@numba.njit(cache=True, inline="always")
+def _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, axis, tau):
+    """One exact free rotation about body axis ``axis`` for time ``tau``.
+
+    Turns the body by ``theta = tau Pi_axis / I_axis`` about its own axis: the quaternion
+    is post-multiplied by (cos theta/2, sin theta/2 e_axis) and the body-frame angular
+    momentum is turned by -theta (so that L = R Pi is unchanged)."""
+    if axis == 0:
+        theta = tau * p0 / inertia[0]
+    elif axis == 1:
+        theta = tau * p1 / inertia[1]
+    else:
+        theta = tau * p2 / inertia[2]
+    sh = math.sin(0.5 * theta)
+    ch = math.cos(0.5 * theta)
+    c = ch * ch - sh * sh
+    s = 2.0 * sh * ch
+    if axis == 0:
+        # q * (ch, sh, 0, 0)
+        r0 = q0 * ch - q1 * sh
+        r1 = q1 * ch + q0 * sh
+        r2 = q2 * ch + q3 * sh
+        r3 = q3 * ch - q2 * sh
+        n1 = c * p1 + s * p2
+        n2 = -s * p1 + c * p2
+        return r0, r1, r2, r3, p0, n1, n2
+    elif axis == 1:
+        # q * (ch, 0, sh, 0)
+        r0 = q0 * ch - q2 * sh
+        r1 = q1 * ch - q3 * sh
+        r2 = q2 * ch + q0 * sh
+        r3 = q3 * ch + q1 * sh
+        n2 = c * p2 + s * p0
+        n0 = -s * p2 + c * p0
+        return r0, r1, r2, r3, n0, p1, n2
+    else:
+        # q * (ch, 0, 0, sh)
+        r0 = q0 * ch - q3 * sh
+        r1 = q1 * ch + q2 * sh
+        r2 = q2 * ch - q1 * sh
+        r3 = q3 * ch + q0 * sh
+        n0 = c * p0 + s * p1
+        n1 = -s * p0 + c * p1
+        return r0, r1, r2, r3, n0, n1, p2
+
+
+@numba.njit(cache=True, inline="always")
+def _free_rotation(q0, q1, q2, q3, lx, ly, lz, inertia, dt):
+    """Orientation after a torque-free step ``dt`` at world angular momentum L (DLM)."""
+    p0, p1, p2 = _rot_t(q0, q1, q2, q3, lx, ly, lz)
+    h = 0.5 * dt
+    q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 0, h)
+    q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 1, h)
+    q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 2, dt)
+    q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 1, h)
+    q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 0, h)
+    norm = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return q0 * norm, q1 * norm, q2 * norm, q3 * norm
+
+
+@numba.njit(cache=True, inline="always")
+def _omega(q0, q1, q2, q3, lx, ly, lz, inertia):
+    """World angular velocity R diag(1/I) R^T L."""
+    p0, p1, p2 = _rot_t(q0, q1, q2, q3, lx, ly, lz)
+    return _rot(q0, q1, q2, q3, p0 / inertia[0], p1 / inertia[1], p2 / inertia[2])
+
+
+@numba.njit(cache=True)
+def free_rotation(q, angmom, inertia, dt):
+    """Python-callable DLM step of one body: returns the new quaternion (4,)."""
+    out = np.empty(4)
+    out[0], out[1], out[2], out[3] = _free_rotation(q[0], q[1], q[2], q[3], angmom[0],
+                                                    angmom[1], angmom[2], inertia, dt)
+    return out
+
+
+# ----------------------------------------------------------------------------- body phases
+
+
+@numba.njit(cache=True, inline="always")
+def _gather(b, pos, force, torque, b_pos, b_quat, b_mass, b_gmom, b_start, b_count, gravity):
+    """Total force and torque about the centre of mass on body b from its members.
+
+    The members' weights (m_i g at their centres, m_i the members' shares of the body
+    mass) sum to the body's weight, but their moment about the centre of mass is
+    M (R s) x g with s the members' mass-weighted mean offset, which is not zero in
+    general: it is taken out, so that gravity acts at the true centre of mass."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    cx = b_pos[b, 0]
+    cy = b_pos[b, 1]
+    cz = b_pos[b, 2]
+    s = b_start[b]
+    for i in range(s, s + b_count[b]):
+        rx = pos[i, 0] - cx
+        ry = pos[i, 1] - cy
+        rz = pos[i, 2] - cz
+        f0 = force[i, 0]
+        f1 = force[i, 1]
+        f2 = force[i, 2]
+        fx += f0
+        fy += f1
+        fz += f2
+        tx += ry * f2 - rz * f1 + torque[i, 0]
+        ty += rz * f0 - rx * f2 + torque[i, 1]
+        tz += rx * f1 - ry * f0 + torque[i, 2]
+    q0 = b_quat[b, 0]
+    q1 = b_quat[b, 1]
+    q2 = b_quat[b, 2]
+    q3 = b_quat[b, 3]
+    m = b_mass[b]
+    sx, sy, sz = _rot(q0, q1, q2, q3, b_gmom[b, 0], b_gmom[b, 1], b_gmom[b, 2])
+    tx -= m * (sy * gravity[2] - sz * gravity[1])
+    ty -= m * (sz * gravity[0] - sx * gravity[2])
+    tz -= m * (sx * gravity[1] - sy * gravity[0])
+    return fx, fy, fz, tx, ty, tz
+
+
+@numba.njit(cache=True, inline="always")
+def _place_members(b, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start, b_count,
+                   b_ostart, offset, move):
+    """Member velocities v + omega x r (and, if ``move``, positions X + R q_i)."""
+    q0 = b_quat[b, 0]
+    q1 = b_quat[b, 1]
+    q2 = b_quat[b, 2]
+    q3 = b_quat[b, 3]
+    wx = b_omega[b, 0]
+    wy = b_omega[b, 1]
+    wz = b_omega[b, 2]
+    s = b_start[b]
+    o = b_ostart[b]
+    for k in range(b_count[b]):
+        i = s + k
+        rx, ry, rz = _rot(q0, q1, q2, q3, offset[o + k, 0], offset[o + k, 1],
+                          offset[o + k, 2])
+        if move:
+            pos[i, 0] = b_pos[b, 0] + rx
+            pos[i, 1] = b_pos[b, 1] + ry
+            pos[i, 2] = b_pos[b, 2] + rz
+        vel[i, 0] = b_vel[b, 0] + wy * rz - wz * ry
+        vel[i, 1] = b_vel[b, 1] + wz * rx - wx * rz
+        vel[i, 2] = b_vel[b, 2] + wx * ry - wy * rx
+        omega[i, 0] = wx
+        omega[i, 1] = wy
+        omega[i, 2] = wz
+
+
+@numba.njit(cache=True)
+def place_members(nb, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start, b_count,
+                  b_ostart, offset):
+    """Put every member at X + R q_i with velocity v + omega x r and spin omega."""
+    for b in range(nb):
+        _place_members(b, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start, b_count,
+                       b_ostart, offset, True)
+
+
+@numba.njit(cache=True, parallel=True)
+def bodies_drift(nb, dt, gravity, pos, vel, omega, force, torque, flags, b_pos, b_quat,
+                 b_vel, b_angmom, b_omega, b_mass, b_inertia, b_gmom, b_start, b_count,
+                 b_ostart, offset, b_force, b_torque):
+    """First half kick and drift of every body, then its members are placed.
+
+    ``v += dt/2 F/M; L += dt/2 T`` with F, T gathered from the members' forces at t;
+    ``X += dt v``; the orientation takes one DLM free-rotation step at the new L; then
+    ``omega = R I^-1 R^T L`` and the members get X + R q_i, v + omega x r, omega.
+    A body whose first member is frozen (flag FIXED) stays where it is, at rest.
+    ``b_force`` / ``b_torque`` receive the gathered F(t), T(t)."""
+    h = 0.5 * dt
+    for b in numba.prange(nb):
+        if flags[b_start[b]] & 1:
+            for c in range(3):
+                b_vel[b, c] = 0.0
+                b_angmom[b, c] = 0.0
+                b_omega[b, c] = 0.0
+            continue
+        fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass,
+                                         b_gmom, b_start, b_count, gravity)
+        b_force[b, 0] = fx
+        b_force[b, 1] = fy
+        b_force[b, 2] = fz
+        b_torque[b, 0] = tx
+        b_torque[b, 1] = ty
+        b_torque[b, 2] = tz
+        a = h / b_mass[b]
+        b_vel[b, 0] += a * fx
+        b_vel[b, 1] += a * fy
+        b_vel[b, 2] += a * fz
+        for c in range(3):
+            b_pos[b, c] += dt * b_vel[b, c]
+        lx = b_angmom[b, 0] + h * tx
+        ly = b_angmom[b, 1] + h * ty
+        lz = b_angmom[b, 2] + h * tz
+        b_angmom[b, 0] = lx
+        b_angmom[b, 1] = ly
+        b_angmom[b, 2] = lz
+        inertia = b_inertia[b]
+        q0, q1, q2, q3 = _free_rotation(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2],
+                                        b_quat[b, 3], lx, ly, lz, inertia, dt)
+        b_quat[b, 0] = q0
+        b_quat[b, 1] = q1
+        b_quat[b, 2] = q2
+        b_quat[b, 3] = q3
+        wx, wy, wz = _omega(q0, q1, q2, q3, lx, ly, lz, inertia)
+        b_omega[b, 0] = wx
+        b_omega[b, 1] = wy
+        b_omega[b, 2] = wz
+        _place_members(b, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start, b_count,
+                       b_ostart, offset, True)
+
+
+@numba.njit(cache=True, parallel=True)
+def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, mass, inertia, flags,
+                b_pos, b_quat, b_vel, b_angmom, b_omega, b_mass, b_inertia, b_gmom,
+                b_start, b_count, b_ostart, offset, b_force, b_torque, corr):
+    """Second half kick of every body from its members' forces at t + dt; members get
+    the new velocities.
+
+    The sphere kick has already counted each member's ``m_i v_i^2 / 2``,
+    ``I_i w_i^2 / 2`` and ``-m_i g.x_i`` in the step's energies; ``corr[b]`` receives
+    [exact minus counted translational KE, rotational KE, potential energy, largest
+    member speed^2, its particle index] so the caller can replace the members' share by
+    the body's exact ``M V^2/2``, ``omega.L/2`` and ``-M g.X``."""
+    h = 0.5 * dt
+    for b in numba.prange(nb):
+        s = b_start[b]
+        ke_t = 0.0
+        ke_r = 0.0
+        pe = 0.0
+        for i in range(s, s + b_count[b]):
+            ke_t -= 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+            ke_r -= 0.5 * inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2
+                                        + omega[i, 2] ** 2)
+            pe += mass[i] * (gravity[0] * pos[i, 0] + gravity[1] * pos[i, 1]
+                             + gravity[2] * pos[i, 2])
+        if not (flags[s] & 1):
+            fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass,
+                                             b_gmom, b_start, b_count, gravity)
+            b_force[b, 0] = fx
+            b_force[b, 1] = fy
+            b_force[b, 2] = fz
+            b_torque[b, 0] = tx
+            b_torque[b, 1] = ty
+            b_torque[b, 2] = tz
+            a = h / b_mass[b]
+            b_vel[b, 0] += a * fx
+            b_vel[b, 1] += a * fy
+            b_vel[b, 2] += a * fz
+            b_angmom[b, 0] += h * tx
+            b_angmom[b, 1] += h * ty
+            b_angmom[b, 2] += h * tz
+            wx, wy, wz = _omega(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2], b_quat[b, 3],
+                                b_angmom[b, 0], b_angmom[b, 1], b_angmom[b, 2],
+                                b_inertia[b])
+            b_omega[b, 0] = wx
+            b_omega[b, 1] = wy
+            b_omega[b, 2] = wz
+            _place_members(b, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start,
+                           b_count, b_ostart, offset, False)
+        m = b_mass[b]
+        ke_t += 0.5 * m * (b_vel[b, 0] ** 2 + b_vel[b, 1] ** 2 + b_vel[b, 2] ** 2)
+        ke_r += 0.5 * (b_omega[b, 0] * b_angmom[b, 0] + b_omega[b, 1] * b_angmom[b, 1]
+                       + b_omega[b, 2] * b_angmom[b, 2])
+        pe -= m * (gravity[0] * b_pos[b, 0] + gravity[1] * b_pos[b, 1]
+                   + gravity[2] * b_pos[b, 2])
+        vmax2 = -1.0
+        imax = s
+        for i in range(s, s + b_count[b]):
+            v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
+            if v2 > vmax2:
+                vmax2 = v2
+                imax = i
+        corr[b, 0] = ke_t
+        corr[b, 1] = ke_r
+        corr[b, 2] = pe
+        corr[b, 3] = vmax2
+        corr[b, 4] = imax
+
+
+# ----------------------------------------------------------------------------- mass properties
+
+
+@numba.njit(cache=True, parallel=True)
+def union_column_moments(centres, radii, x0, y0, h, nx, ny, bin_lo, bin_h, bnx, bny,
+                         bin_start, bin_items):
+    """Volume moments of the union of spheres by column quadrature.
+
+    The (x, y) plane is cut into ``nx * ny`` square columns of side ``h`` from
+    (x0, y0); along each column's centre line the union of the spheres' chords is a set
+    of z intervals, merged exactly, so the z integrals of 1, z and z^2 are exact and only
+    the (x, y) integration is the midpoint rule. Spheres are looked up in a coarse (x, y)
+    bin grid (``bin_start`` / ``bin_items`` in CSR form, every sphere listed in each bin
+    its disc's bounding square touches).
+
+    Returns (10,): [V, Sx, Sy, Sz, Sxx, Syy, Szz, Sxy, Sxz, Syz] with
+    ``S_ab = integral of a b dV`` over the union.
+    """
+    partial = np.zeros((nx, 10))
+    max_per_bin = 0
+    for k in range(bin_start.shape[0] - 1):
+        max_per_bin = max(max_per_bin, bin_start[k + 1] - bin_start[k])
+    for ix in numba.prange(nx):
+        lo_z = np.empty(max_per_bin)
+        hi_z = np.empty(max_per_bin)
+        x = x0 + (ix + 0.5) * h
+        acc = np.zeros(10)
+        bx = int((x - bin_lo[0]) / bin_h)
+        if bx < 0 or bx >= bnx:
+            continue
+        for iy in range(ny):
+            y = y0 + (iy + 0.5) * h
+            by = int((y - bin_lo[1]) / bin_h)
+            if by < 0 or by >= bny:
+                continue
+            cell = bx * bny + by
+            m = 0
+            for t in range(bin_start[cell], bin_start[cell + 1]):
+                j = bin_items[t]
+                dx = x - centres[j, 0]
+                dy = y - centres[j, 1]
+                w2 = radii[j] ** 2 - dx * dx - dy * dy
+                if w2 > 0.0:
+                    w = math.sqrt(w2)
+                    a = centres[j, 2] - w
+                    # insertion sort by lower end
+                    p = m
+                    while p > 0 and lo_z[p - 1] > a:
+                        lo_z[p] = lo_z[p - 1]
+                        hi_z[p] = hi_z[p - 1]
+                        p -= 1
+                    lo_z[p] = a
+                    hi_z[p] = centres[j, 2] + w
+                    m += 1
+            if m == 0:
+                continue
+            length = 0.0
+            z1 = 0.0
+            z2 = 0.0
+            a = lo_z[0]
+            bb = hi_z[0]
+            for p in range(1, m + 1):
+                if p < m and lo_z[p] <= bb:
+                    if hi_z[p] > bb:
+                        bb = hi_z[p]
+                    continue
+                length += bb - a
+                z1 += 0.5 * (bb * bb - a * a)
+                z2 += (bb * bb * bb - a * a * a) / 3.0
+                if p < m:
+                    a = lo_z[p]
+                    bb = hi_z[p]
+            acc[0] += length
+            acc[1] += x * length
+            acc[2] += y * length
+            acc[3] += z1
+            acc[4] += x * x * length
+            acc[5] += y * y * length
+            acc[6] += z2
+            acc[7] += x * y * length
+            acc[8] += x * z1
+            acc[9] += y * z1
+        for c in range(10):
+            partial[ix, c] = acc[c] * h * h
+    out = np.zeros(10)
+    for ix in range(nx):
+        for c in range(10):
+            out[c] += partial[ix, c]
+    return out

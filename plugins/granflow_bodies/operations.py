@@ -1,0 +1,191 @@
+"""Operations of the bodies plugin: ``rigid_bodies`` and ``freeze``.
+
+``rigid_bodies`` (no settings)::
+
+    operations:
+      - type: rigid_bodies
+
+When the simulation starts it turns every rigid ``bodies`` insertion's sub-spheres into
+rigid bodies (:class:`granflow.bodies.RigidBodies`, appended to ``sim.extensions``) and
+adds one line per insertion to ``sim.messages`` (template, count, d_v, sphericity).
+
+``freeze``: freeze particles (``state.set_fixed``: zero velocity, not integrated, no
+weight; they stay obstacles) once a time is reached, optionally only when they have come
+to rest, as Natsui et al. fix the packed coke bed when every speed is below 0.01 m/s::
+
+    operations:
+      - type: freeze
+        time: 0.5              # earliest time [s]
+        materials: [coke]      # default: every material
+        max_speed: 0.01        # optional: wait until every selected speed is below [m/s]
+        check_every: 100       # steps between speed checks
+
+A rigid body freezes whole: all its members are frozen together (and it is frozen when
+its members are). The operation fires once.
+
+``release``: the reverse, once at a time: frozen particles of the materials move again
+(from rest, with their weight). With ``freeze`` at time 0 it holds a charge in the air
+until the bed below has settled, as Natsui et al. charge the ore after packing the coke::
+
+    operations:
+      - {type: freeze, time: 0.0, materials: [ore]}
+      - {type: release, time: 0.45, materials: [ore]}
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from granflow.bodies import NewBodies, RigidBodies
+from granflow.interfaces import Operation, PluginConfig
+from granflow.state import FIXED
+from granflow.study import StudyError
+from granflow_insertion.common import NonNegative, Positive, PositiveInt
+
+from .insertion import BodiesInsertion, layouts
+
+
+def make_rigid(sim) -> RigidBodies | None:
+    """Turn the rigid layouts of the simulation into bodies (once); returns the extension
+    (None when the study has no rigid bodies)."""
+    todo = [(i, lay) for i, lay in layouts(sim) if lay.rigid]
+    if not todo:
+        return None
+    ext = RigidBodies.attach_to(sim)
+    claimed = ext.__dict__.setdefault("claimed_layouts", set())
+    density = sim.materials.density
+    for _, lay in todo:
+        if id(lay) in claimed:
+            continue
+        claimed.add(id(lay))
+        t = ext.add_template(lay.template)
+        nb = lay.count
+        ext.add_bodies(sim, NewBodies(
+            template=np.full(nb, t, np.int64), scale=lay.scale,
+            density=np.full(nb, density[lay.material]), position=lay.position,
+            quaternion=lay.quaternion, member_start=lay.first + lay.member_start,
+            velocity=lay.velocity, angular_velocity=lay.angular_velocity),
+            energy="reference")
+        sim.messages.append(BodiesInsertion.describe(lay) + "; body mass "
+                            f"{ext.mass[ext.n - nb: ext.n].mean():.6g} kg (mean)")
+    return ext
+
+
+class RigidBodiesOperation(Operation):
+    summary = "make the rigid `bodies` insertions rigid multi-sphere bodies"
+
+    class Config(PluginConfig):
+        type: Literal["rigid_bodies"] = "rigid_bodies"
+
+    def attach(self, sim) -> None:
+        if make_rigid(sim) is None and not any(not lay.rigid for _, lay in layouts(sim)):
+            raise StudyError("operations: rigid_bodies is listed but no `bodies` insertion "
+                             "makes rigid bodies")
+        for _, lay in layouts(sim):
+            if not lay.rigid and not _has_joint_springs(sim):
+                raise StudyError(
+                    f"{lay.location}: softening bodies (rigid: false) need a joint_springs "
+                    f"bond (bonds: - type: joint_springs); without it their sub-spheres "
+                    f"would be loose spheres")
+
+
+def _has_joint_springs(sim) -> bool:
+    from .joint_springs import JointSprings
+
+    return any(isinstance(b, JointSprings) for b in getattr(sim, "bonds", []))
+
+
+class FreezeOperation(Operation):
+    summary = "freeze particles (not integrated, no weight) at a time or when at rest"
+
+    class Config(PluginConfig):
+        type: Literal["freeze"] = "freeze"
+        time: NonNegative = 0.0
+        materials: list[str] | None = None
+        max_speed: Positive | None = None
+        check_every: PositiveInt = 100
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        self.done = False
+        self.frozen_at: float | None = None
+        self.frozen_count = 0
+
+    def attach(self, sim) -> None:
+        names = sim.materials.names
+        self._materials = None
+        if self.config.materials is not None:
+            bad = [m for m in self.config.materials if m not in names]
+            if bad:
+                raise StudyError(f"operations: freeze.materials: {bad[0]!r} is not a "
+                                 f"defined material; defined: {', '.join(names)}")
+            self._materials = np.array([names.index(m) for m in self.config.materials])
+
+    def _selected(self, sim) -> np.ndarray:
+        st = sim.state
+        if self._materials is None:
+            return np.ones(st.n, bool)
+        return np.isin(st.material[: st.n], self._materials)
+
+    def after_step(self, sim) -> None:
+        c = self.config
+        if self.done or sim.time < c.time:
+            return
+        sel = self._selected(sim)
+        if c.max_speed is not None:
+            if sim.step_count % c.check_every:
+                return
+            v = sim.state.velocity[: sim.state.n][sel]
+            if len(v) and float(np.max(np.einsum("ij,ij->i", v, v))) >= c.max_speed**2:
+                return
+        # a body freezes whole
+        st = sim.state
+        body = st.body[: st.n]
+        members = sel & (body >= 0)
+        if members.any():
+            sel |= np.isin(body, np.unique(body[members])) & (body >= 0)
+        st.set_fixed(sel)
+        self.done = True
+        self.frozen_at = sim.time
+        self.frozen_count = int(sel.sum())
+        sim.messages.append(f"freeze: {self.frozen_count} particles frozen at t = "
+                            f"{sim.time:.6g} s")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {"done": np.array([self.done, self.frozen_count], np.int64),
+                "frozen_at": np.array([np.nan if self.frozen_at is None else self.frozen_at])}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self.done = bool(arrays["done"][0])
+        self.frozen_count = int(arrays["done"][1])
+        t = float(arrays["frozen_at"][0])
+        self.frozen_at = None if np.isnan(t) else t
+
+
+class ReleaseOperation(FreezeOperation):
+    summary = "release frozen particles (integrated again, with weight) at a time"
+
+    class Config(PluginConfig):
+        type: Literal["release"] = "release"
+        time: NonNegative = 0.0
+        materials: list[str] | None = None
+
+    def after_step(self, sim) -> None:
+        if self.done or sim.time < self.config.time:
+            return
+        st = sim.state
+        sel = self._selected(sim) & ((st.flags[: st.n] & FIXED) != 0)
+        body = st.body[: st.n]
+        members = sel & (body >= 0)
+        if members.any():
+            sel |= np.isin(body, np.unique(body[members])) & (body >= 0)
+        st.flags[: st.n][sel] &= ~FIXED
+        # pairs of two frozen particles were left out of the neighbour list
+        sim.neighbours.needs_build = True
+        self.done = True
+        self.frozen_at = sim.time
+        self.frozen_count = int(sel.sum())
+        sim.messages.append(f"release: {self.frozen_count} particles released at t = "
+                            f"{sim.time:.6g} s")

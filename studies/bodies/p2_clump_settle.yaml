@@ -1,0 +1,40 @@
+# Peer benchmark P2 "clump-settle" (shared/peers/clump_settle.liggghts): 2,800
+# seven-sphere clumps, Adema's coke shape scaled by 1/4 (a central r = 2 mm sphere with
+# six r = 2 mm spheres at +-2.5 mm on x, y, z; 19,600 sub-spheres), at random positions
+# and orientations in 0.006..0.094 x 0.006..0.094 x 0.006..0.38 m, settled in a
+# 0.1 x 0.1 m box under gravity with P1's materials, laws and dt: Hertz-Mindlin with
+# tangential history, E 5 MPa, nu 0.25, e 0.5, mu 0.5, rho 2500, dt 2e-5 s,
+# 15,000 settle + 5,000 dense steps (neighbour skin 0.8 mm as LIGGGHTS's). LIGGGHTS's
+# insertion is random too, so the beds agree statistically, not bit for bit. The figure
+# of merit is sub-sphere-steps per second (LIGGGHTS 3.8.0 multisphere, 1 process, on a
+# 2-core machine: 8.4 M settling, 7.9 M dense).
+name: p2-clump-settle
+seed: 15485863
+materials:
+  beads: {density: 2500.0, youngs_modulus: 5.0e6, poissons_ratio: 0.25}
+interactions:
+  - {materials: [beads, beads], restitution: 0.5, friction: 0.5}
+contact: {type: hertz_mindlin}
+particles:
+  - type: bodies
+    material: beads
+    template:
+      kind: spheres
+      centres: [[0, 0, 0], [0.0025, 0, 0], [-0.0025, 0, 0], [0, 0.0025, 0], [0, -0.0025, 0],
+                [0, 0, 0.0025], [0, 0, -0.0025]]
+      radii: [0.002, 0.002, 0.002, 0.002, 0.002, 0.002, 0.002]
+    count: 2800
+    region: {shape: box, lower: [0.006, 0.006, 0.006], upper: [0.094, 0.094, 0.38]}
+walls:
+  - {type: box, name: box, lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.4], open_top: true,
+     material: beads}
+operations:
+  - type: rigid_bodies
+gravity: [0.0, 0.0, -9.81]
+run:
+  dt: 2.0e-5
+  steps: 20000
+  skin: 0.0008
+output:
+  path: p2_clump_settle.nc
+  every_steps: 1000
