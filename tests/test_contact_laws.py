@@ -667,3 +667,27 @@ def test_contract_checks_fail_for_broken_laws():
         gt.check_newton_third_law(ConstantTorque)
     # the history check does not misfire on a law whose only defect is the history
     gt.check_newton_third_law(IndexOrderedHistory)
+
+
+@pytest.mark.parametrize("law_cls", [ConstantTorque, EPSD])
+def test_rolling_resists_rolling_not_twist(law_cls):
+    """A sphere spinning about the contact normal feels no rolling torque; one that also
+    rolls feels a torque in the tangent plane only (exact: the normal part is projected
+    out before anything else)."""
+    mats = gt.material_table(1, rolling_friction=[[0.1]])
+    law = gt.make_law(law_cls, None, mats)
+    params = law.pair_parameters()
+    one = np.zeros(1, np.int64)
+    for omega_z, omega_x in ((5.0, 0.0), (5.0, 3.0)):
+        torque = np.zeros((1, 3))
+        omega = np.array([[omega_x, 0.0, omega_z]])
+        type(law).wall_kernel(
+            1, one, np.zeros(1, np.int32), np.array([[0.0, 0.0, 1.0]]), np.array([1e-5]),
+            np.zeros((1, 3)), np.zeros((1, 3)), omega, np.array([0.01]), np.array([0.01]),
+            np.array([4e-7]), np.zeros(1, np.int32), params, 1e-5, np.array([1.0]),
+            np.array([1e4]), np.zeros((1, 3)), torque)
+        assert torque[0, 2] == 0.0
+        if omega_x == 0.0:
+            assert not torque.any()
+        else:
+            assert torque[0, 0] < 0.0 and torque[0, 1] == 0.0

@@ -152,12 +152,18 @@ def constant_torque_moment(w: np.ndarray, R: float, fn: float, p: np.ndarray) ->
     return -p[0] * R * fn * w / norm
 
 
+def tangential(v: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """The part of ``v`` in the plane normal to the unit vector ``n`` (rolling only)."""
+    return v - (v @ n) * n
+
+
 def epsd_moment(w: np.ndarray, R: float, Ir: float, fn: float, kn: float, p: np.ndarray,
-                spring: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """EPSD (Ai et al. 2011): (total rolling torque on i, new spring torque)."""
+                spring: np.ndarray, dt: float, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """EPSD (Ai et al. 2011): (total rolling torque on i, new spring torque); ``w`` is
+    tangential already and the stored spring loses its part along ``n``."""
     mu_r, eta = p
     kr = 2.25 * kn * (mu_r * R) ** 2
-    spring = spring - kr * w * dt
+    spring = tangential(spring, n) - kr * w * dt
     limit = mu_r * R * fn
     if np.linalg.norm(spring) > limit:
         spring = spring * (limit / np.linalg.norm(spring))
@@ -173,13 +179,14 @@ def _rolling_pair(epsd, row_start, col, pos, omega, radius, mass, inertia, mater
                 hist[k] = 0.0
                 continue
             j = int(col[k])
-            w = omega[i] - omega[j]
+            n = (pos[i] - pos[j]) / np.linalg.norm(pos[i] - pos[j])
+            w = tangential(omega[i] - omega[j], n)
             R = 1.0 / (1.0 / radius[i] + 1.0 / radius[j])
             p = params[material[i], material[j]]
             if epsd:
                 Ir = 1.0 / (1.0 / (inertia[i] + mass[i] * radius[i] ** 2)
                             + 1.0 / (inertia[j] + mass[j] * radius[j] ** 2))
-                mr, hist[k] = epsd_moment(w, R, Ir, fn[k], kn[k], p, hist[k].copy(), dt)
+                mr, hist[k] = epsd_moment(w, R, Ir, fn[k], kn[k], p, hist[k].copy(), dt, n)
             else:
                 mr = constant_torque_moment(w, R, fn[k], p)
             torque[i] += mr
@@ -194,12 +201,13 @@ def _rolling_wall(epsd, n_wc, wc_particle, wc_material, wc_normal, wc_overlap, w
             wc_hist[k] = 0.0
             continue
         i = int(wc_particle[k])
-        w = omega[i] - wc_wall_omega[k]
+        n = wc_normal[k]
+        w = tangential(omega[i] - wc_wall_omega[k], n)
         p = params[material[i], wc_material[k]]
         if epsd:
             Ir = inertia[i] + mass[i] * radius[i] ** 2
             mr, wc_hist[k] = epsd_moment(w, radius[i], Ir, wc_fn[k], wc_kn[k], p,
-                                         wc_hist[k].copy(), dt)
+                                         wc_hist[k].copy(), dt, n)
         else:
             mr = constant_torque_moment(w, radius[i], wc_fn[k], p)
         torque[i] += mr

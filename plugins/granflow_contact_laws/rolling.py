@@ -5,9 +5,10 @@ they exert no force and conserve angular momentum. The relative rotation rate is
 ``w = omega_i - omega_j`` for a pair and ``omega_i - omega_wall`` for a wall contact;
 ``R* = r_i r_j / (r_i + r_j)`` (wall: ``r_i``); ``Fn`` is the normal force the contact law
 wrote (a contact with ``Fn == 0`` is apart). ``mu_r`` is the material pair's
-``rolling_friction``. ``w`` is the full relative rotation rate, so a twist about the
-contact normal is resisted too; restricting the models to rolling would mean projecting
-``w`` onto the tangent plane (the pair kernels would recompute the normal from ``pos``).
+``rolling_friction``. Only rolling is resisted: ``w`` is projected onto the contact's
+tangent plane (``w - (w.n) n``), so a grain spinning about the contact normal (a twist,
+e.g. a sphere spinning on the spot on a floor) feels no rolling torque; the EPSD spring
+torque is kept in the tangent plane too (its normal part dropped each step).
 
 ``constant_torque`` (directional constant torque)::
 
@@ -47,6 +48,19 @@ from granflow.interfaces import PluginConfig, RollingLaw
 _OMEGA_TINY = 1e-12
 
 
+@numba.njit(inline="always", cache=True)
+def _unit(x, y, z):
+    d = math.sqrt(x * x + y * y + z * z)
+    return x / d, y / d, z / d
+
+
+@numba.njit(inline="always", cache=True)
+def _tangential(x, y, z, nx, ny, nz):
+    """The part of (x, y, z) in the plane normal to the unit vector n."""
+    p = x * nx + y * ny + z * nz
+    return x - p * nx, y - p * ny, z - p * nz
+
+
 @numba.njit(cache=True, fastmath=False, nogil=True)
 def constant_torque_pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material,
                                 params, dt, fn, kn, hist, torque):
@@ -56,9 +70,10 @@ def constant_torque_pair_kernel(row_start, col, pos, omega, radius, mass, inerti
             if fn[k] <= 0.0:
                 continue
             j = col[k]
-            wx = omega[i, 0] - omega[j, 0]
-            wy = omega[i, 1] - omega[j, 1]
-            wz = omega[i, 2] - omega[j, 2]
+            nx, ny, nz = _unit(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1],
+                               pos[i, 2] - pos[j, 2])
+            wx, wy, wz = _tangential(omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
+                                     omega[i, 2] - omega[j, 2], nx, ny, nz)
             w = math.sqrt(wx * wx + wy * wy + wz * wz)
             if w <= _OMEGA_TINY:
                 continue
@@ -80,9 +95,10 @@ def constant_torque_wall_kernel(n_wc, wc_particle, wc_material, wc_normal, wc_ov
         if wc_fn[k] <= 0.0:
             continue
         i = wc_particle[k]
-        wx = omega[i, 0] - wc_wall_omega[k, 0]
-        wy = omega[i, 1] - wc_wall_omega[k, 1]
-        wz = omega[i, 2] - wc_wall_omega[k, 2]
+        wx, wy, wz = _tangential(omega[i, 0] - wc_wall_omega[k, 0],
+                                 omega[i, 1] - wc_wall_omega[k, 1],
+                                 omega[i, 2] - wc_wall_omega[k, 2], wc_normal[k, 0],
+                                 wc_normal[k, 1], wc_normal[k, 2])
         w = math.sqrt(wx * wx + wy * wy + wz * wz)
         if w <= _OMEGA_TINY:
             continue
@@ -93,12 +109,15 @@ def constant_torque_wall_kernel(n_wc, wc_particle, wc_material, wc_normal, wc_ov
 
 
 @numba.njit(inline="always", cache=True)
-def _epsd_torque(hist, k, wx, wy, wz, R, Ir, f, kn, mu_r, eta, dt):
-    """Total rolling torque on i; updates the spring torque in hist[k, 0:3]."""
+def _epsd_torque(hist, k, wx, wy, wz, nx, ny, nz, R, Ir, f, kn, mu_r, eta, dt):
+    """Total rolling torque on i; updates the spring torque in hist[k, 0:3].
+
+    ``(wx, wy, wz)`` is already tangential; the stored spring loses its normal part."""
     kr = 2.25 * kn * mu_r * mu_r * R * R
-    mx = hist[k, 0] - kr * wx * dt
-    my = hist[k, 1] - kr * wy * dt
-    mz = hist[k, 2] - kr * wz * dt
+    hx, hy, hz = _tangential(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz)
+    mx = hx - kr * wx * dt
+    my = hy - kr * wy * dt
+    mz = hz - kr * wz * dt
     m2 = mx * mx + my * my + mz * mz
     mlim = mu_r * R * f
     if m2 > mlim * mlim:
@@ -132,9 +151,12 @@ def epsd_pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material
             R = radius[i] * radius[j] / (radius[i] + radius[j])
             Ii = inertia[i] + mass[i] * radius[i] * radius[i]
             Ij = inertia[j] + mass[j] * radius[j] * radius[j]
+            nx, ny, nz = _unit(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1],
+                               pos[i, 2] - pos[j, 2])
+            wx, wy, wz = _tangential(omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
+                                     omega[i, 2] - omega[j, 2], nx, ny, nz)
             mx, my, mz = _epsd_torque(
-                hist, k, omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
-                omega[i, 2] - omega[j, 2], R, Ii * Ij / (Ii + Ij), fn[k], kn[k],
+                hist, k, wx, wy, wz, nx, ny, nz, R, Ii * Ij / (Ii + Ij), fn[k], kn[k],
                 params[a, b, 0], params[a, b, 1], dt)
             torque[i, 0] += mx
             torque[i, 1] += my
@@ -156,9 +178,14 @@ def epsd_wall_kernel(n_wc, wc_particle, wc_material, wc_normal, wc_overlap, wc_w
         i = wc_particle[k]
         a = material[i]
         b = wc_material[k]
+        nx = wc_normal[k, 0]
+        ny = wc_normal[k, 1]
+        nz = wc_normal[k, 2]
+        wx, wy, wz = _tangential(omega[i, 0] - wc_wall_omega[k, 0],
+                                 omega[i, 1] - wc_wall_omega[k, 1],
+                                 omega[i, 2] - wc_wall_omega[k, 2], nx, ny, nz)
         mx, my, mz = _epsd_torque(
-            wc_hist, k, omega[i, 0] - wc_wall_omega[k, 0], omega[i, 1] - wc_wall_omega[k, 1],
-            omega[i, 2] - wc_wall_omega[k, 2], radius[i],
+            wc_hist, k, wx, wy, wz, nx, ny, nz, radius[i],
             inertia[i] + mass[i] * radius[i] * radius[i], wc_fn[k], wc_kn[k],
             params[a, b, 0], params[a, b, 1], dt)
         torque[i, 0] += mx
