@@ -68,6 +68,7 @@ antiderivative).
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -102,9 +103,9 @@ class _Model(BaseModel):
 class Trigger(_Model):
     """Base of every trigger: :meth:`count` events in the step ``[time, time + dt)``."""
 
+    @abstractmethod
     def count(self, step: int, time: float, dt: float) -> int:
         """How many events fall in the step (windows: 1 when on, 0 when off)."""
-        raise NotImplementedError
 
     def fires(self, step: int, time: float, dt: float) -> bool:
         """Whether the trigger fires in the step that starts at ``time``."""
@@ -352,17 +353,17 @@ for _cls in (AllOf, AnyOf, NotOf):
 class Value(_Model):
     """Base of every time-dependent value."""
 
+    @abstractmethod
     def at(self, t: float | np.ndarray) -> float | np.ndarray:
         """The value at time(s) ``t``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def derivative(self, t: float | np.ndarray) -> float | np.ndarray:
         """d value / dt at ``t`` (the right-hand derivative at a kink or jump)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def integral(self, t0: float, t1: float) -> float:
         """Exact integral of the value from ``t0`` to ``t1``."""
-        raise NotImplementedError
 
     def __call__(self, t: float | np.ndarray) -> float | np.ndarray:
         return self.at(t)
@@ -396,7 +397,6 @@ class _PiecewiseLinear(Value):
 
     def _knots(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """(times, values, step): step = piecewise constant (value of the last knot)."""
-        raise NotImplementedError
 
     def at(self, t):
         times, values, step = self._knots()
