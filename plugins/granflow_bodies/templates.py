@@ -34,6 +34,7 @@ assembly averaged over 64 directions; an STL template also reports the mesh's vo
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from functools import cache, lru_cache
 from pathlib import Path
 from typing import Annotated, Literal
@@ -282,8 +283,9 @@ def fill_ellipsoid(semi_axes: np.ndarray, spacing: float) -> np.ndarray:
 class _Template(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
+    @abstractmethod
     def build(self, study_dir: Path) -> BodyTemplate:
-        raise NotImplementedError
+        ...
 
 
 class BuiltinTemplate(_Template):

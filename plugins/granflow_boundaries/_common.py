@@ -26,6 +26,7 @@ import csv
 import math
 import weakref
 import zlib
+from abc import abstractmethod
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -223,11 +224,13 @@ class CsvLog:
 class _Region(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
+    @abstractmethod
     def contains(self, points: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def volume(self) -> float:
-        raise NotImplementedError
+        ...
 
 
 class BoxZone(_Region):

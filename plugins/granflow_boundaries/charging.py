@@ -61,6 +61,7 @@ balance knows it was charged.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -180,15 +181,18 @@ class SectorRegion(BaseModel):
 class _Foot(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
+    @abstractmethod
     def area(self) -> float:
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def over(self, xy: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def slab(self, z0: float, z1: float) -> tuple[dict, Any]:
         """(region dict a random-fill config accepts, region object to fill)."""
-        raise NotImplementedError
+        ...
 
 
 class BoxFoot(_Foot):

@@ -14,6 +14,7 @@ drawn from the generator it is given, so a seeded generator gives the same sizes
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Annotated, Literal
 
 import numpy as np
@@ -34,13 +35,15 @@ class _Size(BaseModel):
     def _to_radius(self, values: np.ndarray | float) -> np.ndarray | float:
         return values / 2.0 if getattr(self, "of", "radius") == "diameter" else values
 
+    @abstractmethod
     def max_radius(self) -> float:
         """Largest radius the distribution can produce [m]."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` radii [m]."""
-        raise NotImplementedError
+        ...
 
 
 class ConstantSize(_Size):

@@ -10,6 +10,7 @@ The cylinder's axis is vertical (z); ``center`` is its (x, y).
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Annotated, Literal
 
 import numpy as np
@@ -24,25 +25,30 @@ _EPS = 1e-12
 class _Region(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
+    @abstractmethod
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def volume(self) -> float:
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def contains(self, points: np.ndarray, radius: np.ndarray,
                  jitter: float = 0.0) -> np.ndarray:
         """Mask of spheres (points (k, 3), radius (k,)) wholly inside the region, also
         after any displacement of up to ``jitter`` along each axis."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def fits(self, radius: float) -> bool:
         """Whether a sphere of ``radius`` fits in the region at all."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
         """One uniformly random center per radius such that the sphere is inside."""
-        raise NotImplementedError
+        ...
 
     def _slack(self) -> float:
         lo, hi = self.bounds()
