@@ -520,10 +520,7 @@ class Simulation:
         m = st.mass[sl]
         # their weight acts from the first half kick on (the step's force pass comes later)
         st.force[sl] = m[:, None] * self.gravity
-        ke = 0.5 * float((m[:, None] * st.velocity[sl] ** 2).sum()
-                         + (st.inertia[sl, None] * st.angular_velocity[sl] ** 2).sum())
-        pe = -float((m[:, None] * st.position[sl] * self.gravity).sum())
-        self.energy_injected += ke + pe
+        self.energy_injected += self._mechanical_energy(sl)
         self.neighbours.particles_added(st.n)
         if self.writer is not None:
             self.writer.add_particles(ids, st.radius[sl], m, st.material[sl], self.time)
@@ -536,11 +533,7 @@ class Simulation:
         idx = np.flatnonzero(mask[: st.n])
         if len(idx) == 0:
             return 0
-        m = st.mass[idx]
-        ke = 0.5 * float((m[:, None] * st.velocity[idx] ** 2).sum()
-                         + (st.inertia[idx, None] * st.angular_velocity[idx] ** 2).sum())
-        pe = -float((m[:, None] * st.position[idx] * self.gravity).sum())
-        self.energy_injected -= ke + pe  # their energy leaves with them
+        self.energy_injected -= self._mechanical_energy(idx)  # it leaves with them
         for k in idx:
             self.removed.append((self.time, int(st.ids[k]), int(st.material[k]),
                                  float(st.mass[k]), int(reason)))
@@ -555,6 +548,14 @@ class Simulation:
             self.neighbours.particles_removed(ext, st.n + self.periodic.n_ghosts)
             self.periodic.remember_list(self.neighbours.row_start, self.neighbours.col, st)
         return len(idx)
+
+    def _mechanical_energy(self, which) -> float:
+        """Kinetic + gravitational energy of the particles ``which`` (slice or indices)."""
+        st = self.state
+        m = st.mass[which]
+        ke = 0.5 * float((m[:, None] * st.velocity[which] ** 2).sum()
+                         + (st.inertia[which, None] * st.angular_velocity[which] ** 2).sum())
+        return ke - float((m[:, None] * st.position[which] * self.gravity).sum())
 
     def radii_changed(self) -> None:
         """Call after changing radii during a run: the neighbour list is rebuilt."""
