@@ -52,6 +52,14 @@ A body whose member is removed (an outlet, say) is removed whole, at the next dr
 Checkpoints: :meth:`RigidBodies.state_arrays` / :meth:`RigidBodies.load_state_arrays`
 give and take everything the bodies need to continue bit for bit (the templates come
 from the study again); load them after the particle state.
+
+Output (the output hook of :mod:`granflow.interfaces`): a netCDF group ``bodies`` with
+the dimension ``body`` (unlimited; the index is the permanent body id, rows of bodies not
+present are NaN) and per body the template index (names in ``template_name``), mass,
+principal moments of inertia, first member particle id and member count; per frame the
+centre of mass, the orientation quaternion (w, x, y, z; it turns the body frame into the
+world frame: member = position + R(q) offset), the velocity and the world angular
+velocity. At the root, ``particle_body`` gives each particle's body id (-1: none).
 """
 
 from __future__ import annotations
@@ -62,6 +70,7 @@ from typing import Any
 import numpy as np
 
 from granflow import bodies_kernels as bk
+from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable, Rows
 from granflow.state import BODY_MEMBER, FIXED
 
 #: default quadrature: column side as a fraction of the smallest sub-sphere radius
@@ -356,6 +365,11 @@ class RigidBodies:
         self.offset = np.zeros((0, 3))
         self._seen = (-1, -1)  # (state.n, state.next_id) the member indices are valid for
         self._corr = np.zeros((0, 5))
+        # output: static rows written so far (body ids / particle ids below these marks;
+        # templates); output bookkeeping only, not simulation state
+        self._out_bodies = 0
+        self._out_particles = 0
+        self._out_templates = 0
 
     # -------------------------------------------------------------- storage
     def _allocate(self, capacity: int) -> None:
@@ -592,6 +606,91 @@ class RigidBodies:
 
     def frozen(self, sim: Any) -> np.ndarray:
         return (sim.state.flags[self.member_start[: self.n]] & FIXED) != 0
+
+    # -------------------------------------------------------------- output
+    def output_variables(self, sim: Any) -> OutputDeclaration | None:
+        """The ``bodies`` group and ``particle_body`` (see the module notes)."""
+        if self.next_id == 0 and not self.templates:
+            return None
+        g = "bodies/"
+        body, t_body = ("body",), ("time", "body")
+
+        def var(name: str, dims: tuple[str, ...], units: str, long_name: str,
+                dtype: str = "f8", **attrs: Any) -> OutputVariable:
+            return OutputVariable(g + name, dims, units, long_name, dtype, attrs=attrs)
+
+        return OutputDeclaration(
+            dimensions=[OutputDimension(g + "body"), OutputDimension(g + "template"),
+                        OutputDimension(g + "quaternion", 4),
+                        OutputDimension(g + "principal_axis", 3)],
+            variables=[
+                var("quaternion_component", ("quaternion",), "1", "quaternion component",
+                    "str"),
+                var("template_name", ("template",), "1", "body template name", "str"),
+                var("template_member_count", ("template",), "1",
+                    "sub-spheres of the template", "i8"),
+                var("body_id", body, "1", "permanent body id", "i8", cf_role="trajectory_id"),
+                var("template", body, "1", "template index of the body (see template_name)",
+                    "i8"),
+                var("mass", body, "kg", "body mass"),
+                var("principal_inertia", body + ("principal_axis",), "kg m2",
+                    "principal moments of inertia (body frame axes)"),
+                var("first_particle", body, "1", "permanent id of the first member particle "
+                    "(members have consecutive ids)", "i8"),
+                var("member_count", body, "1", "number of member particles", "i8"),
+                var("body_count", ("time",), "1", "number of bodies present", "i8"),
+                var("position", t_body + ("spatial",), "m", "body centre of mass position"),
+                var("orientation", t_body + ("quaternion",), "1",
+                    "unit quaternion (w, x, y, z) turning the body frame into the world "
+                    "frame"),
+                var("velocity", t_body + ("spatial",), "m s-1",
+                    "body centre of mass velocity"),
+                var("angular_velocity", t_body + ("spatial",), "rad s-1",
+                    "body angular velocity (world frame)"),
+                OutputVariable("particle_body", ("particle",), "1",
+                               "rigid body id of the particle (-1: not a body member)", "i8"),
+            ],
+            static={g + "quaternion_component": ["w", "x", "y", "z"]},
+            group_attrs={"bodies": {"description": "rigid multi-sphere bodies; the body "
+                                    "index is the permanent body id"}},
+        )
+
+    def frame_output(self, sim: Any) -> dict[str, Any]:
+        # reads the body arrays only (no _sync: that may remove particles, and output must
+        # change no result); a body that lost a member after this step's drift is still
+        # here, and goes at the next drift
+        n = self.n
+        ids = self.ids[:n]
+        g = "bodies/"
+        out: dict[str, Any] = {
+            g + "body_count": n,
+            g + "position": Rows(ids, self.position[:n]),
+            g + "orientation": Rows(ids, self.quaternion[:n]),
+            g + "velocity": Rows(ids, self.velocity[:n]),
+            g + "angular_velocity": Rows(ids, self.omega[:n]),
+        }
+        new = np.flatnonzero(ids >= self._out_bodies)  # static rows once per body
+        if len(new):
+            nid = ids[new]
+            out.update({
+                g + "body_id": Rows(nid, nid),
+                g + "template": Rows(nid, self.template[new]),
+                g + "mass": Rows(nid, self.mass[new]),
+                g + "principal_inertia": Rows(nid, self.inertia[new]),
+                g + "first_particle": Rows(nid, self.member_first_id[new]),
+                g + "member_count": Rows(nid, self.member_count[new]),
+            })
+        self._out_bodies = self.next_id
+        if len(self.templates) != self._out_templates:
+            out[g + "template_name"] = [t.name for t in self.templates]
+            out[g + "template_member_count"] = [t.count for t in self.templates]
+            self._out_templates = len(self.templates)
+        st = sim.state
+        rows = np.flatnonzero(st.ids[: st.n] >= self._out_particles)
+        if len(rows):
+            out["particle_body"] = Rows(st.ids[rows], st.body[rows])
+        self._out_particles = int(st.next_id)
+        return out
 
     # -------------------------------------------------------------- checkpoints
     def state_arrays(self) -> dict[str, np.ndarray]:

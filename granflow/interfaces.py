@@ -25,11 +25,111 @@ Conventions shared by every kernel:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
+
+# ----------------------------------------------------------------------------- output hook
+#
+# Any object the simulation holds (operations, bonds, walls, the laws, kernel extensions
+# such as the rigid bodies) may add variables to the trajectory file without the writer
+# knowing about it, by having two methods (the plugin base classes below have them, doing
+# nothing; an extension just defines them):
+#
+# ``output_variables(sim) -> OutputDeclaration | None``
+#     Called once when the file is created (and again when a resumed run reopens it):
+#     the groups, dimensions and variables to add. The file's layout is fixed then;
+#     None or an empty declaration adds nothing and the object is never asked again,
+#     so a study without, say, bodies pays nothing per frame.
+# ``frame_output(sim) -> dict[str, Any]``
+#     Called at every output frame, before the frame is flushed: the values of the
+#     declared variables by name (``"bodies/position"``). Every variable along ``time``
+#     must be given (a missing one is written as fill); variables without ``time`` (static
+#     data, e.g. each particle's body) may be given when they have new rows. A value is
+#     an array of the variable's shape without ``time``, or :class:`Rows` for the rows of
+#     an unlimited dimension indexed by permanent id (``particle``, a group's ``body``).
+#     It must only read the simulation: a run writes the same results with or without
+#     output (``tests/test_output_hooks.py`` checks it bit for bit).
+#
+# Names: ``"name"`` is a variable of the root group, ``"group/name"`` one of a netCDF
+# group (read with ``xarray.open_dataset(path, group="group")``). A variable may use the
+# root dimensions ``time``, ``particle``, ``spatial`` (3) and ``wall``, and the
+# dimensions its group declares. Each group with a variable along ``time`` gets a copy of
+# ``time`` so that it reads as a complete dataset. Two objects may declare the same
+# variable (same dims, units, dtype): it is one variable, and they must give the same
+# values (the radius of every particle, from each shrink operation); a clash (same name,
+# different declaration) is an error when the file is created. ``units`` are SI (UDUNITS
+# spelling: "m s-1"); "1" for counts and dimensionless numbers.
+
+
+@dataclass(frozen=True)
+class OutputVariable:
+    """A variable an object adds to the trajectory file (see the output hook above)."""
+
+    name: str                   # "name" (root) or "group/name"
+    dims: tuple[str, ...]       # "time" first for a per-frame variable
+    units: str                  # SI, UDUNITS spelling
+    long_name: str
+    dtype: str = "f8"           # numpy code ("f8", "i8", "i4", "i1") or "str"
+    #: written where a row has no value (absent body, particle); floats: NaN, which is also
+    #: the _FillValue. Integer variables get no _FillValue (xarray would decode them to
+    #: float), so rows never written read as netCDF's default fill.
+    missing: float | int | None = None
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def group(self) -> str:
+        return self.name.rpartition("/")[0]
+
+    @property
+    def per_frame(self) -> bool:
+        return bool(self.dims) and self.dims[0] == "time"
+
+    @property
+    def fill(self) -> float | int | str | None:
+        """The value absent rows are written with."""
+        if self.missing is not None:
+            return self.missing
+        if self.dtype == "str":
+            return ""
+        return np.nan if self.dtype.startswith("f") else -1
+
+
+@dataclass(frozen=True)
+class OutputDimension:
+    """A dimension of a group (``"bodies/body"``); ``size`` None: unlimited, its index
+    being a permanent id of what it counts."""
+
+    name: str
+    size: int | None = None
+
+
+@dataclass
+class OutputDeclaration:
+    """What :meth:`Plugin.output_variables` returns."""
+
+    variables: list[OutputVariable] = field(default_factory=list)
+    dimensions: list[OutputDimension] = field(default_factory=list)
+    #: values of static variables written once, when the file is created ("bodies/axis")
+    static: dict[str, Any] = field(default_factory=dict)
+    #: attributes of groups, by group name
+    group_attrs: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __bool__(self) -> bool:
+        return bool(self.variables)
+
+
+class Rows(NamedTuple):
+    """Values for some rows of a variable's unlimited id dimension (the first one after
+    ``time``): ``values[k]`` goes to row ``ids[k]``. In a per-frame variable the other rows
+    of the frame are written with the variable's ``fill``; in a static one they are kept."""
+
+    ids: np.ndarray
+    values: np.ndarray
 
 
 class PluginConfig(BaseModel):
@@ -50,6 +150,15 @@ class Plugin(ABC):  # noqa: B024 - kinds below declare the abstract methods
     def type_name(cls) -> str:
         field = cls.Config.model_fields["type"]
         return field.default
+
+    def output_variables(self, sim: Any) -> OutputDeclaration | None:
+        """Variables this plugin adds to the trajectory file (the output hook, see the
+        notes above :class:`OutputVariable`); None: nothing."""
+        return None
+
+    def frame_output(self, sim: Any) -> dict[str, Any]:
+        """Values of the declared variables at this output frame, by name."""
+        return {}
 
 
 class ContactLaw(Plugin):
@@ -193,6 +302,17 @@ class Wall(Plugin):
         """Axis-aligned bounds of a finite wall, or None for an infinite one."""
         return None
 
+    def torque_reference(self) -> np.ndarray:
+        """Point [m] the torque on the wall is reported about (``wall_torque``): the
+        centre of the wall's bounds when it is finite, else the origin of its rotation
+        (``motion[6:9]``, the coordinate origin when it does not rotate). The output
+        writes it beside the torque each frame (``wall_torque_point``), so the torque
+        about any other point p is ``wall_torque + (point - p) x wall_force``."""
+        b = self.bounds()
+        if b is not None:
+            return 0.5 * (np.asarray(b[0], dtype=np.float64) + np.asarray(b[1], dtype=np.float64))
+        return self.motion[6:9].copy()
+
     @abstractmethod
     def move(self, displacement: np.ndarray, rotation: np.ndarray | None = None,
              origin: np.ndarray | None = None) -> None:
@@ -263,6 +383,13 @@ class Bond(Plugin):
 
     def add_forces(self, sim: Any) -> None:
         """Add bond forces and torques to ``sim.state.force`` / ``torque``."""
+
+    def potential_energy(self) -> float:
+        """Elastic energy the bonds hold at the last :meth:`add_forces` [J]. The stability
+        guard counts it with the kinetic and gravitational energy; a bond whose energy
+        changes by other means than the motion of its particles (a stiffness schedule)
+        adds that change to ``sim.energy_injected``."""
+        return 0.0
 
 
 class Operation(Plugin):

@@ -8,7 +8,12 @@ Layout follows the AMBER trajectory style and the CF discrete-sampling-geometry
   ``wall`` (number of walls);
 * per-particle static data (radius, mass, material, insertion/removal) along ``particle``;
 * per-frame data along ``time``; per-particle per-frame vectors are NaN where a particle is
-  not present (before its insertion, after its removal).
+  not present (before its insertion, after its removal);
+* what plugins add through the output hook (:class:`granflow.interfaces.OutputVariable`):
+  root variables (``radius_per_frame`` in a study that shrinks particles, ...) and netCDF
+  groups (``bodies``, ``joint_springs``, ``servo_<walls>``), read with
+  ``xarray.open_dataset(path, group="bodies")`` or ``xarray.open_datatree(path)``. Each
+  group with per-frame data holds its own copy of ``time``.
 
 The file is written with the netCDF4 library because xarray cannot append along an
 unlimited dimension; it is read and analysed with xarray (see :func:`describe`).
@@ -32,6 +37,7 @@ import numpy.typing as npt
 import xarray as xr
 
 from granflow import __version__
+from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable, Rows
 
 __all__ = ["SCHEMA", "VECTOR_VARIABLES", "RemovalReason", "TrajectoryWriter", "describe"]
 
@@ -111,6 +117,13 @@ SCHEMA: dict[str, _Var] = {
     "wall_force": _Var(
         "f8", _T + _W + _S, "N", "total force exerted by the particles on each wall", np.nan
     ),
+    "wall_torque": _Var(
+        "f8", _T + _W + _S, "N m",
+        "total torque exerted by the particles on each wall about wall_torque_point", np.nan
+    ),
+    "wall_torque_point": _Var(
+        "f8", _T + _W + _S, "m", "point each wall's torque is taken about", np.nan
+    ),
     # per-particle static data, written once as particles appear
     "particle_id": _Var("i8", _P, "1", "permanent particle id"),
     "radius": _Var("f8", _P, "m", "particle radius", np.nan),
@@ -183,6 +196,337 @@ def _write_rows(var: netCDF4.Variable, ids: np.ndarray, values: np.ndarray) -> N
         var[ids] = values
 
 
+#: dimensions of the root group a plugin's variable may use (a group may not redeclare them)
+ROOT_DIMENSIONS = ("time", "particle", "spatial", "wall")
+#: rows per chunk along a group's unlimited id dimension (bodies: few, so small)
+GROUP_ID_CHUNK = 1024
+#: frames per chunk of a per-frame variable whose other dimensions are all fixed
+SMALL_FRAME_CHUNK = 256
+
+
+def _group(ds: netCDF4.Dataset, path: str, create: bool) -> netCDF4.Dataset | None:
+    """The (sub)group at ``path`` ("" = root), created if missing and ``create``."""
+    g = ds
+    for part in [p for p in path.split("/") if p]:
+        if part in g.groups:
+            g = g.groups[part]
+        elif create:
+            g = g.createGroup(part)
+        else:
+            return None
+    return g
+
+
+class _HookSchema:
+    """Variables plugins declared through the output hook: merged and checked, created
+    in the file, written at each frame (see :class:`granflow.interfaces.OutputVariable`)."""
+
+    def __init__(self, outputs: Sequence[OutputDeclaration]) -> None:
+        self.variables: dict[str, OutputVariable] = {}
+        self.dimensions: dict[str, OutputDimension] = {}
+        self.static: dict[str, Any] = {}
+        self.group_attrs: dict[str, dict[str, Any]] = {}
+        for decl in outputs:
+            if not decl:
+                continue
+            for dim in decl.dimensions:
+                self._add_dimension(dim)
+            for var in decl.variables:
+                self._add_variable(var)
+            for name, value in decl.static.items():
+                if name not in self.variables or self.variables[name].per_frame:
+                    raise ValueError(f"output hook: static value {name!r} is not a declared "
+                                     "variable without a time dimension")
+                self.static[name] = value
+            for group, attrs in decl.group_attrs.items():
+                self.group_attrs.setdefault(group, {}).update(attrs)
+        #: per variable: the unlimited dimension its rows are ids of ("particle" or a
+        #: group dimension's full name), or None
+        self.id_dim: dict[str, str | None] = {n: self._check_dims(v)
+                                              for n, v in self.variables.items()}
+        self.time_groups = sorted({v.group for v in self.variables.values()
+                                   if v.per_frame and v.group})
+        self._vars: dict[str, netCDF4.Variable] = {}
+        self._dims: dict[str, netCDF4.Dimension] = {}
+        self._times: list[netCDF4.Variable] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.variables)
+
+    # ------------------------------------------------------------------ declaration
+    def _add_dimension(self, dim: OutputDimension) -> None:
+        group, _, local = dim.name.rpartition("/")
+        if not group or not local:
+            raise ValueError(f"output hook: dimension {dim.name!r} must be 'group/name' "
+                             "(the root dimensions are the writer's)")
+        if local in ROOT_DIMENSIONS:
+            raise ValueError(f"output hook: dimension {dim.name!r} would hide the root "
+                             f"dimension {local!r}")
+        if dim.size is not None and dim.size < 1:
+            raise ValueError(f"output hook: dimension {dim.name!r} needs size >= 1 or None "
+                             "(unlimited)")
+        old = self.dimensions.get(dim.name)
+        if old is not None and old != dim:
+            raise ValueError(f"output hook: dimension {dim.name!r} declared twice with "
+                             f"sizes {old.size} and {dim.size}")
+        self.dimensions[dim.name] = dim
+
+    def _add_variable(self, var: OutputVariable) -> None:
+        parts = var.name.split("/")
+        if not all(parts) or any(p.startswith("_") for p in parts):
+            raise ValueError(f"output hook: bad variable name {var.name!r}")
+        if not var.group and var.name in SCHEMA:
+            raise ValueError(f"output hook: {var.name!r} is a variable of the writer")
+        if var.dtype != "str":
+            np.dtype(var.dtype)  # TypeError on an unknown code
+        elif var.per_frame:
+            raise ValueError(f"output hook: {var.name!r}: string variables must be static")
+        if not var.units:
+            raise ValueError(f"output hook: {var.name!r} has no units ('1' if none)")
+        old = self.variables.get(var.name)
+        if old is not None and old != var:
+            raise ValueError(f"output hook: variable {var.name!r} declared twice, "
+                             f"differently: {old} and {var}")
+        self.variables[var.name] = var
+
+    def _resolve(self, group: str, dim: str) -> str:
+        """Full name of dimension ``dim`` seen from ``group`` (netCDF scoping)."""
+        parts = [p for p in group.split("/") if p]
+        while parts:
+            full = "/".join(parts) + "/" + dim
+            if full in self.dimensions:
+                return full
+            parts.pop()
+        if dim in ROOT_DIMENSIONS:
+            return dim
+        raise ValueError(f"output hook: dimension {dim!r} of a variable in group "
+                         f"{group or '/'!r} is not declared")
+
+    def _unlimited(self, full: str) -> bool:
+        return full == "particle" or (full in self.dimensions
+                                      and self.dimensions[full].size is None)
+
+    def _check_dims(self, var: OutputVariable) -> str | None:
+        dims = [self._resolve(var.group, d) for d in var.dims]
+        if "time" in dims[1:]:
+            raise ValueError(f"output hook: {var.name!r}: time must be the first dimension")
+        rest = dims[1:] if var.per_frame else dims
+        unlimited = [k for k, d in enumerate(rest) if self._unlimited(d)]
+        if unlimited and unlimited != [0]:
+            raise ValueError(f"output hook: {var.name!r}: only the first dimension after "
+                             "time may be unlimited (its index is a permanent id)")
+        return rest[0] if unlimited else None
+
+    # ------------------------------------------------------------------ file
+    def create(self, ds: netCDF4.Dataset, pchunk: int, compression: bool,
+               shuffle: bool) -> None:
+        """Create the groups, dimensions and variables; in a file being resumed, check
+        the ones it has and add what it lacks."""
+        for full, dim in self.dimensions.items():
+            group, _, local = full.rpartition("/")
+            g = _group(ds, group, create=True)
+            if local in g.dimensions:
+                have = g.dimensions[local]
+                size = None if have.isunlimited() else len(have)
+                if size != dim.size:
+                    raise ValueError(f"{full}: the file's dimension has size {size}, the "
+                                     f"study declares {dim.size}")
+            else:
+                g.createDimension(local, dim.size)
+            self._dims[full] = g.dimensions[local]
+        for name, spec in self.variables.items():
+            g = _group(ds, spec.group, create=True)
+            local = name.rpartition("/")[2]
+            if local in g.variables:
+                have = g.variables[local]
+                if tuple(have.dimensions) != tuple(spec.dims):
+                    raise ValueError(f"{name}: the file's variable has dimensions "
+                                     f"{have.dimensions}, the study declares {spec.dims}")
+                self._vars[name] = have
+                continue
+            numeric = spec.dtype != "str"
+            var = g.createVariable(
+                local,
+                spec.dtype if numeric else str,
+                spec.dims,
+                zlib=compression and numeric,
+                complevel=1,
+                shuffle=shuffle and compression and numeric,
+                chunksizes=self._chunks(spec, pchunk) if numeric else None,
+                fill_value=(float(spec.fill) if numeric and spec.dtype.startswith("f")
+                            else None),
+            )
+            var.setncatts({"units": spec.units, "long_name": spec.long_name})
+            var.setncatts({k: _attr_value(v) for k, v in spec.attrs.items()})
+            self._vars[name] = var
+            frames = len(ds.dimensions["time"])
+            if spec.per_frame and frames and 0 not in var.shape[1:]:
+                # added to a resumed file that has frames: its extent must cover them,
+                # or reading them returns garbage (see TrajectoryWriter._extend_vectors)
+                var[frames - 1] = np.full(var.shape[1:], spec.fill, np.dtype(spec.dtype))
+            if name in self.static:
+                self._write_static(name, self.static[name], 0)
+        for group in self.time_groups:
+            g = _group(ds, group, create=True)
+            if "time" not in g.variables:
+                tv = g.createVariable("time", "f8", ("time",), chunksizes=(SERIES_CHUNK,),
+                                      fill_value=np.nan)
+                tv.setncatts({"units": "s", "long_name": "simulation time (copy of /time)",
+                              "standard_name": "time", "axis": "T"})
+            self._times.append(g.variables["time"])
+        for group, attrs in self.group_attrs.items():
+            _group(ds, group, create=True).setncatts(
+                {k: _attr_value(v) for k, v in attrs.items()})
+
+    def _chunks(self, spec: OutputVariable, pchunk: int) -> tuple[int, ...]:
+        dims = [self._resolve(spec.group, d) for d in spec.dims]
+        sizes = []
+        for d in dims:
+            if d == "particle":
+                sizes.append(pchunk)
+            elif d in ("spatial", "wall"):
+                sizes.append(-1)  # the file's length, filled below
+            elif d in self.dimensions:
+                size = self.dimensions[d].size
+                sizes.append(GROUP_ID_CHUNK if size is None else size)
+            else:
+                sizes.append(0)  # time
+        rest_unlimited = any(self._unlimited(d) for d in dims[1:])
+        out = []
+        for d, c in zip(dims, sizes, strict=True):
+            if d == "time":
+                # one frame per chunk next to an id dimension: appends never rewrite
+                c = 1 if rest_unlimited else (SERIES_CHUNK if len(dims) == 1
+                                              else SMALL_FRAME_CHUNK)
+            elif c == -1:
+                c = 3
+            out.append(max(int(c), 1))
+        return tuple(out)
+
+    def write(self, t: int, time: float, values: dict[str, Any], n_particles: int) -> None:
+        """Write the plugins' values of frame ``t`` (every per-frame variable: a missing
+        value is written as fill, so every variable's extent follows the dimensions)."""
+        if not self and not values:
+            return
+        unknown = set(values) - set(self.variables)
+        if unknown:
+            raise ValueError(f"output hook: values for undeclared variables {sorted(unknown)}")
+        # rows each unlimited group dimension needs this frame, so that every variable
+        # along it is written to the same length
+        need = {full: len(dim) for full, dim in self._dims.items() if dim.isunlimited()}
+        for name, value in values.items():
+            full = self.id_dim[name]
+            if full is None or full == "particle" or value is None:
+                continue
+            if isinstance(value, Rows):
+                ids = _as_ids(value.ids)
+                if ids.size:
+                    need[full] = max(need[full], int(ids.max()) + 1)
+            else:
+                need[full] = max(need[full], len(value))
+        for name, spec in self.variables.items():
+            value = values.get(name)
+            full = self.id_dim[name]
+            n = need.get(full, n_particles) if full is not None else 0
+            if spec.per_frame:
+                self._write_frame_var(name, t, value, n)
+            elif value is not None:
+                self._write_static(name, value, n)
+        for tv in self._times:
+            tv[t] = float(time)
+
+    def _write_frame_var(self, name: str, t: int, value: Any, n: int) -> None:
+        spec, var = self.variables[name], self._vars[name]
+        dtype = np.dtype(spec.dtype)
+        rest = var.shape[1:]
+        if self.id_dim[name] is None:
+            arr = (np.full(rest, spec.fill, dtype) if value is None
+                   else np.asarray(value, dtype=dtype))
+            if arr.shape != rest:
+                arr = np.broadcast_to(arr, rest) if arr.ndim == 0 else arr
+                if arr.shape != rest:
+                    raise ValueError(f"{name}: a frame value must have shape {rest}, got "
+                                     f"{arr.shape}")
+            var[t] = arr
+            return
+        if n == 0:
+            return
+        inner = rest[1:]
+        if value is None:
+            var[t, n - 1 : n] = np.full((1, *inner), spec.fill, dtype)
+            return
+        if isinstance(value, Rows):
+            ids = _as_ids(value.ids)
+            vals = np.asarray(value.values, dtype=dtype)
+            if vals.shape != (ids.size, *inner):
+                raise ValueError(f"{name}: Rows values must have shape "
+                                 f"{(ids.size, *inner)}, got {vals.shape}")
+            if ids.size and (ids.min() < 0 or ids.max() >= n):
+                raise ValueError(f"{name}: row ids must be in [0, {n}), got "
+                                 f"{ids.min()}..{ids.max()}")
+            lo = int(ids.min()) if ids.size else n - 1
+            if ids.size == n - lo and np.array_equal(ids, np.arange(lo, n)):
+                block = vals
+            else:
+                block = np.full((n - lo, *inner), spec.fill, dtype)
+                block[ids - lo] = vals
+            var[t, lo:n] = block
+            return
+        arr = np.asarray(value, dtype=dtype)
+        if arr.shape[1:] != inner or len(arr) > n:
+            raise ValueError(f"{name}: a frame value must have shape (<= {n}, *{inner}), "
+                             f"got {arr.shape}")
+        if len(arr) < n:
+            arr = np.concatenate([arr, np.full((n - len(arr), *inner), spec.fill, dtype)])
+        var[t, 0:n] = arr
+
+    def _write_static(self, name: str, value: Any, n: int) -> None:
+        spec, var = self.variables[name], self._vars[name]
+        numeric = spec.dtype != "str"
+        as_array = (lambda v: np.asarray(v, dtype=spec.dtype)) if numeric else (
+            lambda v: np.asarray([str(x) for x in np.ravel(v)], dtype=object))
+        if isinstance(value, Rows):
+            if self.id_dim[name] is None:
+                raise ValueError(f"{name}: Rows need an unlimited id dimension")
+            ids = _as_ids(value.ids)
+            if ids.size == 0:
+                return
+            vals = as_array(value.values)
+            if ids.min() < 0 or ids.max() >= n:
+                raise ValueError(f"{name}: row ids must be in [0, {n}), got "
+                                 f"{ids.min()}..{ids.max()}")
+            lo = int(ids.min())
+            # keep the rows already written (static data of ids that are gone now); rows
+            # past the dimension's present length do not exist yet
+            have = min(n, var.shape[0])
+            old = var[lo:have] if have > lo else np.zeros(0, dtype=spec.dtype if numeric
+                                                          else object)
+            old = (np.ma.filled(old, spec.fill).astype(spec.dtype) if numeric
+                   else np.array(["" if v is None else v for v in np.ravel(old)],
+                                 dtype=object))
+            block = np.full((n - lo, *var.shape[1:]), spec.fill,
+                            dtype=spec.dtype if numeric else object)
+            block[: len(old)] = old
+            block[ids - lo] = vals
+            var[lo:n] = block
+            return
+        arr = as_array(value)
+        if self.id_dim[name] is None:
+            if arr.shape != var.shape:
+                raise ValueError(f"{name}: value must have shape {var.shape}, got {arr.shape}")
+            var[...] = arr
+        elif len(arr):
+            var[0 : len(arr)] = arr
+
+    def extend_particles(self, frame: int, old_n: int, new_n: int) -> None:
+        """Fill the new particle rows of the last frame (see _extend_vectors)."""
+        for name, spec in self.variables.items():
+            if spec.per_frame and self.id_dim[name] == "particle":
+                var = self._vars[name]
+                var[frame, old_n:new_n] = np.full((new_n - old_n, *var.shape[2:]), spec.fill,
+                                                  np.dtype(spec.dtype))
+
+
 class TrajectoryWriter:
     """Append-only writer of a granflow trajectory file.
 
@@ -206,6 +550,11 @@ class TrajectoryWriter:
     frame left incomplete by a crash (its ``time`` never written) is always dropped. The
     file keeps its own study attributes; ``study_name``, ``seed``, materials and walls must
     match it, and the layout options (chunking, compression) are those of the file.
+
+    ``outputs``: what plugins declared through the output hook
+    (:class:`granflow.interfaces.OutputDeclaration`); created with the file (on resume:
+    checked against it, and added where an older file lacks them), written by
+    :meth:`write_frame` from its ``extra`` values, truncated with the frames on resume.
     """
 
     def __init__(
@@ -225,8 +574,11 @@ class TrajectoryWriter:
         expected_particles: int | None = None,
         compression: bool = DEFAULT_COMPRESSION,
         shuffle: bool = DEFAULT_SHUFFLE,
+        outputs: Sequence[OutputDeclaration] = (),
     ) -> None:
         self.path = Path(path)
+        # plugin variables (the output hook), merged and checked before the file is touched
+        self._hook = _HookSchema(outputs)
         self.material_names = [str(m) for m in material_names]
         self.wall_names = [str(w) for w in wall_names]
         if not self.material_names:
@@ -249,12 +601,25 @@ class TrajectoryWriter:
                     compression=compression,
                     shuffle=shuffle,
                 )
+                self._hook.create(self._ds, self._chunk_particles, compression, shuffle)
             except BaseException:
                 self._ds.close()
                 raise
             self._ds.sync()
         else:
             self._ds = self._reopen(study_name, seed, keep_frames, checkpoint_time)
+            try:
+                # a file written before a plugin declared its variables gets them now
+                pos = self._ds["position"]
+                filters = pos.filters() or {}
+                chunks = pos.chunking()
+                self._chunk_particles = (DEFAULT_PARTICLE_CHUNK if chunks == "contiguous"
+                                         else int(chunks[1]))
+                self._hook.create(self._ds, self._chunk_particles, bool(filters.get("zlib")),
+                                  bool(filters.get("shuffle")))
+            except BaseException:
+                self._ds.close()
+                raise
         self._frames = len(self._ds.dimensions["time"])
         self._n_particles = len(self._ds.dimensions["particle"])
 
@@ -301,6 +666,7 @@ class TrajectoryWriter:
         ds.createDimension("wall", n_walls)
 
         pchunk = int(np.clip(expected_particles or DEFAULT_PARTICLE_CHUNK, 1, PARTICLE_CHUNK_CAP))
+        self._chunk_particles = pchunk
         chunks = {
             _T: (SERIES_CHUNK,),
             _P: (pchunk,),
@@ -476,8 +842,16 @@ class TrajectoryWriter:
         contact_count: int,
         wall_contact_count: int,
         wall_force: npt.ArrayLike,
+        wall_torque: npt.ArrayLike | None = None,
+        wall_torque_point: npt.ArrayLike | None = None,
+        extra: dict[str, Any] | None = None,
     ) -> None:
-        """Append one frame. ``ids`` (k,) are the live particles; vectors are (k, 3)."""
+        """Append one frame. ``ids`` (k,) are the live particles; vectors are (k, 3).
+
+        ``wall_torque`` / ``wall_torque_point`` (n_walls, 3): NaN when not given.
+        ``extra``: values of the variables declared through the output hook, by name
+        (see :class:`granflow.interfaces.OutputVariable`); written before the frame's
+        ``time``, so they are flushed with it."""
         ds = self._ds
         t = self._frames
         ids = _as_ids(ids)
@@ -491,11 +865,15 @@ class TrajectoryWriter:
         for name, arr in vectors.items():
             if arr.shape != (k, 3):
                 raise ValueError(f"{name} must have shape ({k}, 3), got {arr.shape}")
-        wall_force = np.asarray(wall_force, dtype=np.float64).reshape(-1, 3)
-        if wall_force.shape[0] != len(self.wall_names):
-            raise ValueError(
-                f"wall_force must have shape ({len(self.wall_names)}, 3), got {wall_force.shape}"
-            )
+        n_walls = len(self.wall_names)
+        walls = {"wall_force": wall_force, "wall_torque": wall_torque,
+                 "wall_torque_point": wall_torque_point}
+        for name, arr in walls.items():
+            arr = (np.full((n_walls, 3), np.nan) if arr is None
+                   else np.asarray(arr, dtype=np.float64).reshape(-1, 3))
+            if arr.shape[0] != n_walls:
+                raise ValueError(f"{name} must have shape ({n_walls}, 3), got {arr.shape}")
+            walls[name] = arr
 
         if k:
             self._check_known(ids)
@@ -523,8 +901,11 @@ class TrajectoryWriter:
                     arr = block
                 ds[name][t, lo:n, :] = arr
 
-        if len(self.wall_names):
-            ds["wall_force"][t] = wall_force
+        if n_walls:
+            for name, arr in walls.items():
+                if name in ds.variables:  # a file from before wall_torque lacks it
+                    ds[name][t] = arr
+        self._hook.write(t, float(time), extra or {}, self._n_particles)
         ke_t, ke_r = float(ke_translational), float(ke_rotational)
         ds["kinetic_energy_translational"][t] = ke_t
         ds["kinetic_energy_rotational"][t] = ke_r
@@ -571,6 +952,7 @@ class TrajectoryWriter:
             nan = np.full((new_n - old_n, 3), np.nan)
             for name in VECTOR_VARIABLES:
                 self._ds[name][self._frames - 1, old_n:new_n, :] = nan
+            self._hook.extend_particles(self._frames - 1, old_n, new_n)
 
     def _check_known(self, ids: np.ndarray) -> None:
         if ids.min() < 0 or ids.max() >= self._n_particles:
@@ -597,10 +979,7 @@ def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float) -> None:
 
             dst.setncatts({a: src.getncattr(a) for a in src.ncattrs()})
             dst.history = f"{src.history}\n{_now()}: truncated to {keep_frames} frames for resume"
-            for name, dim in src.dimensions.items():
-                dst.createDimension(name, None if dim.isunlimited() else len(dim))
-            for var in src.variables.values():
-                _copy_variable(src, dst, var, length)
+            _copy_tree(src, dst, length)
 
             # Insertions and removals after the checkpoint will happen again in the resumed
             # run. (Ids grow with insertion time, so late insertions are normally all past
@@ -625,6 +1004,19 @@ def _blank(dst: netCDF4.Dataset, rows: np.ndarray, **values: Any) -> None:
             dst[name][: rows.size] = column
 
 
+def _copy_tree(src: netCDF4.Dataset, dst: netCDF4.Dataset, length: dict[str, int]) -> None:
+    """Copy the dimensions, variables and (recursively) the groups of ``src`` into ``dst``;
+    the root dimensions named in ``length`` are cut to that length."""
+    for name, dim in src.dimensions.items():
+        dst.createDimension(name, None if dim.isunlimited() else len(dim))
+    for var in src.variables.values():
+        _copy_variable(src, dst, var, length)
+    for name, group in src.groups.items():
+        sub = dst.createGroup(name)
+        sub.setncatts({a: group.getncattr(a) for a in group.ncattrs()})
+        _copy_tree(group, sub, length)
+
+
 def _copy_variable(
     src: netCDF4.Dataset, dst: netCDF4.Dataset, var: netCDF4.Variable, length: dict[str, int]
 ) -> None:
@@ -644,7 +1036,10 @@ def _copy_variable(
         fill_value=fill,
     )
     out.setncatts(attrs)
-    region = [length.get(d, len(src.dimensions[d])) for d in var.dimensions]
+    # a group's variable may use the root's dimensions (time, particle): those are cut;
+    # a group's own dimensions (bodies) keep their length
+    region = [length.get(d.name, len(d)) if d.group().path == "/" else len(d)
+              for d in var.get_dims()]
     if 0 in region:
         return
     if not var.dimensions or var.dimensions[0] != "time":
@@ -678,7 +1073,43 @@ def describe(path: str | os.PathLike[str]) -> str:
     with ds:
         if ds.attrs.get("source") != "granflow" or "particle" not in ds.dims:
             raise ValueError(f"{path}: not a granflow trajectory file (no source='granflow')")
-        return _summary(path, ds)
+        text = _summary(path, ds)
+        time = ds["time"].values
+    done = np.flatnonzero(np.isfinite(time))
+    last = int(done[-1]) if done.size else None
+    with netCDF4.Dataset(path, "r") as nc:
+        groups = _groups_summary(nc, last)
+    return text + ("\n" + "\n".join(groups) if groups else "")
+
+
+def _walk_groups(g: netCDF4.Dataset) -> list[netCDF4.Dataset]:
+    out = []
+    for sub in g.groups.values():
+        out.append(sub)
+        out.extend(_walk_groups(sub))
+    return out
+
+
+def _groups_summary(nc: netCDF4.Dataset, last: int | None) -> list[str]:
+    """The netCDF groups plugins added (bodies, joint springs, servo walls): their
+    dimensions and variables, and the last complete frame's value of each scalar series."""
+    groups = _walk_groups(nc)
+    if not groups:
+        return []
+    lines = ["  groups (read with xarray.open_dataset(path, group=NAME)):"]
+    for g in groups:
+        dims = ", ".join(f"{n}: {len(d)}" for n, d in g.dimensions.items())
+        lines.append(f"    {g.path.lstrip('/')}" + (f" ({dims})" if dims else ""))
+        heads = {n: f"{n}({', '.join(v.dimensions)})" for n, v in g.variables.items()}
+        width = max(map(len, heads.values()), default=0)
+        for n, v in g.variables.items():
+            units = f"[{getattr(v, 'units', '?')}]"
+            text = f"      {heads[n]:<{width}}  {units:<9} {getattr(v, 'long_name', '')}"
+            if last is not None and v.dimensions == ("time",) and n != "time":
+                value = np.ma.filled(v[last], np.nan)
+                text += f" = {float(value):.6g} (last frame)"
+            lines.append(text)
+    return lines
 
 
 def _summary(path: Path, ds: xr.Dataset) -> str:
@@ -729,6 +1160,12 @@ def _summary(path: Path, ds: xr.Dataset) -> str:
         )
         for w, f in zip(walls, last["wall_force"].values, strict=True):
             lines.append(f"    force on {w}: ({f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g}) N")
+        if "wall_torque" in last:
+            for w, m, o in zip(walls, last["wall_torque"].values,
+                               last["wall_torque_point"].values, strict=True):
+                if np.isfinite(m).all():
+                    lines.append(f"    torque on {w}: ({m[0]:.4g}, {m[1]:.4g}, {m[2]:.4g}) N m "
+                                 f"about ({o[0]:.4g}, {o[1]:.4g}, {o[2]:.4g}) m")
     plugins = str(a.get("plugins", "")).strip()
     if plugins:
         lines.append("  plugins:")

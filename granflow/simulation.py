@@ -16,7 +16,8 @@ Step order (one call of :meth:`Simulation.step`)::
     kick:        v(t+dt) = v(t+dt/2) + dt/2 F(t+dt)/m   (+ energies, speed, NaN check)
     for ext in extensions: ext.kick(sim)        # rigid bodies: gather, kick, members
     t += dt; step += 1
-    stability guard (NaN/Inf, overlap, kinetic energy) -> InstabilityError
+    stability guard (NaN/Inf, overlap, kinetic energy; the bonds' elastic energy counts
+                 as potential energy) -> InstabilityError
     for op in operations: op.after_step(sim)    # analyses
     output frame and checkpoint when due
 
@@ -122,6 +123,16 @@ class Simulation:
         self.pair_stats = np.zeros(4)
         self.wall_stats = np.zeros(4)
         self.wall_force = np.zeros((0, 3))
+        #: torque on each wall about wall_torque_point, from the force evaluation of the
+        #: step given by wall_torque_step (computed only for output frames: it needs a
+        #: second pass of the wall contact kernel)
+        self.wall_torque = np.zeros((0, 3))
+        self.wall_torque_point = np.zeros((0, 3))
+        self.wall_torque_step = -1
+        #: step number of the output frame the coming force pass is for (None: no frame)
+        self._torque_due: int | None = None
+        #: objects that declared variables through the output hook (see _open_output)
+        self._output_sources: list[Any] = []
         self._last_checkpoint = -np.inf
 
     # ------------------------------------------------------------------ setup
@@ -162,6 +173,8 @@ class Simulation:
             raise StudyError(problems)
         sim.n_primitives = max(offset, 1)
         sim.wall_force = np.zeros((len(sim.walls), 3))
+        sim.wall_torque = np.full((len(sim.walls), 3), np.nan)
+        sim.wall_torque_point = np.full((len(sim.walls), 3), np.nan)
 
         # laws
         sim.contact_law = registry.get("contact", study.contact.type)(study.contact, materials)
@@ -264,6 +277,7 @@ class Simulation:
             bond.attach(sim)
         for op in sim.operations:
             op.attach(sim)
+        sim._torque_due = 0 if sim.output_path is not None else None  # frame 0's forces
         sim._forces()  # forces at t = 0 so that the first kick is right
         return sim
 
@@ -355,7 +369,8 @@ class Simulation:
         kick(st.n, 0.0, st.position, st.velocity, st.angular_velocity, st.force, st.torque,
              st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags, self.gravity,
              self.last_stats)
-        self.energy_reference = self.last_stats[0] + self.last_stats[1] + self.last_stats[2]
+        self.energy_reference = (self.last_stats[0] + self.last_stats[1] + self.last_stats[2]
+                                 + self._bond_energy())
 
     # ------------------------------------------------------------------ forces
     def _forces(self) -> None:
@@ -388,7 +403,12 @@ class Simulation:
         hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
         self.wall_force[:] = 0.0
         self.wall_stats[:] = 0.0
+        torque = self._torque_due is not None and bool(self.walls)
+        if torque:
+            self._wall_torque_begin()
         if wc.count:
+            if torque:  # before the kernel updates the contacts' history
+                self._wall_torque_contacts(wc, hist, params)
             type(law).wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
                             wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
                             st.angular_velocity, st.radius, st.contact_mass, st.material, params,
@@ -406,6 +426,8 @@ class Simulation:
                  nl.history["rolling"]), (), st.force, st.torque, None, torque_only=True)
             rhist = self.wall_rolling_history.begin(wc, st.ids, self.n_primitives)
             if wc.count:
+                if torque:
+                    self._wall_torque_rolling(wc, rhist, rparams)
                 type(rl).wall_kernel(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
                                wc.wall_omega, st.position, st.angular_velocity, st.radius,
                                st.mass, st.inertia, st.material, rparams, self.dt,
@@ -417,6 +439,62 @@ class Simulation:
             bond.add_forces(self)
         for op in self.operations:
             op.add_forces(self)
+
+    def _wall_torque_begin(self) -> None:
+        self.wall_torque[:] = 0.0
+        for wall in self.walls:
+            self.wall_torque_point[wall.index] = wall.torque_reference()
+        self.wall_torque_step = self._torque_due
+
+    def _gather_contacts(self, wc: WallContacts) -> tuple[int, np.ndarray, np.ndarray]:
+        k = wc.count
+        return k, wc.particle[:k], np.arange(k, dtype=np.int64)
+
+    def _add_wall_moments(self, wc: WallContacts, centre: np.ndarray | None,
+                          force: np.ndarray | None, torque: np.ndarray) -> None:
+        """Minus the moment about each wall's point of what its contacts gave the
+        particles: ``force`` (k, 3) at the particle centres ``centre`` (k, 3) and
+        ``torque`` (k, 3) about them (None: a pure couple)."""
+        w = wc.wall[: wc.count]
+        m = torque
+        if centre is not None and force is not None:
+            m = np.cross(centre - self.wall_torque_point[w], force) + torque
+        n_walls = len(self.walls)
+        for c in range(3):
+            self.wall_torque[:, c] -= np.bincount(w, weights=m[:, c], minlength=n_walls)
+
+    def _wall_torque_contacts(self, wc: WallContacts, hist: np.ndarray,
+                              params: np.ndarray) -> None:
+        """Torque on the walls, for an output frame: the contact law's wall kernel run
+        once more with one particle row per contact (the contacts' particles gathered),
+        so each contact's force and torque come out separately, then minus their moment.
+        It sees the very inputs of the real pass (the history copied before that pass
+        updates it), so the forces summed per wall equal ``wall_force``. Law-agnostic:
+        whatever lever the law uses is in the torque it gives the particle."""
+        st = self.state
+        k, p, rows = self._gather_contacts(wc)
+        pos = st.position[p]
+        force = np.zeros((k, 3))
+        torque = np.zeros((k, 3))
+        type(self.contact_law).wall_kernel(
+            k, rows, wc.material, wc.wall, wc.normal, wc.overlap, wc.point, wc.wall_vel, pos,
+            st.velocity[p], st.angular_velocity[p], st.radius[p], st.contact_mass[p],
+            st.material[p], params, self.dt, hist[:k].copy(), np.zeros(k),
+            np.zeros(k), force, torque, np.zeros_like(self.wall_force), np.zeros(4))
+        self._add_wall_moments(wc, pos, force, torque)
+
+    def _wall_torque_rolling(self, wc: WallContacts, rhist: np.ndarray,
+                             rparams: np.ndarray) -> None:
+        """The reaction of the rolling-resistance couples on the walls (a couple: the
+        same about every point)."""
+        st = self.state
+        k, p, rows = self._gather_contacts(wc)
+        torque = np.zeros((k, 3))
+        type(self.rolling_law).wall_kernel(
+            k, rows, wc.material, wc.normal, wc.overlap, wc.wall_omega, st.position[p],
+            st.angular_velocity[p], st.radius[p], st.mass[p], st.inertia[p], st.material[p],
+            rparams, self.dt, self.wc_fn, self.wc_kn, rhist[:k].copy(), torque)
+        self._add_wall_moments(wc, None, None, torque)
 
     def _wall_work(self) -> None:
         """Energy moving walls put into the particles (for the guard's budget)."""
@@ -491,6 +569,8 @@ class Simulation:
         st = self.state
         for op in self.operations:
             op.before_step(self)
+        self._torque_due = (self.step_count + 1 if self.writer is not None
+                            and self._frame_due(self.step_count + 1) else None)
         kick_drift(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
                    st.torque, st.inv_mass, st.inv_inertia, st.flags)
         for ext in self.extensions:
@@ -557,6 +637,17 @@ class Simulation:
                          + (st.inertia[which, None] * st.angular_velocity[which] ** 2).sum())
         return ke - float((m[:, None] * st.position[which] * self.gravity).sum())
 
+    def _bond_energy(self) -> float:
+        """Elastic energy of all bonds at the last force evaluation [J]."""
+        return float(sum(bond.potential_energy() for bond in self.bonds)) if self.bonds else 0.0
+
+    @property
+    def mechanical_energy(self) -> float:
+        """Kinetic + gravitational + bond energy at the last step [J]; minus what was put
+        in (``energy_injected``) it stays at ``energy_reference`` without dissipation."""
+        s = self.last_stats
+        return float(s[0] + s[1] + s[2]) + self._bond_energy()
+
     def radii_changed(self) -> None:
         """Call after changing radii during a run: the neighbour list is rebuilt."""
         self.neighbours.needs_build = True
@@ -607,7 +698,9 @@ class Simulation:
                     f"(guard.max_overlap_fraction = {guard.max_overlap_fraction}). "
                     f"{self._contact_advice(i, j, stats[1])}{self._dt_advice()}")
         ke = s[0] + s[1]
-        available = self.energy_reference - s[2] + self.energy_injected
+        # the bonds' elastic energy is potential energy: a spring that lets go turns it
+        # into kinetic energy
+        available = self.energy_reference - s[2] - self._bond_energy() + self.energy_injected
         if ke > guard.energy_factor * max(available, 0.0) + 1e-300 and ke > 1e-12:
             k = int(np.argmax((st.velocity[: st.n] ** 2).sum(axis=1)))
             raise InstabilityError(
@@ -662,8 +755,7 @@ class Simulation:
             while self.step_count < self.total_steps:
                 self.step()
                 particle_steps += self.state.n
-                if self.writer is not None and (self.step_count % self.output_every == 0
-                                                or self.step_count == self.total_steps):
+                if self.writer is not None and self._frame_due(self.step_count):
                     self.write_frame()  # and always the final state
                 now = _time.perf_counter()
                 if progress is not None and now - last >= progress_every:
@@ -685,6 +777,16 @@ class Simulation:
         }
 
     # ------------------------------------------------------------------ output
+    def _frame_due(self, step: int) -> bool:
+        return step % self.output_every == 0 or step == self.total_steps
+
+    def output_sources(self) -> list[Any]:
+        """Every object that may add variables to the output (the output hook of
+        :mod:`granflow.interfaces`): laws, walls, kernel extensions, bonds, operations."""
+        objects = [self.contact_law, self.rolling_law, *self.walls, *self.extensions,
+                   *self.bonds, *self.operations]
+        return [o for o in objects if o is not None and hasattr(o, "output_variables")]
+
     def plugin_listing(self) -> str:
         return "\n".join(f"{p.name} ({p.kind}) from {p.distribution} {p.version}"
                          for p in self.registry.all())
@@ -699,6 +801,16 @@ class Simulation:
             wall_names=[w.name for w in self.walls],
             extra_attrs={"dt": self.dt,
                          "time_step_report": self.messages[0] if self.messages else ""})
+        # the output hook: what each plugin adds is declared now, so the file's layout is
+        # fixed before the first frame; an object that declares nothing is never asked
+        # again, so a study without bodies or shrinking pays nothing per frame
+        declarations, self._output_sources = [], []
+        for obj in self.output_sources():
+            decl = obj.output_variables(self)
+            if decl:
+                declarations.append(decl)
+                self._output_sources.append(obj)
+        kwargs["outputs"] = declarations
         if resume_frames is None:
             self.writer = TrajectoryWriter(self.output_path, **kwargs)
             st = self.state
@@ -714,12 +826,20 @@ class Simulation:
     def write_frame(self) -> None:
         st = self.state
         ke_t, ke_r = self.kinetic_energy
+        extra: dict[str, Any] = {}
+        for obj in self._output_sources:
+            extra.update(obj.frame_output(self))
+        # the torque is computed in the force pass of frame steps only: a frame written
+        # at another step (by hand) has none
+        fresh = self.wall_torque_step == self.step_count
         self.writer.write_frame(
             time=self.time, step=self.step_count, ids=st.live("ids"),
             position=st.live("position"), velocity=st.live("velocity"),
             angular_velocity=st.live("angular_velocity"), ke_translational=ke_t,
             ke_rotational=ke_r, contact_count=self.contact_count,
-            wall_contact_count=self.wall_contact_count, wall_force=self.wall_force)
+            wall_contact_count=self.wall_contact_count, wall_force=self.wall_force,
+            wall_torque=self.wall_torque if fresh else None,
+            wall_torque_point=self.wall_torque_point if fresh else None, extra=extra)
         self.frames_written += 1
         now = _time.monotonic()
         if (self.checkpoint_path is not None and self.step_count < self.total_steps

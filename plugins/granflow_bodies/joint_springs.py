@@ -71,19 +71,38 @@ rho = 3950 kg/m^3), and with k the body's spring constant in the gravity directi
 a lattice of spacing d_p, K = k_a d_v / d_p (d_v/d_p springs in series, (d_v/d_p)^2
 columns side by side), i.e. ``Sf_body = rho g d_v d_p / k_a``. ``tests/test_bodies.py``
 measures which one marks the flattening of a body on a plate.
+
+Energy: the springs' elastic energy (``U_n + U_s`` above) is potential energy to the
+stability guard (:meth:`JointSprings.potential_energy`), so an undamped body that trades
+motion for stretch balances. A stiffness schedule changes U without any motion (U is
+linear in k_a,n at a fixed shape, as k_a,s = ratio k_a,n): that change, and the energy
+of a bond that breaks, go into ``sim.energy_injected`` (put in / taken out). Bonds that
+vanish with their removed spheres take their energy along uncounted (the guard's budget
+only grows by it).
+
+Output (the output hook): a group ``joint_springs`` with, per frame, the springs in
+place and broken, the mean, largest and smallest normal strain ``(|r'| - |r|)/|r|``,
+the mean and largest shear strain ``|n' - n0|`` (the shear spring's ``|d_s|/|r|``), the
+elastic energy and each material's normal stiffness.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.spatial import cKDTree
 
-from granflow.interfaces import Bond, PluginConfig
+from granflow.interfaces import (
+    Bond,
+    OutputDeclaration,
+    OutputDimension,
+    OutputVariable,
+    PluginConfig,
+)
 from granflow.study import StudyError
 from granflow_insertion.common import NonNegative, Positive
 
@@ -166,6 +185,73 @@ def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, k
     out[0] = energy
     out[1] = broken
     out[2] = smax
+
+
+@numba.njit(cache=True)
+def joint_spring_unit_energy(n_bonds, bi, bj, r0, material, active, shear_ratio, pos, out):
+    """Elastic energy per unit normal stiffness of the active bonds, per material:
+    ``out[m] = sum (|r'| - |r|)^2 / 2 + ratio_m |r|^2 (1 - n'.n0)`` [m^2], so that the
+    energy at stiffness k is ``sum_m k_m out[m]`` (what a stiffness change puts in)."""
+    out[:] = 0.0
+    for k in range(n_bonds):
+        if not active[k]:
+            continue
+        i = bi[k]
+        j = bj[k]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        dz = pos[i, 2] - pos[j, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        l0 = math.sqrt(r0[k, 0] ** 2 + r0[k, 1] ** 2 + r0[k, 2] ** 2)
+        c = (dx * r0[k, 0] + dy * r0[k, 1] + dz * r0[k, 2]) / (length * l0)
+        m = material[k]
+        out[m] += 0.5 * (length - l0) ** 2 + shear_ratio[m] * l0 * l0 * (1.0 - c)
+
+
+@numba.njit(cache=True)
+def joint_spring_strains(n_bonds, bi, bj, r0, active, pos, out):
+    """Strain statistics of the active bonds, one pass: ``out`` receives [count, mean,
+    mean absolute, largest and smallest normal strain (|r'| - |r|)/|r|, mean and largest
+    shear strain |n' - n0|] (NaN statistics when no bond is active)."""
+    count = 0
+    s_sum = 0.0
+    s_abs = 0.0
+    s_max = -np.inf
+    s_min = np.inf
+    g_sum = 0.0
+    g_max = -np.inf
+    for k in range(n_bonds):
+        if not active[k]:
+            continue
+        i = bi[k]
+        j = bj[k]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        dz = pos[i, 2] - pos[j, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        l0 = math.sqrt(r0[k, 0] ** 2 + r0[k, 1] ** 2 + r0[k, 2] ** 2)
+        strain = (length - l0) / l0
+        ex = dx / length - r0[k, 0] / l0
+        ey = dy / length - r0[k, 1] / l0
+        ez = dz / length - r0[k, 2] / l0
+        shear = math.sqrt(ex * ex + ey * ey + ez * ez)
+        count += 1
+        s_sum += strain
+        s_abs += abs(strain)
+        s_max = max(s_max, strain)
+        s_min = min(s_min, strain)
+        g_sum += shear
+        g_max = max(g_max, shear)
+    out[0] = count
+    if count == 0:
+        out[1:] = np.nan
+        return
+    out[1] = s_sum / count
+    out[2] = s_abs / count
+    out[3] = s_max
+    out[4] = s_min
+    out[5] = g_sum / count
+    out[6] = g_max
 
 
 def _set_mass(sim, rows: np.ndarray, mass: np.ndarray) -> None:
@@ -263,13 +349,19 @@ class JointSprings(Bond):
         self._zeta = np.zeros(nm)
         self._zeta_r = np.zeros(nm)
         self._brk = np.full(nm, np.inf)
+        self._shear = np.zeros(nm)
         for name, jm in config.materials.items():
             m = names.index(name)
+            self._shear[m] = jm.shear_ratio
             self._zeta[m] = jm.damping_ratio
             self._zeta_r[m] = jm.spin_damping_ratio
             if jm.break_strain is not None:
                 self._brk[m] = jm.break_strain
         self._out = np.zeros(3)
+        self._unit = np.zeros(nm)
+        #: the normal stiffness of the last force evaluation (NaN: none yet), to count
+        #: what a schedule puts in
+        self._kn_last = np.full(nm, np.nan)
         #: potential energy of the joint springs at the last force evaluation [J]
         self.energy = 0.0
         self.broken = 0
@@ -414,10 +506,13 @@ class JointSprings(Bond):
     def add_forces(self, sim) -> None:
         self._sync(sim)
         if self.n == 0:
+            self.energy = 0.0
             return
         # forces are those at t + dt (the step's new positions)
         self.stiffness_at(sim.time + sim.dt)
         st = sim.state
+        breakable = bool(np.isfinite(self._brk).any())
+        was_active = self.active.copy() if breakable else None
         joint_spring_forces(self.n, self.bi, self.bj, self.r0, self.material, self.mred,
                             self.ired, self.active, self._kn, self._ks, self._zeta,
                             self._zeta_r, self._brk, st.position, st.velocity, st.angular_velocity,
@@ -425,6 +520,78 @@ class JointSprings(Bond):
         self.energy = float(self._out[0])
         self.broken += int(self._out[1])
         self.max_strain = float(self._out[2])
+        before = self.active if was_active is None else was_active
+        prev = self._kn_last
+        if np.isfinite(prev).all() and not np.array_equal(prev, self._kn):
+            # the schedule changed U at this shape by sum_m (k_now - k_before) e_m (for the
+            # bonds that broke just now too: they held energy until they broke)
+            joint_spring_unit_energy(self.n, self.bi, self.bj, self.r0, self.material,
+                                     before, self._shear, st.position, self._unit)
+            sim.energy_injected += float((self._kn - prev) @ self._unit)
+        self._kn_last = self._kn.copy()
+        if was_active is not None and self._out[1] > 0:
+            # a bond that breaks takes its energy out of the bodies' mechanical energy
+            sim.energy_injected -= self._energy_of(st.position, was_active & ~self.active)
+
+    def potential_energy(self) -> float:
+        return self.energy
+
+    def _energy_of(self, pos: np.ndarray, which: np.ndarray) -> float:
+        """Elastic energy [J] of the bonds ``which`` (mask) at the present stiffness."""
+        active = np.ascontiguousarray(which)
+        joint_spring_unit_energy(self.n, self.bi, self.bj, self.r0, self.material, active,
+                                 self._shear, pos, self._unit)
+        return float(self._kn @ self._unit)
+
+    # -------------------------------------------------------------- output
+    def output_variables(self, sim) -> OutputDeclaration | None:
+        g = "joint_springs/"
+        t = ("time",)
+
+        def series(name: str, units: str, long_name: str, dtype: str = "f8",
+                   dims: tuple[str, ...] = t) -> OutputVariable:
+            return OutputVariable(g + name, dims, units, long_name, dtype)
+
+        return OutputDeclaration(
+            dimensions=[OutputDimension(g + "joint_material", len(self.config.materials))],
+            variables=[
+                series("material_name", "1", "material of the springs", "str",
+                       ("joint_material",)),
+                series("bond_count", "1", "joint springs in place", "i8"),
+                series("broken_count", "1", "joint springs broken so far", "i8"),
+                series("mean_normal_strain", "1", "mean normal strain (|r'| - |r|)/|r|"),
+                series("mean_abs_normal_strain", "1", "mean absolute normal strain"),
+                series("max_normal_strain", "1", "largest normal strain (stretch > 0)"),
+                series("min_normal_strain", "1", "smallest normal strain (compression < 0)"),
+                series("mean_shear_strain", "1", "mean shear strain |n' - n0|"),
+                series("max_shear_strain", "1", "largest shear strain |n' - n0|"),
+                series("elastic_energy", "J", "elastic energy of the joint springs"),
+                series("normal_stiffness", "N m-1", "normal stiffness k_a,n",
+                       dims=("time", "joint_material")),
+            ],
+            static={g + "material_name": list(self.config.materials)},
+            group_attrs={"joint_springs": {
+                "description": "ADEM joint springs of softening bodies (Natsui et al. 2019)",
+                "connection_length": self.config.connection_length}},
+        )
+
+    def frame_output(self, sim) -> dict[str, Any]:
+        self._sync(sim)  # particles may have gone since the force evaluation
+        stats = np.zeros(7)
+        joint_spring_strains(self.n, self.bi, self.bj, self.r0, self.active,
+                             sim.state.position, stats)
+        names = self.materials.names
+        g = "joint_springs/"
+        out: dict[str, Any] = {
+            g + "bond_count": int(stats[0]),
+            g + "broken_count": self.broken,
+            g + "elastic_energy": self.energy,
+            g + "normal_stiffness": [self._kn[names.index(m)] for m in self.config.materials],
+        }
+        keys = ("mean_normal_strain", "mean_abs_normal_strain", "max_normal_strain",
+                "min_normal_strain", "mean_shear_strain", "max_shear_strain")
+        out.update({g + k: float(v) for k, v in zip(keys, stats[1:], strict=True)})
+        return out
 
     @property
     def active_count(self) -> int:
@@ -435,12 +602,14 @@ class JointSprings(Bond):
         return {"id_i": self.id_i.copy(), "id_j": self.id_j.copy(), "r0": self.r0.copy(),
                 "material": self.material.copy(), "mred": self.mred.copy(),
                 "ired": self.ired.copy(), "active": self.active.copy(),
-                "broken": np.array([self.broken], np.int64)}
+                "broken": np.array([self.broken], np.int64), "kn_last": self._kn_last.copy()}
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         for f in ("id_i", "id_j", "r0", "material", "mred", "ired", "active"):
             setattr(self, f, np.ascontiguousarray(arrays[f]))
         self.broken = int(arrays["broken"][0])
+        if "kn_last" in arrays:  # older checkpoints: the first step counts no schedule work
+            self._kn_last = np.asarray(arrays["kn_last"], dtype=np.float64).copy()
         self.bi = np.zeros(len(self.id_i), np.int64)
         self.bj = np.zeros(len(self.id_j), np.int64)
         self.n = len(self.id_i)
