@@ -37,6 +37,10 @@ compare the step's start ``t`` the same way: ``after`` is on when ``t >= time - 
 ``before`` when ``t < time - eps``, so ``after`` and ``before`` of the same time split
 the steps exactly in two.
 
+A trigger keeps no memory (it is a function of ``step``, ``time`` and ``dt`` only), so a
+run resumed from a checkpoint fires exactly where the uninterrupted run did; memory such
+as "a layer is due but waits" belongs to the operation and its ``state_dict``.
+
 Values
 ------
 A value is a number as a function of time with its exact derivative and exact integral

@@ -18,11 +18,22 @@ its density. :class:`Ledger` keeps those for the operations of this package:
 so that ``charged = present + removed + consumed`` (mass) and ``charged = present +
 removed`` (count) hold to round-off at any time; :mod:`.balance` checks it at frames.
 One ledger per simulation, kept in a weak mapping (nothing is stored on ``sim``).
+
+Checkpoints
+-----------
+Every operation of this package saves what it keeps between steps in ``state_dict``
+(JSON: floats round-trip exactly through their repr) or, for arrays that grow with the
+run, ``state_arrays``; a run resumed from a checkpoint continues bit for bit. Shared
+here: the ledger (each operation that holds it saves a copy; the copies are equal, so
+loading them in turn is harmless), :class:`CsvLog` (cut back to the checkpoint on
+resume), :class:`WallPoses` (the geometry of the walls an operation moves) and
+:func:`rng_state` / :func:`set_rng_state`.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import weakref
 import zlib
@@ -196,6 +207,8 @@ class CsvLog:
         self.header = header
         self._started = False
         self._waiting: list[list[Any]] = []
+        #: bytes in the file after the last row written
+        self._size = 0
 
     def row(self, values: list[Any], defer: bool = False) -> None:
         if self.path is None:
@@ -215,6 +228,26 @@ class CsvLog:
             for vals in [*self._waiting, values]:
                 out.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in vals])
         self._waiting = []
+        self._size = self.path.stat().st_size
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"started": self._started, "size": self._size, "waiting": self._waiting}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue the file as it was at the checkpoint: rows the interrupted run wrote
+        after it are cut off (the resumed run writes them again)."""
+        self._waiting = [list(r) for r in state["waiting"]]
+        self._started = False
+        self._size = 0
+        if not state["started"] or self.path is None:
+            return
+        size = int(state["size"])
+        if self.path.is_file() and self.path.stat().st_size >= size:
+            with open(self.path, "r+b") as fh:
+                fh.truncate(size)
+            self._started = True
+            self._size = size
+        # else the file is gone or shorter than at the checkpoint: start it afresh
 
 
 # ----------------------------------------------------------------------------- regions
@@ -320,8 +353,8 @@ class Ledger:
 
     def rebase(self, sim: Any) -> None:
         """Start the books afresh from the particles present now (and forget earlier
-        removals): used when a run is resumed from a checkpoint, which holds no
-        operation state and no removal log."""
+        removals): used when a run is resumed from a checkpoint written without the
+        ledger (by a version that kept no operation state)."""
         st = sim.state
         self.charged_count = int(st.n)
         self.charged_mass = float(st.mass[: st.n].sum())
@@ -335,6 +368,30 @@ class Ledger:
         self.removed_by_reason: dict[int, list[float]] = {}
         self.removed_by_material: dict[int, list[float]] = {}
         self._seen_removed = len(sim.removed)
+
+    # --- checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        return {"charged_count": self.charged_count, "charged_mass": self.charged_mass,
+                "known_next_id": self.known_next_id, "consumed_mass": self.consumed_mass,
+                "consumed_count": self.consumed_count, "seen_removed": self._seen_removed,
+                "removed_count": self.removed_count, "removed_mass": self.removed_mass,
+                # JSON keys are strings: as lists of [key, count, mass]
+                "by_reason": [[k, *v] for k, v in self.removed_by_reason.items()],
+                "by_material": [[k, *v] for k, v in self.removed_by_material.items()]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.charged_count = int(state["charged_count"])
+        self.charged_mass = float(state["charged_mass"])
+        self.known_next_id = int(state["known_next_id"])
+        self.consumed_mass = float(state["consumed_mass"])
+        self.consumed_count = int(state["consumed_count"])
+        self._seen_removed = int(state["seen_removed"])
+        self.removed_count = int(state["removed_count"])
+        self.removed_mass = float(state["removed_mass"])
+        # insertion order kept: later sums over these dicts add in the same order
+        self.removed_by_reason = {int(k): [int(c), float(m)] for k, c, m in state["by_reason"]}
+        self.removed_by_material = {int(k): [int(c), float(m)]
+                                    for k, c, m in state["by_material"]}
 
     # --- insertions
     def insert(self, sim: Any, batch: ParticleBatch) -> np.ndarray:
@@ -426,6 +483,63 @@ def ledger(sim: Any) -> Ledger:
             led.charged_count += 1
             led.charged_mass += mass
     return led
+
+
+# ----------------------------------------------------------------------------- checkpoints
+
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    """The generator's state as JSON values (big integers included)."""
+    return rng.bit_generator.state
+
+
+def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    rng.bit_generator.state = state
+
+
+class WallPoses:
+    """The geometry of the walls an operation moves, for checkpoints.
+
+    A wall's place lives in its numpy array attributes (points, normals, frames, the
+    rotation and translation of a mesh: true of every built-in wall), which ``move``
+    rewrites; the kernel checkpoints only ``wall.motion``. Putting a wall back at its
+    displacement from the configured place in one move would round differently from the
+    run of per-step moves, so the arrays themselves are saved: those that differ (bit for
+    bit) from what the wall had when the operation attached, which a freshly built wall
+    has again on resume. A mesh's triangles never move and are not saved.
+    """
+
+    def __init__(self, walls: list[Any]) -> None:
+        self.walls = walls
+        # digests, not copies: a mesh wall's triangles may be large
+        self._initial = [{k: self._digest(v) for k, v in self._arrays(w).items()}
+                         for w in walls]
+
+    @staticmethod
+    def _arrays(wall: Any) -> dict[str, np.ndarray]:
+        return {k: v for k, v in vars(wall).items()
+                if isinstance(v, np.ndarray) and k != "motion"}  # motion: the kernel's
+
+    @staticmethod
+    def _digest(v: np.ndarray) -> tuple[str, tuple[int, ...], bytes]:
+        data = np.ascontiguousarray(v).reshape(-1).view(np.uint8)
+        return v.dtype.str, v.shape, hashlib.blake2b(data).digest()
+
+    def state_dict(self) -> list[dict[str, Any]]:
+        out = []
+        for wall, initial in zip(self.walls, self._initial, strict=True):
+            changed = {}
+            for k, v in self._arrays(wall).items():
+                if initial.get(k) != self._digest(v):  # bit for bit: -0.0 is not 0.0
+                    changed[k] = {"dtype": v.dtype.str, "shape": list(v.shape),
+                                  "data": v.ravel().tolist()}
+            out.append(changed)
+        return out
+
+    def load_state_dict(self, state: list[dict[str, Any]]) -> None:
+        for wall, changed in zip(self.walls, state, strict=True):
+            for k, a in changed.items():
+                value = np.array(a["data"], dtype=np.dtype(a["dtype"])).reshape(a["shape"])
+                setattr(wall, k, np.ascontiguousarray(value))
 
 
 def live_batch(sim: Any) -> ParticleBatch:

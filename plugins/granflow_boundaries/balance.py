@@ -17,9 +17,10 @@ What it checks, from the boundary ledger (:mod:`._common`) and the kernel's remo
   orders, so the residual is round-off, ~1e-16 x the number of particles).
 
 Each check is kept in ``rows`` (time, step, counts and masses, removed mass by reason);
-``last`` is the latest. A run resumed from a checkpoint restarts the books from the
-particles present at the resume (the kernel checkpoints neither operation state nor
-``sim.removed``), with a note in ``sim.messages``.
+``last`` is the latest. The rows, the log and the ledger are checkpointed, so a resumed
+run keeps its books. A checkpoint without them (written by a version that kept no
+operation state) restarts the books from the particles present at the resume, with a
+note in ``sim.messages``.
 """
 
 from __future__ import annotations
@@ -61,15 +62,28 @@ class MassBalance(Operation):
         self._last_step = int(sim.step_count)
         self.check(sim, defer_log=True)
 
+    def state_dict(self) -> dict[str, Any]:
+        return {"rows": self.rows, "last_step": self._last_step,
+                "log": self._log.state_dict(), "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state: after_step rebases
+            return
+        self.rows = [dict(r) for r in state["rows"]]
+        self.last = self.rows[-1] if self.rows else None
+        self._last_step = int(state["last_step"])
+        self._log.load_state_dict(state["log"])
+        self.ledger.load_state_dict(state["ledger"])
+
     def after_step(self, sim: Any) -> None:
         c = self.config
         if sim.step_count != self._last_step + 1:
-            # resumed from a checkpoint: it holds neither the ledger nor sim.removed
+            # resumed from a checkpoint that holds no ledger (see load_state_dict)
             self.ledger.rebase(sim)
             sim.messages.append(
                 f"{where(sim, self)}: resumed at step {sim.step_count - 1}; the mass balance "
-                f"restarts from the {sim.state.n} particles present (the kernel does not "
-                f"checkpoint operation state)")
+                f"restarts from the {sim.state.n} particles present (the checkpoint holds "
+                f"no operation state)")
         self._last_step = int(sim.step_count)
         due = (c.when.fires(int(sim.step_count) - 1, float(sim.time) - float(sim.dt),
                             float(sim.dt)) if c.when is not None else is_frame_step(sim))

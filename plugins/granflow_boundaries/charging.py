@@ -56,6 +56,11 @@ therefore trails the asked one by less than one particle plus the backlog.
 
 Every inserted particle goes through the boundary ledger (:mod:`._common`), so the mass
 balance knows it was charged.
+
+Checkpoints: ``charge_layers`` saves the next layer, whether one is due (waiting for the
+stock line), the layers charged, its log, the random generator and the ledger; ``feed``
+the mass owed and inserted, the time accounted to, the sizes drawn in advance, the random
+generator and the ledger. A resumed run charges what the uninterrupted one would.
 """
 
 from __future__ import annotations
@@ -84,6 +89,8 @@ from ._common import (
     live_batch,
     make_rng,
     material_indices,
+    rng_state,
+    set_rng_state,
     up_axis,
     where,
 )
@@ -347,6 +354,23 @@ class ChargeLayers(Operation):
         self._log = CsvLog(c.log, ["time", "layer", "material", "count", "mass", "z_bottom",
                                    "z_top"])
 
+    def state_dict(self) -> dict[str, Any]:
+        return {"next_layer": self.next_layer, "due": self.due,
+                "layers_charged": self.layers_charged, "log": self._log.state_dict(),
+                "rng": rng_state(self.rng), "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        self.next_layer = int(state["next_layer"])
+        self.due = bool(state["due"])
+        self.layers_charged = [(float(t), int(j), str(mat), int(k), float(m), float(z0),
+                                float(z1))
+                               for t, j, mat, k, m, z0, z1 in state["layers_charged"]]
+        self._log.load_state_dict(state["log"])
+        set_rng_state(self.rng, state["rng"])
+        self.ledger.load_state_dict(state["ledger"])
+
     @property
     def done(self) -> bool:
         c = self.config
@@ -449,6 +473,23 @@ class Feed(Operation):
         self.inserted_count = 0
         self._accounted_to = float(sim.time)
         self._pending: list[float] = []
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"owed": self.owed, "inserted_mass": self.inserted_mass,
+                "inserted_count": self.inserted_count, "accounted_to": self._accounted_to,
+                "pending": self._pending, "rng": rng_state(self.rng),
+                "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        self.owed = float(state["owed"])
+        self.inserted_mass = float(state["inserted_mass"])
+        self.inserted_count = int(state["inserted_count"])
+        self._accounted_to = float(state["accounted_to"])
+        self._pending = [float(r) for r in state["pending"]]
+        set_rng_state(self.rng, state["rng"])
+        self.ledger.load_state_dict(state["ledger"])
 
     @property
     def backlog(self) -> float:

@@ -33,8 +33,10 @@ between knots: to O(dt^2) otherwise), and to the exact derivative at mid-step,
 ``dX/dt(t + dt/2)``, for ``vibrate_walls``; both are consistent with the half-step
 particle velocity the contact forces see.
 
-Because the displacement is a function of time and not a running sum, a run resumed
-from a checkpoint puts its walls back where they belong at the first step.
+Checkpoints: the displacement and angle applied so far, the work, whether the walls
+moved in the last step and the walls' stored geometry (:class:`._common.WallPoses`: a
+wall put back at ``X(t)`` in one move would round differently from the per-step moves),
+so a resumed run continues bit for bit.
 
 Work: each operation sums the work its walls do on the particles by the trapezoidal
 rule over the step, ``W += 1/2 (F(t) + F(t + dt)) . dX`` with ``F = -sim.wall_force``
@@ -59,6 +61,7 @@ from ._common import (
     NonNegative,
     Positive,
     Vec3,
+    WallPoses,
     claim_walls,
     find_walls,
     set_motion,
@@ -81,12 +84,26 @@ class _WallMover(Operation):
     def attach(self, sim: Any) -> None:
         self.walls = find_walls(sim, self, list(self.config.walls))
         claim_walls(sim, self, self.walls)
+        self._poses = WallPoses(self.walls)
         self.applied = np.zeros(3)
         #: work done on the particles by the walls [J] (trapezoidal rule, translation)
         self.work = 0.0
         self._step_disp = np.zeros(3)
         self._force_before = np.zeros(3)
         self._moving = False
+
+    def state_dict(self) -> dict[str, Any]:
+        # _step_disp / _force_before live within one step (before_step to after_step)
+        return {"applied": self.applied.tolist(), "work": self.work,
+                "moving": self._moving, "walls": self._poses.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state: start from the configured place
+            return
+        self.applied = np.array(state["applied"], dtype=np.float64)
+        self.work = float(state["work"])
+        self._moving = bool(state["moving"])
+        self._poses.load_state_dict(state["walls"])
 
     def _wall_force_on_particles(self, sim: Any) -> np.ndarray:
         f = np.zeros(3)
@@ -128,6 +145,14 @@ class MoveWalls(_WallMover):
         self.angle_applied = 0.0
         self._rotates = not (c.angular_velocity.kind == "constant"
                              and c.angular_velocity.value == 0.0)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "angle_applied": self.angle_applied}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        if state:
+            self.angle_applied = float(state["angle_applied"])
 
     def displacement(self, t: float) -> np.ndarray:
         """X(t): displacement from the configured place at time ``t`` [m]."""

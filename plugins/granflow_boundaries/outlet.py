@@ -46,6 +46,10 @@ Closing: when the trigger turns off, the particles that straddle a closing openi
 (foot inside it, ``|d| < r``) are removed as outflow too: a gate closing across a flowing
 orifice cuts the stream, and a plate appearing through a sphere would otherwise throw it
 with an overlap up to its radius.
+
+Checkpoints: the openings' open / closed states (a resumed run must know which are
+closing), the counters, the log and the boundary ledger in ``state_dict``; the list of
+removal events (one per step that removed something) in ``state_arrays``.
 """
 
 from __future__ import annotations
@@ -370,6 +374,37 @@ class Outlet(Operation):
         self.events: list[tuple[float, float]] = []
         self._log = CsvLog(c.log, ["time", "count", "mass", "mass_rate"])
         self._last_frame = (0.0, 0.0)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"is_open": [int(self.wall.is_open[k]) for k in self.indices],
+                "count": self.count, "mass": self.mass,
+                # [name, count, mass] lists: the order survives any JSON reader
+                "by_opening": [[k, *v] for k, v in self.by_opening.items()],
+                "by_material": [[k, *v] for k, v in self.by_material.items()],
+                "last_frame": list(self._last_frame), "log": self._log.state_dict(),
+                "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        for k, flag in zip(self.indices, state["is_open"], strict=True):
+            self.wall.is_open[k] = flag
+        self.count = int(state["count"])
+        self.mass = float(state["mass"])
+        self.by_opening = {k: [int(c), float(m)] for k, c, m in state["by_opening"]}
+        self.by_material = {k: [int(c), float(m)] for k, c, m in state["by_material"]}
+        t, m = state["last_frame"]
+        self._last_frame = (float(t), float(m))
+        self._log.load_state_dict(state["log"])
+        self.ledger.load_state_dict(state["ledger"])
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        # one row per step that removed something: binary, not JSON
+        return {"events": np.array(self.events, dtype=np.float64).reshape(-1, 2)}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        if "events" in arrays:
+            self.events = [(float(t), float(m)) for t, m in arrays["events"]]
 
     def before_step(self, sim: Any) -> None:
         c = self.config

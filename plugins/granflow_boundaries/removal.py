@@ -22,6 +22,9 @@ eligible particles in ``order`` while the next one's mass fits in the budget. Wh
 region holds less than the budget asks for, the shortfall is dropped (not owed) and
 counted in ``shortfall`` [kg]; so the achieved mean rate is the asked rate to within one
 particle mass per step, or less where the zone runs dry.
+
+Checkpoints: the budget, shortfall, counters, the random generator (``order: random``)
+and the boundary ledger.
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ from ._common import (
     make_rng,
     material_indices,
     material_mask,
+    rng_state,
+    set_rng_state,
 )
 
 
@@ -70,11 +75,26 @@ class RemoveZone(Operation):
         self.materials = material_indices(sim, self, c.materials)
         self.rng = make_rng(sim, self, c.seed)
         self.reason = REASONS[c.reason]
-        ledger(sim)
+        self.ledger = ledger(sim)
         self.budget = 0.0
         self.shortfall = 0.0
         self.count = 0
         self.mass = 0.0
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"budget": self.budget, "shortfall": self.shortfall, "count": self.count,
+                "mass": self.mass, "rng": rng_state(self.rng),
+                "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        self.budget = float(state["budget"])
+        self.shortfall = float(state["shortfall"])
+        self.count = int(state["count"])
+        self.mass = float(state["mass"])
+        set_rng_state(self.rng, state["rng"])
+        self.ledger.load_state_dict(state["ledger"])
 
     def before_step(self, sim: Any) -> None:
         c = self.config

@@ -44,8 +44,9 @@ from 72 ms later on and within 0.3 % over the last 100 ms of the run.
 
 Measured as attributes: ``force`` (the last F), ``target``, ``velocity`` and
 ``displacement`` (along direction); ``log:`` writes them at every output frame.
-Note: the plate's position is the operation's state; a run resumed from a checkpoint
-restarts the plate at its configured place (the kernel checkpoints no operation state).
+Checkpoints: the integral, the last force, target and velocity, the displacement, the
+walls' stored geometry (:class:`._common.WallPoses`) and the log's place are saved, so a
+run resumed from a checkpoint continues with the plate where it was, bit for bit.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from granflow.interfaces import Operation, PluginConfig
+from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig
 from granflow.schedule import ValueSpec
 
 from ._common import (
@@ -64,6 +65,7 @@ from ._common import (
     Finite,
     NonNegative,
     Positive,
+    WallPoses,
     claim_walls,
     find_walls,
     is_frame_step,
@@ -101,6 +103,7 @@ class ServoWall(Operation):
     def attach(self, sim: Any) -> None:
         self.walls = find_walls(sim, self, list(self.config.walls))
         claim_walls(sim, self, self.walls)
+        self._poses = WallPoses(self.walls)
         self.e = np.array(self.config.direction, dtype=np.float64)
         self.force = 0.0
         self.target = self.target_at(0.0)
@@ -110,6 +113,21 @@ class ServoWall(Operation):
         self._moving = False
         self._log = CsvLog(self.config.log, ["time", "force", "target", "velocity",
                                              "displacement"])
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"force": self.force, "target": self.target, "velocity": self.velocity,
+                "displacement": self.displacement, "integral": self.integral,
+                "moving": self._moving, "walls": self._poses.state_dict(),
+                "log": self._log.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        for k in ("force", "target", "velocity", "displacement", "integral"):
+            setattr(self, k, float(state[k]))
+        self._moving = bool(state["moving"])
+        self._poses.load_state_dict(state["walls"])
+        self._log.load_state_dict(state["log"])
 
     def target_at(self, t: float) -> float:
         c = self.config
@@ -150,3 +168,42 @@ class ServoWall(Operation):
         if self._log.path is not None and is_frame_step(sim):
             self._log.row([float(sim.time), self.measured(sim), self.target_at(sim.time),
                            self.velocity, self.displacement])
+
+    def output_group(self) -> str:
+        """The output group of this plate: ``servo_`` and its wall names (a wall has one
+        mover, so the name is unique in a study)."""
+        names = "_".join(w.name for w in self.walls)
+        return "servo_" + "".join(c if c.isalnum() or c in "_-." else "_" for c in names)
+
+    def output_variables(self, sim: Any) -> OutputDeclaration:
+        """Time series of the control loop, as the ``log:`` CSV has them (measured force
+        of the step just completed, target at the frame time)."""
+        g = self.output_group() + "/"
+        t = ("time",)
+        variables = [
+            OutputVariable(g + "force", t, "N", "force of the bed against the advance"),
+            OutputVariable(g + "target_force", t, "N", "target force"),
+            OutputVariable(g + "velocity", t, "m s-1", "plate velocity along direction"),
+            OutputVariable(g + "displacement", t, "m",
+                           "plate position along direction, from where it started"),
+        ]
+        if self.config.area is not None:
+            variables += [
+                OutputVariable(g + "pressure", t, "Pa", "pressure of the bed on the plate"),
+                OutputVariable(g + "target_pressure", t, "Pa", "target pressure"),
+            ]
+        attrs = {"walls": [w.name for w in self.walls], "direction": self.e.tolist()}
+        if self.config.area is not None:
+            attrs["area"] = float(self.config.area)
+        return OutputDeclaration(variables=variables,
+                                 group_attrs={self.output_group(): attrs})
+
+    def frame_output(self, sim: Any) -> dict[str, Any]:
+        g = self.output_group() + "/"
+        force, target = self.measured(sim), self.target_at(float(sim.time))
+        out = {g + "force": force, g + "target_force": target,
+               g + "velocity": self.velocity, g + "displacement": self.displacement}
+        if self.config.area is not None:
+            out[g + "pressure"] = force / self.config.area
+            out[g + "target_pressure"] = target / self.config.area
+        return out

@@ -22,6 +22,9 @@ With ``keep: density`` the mass falls with r^3 and the mass lost is recorded as 
 in the boundary ledger (see :mod:`.balance`); ``keep: mass`` keeps the mass (and the
 inertia follows ``0.4 m r^2``). The removal reason at a ``remove`` line is
 ``REMOVED_BY_PLUGIN``. Members of rigid bodies are left alone.
+
+Checkpoints: the counters and the ledger in ``state_dict``, the per-particle stages in
+``state_arrays``; a resumed run applies no line twice.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from granflow.interfaces import Operation, PluginConfig
+from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig, Rows
 from granflow.output import RemovalReason
 
 from ._common import Direction, Finite, Positive, Vec3, ledger, material_indices, material_mask
@@ -87,6 +90,24 @@ class Shrink(Operation):
         self.changed = [0] * len(self.config.lines)
         self.removed = 0
 
+    def state_dict(self) -> dict[str, Any]:
+        return {"changed": self.changed, "removed": self.removed,
+                "ledger": self.ledger.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if not state:  # a checkpoint without operation state
+            return
+        self.changed = [int(x) for x in state["changed"]]
+        self.removed = int(state["removed"])
+        self.ledger.load_state_dict(state["ledger"])
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {"stage": self.stage}  # one per particle id ever made: binary, not JSON
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        if "stage" in arrays:
+            self.stage = arrays["stage"].astype(np.int16)
+
     def before_step(self, sim: Any) -> None:
         st = sim.state
         n = st.n
@@ -129,3 +150,20 @@ class Shrink(Operation):
         self.stage[ids[todo]] = reached[todo]
         if remove.any():
             self.removed += sim.remove(remove, RemovalReason.REMOVED_BY_PLUGIN)
+
+    def output_variables(self, sim: Any) -> OutputDeclaration:
+        """Radii (and masses) change during the run, so the file gets them per frame
+        beside the static ``radius`` / ``mass`` (those at insertion). Every shrink
+        operation declares the same two variables: the file holds them once."""
+        return OutputDeclaration(variables=[
+            OutputVariable("radius_per_frame", ("time", "particle"), "m",
+                           "particle radius at the frame (NaN: absent)"),
+            OutputVariable("mass_per_frame", ("time", "particle"), "kg",
+                           "particle mass at the frame (NaN: absent)"),
+        ])
+
+    def frame_output(self, sim: Any) -> dict[str, Any]:
+        st = sim.state
+        ids = st.ids[: st.n]
+        return {"radius_per_frame": Rows(ids, st.radius[: st.n]),
+                "mass_per_frame": Rows(ids, st.mass[: st.n])}
