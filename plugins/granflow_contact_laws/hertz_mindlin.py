@@ -38,22 +38,37 @@ import numba
 import numpy as np
 from pydantic import Field
 
+from granflow.contact_batch import (
+    BATCH,
+    H0,
+    OH0,
+    P0,
+    RI,
+    RJ,
+    gather,
+    pair_geometry,
+    scatter,
+    scratch,
+    store_result,
+    touching_pairs,
+    write_stats,
+)
 from granflow.interfaces import ContactLaw, PluginConfig
 
 from .restitution import hertz_collision, hertz_damping_coefficient, pair_damping
+from .tangential import tangential_spring
 
 #: 2 sqrt(5/6), the prefactor of the EDEM/LIGGGHTS damping form
 _DAMP = 2.0 * math.sqrt(5.0 / 6.0)
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(inline="always", error_model="numpy")
 def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt, dt):
-    """Normal force magnitude, tangent stiffness and tangential force on i.
+    """Normal force magnitude, tangent stiffness, tangential force on i, updated spring.
 
     ``(vx, vy, vz)`` is the relative velocity of i's surface over j's at the contact
-    point; ``(hx, hy, hz)`` is the stored shear displacement, returned updated. (Scalars
-    in and out rather than the history array: passing arrays to a helper, even an
-    inlined one, measured several times slower in numba.)
+    point; ``(hx, hy, hz)`` is the stored shear displacement. Scalars in and out, and no
+    branches, so that the batched pair loop vectorises.
     """
     sqrt_rd = math.sqrt(R * delta)
     sn = 2.0 * E * sqrt_rd
@@ -62,129 +77,49 @@ def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt,
     vtx = vx - vn * nx
     vty = vy - vn * ny
     vtz = vz - vn * nz
-
-    # 4/3 E* sqrt(R*) d^{3/2} == 2/3 Sn d
-    fn = (2.0 / 3.0) * sn * delta - _DAMP * bn * math.sqrt(sn * m) * vn
-    if fn < 0.0:
-        fn = 0.0  # a dry contact never pulls
-
-    h2 = hx * hx + hy * hy + hz * hz
-    if h2 > 0.0:
-        # rotate the stored spring onto the current tangent plane, keeping its length
-        hn = hx * nx + hy * ny + hz * nz
-        hx -= hn * nx
-        hy -= hn * ny
-        hz -= hn * nz
-        p2 = hx * hx + hy * hy + hz * hz
-        if p2 > 0.0:
-            s = math.sqrt(h2 / p2)
-            hx *= s
-            hy *= s
-            hz *= s
-    hx += vtx * dt
-    hy += vty * dt
-    hz += vtz * dt
-
-    gt = _DAMP * bt * math.sqrt(kt * m)
-    ftx = -kt * hx - gt * vtx
-    fty = -kt * hy - gt * vty
-    ftz = -kt * hz - gt * vtz
-    ft2 = ftx * ftx + fty * fty + ftz * ftz
-    flim = mu * fn
-    if ft2 > flim * flim:
-        s = flim / math.sqrt(ft2)
-        ftx *= s
-        fty *= s
-        ftz *= s
-        # truncate the spring so that kt |xi| is the Coulomb limit
-        hx = -ftx / kt
-        hy = -fty / kt
-        hz = -ftz / kt
+    # 4/3 E* sqrt(R*) d^{3/2} == 2/3 Sn d; a dry contact never pulls
+    fn = max((2.0 / 3.0) * sn * delta - _DAMP * bn * math.sqrt(sn * m) * vn, 0.0)
+    hx, hy, hz, ftx, fty, ftz = tangential_spring(
+        hx, hy, hz, nx, ny, nz, vtx, vty, vtz, kt, _DAMP * bt * math.sqrt(kt * m), mu * fn,
+        dt)
     return fn, sn, ftx, fty, ftz, hx, hy, hz
 
 
-@numba.njit(cache=True, fastmath=False, nogil=True)
+@numba.njit(inline="always", error_model="numpy")
+def _hm_batch(n_batch, a, o, dt):
+    """Hertz-Mindlin forces of one batch of touching pairs (see granflow.contact_batch)."""
+    s = BATCH
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
+            a[H0 * s + b], a[(H0 + 1) * s + b], a[(H0 + 2) * s + b], nx, ny, nz, delta,
+            vx, vy, vz, R, m, a[P0 * s + b], a[(P0 + 1) * s + b], a[(P0 + 2) * s + b],
+            a[(P0 + 3) * s + b], a[(P0 + 4) * s + b], dt)
+        o[OH0 * s + b] = hx
+        o[(OH0 + 1) * s + b] = hy
+        o[(OH0 + 2) * s + b] = hz
+        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
+                     delta / min(a[RI * s + b], a[RJ * s + b]))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
                               dt, hist, fn_out, kn_out, force, torque, stats):
-    n_rows = row_start.shape[0] - 1
-    touching = 0
-    deepest = 0.0
-    di = -1
-    dj = -1
-    for i in range(n_rows):
-        for k in range(row_start[i], row_start[i + 1]):
-            j = col[k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            rsum = radius[i] + radius[j]
-            if d2 >= rsum * rsum or d2 == 0.0:
-                for c in range(hist.shape[1]):
-                    hist[k, c] = 0.0
-                fn_out[k] = 0.0
-                kn_out[k] = 0.0
-                continue
-            d = math.sqrt(d2)
-            delta = rsum - d
-            inv_d = 1.0 / d
-            nx = dx * inv_d
-            ny = dy * inv_d
-            nz = dz * inv_d
-            # lever arms centre -> contact point (middle of the overlap)
-            ai = radius[i] - 0.5 * delta
-            aj = radius[j] - 0.5 * delta
-            wx = ai * omega[i, 0] + aj * omega[j, 0]
-            wy = ai * omega[i, 1] + aj * omega[j, 1]
-            wz = ai * omega[i, 2] + aj * omega[j, 2]
-            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
-            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
-            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
-            R = radius[i] * radius[j] / rsum
-            m = mass[i] * mass[j] / (mass[i] + mass[j])
-            a = material[i]
-            b = material[j]
-            fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
-                hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz, delta, vx, vy, vz, R, m,
-                params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3],
-                params[a, b, 4], dt)
-            hist[k, 0] = hx
-            hist[k, 1] = hy
-            hist[k, 2] = hz
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
-            # both torques are -a (n x Ft): lever -a_i n for i, +a_j n with -Ft for j
-            cx = ny * ftz - nz * fty
-            cy = nz * ftx - nx * ftz
-            cz = nx * fty - ny * ftx
-            torque[i, 0] -= ai * cx
-            torque[i, 1] -= ai * cy
-            torque[i, 2] -= ai * cz
-            torque[j, 0] -= aj * cx
-            torque[j, 1] -= aj * cy
-            torque[j, 2] -= aj * cz
-            fn_out[k] = fn
-            kn_out[k] = kn
-            touching += 1
-            ratio = delta / min(radius[i], radius[j])
-            if ratio > deepest:
-                deepest = ratio
-                di = i
-                dj = j
-    stats[0] = touching
-    stats[1] = deepest
-    stats[2] = di
-    stats[3] = dj
+    touch_k, touch_i, a, o = scratch(row_start)
+    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
+                             touch_i)
+    deepest = (0.0, -1, -1)
+    for first in range(0, n_touch, BATCH):
+        n_batch = min(BATCH, n_touch - first)
+        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
+               material, params, hist, a)
+        _hm_batch(n_batch, a, o, dt)
+        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+                          force, torque, deepest)
+    write_stats(stats, n_touch, deepest)
 
 
-@numba.njit(cache=True, fastmath=False, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
                               wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
                               params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,

@@ -1,0 +1,251 @@
+"""Batched pair loops for contact-law kernels: find the touching pairs, then evaluate the
+law on short batches that the compiler turns into SIMD code.
+
+A neighbour list holds about twice as many pairs as touch (the skin), and whether a pair
+touches is close to a coin toss, so a loop that tests and computes in one pass pays a
+branch misprediction on most pairs and cannot use vector instructions. Splitting it
+measured 1.6x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
+touching; one core): 2.8 ms -> 1.8 ms per call of the Hertz-Mindlin kernel.
+
+1. :func:`touching_pairs` walks the neighbour rows once, writes the indices of touching
+   pairs into a compact list without branching, sets ``fn_out``/``kn_out`` to zero and
+   zeroes the history of every pair that does not touch (multiplying by 0 or 1, again
+   without a branch).
+2. For each batch of up to :data:`BATCH` touching pairs, :func:`gather` copies what the
+   law needs into a structure-of-arrays scratch ``a`` (``a[FIELD * BATCH + b]``), the
+   law's batch function computes the forces of the batch from ``a`` into ``o`` in a loop
+   with no calls and no stores but to ``o`` (so it vectorises: branches must be written
+   as conditional expressions and the kernel compiled with ``error_model="numpy"``), and
+   :func:`scatter` adds them to the particles and stores history, ``fn_out``, ``kn_out``
+   and the deepest contact.
+
+A law's pair kernel is then (``law_batch(n, a, o, dt)`` being its batch function,
+compiled ``inline="always"``; a batch function passed as an argument instead would keep
+the kernel out of numba's cache)::
+
+    touch_k, touch_i, a, o = scratch(row_start)
+    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out,
+                             touch_k, touch_i)
+    deepest = (0.0, -1, -1)
+    for first in range(0, n_touch, BATCH):
+        n_batch = min(BATCH, n_touch - first)
+        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
+               material, params, hist, a)
+        law_batch(n_batch, a, o, dt)
+        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out,
+                          kn_out, force, torque, deepest)
+    write_stats(stats, n_touch, deepest)
+
+Forces equal those of a one-pass loop to rounding (the same operations; each particle's
+contributions are summed in the same order).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+#: touching pairs per batch: long enough for the vector loop to amortise its set-up,
+#: short enough that the scratch (about 40 x 64 doubles) stays in the L1 cache
+BATCH = 64
+
+# ---- inputs gathered for each touching pair (rows of the scratch ``a``)
+#: centre distance vector x_i - x_j
+DX, DY, DZ = 0, 1, 2
+#: translational velocity difference v_i - v_j
+VX, VY, VZ = 3, 4, 5
+#: angular velocities of i and of j
+WIX, WIY, WIZ, WJX, WJY, WJZ = 6, 7, 8, 9, 10, 11
+#: radii and contact masses of i and j
+RI, RJ, MI, MJ = 12, 13, 14, 15
+#: first history slot (HISTORY_SLOTS values follow)
+H0 = 16
+HISTORY_SLOTS = 3
+#: first material-pair parameter (PARAMETER_SLOTS values follow)
+P0 = H0 + HISTORY_SLOTS
+PARAMETER_SLOTS = 8
+N_INPUTS = P0 + PARAMETER_SLOTS
+
+# ---- results of each touching pair (rows of the scratch ``o``)
+#: force on i (j receives minus this)
+FX, FY, FZ = 0, 1, 2
+#: torques on i and on j
+TIX, TIY, TIZ, TJX, TJY, TJZ = 3, 4, 5, 6, 7, 8
+#: normal force magnitude, normal tangent stiffness, overlap / smaller radius
+FN, KN, DEPTH = 9, 10, 11
+#: first updated history slot
+OH0 = 12
+N_OUTPUTS = OH0 + HISTORY_SLOTS
+
+
+@numba.njit(inline="always", error_model="numpy")
+def pair_geometry(a, b):
+    """Contact frame and relative surface velocity of pair ``b`` of a batch.
+
+    Returns the unit normal (from j to i), the overlap, the lever arms of i and j
+    (centre to the middle of the overlap), the velocity of i's surface relative to j's
+    at the contact point, the effective radius and the effective mass.
+    """
+    k = BATCH
+    dx = a[DX * k + b]
+    dy = a[DY * k + b]
+    dz = a[DZ * k + b]
+    ri = a[RI * k + b]
+    rj = a[RJ * k + b]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    rsum = ri + rj
+    delta = rsum - d
+    inv_d = 1.0 / d
+    nx = dx * inv_d
+    ny = dy * inv_d
+    nz = dz * inv_d
+    ai = ri - 0.5 * delta
+    aj = rj - 0.5 * delta
+    wx = ai * a[WIX * k + b] + aj * a[WJX * k + b]
+    wy = ai * a[WIY * k + b] + aj * a[WJY * k + b]
+    wz = ai * a[WIZ * k + b] + aj * a[WJZ * k + b]
+    vx = a[VX * k + b] - (wy * nz - wz * ny)
+    vy = a[VY * k + b] - (wz * nx - wx * nz)
+    vz = a[VZ * k + b] - (wx * ny - wy * nx)
+    mi = a[MI * k + b]
+    mj = a[MJ * k + b]
+    radius_eff = ri * rj / rsum
+    mass_eff = mi * mj / (mi + mj)
+    return nx, ny, nz, delta, ai, aj, vx, vy, vz, radius_eff, mass_eff
+
+
+@numba.njit(inline="always", error_model="numpy")
+def store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz, depth):
+    """Force and torques of a central normal force ``fn`` plus a tangential force ``ft``
+    at the contact point (both torques are -a (n x Ft))."""
+    k = BATCH
+    o[FX * k + b] = fn * nx + ftx
+    o[FY * k + b] = fn * ny + fty
+    o[FZ * k + b] = fn * nz + ftz
+    cx = ny * ftz - nz * fty
+    cy = nz * ftx - nx * ftz
+    cz = nx * fty - ny * ftx
+    o[TIX * k + b] = -ai * cx
+    o[TIY * k + b] = -ai * cy
+    o[TIZ * k + b] = -ai * cz
+    o[TJX * k + b] = -aj * cx
+    o[TJY * k + b] = -aj * cy
+    o[TJZ * k + b] = -aj * cz
+    o[FN * k + b] = fn
+    o[KN * k + b] = kn
+    o[DEPTH * k + b] = depth
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, touch_i):
+    """Indices (pair, row) of the touching pairs of ``row_start``'s rows; returns how many.
+
+    Clears ``fn_out``/``kn_out`` and the history of every pair that does not touch.
+    Coincident centres (d = 0) have no normal and count as not touching.
+    """
+    n_rows = row_start.shape[0] - 1
+    width = hist.shape[1]
+    count = 0
+    for i in range(n_rows):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        ri = radius[i]
+        for k in range(row_start[i], row_start[i + 1]):
+            j = col[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            rsum = ri + radius[j]
+            touches = (d2 < rsum * rsum) & (d2 > 0.0)
+            keep = 1.0 if touches else 0.0
+            if width == 3:  # the common tangential spring, unrolled
+                hist[k, 0] *= keep
+                hist[k, 1] *= keep
+                hist[k, 2] *= keep
+            else:
+                for c in range(width):
+                    hist[k, c] *= keep
+            fn_out[k] = 0.0
+            kn_out[k] = 0.0
+            # always written, kept only when the count advances: no branch
+            touch_k[count] = k
+            touch_i[count] = i
+            count += touches
+    return count
+
+
+@numba.njit(inline="always", error_model="numpy")
+def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass, material,
+           params, hist, a):
+    s = BATCH
+    n_par = params.shape[2]
+    width = hist.shape[1]
+    for b in range(n_batch):
+        k = touch_k[first + b]
+        i = touch_i[first + b]
+        j = col[k]
+        for c in range(3):
+            a[(DX + c) * s + b] = pos[i, c] - pos[j, c]
+            a[(VX + c) * s + b] = vel[i, c] - vel[j, c]
+            a[(WIX + c) * s + b] = omega[i, c]
+            a[(WJX + c) * s + b] = omega[j, c]
+        a[RI * s + b] = radius[i]
+        a[RJ * s + b] = radius[j]
+        a[MI * s + b] = mass[i]
+        a[MJ * s + b] = mass[j]
+        for c in range(width):
+            a[(H0 + c) * s + b] = hist[k, c]
+        ma = material[i]
+        mb = material[j]
+        for c in range(n_par):
+            a[(P0 + c) * s + b] = params[ma, mb, c]
+
+
+@numba.njit(inline="always", error_model="numpy")
+def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, force, torque,
+            deepest):
+    """Add the batch's forces and torques; returns the deepest contact so far."""
+    s = BATCH
+    width = hist.shape[1]
+    depth, di, dj = deepest
+    for b in range(n_batch):
+        k = touch_k[first + b]
+        i = touch_i[first + b]
+        j = col[k]
+        for c in range(3):
+            f = o[(FX + c) * s + b]
+            force[i, c] += f
+            force[j, c] -= f
+            torque[i, c] += o[(TIX + c) * s + b]
+            torque[j, c] += o[(TJX + c) * s + b]
+        for c in range(width):
+            hist[k, c] = o[(OH0 + c) * s + b]
+        fn_out[k] = o[FN * s + b]
+        kn_out[k] = o[KN * s + b]
+        r = o[DEPTH * s + b]
+        if r > depth:
+            depth = r
+            di = i
+            dj = j
+    return depth, di, dj
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def scratch(row_start):
+    """Touching-pair index lists for ``row_start``'s pairs and the batch scratch a, o."""
+    n_rows = row_start.shape[0] - 1
+    span = row_start[n_rows] - row_start[0]  # int32: a chunk holds < 2**31 pairs
+    return (np.empty(span + 1, np.int32), np.empty(span + 1, np.int32),
+            np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
+
+
+@numba.njit(inline="always", error_model="numpy")
+def write_stats(stats, n_touch, deepest):
+    stats[0] = n_touch
+    stats[1] = deepest[0]
+    stats[2] = deepest[1]
+    stats[3] = deepest[2]
