@@ -21,14 +21,18 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def chunk_row_starts(row_start, n_chunks):
-    """(n_chunks, n+1) row_start arrays, each keeping one contiguous block of rows."""
+def chunk_row_starts(row_start, n_chunks, first_share):
+    """(n_chunks, n+1) row_start arrays, each keeping one contiguous block of rows.
+
+    Chunk 0 gets about ``first_share`` of the pairs, the others equal parts of the rest.
+    """
     n = row_start.shape[0] - 1
     m = row_start[n]
+    m0 = int(m * first_share)
     out = np.empty((n_chunks, n + 1), np.int64)
     first = 0
     for t in range(n_chunks):
-        target = (m * (t + 1)) // n_chunks
+        target = m0 + ((m - m0) * t) // max(n_chunks - 1, 1)
         last = first
         while last < n and row_start[last + 1] <= target:
             last += 1
@@ -45,12 +49,12 @@ def chunk_row_starts(row_start, n_chunks):
     return out
 
 
-@numba.njit(cache=True, parallel=True)
-def zero_buffers(n, buffers):
-    for i in numba.prange(n):
-        for t in range(buffers.shape[0]):
-            for c in range(3):
-                buffers[t, i, c] = 0.0
+@numba.njit(cache=True, nogil=True)
+def zero_rows(n, buffer):
+    """buffer[:n] = 0 without holding the GIL (each worker clears its own buffers)."""
+    for i in range(n):
+        for c in range(3):
+            buffer[i, c] = 0.0
 
 
 @numba.njit(cache=True, parallel=True)
@@ -82,28 +86,40 @@ class ChunkedPairs:
         self.torque = np.zeros((0, 0, 3))
         self.stats = np.zeros((self.threads, 4))
 
-    def prepare(self, version: int, row_start: np.ndarray, capacity: int) -> None:
-        key = (version, row_start.shape[0], capacity)
+    def prepare(self, version: int, row_start: np.ndarray, capacity: int,
+                first_share: float) -> None:
+        key = (version, row_start.shape[0], capacity, first_share)
         if key != self._key:
-            self.row_starts = chunk_row_starts(row_start, self.threads)
+            self.row_starts = chunk_row_starts(row_start, self.threads, first_share)
             if self.force.shape[1] != capacity:
                 self.force = np.zeros((self.threads - 1, capacity, 3))
                 self.torque = np.zeros((self.threads - 1, capacity, 3))
             self._key = key
 
     def run_pairs(self, kernel, version, n, row_start, col, before, after, force, torque,
-                  stats, torque_only=False):
+                  stats, torque_only=False, caller_work=None, caller_cost=0.0):
         """Call ``kernel(row_start_t, col, *before, [force_t], torque_t, *after)`` for
-        every chunk t; ``version`` changes whenever the neighbour list does."""
+        every chunk t; ``version`` changes whenever the neighbour list does.
+
+        ``caller_work()``, if given, runs on the calling thread after chunk 0 and before
+        the other chunks are waited for, adding to ``force``/``torque`` like chunk 0
+        (wall contacts); ``caller_cost`` is its cost in pairs' worth of work, taken off
+        chunk 0 so that the threads finish together. It must be a deterministic function
+        of the state (e.g. of contact counts), never a timing, so that a run gives the
+        same result each time.
+        """
         if self.threads == 1 or col.shape[0] < SERIAL_BELOW_PAIRS:
             # small lists: buffers and thread hand-offs would cost more than they save
             kernel(row_start, col, *before, *((torque,) if torque_only else (force, torque)),
                    *after)
+            if caller_work is not None:
+                caller_work()
             return
-        self.prepare(version, row_start, torque.shape[0])
-        zero_buffers(n, self.torque)
-        if not torque_only:
-            zero_buffers(n, self.force)
+        m = col.shape[0]
+        fair = (m + caller_cost) / self.threads
+        # shares rounded to 1/64 so that the chunks are recut only when the cost moves
+        first_share = round(64.0 * max(fair - caller_cost, 0.0) / m) / 64.0
+        self.prepare(version, row_start, torque.shape[0], first_share)
         jobs = []
         for t in range(self.threads):
             f = force if t == 0 else self.force[t - 1]
@@ -113,15 +129,27 @@ class ChunkedPairs:
             if t > 0 and stats is not None:
                 args = args[:-1] + (self.stats[t],)
             jobs.append(args)
+        def private(t: int) -> None:
+            """Chunk t > 0: clear its own buffers, then run (on whichever thread)."""
+            zero_rows(n, self.torque[t - 1])
+            if not torque_only:
+                zero_rows(n, self.force[t - 1])
+            kernel(*jobs[t])
+
         if self.pool is not None and releases_gil(kernel):
             # chunk 0 runs on the calling thread while the pool takes the others
-            futures = [self.pool.submit(kernel, *a) for a in jobs[1:]]
+            futures = [self.pool.submit(private, t) for t in range(1, self.threads)]
             kernel(*jobs[0])
+            if caller_work is not None:
+                caller_work()
             for fut in futures:
                 fut.result()
         else:
-            for a in jobs:
-                kernel(*a)
+            kernel(*jobs[0])
+            if caller_work is not None:
+                caller_work()
+            for t in range(1, self.threads):
+                private(t)
         add_buffers(n, self.torque, torque)
         if not torque_only:
             add_buffers(n, self.force, force)

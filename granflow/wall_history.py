@@ -19,25 +19,57 @@ def contact_keys(n_wc, wc_particle, wc_primitive, ids, n_primitives, keys):
 
 @numba.njit(cache=True)
 def carry(n_wc, keys, old_keys_sorted, old_hist_sorted, hist):
-    """hist[k] = old history of keys[k] (binary search), or zero."""
+    """hist[k] = old history of keys[k], or zero.
+
+    Contacts are usually found in the same order every step (walls in turn, particles in
+    index order), so the keys come sorted: then one merge walk over both lists does it;
+    otherwise each key is looked up by binary search.
+    """
     m = old_keys_sorted.shape[0]
     w = hist.shape[1]
+    ordered = True
+    for k in range(1, n_wc):
+        if keys[k] < keys[k - 1]:
+            ordered = False
+            break
+    lo = 0
     for k in range(n_wc):
         key = keys[k]
-        lo = 0
-        hi = m
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if old_keys_sorted[mid] < key:
-                lo = mid + 1
-            else:
-                hi = mid
+        if ordered:
+            while lo < m and old_keys_sorted[lo] < key:
+                lo += 1
+        else:
+            lo = 0
+            hi = m
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if old_keys_sorted[mid] < key:
+                    lo = mid + 1
+                else:
+                    hi = mid
         if lo < m and old_keys_sorted[lo] == key:
             for c in range(w):
                 hist[k, c] = old_hist_sorted[lo, c]
         else:
             for c in range(w):
                 hist[k, c] = 0.0
+
+
+@numba.njit(cache=True)
+def keep_touching(n_wc, keys, hist, fn, old_keys, old_hist):
+    """Copy the touching contacts' keys and history; returns (count, keys sorted?)."""
+    count = 0
+    ordered = True
+    w = hist.shape[1]
+    for k in range(n_wc):
+        if fn[k] > 0.0:
+            if count and keys[k] < old_keys[count - 1]:
+                ordered = False
+            old_keys[count] = keys[k]
+            for c in range(w):
+                old_hist[count, c] = hist[k, c]
+            count += 1
+    return count, ordered
 
 
 class WallHistory:
@@ -66,11 +98,17 @@ class WallHistory:
         """Keep the history of the contacts still touching, sorted for the next step."""
         if not self.width:
             return
-        touching = np.flatnonzero(fn[:n_wc] > 0.0)
-        keys = self.keys[touching]
-        order = np.argsort(keys, kind="stable")
-        self._old_keys = keys[order]
-        self._old_hist = self.hist[touching][order]
+        keys = np.empty(n_wc, np.int64)
+        hist = np.empty((n_wc, self.width))
+        count, ordered = keep_touching(n_wc, self.keys, self.hist, fn, keys, hist)
+        keys = keys[:count]
+        hist = hist[:count]
+        if not ordered:
+            order = np.argsort(keys, kind="stable")
+            keys = keys[order]
+            hist = hist[order]
+        self._old_keys = keys
+        self._old_hist = hist
 
     def reset(self) -> None:
         self._old_keys = np.zeros(0, np.int64)

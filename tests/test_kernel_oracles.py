@@ -8,6 +8,7 @@ key kernels must match exactly.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from granflow import integrate_kernels as ik
 from granflow import parallel
@@ -72,12 +73,16 @@ def test_reset_forces_gives_weight_except_to_frozen():
     assert not torque.any()
 
 
-def test_wall_history_carry_matches_dict_oracle():
+@pytest.mark.parametrize("ordered", [False, True], ids=["shuffled", "sorted"])
+def test_wall_history_carry_matches_dict_oracle(ordered):
+    """Both paths of carry: merge walk (keys in order, the usual case) and binary search."""
     contacts = WallContacts(32)
     contacts.count = 20
 
     def unique_contacts():  # a step never lists one particle-primitive pair twice
         keys = RNG.choice(50, 20, replace=False)
+        if ordered:
+            keys = np.sort(keys)
         contacts.particle[:20] = keys // 5
         contacts.primitive[:20] = keys % 5
 
@@ -119,18 +124,29 @@ def test_chunked_pairs_match_one_thread():
     ref_f, ref_t, ref_s = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)
     kernel(row_start, col, weights, ref_f, ref_t, ref_s)
     chunks = parallel.ChunkedPairs(3)
-    starts = parallel.chunk_row_starts(row_start, 3)
-    assert sum(s[-1] - s[0] for s in starts) == len(col)  # every pair in one chunk
+    for share in (1 / 3, 0.1, 0.0):
+        starts = parallel.chunk_row_starts(row_start, 3, share)
+        assert sum(s[-1] - s[0] for s in starts) == len(col)  # every pair in one chunk
+        assert abs((starts[0][-1] - starts[0][0]) - share * len(col)) <= 8  # one row
+    extra = RNG.normal(size=n)
+
+    def caller_work():  # e.g. wall contacts, run beside the other chunks
+        f[:, 2] += extra
+
     old = parallel.SERIAL_BELOW_PAIRS
     parallel.SERIAL_BELOW_PAIRS = 0
     try:
-        f, t, s = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)
-        chunks.run_pairs(kernel, 1, n, row_start, col, (weights,), (s,), f, t, s)
+        for cost in (0.0, 0.5 * len(col), 2.0 * len(col)):
+            f, t, s = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)
+            chunks.run_pairs(kernel, 1, n, row_start, col, (weights,), (s,), f, t, s,
+                             caller_work=caller_work, caller_cost=cost)
+            np.testing.assert_allclose(f[:, :2], ref_f[:, :2], rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(f[:, 2], ref_f[:, 2] + extra, rtol=1e-12,
+                                       atol=1e-12)
+            np.testing.assert_allclose(t, ref_t, rtol=1e-12, atol=1e-12)
+            assert s[0] == len(col)
     finally:
         parallel.SERIAL_BELOW_PAIRS = old
-    np.testing.assert_allclose(f, ref_f, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(t, ref_t, rtol=1e-12, atol=1e-12)
-    assert s[0] == len(col)
 
 
 def test_periodic_wrap_and_ghosts_match_oracle():
