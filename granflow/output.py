@@ -543,10 +543,12 @@ class TrajectoryWriter:
 
     Resuming (``mode="a"``): reopens an existing file and appends after its frames. With
     ``keep_frames=F`` (the number of frames written when the checkpoint being resumed was
-    taken), later frames are dropped, together with particles inserted and removals
-    recorded after ``checkpoint_time`` (default: time of frame F), because the resumed run
-    will produce them again. netCDF cannot shrink an unlimited dimension, so this rewrites
-    the file into a temporary copy and atomically renames it over the original. A trailing
+    taken), later frames are dropped, together with the particles inserted after the
+    checkpoint (ids from ``next_id`` on, the checkpoint's next id; without it, those
+    inserted after ``checkpoint_time``) and removals recorded after ``checkpoint_time``
+    (default: time of frame F), because the resumed run will produce them again. netCDF
+    cannot shrink an unlimited dimension, so this rewrites the file into a temporary copy
+    and atomically renames it over the original. A trailing
     frame left incomplete by a crash (its ``time`` never written) is always dropped. The
     file keeps its own study attributes; ``study_name``, ``seed``, materials and walls must
     match it, and the layout options (chunking, compression) are those of the file.
@@ -571,6 +573,7 @@ class TrajectoryWriter:
         mode: str = "w",
         keep_frames: int | None = None,
         checkpoint_time: float | None = None,
+        next_id: int | None = None,
         expected_particles: int | None = None,
         compression: bool = DEFAULT_COMPRESSION,
         shuffle: bool = DEFAULT_SHUFFLE,
@@ -585,8 +588,9 @@ class TrajectoryWriter:
             raise ValueError("material_names must name at least one material")
         if mode not in ("w", "a"):
             raise ValueError(f"mode must be 'w' or 'a', got {mode!r}")
-        if mode == "w" and (keep_frames is not None or checkpoint_time is not None):
-            raise ValueError("keep_frames/checkpoint_time only apply to mode='a'")
+        if mode == "w" and (keep_frames is not None or checkpoint_time is not None
+                            or next_id is not None):
+            raise ValueError("keep_frames/checkpoint_time/next_id only apply to mode='a'")
 
         if mode == "w":
             self._ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
@@ -607,7 +611,7 @@ class TrajectoryWriter:
                 raise
             self._ds.sync()
         else:
-            self._ds = self._reopen(study_name, seed, keep_frames, checkpoint_time)
+            self._ds = self._reopen(study_name, seed, keep_frames, checkpoint_time, next_id)
             try:
                 # a file written before a plugin declared its variables gets them now
                 pos = self._ds["position"]
@@ -712,6 +716,7 @@ class TrajectoryWriter:
         seed: int,
         keep_frames: int | None,
         checkpoint_time: float | None,
+        next_id: int | None = None,
     ) -> netCDF4.Dataset:
         if not self.path.exists():
             raise ValueError(f"{self.path}: cannot resume, file does not exist")
@@ -752,8 +757,9 @@ class TrajectoryWriter:
             keep < times.size
             or (inserted > cutoff).any()  # NaN compares False, so gaps never trigger
             or (removed > cutoff).any()
+            or (next_id is not None and inserted.size > next_id)
         ):
-            _rewrite_truncated(self.path, keep, cutoff)
+            _rewrite_truncated(self.path, keep, cutoff, next_id)
         ds = netCDF4.Dataset(self.path, "a")
         ds.history = f"{ds.history}\n{_now()}: resumed at frame {keep}"
         return ds
@@ -962,9 +968,15 @@ class TrajectoryWriter:
             )
 
 
-def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float) -> None:
-    """Rewrite ``path`` keeping the first ``keep_frames`` frames and the particles inserted
-    at or before ``cutoff``; removals after ``cutoff`` are reset. Atomic via rename."""
+def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float,
+                       next_id: int | None = None) -> None:
+    """Rewrite ``path`` keeping the first ``keep_frames`` frames and the particles that
+    existed at the checkpoint: ids below ``next_id`` when it is given, else those inserted
+    at or before ``cutoff``. Removals after ``cutoff`` are reset. Atomic via rename.
+
+    By id is exact: a particle inserted by the first step after the checkpoint carries
+    the checkpoint's time as its insertion time, yet the resumed run inserts it again.
+    """
     tmp = path.with_name(path.name + ".resume-tmp")
     try:
         with (
@@ -973,7 +985,11 @@ def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float) -> None:
         ):
             src.set_auto_mask(False)  # copy raw values, fill values included
             inserted = src["inserted_at"][:]
-            kept = np.flatnonzero(inserted <= cutoff)
+            if next_id is not None:
+                late = np.arange(inserted.size) >= next_id
+            else:
+                late = inserted > cutoff
+            kept = np.flatnonzero(~late & np.isfinite(inserted))
             n_keep = int(kept.max()) + 1 if kept.size else 0
             length = {"time": keep_frames, "particle": n_keep}
 
@@ -985,7 +1001,7 @@ def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float) -> None:
             # run. (Ids grow with insertion time, so late insertions are normally all past
             # n_keep; this also covers ids handed out out of order.)
             if n_keep:
-                _blank(dst, inserted[:n_keep] > cutoff, radius=np.nan, mass=np.nan,
+                _blank(dst, late[:n_keep], radius=np.nan, mass=np.nan,
                        inserted_at=np.nan, material=-1)  # fmt: skip
                 _blank(dst, dst["removed_at"][:] > cutoff, removed_at=np.nan,
                        removal_reason=RemovalReason.NOT_REMOVED)  # fmt: skip

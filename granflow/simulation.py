@@ -819,7 +819,8 @@ class Simulation:
             self.write_frame()
         else:
             self.writer = TrajectoryWriter(self.output_path, mode="a",
-                                           keep_frames=resume_frames, **kwargs)
+                                           keep_frames=resume_frames,
+                                           next_id=self.state.next_id, **kwargs)
         if self.checkpoint_enabled:
             self.checkpoint_path = self.output_path.with_suffix(".restart.npz")
 

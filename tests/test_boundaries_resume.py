@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 import yaml
 
 from granflow.checkpoint import _jsonable, resume
@@ -233,6 +234,31 @@ def test_continuous_feed_resumes(tmp_path, monkeypatch):
                                          resumed_at=200)
     assert whole.operations[0].inserted_count > 10
     assert_same_end(whole, again, tmp_path)
+
+
+def test_feed_inserting_on_frame_steps_resumes(tmp_path, monkeypatch):
+    """Insertion on the step right after a checkpoint: those particles carry the
+    checkpoint's time as their insertion time, and the resumed run inserts them again
+    (the file keeps particles by id, not by insertion time)."""
+    data = study(
+        particles=[fill(8, 0.0, 0.006)],
+        walls=box_walls() + [floor()],
+        operations=[
+            {"type": "feed", "material": "beads",
+             "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044},
+             "rate": {"kind": "constant", "value": 0.05},  # ~2 spheres a trigger
+             "region": {"shape": "box", "lower": [0, 0, 0.02], "upper": [S, S, 0.03]},
+             "velocity": [0, 0, -0.3], "when": {"kind": "every_steps", "steps": 100}}],
+        steps=400, every=100)
+    whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=250,
+                                         resumed_at=200)
+    assert whole.operations[0].inserted_count > 0
+    assert_same_end(whole, again, tmp_path)
+    ds_whole = xr.open_dataset(tmp_path / "whole" / "out.nc")
+    ds_again = xr.open_dataset(tmp_path / "cut" / "out.nc")
+    assert ds_again.sizes == ds_whole.sizes
+    np.testing.assert_array_equal(ds_again.inserted_at.values, ds_whole.inserted_at.values)
+    np.testing.assert_array_equal(ds_again.position.values, ds_whole.position.values)
 
 
 # ----------------------------------------------------------------------------- removal
