@@ -49,6 +49,12 @@ from granflow.study import LoadedStudy, StudyError
 from granflow.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
 from granflow.wall_history import WallHistory
 
+#: cost of the wall contacts in listed pairs' worth of work, to balance the threads:
+#: per contact (detection, history, force) and per pass (measured on P1's dense bed:
+#: ~130 ns a wall contact and ~30 us a pass against ~27 ns a listed pair)
+WALL_CONTACT_COST = 5.0
+WALL_PASS_COST = 1000.0
+
 
 class InstabilityError(RuntimeError):
     """The run went unstable; the message is the diagnosis."""
@@ -394,28 +400,16 @@ class Simulation:
             self.pair_kn = np.zeros(m)
         law = self.contact_law
         params = self._params()
+        # the wall contacts run on this thread beside the other threads' pair chunks
         self.chunks.run_pairs(
             type(law).pair_kernel, nl.version, n, nl.row_start, nl.col,
             (st.position, st.velocity, st.angular_velocity, st.radius, st.contact_mass,
              st.material, params, self.dt, nl.history["contact"], self.pair_fn,
-             self.pair_kn), (self.pair_stats,), st.force, st.torque, self.pair_stats)
-        wc = self._detect_walls()
-        hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
-        self.wall_force[:] = 0.0
-        self.wall_stats[:] = 0.0
+             self.pair_kn), (self.pair_stats,), st.force, st.torque, self.pair_stats,
+            caller_work=lambda: self._wall_contacts(params),
+            caller_cost=WALL_CONTACT_COST * self.wall_contacts.count + WALL_PASS_COST)
+        wc = self.wall_contacts
         torque = self._torque_due is not None and bool(self.walls)
-        if torque:
-            self._wall_torque_begin()
-        if wc.count:
-            if torque:  # before the kernel updates the contacts' history
-                self._wall_torque_contacts(wc, hist, params)
-            type(law).wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
-                            wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
-                            st.angular_velocity, st.radius, st.contact_mass, st.material, params,
-                            self.dt, hist, self.wc_fn, self.wc_kn, st.force, st.torque,
-                            self.wall_force, self.wall_stats)
-        self.wall_history.end(wc.count, self.wc_fn)
-        self._wall_work()
         if self.rolling_law is not None:
             rl = self.rolling_law
             rparams = self._rolling_params()
@@ -439,6 +433,28 @@ class Simulation:
             bond.add_forces(self)
         for op in self.operations:
             op.add_forces(self)
+
+    def _wall_contacts(self, params: np.ndarray) -> None:
+        """Particle-wall contacts of the step: detection, history, the law's wall kernel."""
+        st = self.state
+        law = self.contact_law
+        wc = self._detect_walls()
+        hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
+        self.wall_force[:] = 0.0
+        self.wall_stats[:] = 0.0
+        torque = self._torque_due is not None and bool(self.walls)
+        if torque:
+            self._wall_torque_begin()
+        if wc.count:
+            if torque:  # before the kernel updates the contacts' history
+                self._wall_torque_contacts(wc, hist, params)
+            type(law).wall_kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal,
+                            wc.overlap, wc.point, wc.wall_vel, st.position, st.velocity,
+                            st.angular_velocity, st.radius, st.contact_mass, st.material, params,
+                            self.dt, hist, self.wc_fn, self.wc_kn, st.force, st.torque,
+                            self.wall_force, self.wall_stats)
+        self.wall_history.end(wc.count, self.wc_fn)
+        self._wall_work()
 
     def _wall_torque_begin(self) -> None:
         self.wall_torque[:] = 0.0
