@@ -10,9 +10,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+#: particle count from which the per-particle passes run on all threads. Each pass
+#: touches a few arrays once (a few ns a particle on one core), while opening a parallel
+#: region costs tens of microseconds (threads wake from passive waiting): on P1's 19,360
+#: spheres with 2 threads the parallel passes measured 2-3x slower than serial ones.
+PARALLEL_PARTICLES = 100_000
 
-@numba.njit(cache=True, parallel=True)
-def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags):
+
+@numba.njit(inline="always")
+def _kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags):
     """v(t+dt/2) = v + dt/2 F/m, w likewise; x(t+dt) = x + dt v(t+dt/2)."""
     h = 0.5 * dt
     for i in numba.prange(n):
@@ -26,8 +32,8 @@ def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, fla
             pos[i, c] += dt * vel[i, c]
 
 
-@numba.njit(cache=True, parallel=True)
-def reset_forces(n, force, torque, mass, gravity, flags):
+@numba.njit(inline="always")
+def _reset_forces(n, force, torque, mass, gravity, flags):
     """Start the force of every particle at its weight, torques at zero."""
     for i in numba.prange(n):
         for c in range(3):
@@ -35,8 +41,8 @@ def reset_forces(n, force, torque, mass, gravity, flags):
             torque[i, c] = 0.0
 
 
-@numba.njit(cache=True, parallel=True)
-def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
+@numba.njit(inline="always")
+def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
          flags, gravity, out):
     """Second half kick, then step diagnostics in the same pass.
 
@@ -73,3 +79,66 @@ def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_ine
     out[3] = np.sqrt(vmax2)
     out[4] = -1
     out[5] = bad
+
+
+# Each kernel compiled twice from its inline body: serially and on all threads. Two
+# functions rather than one compiled with two option sets, because numba's on-disk cache
+# keys entries by function and signature, not by the ``parallel`` option.
+
+@numba.njit(cache=True)
+def _kick_drift_serial(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags):
+    _kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags)
+
+
+@numba.njit(cache=True, parallel=True)
+def _kick_drift_parallel(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                         flags):
+    _kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags)
+
+
+@numba.njit(cache=True)
+def _reset_forces_serial(n, force, torque, mass, gravity, flags):
+    _reset_forces(n, force, torque, mass, gravity, flags)
+
+
+@numba.njit(cache=True, parallel=True)
+def _reset_forces_parallel(n, force, torque, mass, gravity, flags):
+    _reset_forces(n, force, torque, mass, gravity, flags)
+
+
+@numba.njit(cache=True)
+def _kick_serial(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
+                 flags, gravity, out):
+    _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
+          gravity, out)
+
+
+@numba.njit(cache=True, parallel=True)
+def _kick_parallel(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass,
+                   inv_inertia, flags, gravity, out):
+    _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
+          gravity, out)
+
+
+def _threaded(n: int) -> bool:
+    return n >= PARALLEL_PARTICLES and numba.get_num_threads() > 1
+
+
+def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags):
+    """v(t+dt/2) = v + dt/2 F/m, w likewise; x(t+dt) = x + dt v(t+dt/2)."""
+    fn = _kick_drift_parallel if _threaded(n) else _kick_drift_serial
+    fn(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags)
+
+
+def reset_forces(n, force, torque, mass, gravity, flags):
+    """Start the force of every particle at its weight, torques at zero."""
+    fn = _reset_forces_parallel if _threaded(n) else _reset_forces_serial
+    fn(n, force, torque, mass, gravity, flags)
+
+
+def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
+         gravity, out):
+    """Second half kick and the step's diagnostics (see :func:`_kick`)."""
+    fn = _kick_parallel if _threaded(n) else _kick_serial
+    fn(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
+       gravity, out)

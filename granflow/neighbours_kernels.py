@@ -211,8 +211,8 @@ def reindex_pairs(old_start, old_col, new_index, n_new):
     return counts, col, src
 
 
-@numba.njit(cache=True, parallel=True)
-def max_displacement_sq(n, pos, pos_at_build):
+@numba.njit(inline="always")
+def _max_displacement_sq(n, pos, pos_at_build):
     best = 0.0
     for i in numba.prange(n):
         dx = pos[i, 0] - pos_at_build[i, 0]
@@ -221,3 +221,23 @@ def max_displacement_sq(n, pos, pos_at_build):
         d2 = dx * dx + dy * dy + dz * dz
         best = max(best, d2)
     return best
+
+
+@numba.njit(cache=True)
+def _max_displacement_sq_serial(n, pos, pos_at_build):
+    return _max_displacement_sq(n, pos, pos_at_build)
+
+
+@numba.njit(cache=True, parallel=True)
+def _max_displacement_sq_parallel(n, pos, pos_at_build):
+    return _max_displacement_sq(n, pos, pos_at_build)
+
+
+def max_displacement_sq(n, pos, pos_at_build):
+    """Largest squared displacement since the last build (threaded for large n only, as
+    the integrator's passes: see granflow.integrate_kernels.PARALLEL_PARTICLES)."""
+    from granflow.integrate_kernels import PARALLEL_PARTICLES
+
+    threaded = n >= PARALLEL_PARTICLES and numba.get_num_threads() > 1
+    fn = _max_displacement_sq_parallel if threaded else _max_displacement_sq_serial
+    return fn(n, pos, pos_at_build)

@@ -57,9 +57,11 @@ def zero_rows(n, buffer):
             buffer[i, c] = 0.0
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def add_buffers(n, buffers, target):
-    for i in numba.prange(n):
+    """target[:n] += the private buffers, in a fixed order (one thread: the pass is
+    memory-bound and a parallel region costs more than it saves below ~10^5 rows)."""
+    for i in range(n):
         for t in range(buffers.shape[0]):
             for c in range(3):
                 target[i, c] += buffers[t, i, c]

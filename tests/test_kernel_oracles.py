@@ -31,7 +31,15 @@ def state(n=64):
     return pos, vel, omega, force, torque, mass, inertia, flags
 
 
-def test_kick_drift_and_kick_match_oracle():
+@pytest.fixture(params=["serial", "threaded"])
+def passes(request, monkeypatch):
+    """Run the per-particle passes in both their compiled versions."""
+    if request.param == "threaded":
+        monkeypatch.setattr(ik, "PARALLEL_PARTICLES", 0)
+    return request.param
+
+
+def test_kick_drift_and_kick_match_oracle(passes):
     pos, vel, omega, force, torque, mass, inertia, flags = state()
     dt, g = 1e-3, np.array([0.0, 0.0, -9.81])
     ref = [a.copy() for a in (pos, vel, omega)]
@@ -64,7 +72,7 @@ def test_kick_drift_and_kick_match_oracle():
     assert out[5] == 1
 
 
-def test_reset_forces_gives_weight_except_to_frozen():
+def test_reset_forces_gives_weight_except_to_frozen(passes):
     pos, vel, omega, force, torque, mass, inertia, flags = state()
     g = np.array([0.0, -1.0, -9.81])
     ik.reset_forces(len(mass), force, torque, mass, g, flags)
