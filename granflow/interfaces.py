@@ -237,6 +237,22 @@ class RollingLaw(Plugin):
         ...
 
 
+class PlannedParticles(NamedTuple):
+    """Particles an operation will insert later (see :meth:`Operation.planned_particles`)."""
+
+    #: material index
+    material: int
+    #: smallest and largest radius it can insert [m]
+    min_radius: float
+    max_radius: float
+    #: points (k, 3) spanning where particle centres are placed, e.g. the corners of the
+    #: inlet's bounding box [m], or None if unknown (placed onto what is already there):
+    #: with gravity, the fall from the highest of them sets the impact speed
+    top: np.ndarray | None = None
+    #: speed given at insertion [m/s]
+    speed: float = 0.0
+
+
 class WallContacts:
     """Growable buffers the wall geometry kernels write particle-wall contacts into."""
 
@@ -413,6 +429,14 @@ class Operation(Plugin):
 
     def after_step(self, sim: Any) -> None:
         """Analyses on the completed step."""
+
+    def planned_particles(self, materials: Any) -> list[PlannedParticles]:
+        """The particles this operation will insert during the run (charging, feeds),
+        asked before the run starts: the time step, the default skin and the impact speed
+        must allow for them, and a study may start empty when some operation plans
+        particles. ``materials`` is the study's :class:`granflow.materials.MaterialTable`.
+        """
+        return []
 
     def state_dict(self) -> dict[str, Any]:
         """What the operation must keep across a checkpoint and resume (JSON values:

@@ -32,6 +32,9 @@ class MaterialTable:
         return len(self.names)
 
     def index(self, name: str) -> int:
+        if name not in self.names:
+            raise ValueError(f"material {name!r} is not defined (materials: "
+                             f"{', '.join(self.names)})")
         return self.names.index(name)
 
     @property

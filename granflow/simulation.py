@@ -38,7 +38,7 @@ import numba
 import numpy as np
 
 from granflow.integrate_kernels import kick, kick_drift, reset_forces
-from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
+from granflow.interfaces import InsertionContext, ParticleBatch, PlannedParticles, WallContacts
 from granflow.materials import MaterialTable
 from granflow.neighbours import NeighbourList
 from granflow.parallel import ChunkedPairs
@@ -118,6 +118,8 @@ class Simulation:
         self.messages: list[str] = []
         self.energy_injected = 0.0
         self.operations: list[Any] = []
+        #: what the operations plan to charge during the run (time step, skin, speed)
+        self.planned: list[PlannedParticles] = []
         #: kernel extensions with drift(sim) / kick(sim) phases (rigid bodies)
         self.extensions: list[Any] = []
         #: (time, particle id, material, mass, reason) of every particle removed
@@ -205,18 +207,30 @@ class Simulation:
                 np.concatenate([existing.radius, batch.radius]),
                 np.concatenate([existing.material, batch.material]))
             sim.state.add(batch, materials.density, 0.0)
-        if sim.state.n == 0:
-            raise StudyError("particles: the study inserts no particle")
+        # operations (movers, outlets, charging, analyses ... from later plugins)
+        for i, cfg in enumerate(getattr(study, "operations", [])):
+            try:
+                sim.operations.append(registry.get("operation", cfg.type)(cfg))
+            except (ValueError, OSError) as exc:
+                raise _plugin_error(f"operations[{i}]", exc) from None
+        for i, op in enumerate(sim.operations):
+            try:
+                sim.planned += op.planned_particles(materials)
+            except ValueError as exc:
+                raise _plugin_error(f"operations[{i}]", exc) from None
+        if sim.state.n == 0 and not sim.planned:
+            raise StudyError("particles: the study inserts no particle (no `particles:` "
+                             "entry gives any, and no operation charges any later)")
         sim._check_inside_walls()
         sim._check_pairs()
 
-        # time step
+        # time step: for the particles present and those operations will charge
         run = study.run
         sim.impact_speed = run.impact_speed or sim._expected_impact_speed()
         st = sim.state
-        sim.dt_report = assess(sim.contact_law, materials, st.live("radius"), st.live("mass"),
-                               st.live("material"), [w.material_index for w in sim.walls],
-                               sim.impact_speed)
+        radius, mass, material = sim._sizes_for_time_step()
+        sim.dt_report = assess(sim.contact_law, materials, radius, mass, material,
+                               [w.material_index for w in sim.walls], sim.impact_speed)
         sim.dt = run.dt if run.dt is not None else (run.dt_rayleigh_fraction
                                                     * sim.dt_report.rayleigh_time)
         sim._check_dt()
@@ -224,7 +238,7 @@ class Simulation:
                            else max(1, int(round(run.duration / sim.dt))))
 
         # neighbour search and contact buffers
-        skin = run.skin if run.skin is not None else 0.4 * float(st.live("radius").min())
+        skin = run.skin if run.skin is not None else 0.4 * float(radius.min())
         sim.periodic = None
         if study.periodic:
             problems = []
@@ -234,7 +248,7 @@ class Simulation:
             if problems:
                 raise StudyError(problems)
             sim.periodic = PeriodicDomain(dict(study.periodic))
-            sim.ghost_reach = 2.0 * float(st.live("radius").max()) + skin
+            sim.ghost_reach = 2.0 * float(radius.max()) + skin
             problem = sim.periodic.check_reach(sim.ghost_reach)
             if problem:
                 raise StudyError(f"periodic: {problem}")
@@ -259,13 +273,6 @@ class Simulation:
                 sim.bonds.append(registry.get("bond", cfg.type)(cfg, materials))
             except (ValueError, OSError) as exc:
                 raise _plugin_error(f"bonds[{i}]", exc) from None
-
-        # operations (movers, outlets, analyses ... from later plugins)
-        for i, cfg in enumerate(getattr(study, "operations", [])):
-            try:
-                sim.operations.append(registry.get("operation", cfg.type)(cfg))
-            except (ValueError, OSError) as exc:
-                raise _plugin_error(f"operations[{i}]", exc) from None
 
         # output cadence
         out = study.output
@@ -334,24 +341,48 @@ class Simulation:
                         f"study chooses no rolling law; add `rolling: {{type: "
                         f"constant_torque}}` (or epsd), or set rolling_friction to 0")
 
+    def _sizes_for_time_step(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Radii, masses and materials of the particles present plus, for each particle
+        kind operations plan to charge, its smallest and its largest."""
+        st = self.state
+        radius, material = [st.live("radius")], [st.live("material")]
+        for p in self.planned:
+            radius.append(np.array([p.min_radius, p.max_radius]))
+            material.append(np.array([p.material, p.material]))
+        r = np.concatenate(radius)
+        m = np.concatenate(material).astype(np.int64)
+        mass = 4.0 / 3.0 * math.pi * r**3 * self.materials.density[m]
+        mass[: st.n] = st.live("mass")  # as inserted (bodies' members carry their own)
+        return r, mass, m
+
     def _expected_impact_speed(self) -> float:
+        """Twice the fastest particle's speed, or the speed of a fall from the highest
+        particle (or planned insertion point) to the lowest wall, whichever is larger."""
         st = self.state
         v = st.live("velocity")
-        speed = 2.0 * float(np.sqrt((v**2).sum(axis=1)).max()) if st.n else 0.0
+        speeds = [2.0 * float(np.sqrt((v**2).sum(axis=1)).max()) if st.n else 0.0]
+        speeds += [2.0 * p.speed for p in self.planned]
         g = float(np.linalg.norm(self.gravity))
         if g > 0:
             up = -self.gravity / g
-            heights = st.live("position") @ up
-            low = float((heights - st.live("radius")).min())
+            heights = list(st.live("position") @ up)
+            lows = list(st.live("position") @ up - st.live("radius"))
+            wall_tops = []
             for wall in self.walls:
                 b = wall.bounds()
                 if b is not None:
-                    low = min(low, float(min(b[0] @ up, b[1] @ up)))
+                    lows.append(float(min(b[0] @ up, b[1] @ up)))
+                    wall_tops.append(float(max(b[0] @ up, b[1] @ up)))
                 elif hasattr(wall.config, "point"):
-                    low = min(low, float(np.asarray(wall.config.point) @ up))
-            fall = max(float(heights.max()) - low, 0.0)
-            speed = max(speed, math.sqrt(2.0 * g * fall))
-        return max(speed, 1e-3)
+                    lows.append(float(np.asarray(wall.config.point) @ up))
+            heights += [float((np.reshape(p.top, (-1, 3)) @ up).max()) for p in self.planned
+                        if p.top is not None]
+            if not heights:
+                heights = wall_tops  # an empty start charged onto the floor: from the top
+            if heights and lows:
+                fall = max(max(heights) - min(lows), 0.0)
+                speeds.append(math.sqrt(2.0 * g * fall))
+        return max(max(speeds), 1e-3)
 
     def _check_dt(self) -> None:
         rep: TimeStepReport = self.dt_report

@@ -73,7 +73,13 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from granflow.interfaces import InsertionContext, Operation, ParticleBatch, PluginConfig
+from granflow.interfaces import (
+    InsertionContext,
+    Operation,
+    ParticleBatch,
+    PlannedParticles,
+    PluginConfig,
+)
 from granflow.schedule import TriggerSpec, ValueSpec
 from granflow_insertion.distributions import SizeDistribution
 from granflow_insertion.random_fill import RandomFillInsertion
@@ -341,6 +347,13 @@ class ChargeLayers(Operation):
                 raise ValueError(f"max_attempts {self.max_attempts} is not > 0")
             return self
 
+    def planned_particles(self, materials: Any) -> list[PlannedParticles]:
+        """Each layer's material and size range; placed onto the bed (no known top)."""
+        speed = float(np.linalg.norm(self.config.velocity)) if self.config.velocity else 0.0
+        return [PlannedParticles(materials.index(layer.material), layer.size.min_radius(),
+                                 layer.size.max_radius(), None, speed)
+                for layer in self.config.layers]
+
     def attach(self, sim: Any) -> None:
         up_axis(sim, self)
         c = self.config
@@ -461,6 +474,16 @@ class Feed(Operation):
                                   validate_default=True)
         max_attempts: int = 200
         seed: int = 0
+
+    def planned_particles(self, materials: Any) -> list[PlannedParticles]:
+        """The feed's material and size range, placed anywhere in its inlet region."""
+        c = self.config
+        lo, hi = c.region.bounds()
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        speed = float(np.linalg.norm(c.velocity)) if c.velocity else 0.0
+        return [PlannedParticles(materials.index(c.material), c.size.min_radius(),
+                                 c.size.max_radius(), corners, speed)]
 
     def attach(self, sim: Any) -> None:
         c = self.config

@@ -41,6 +41,12 @@ class _Size(BaseModel):
         ...
 
     @abstractmethod
+    def min_radius(self) -> float:
+        """Smallest radius the distribution can produce [m] (sets the time step of
+        particles inserted later)."""
+        ...
+
+    @abstractmethod
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` radii [m]."""
         ...
@@ -62,6 +68,9 @@ class ConstantSize(_Size):
     def max_radius(self) -> float:
         return self.radius if self.radius is not None else self.diameter / 2.0
 
+    def min_radius(self) -> float:
+        return self.max_radius()
+
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return np.full(n, self.max_radius())
 
@@ -82,6 +91,9 @@ class UniformSize(_Size):
 
     def max_radius(self) -> float:
         return self._to_radius(self.max)
+
+    def min_radius(self) -> float:
+        return self._to_radius(self.min)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return self._to_radius(rng.uniform(self.min, self.max, n))
@@ -110,6 +122,9 @@ class NormalSize(_Size):
 
     def max_radius(self) -> float:
         return self._to_radius(self.mean * (1.0 + self.cap))
+
+    def min_radius(self) -> float:
+        return self._to_radius(self.mean * (1.0 - self.cap) if self.std > 0 else self.mean)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         if self.std == 0.0:
@@ -163,6 +178,10 @@ class DiscreteSize(_Size):
     def max_radius(self) -> float:
         p = self.probabilities()
         return self._to_radius(max(v for v, pi in zip(self.values, p, strict=True) if pi > 0))
+
+    def min_radius(self) -> float:
+        p = self.probabilities()
+        return self._to_radius(min(v for v, pi in zip(self.values, p, strict=True) if pi > 0))
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         classes = rng.choice(len(self.values), size=n, p=self.probabilities())
