@@ -4,8 +4,10 @@ law on short batches that the compiler turns into SIMD code.
 A neighbour list holds about twice as many pairs as touch (the skin), and whether a pair
 touches is close to a coin toss, so a loop that tests and computes in one pass pays a
 branch misprediction on most pairs and cannot use vector instructions. Splitting it
-measured 1.6x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
-touching; one core): 2.8 ms -> 1.8 ms per call of the Hertz-Mindlin kernel.
+measured 1.5x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
+touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, of which
+finding the touching pairs takes 0.45, gathering 0.55, the vector loop 0.5 and adding
+the forces to the particles 0.4.
 
 1. :func:`touching_pairs` walks the neighbour rows once, writes the indices of touching
    pairs into a compact list without branching, sets ``fn_out``/``kn_out`` to zero and
@@ -154,7 +156,7 @@ def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, t
         zi = pos[i, 2]
         ri = radius[i]
         for k in range(row_start[i], row_start[i + 1]):
-            j = col[k]
+            j = np.uint64(col[k])  # unsigned: no wraparound test on each access
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
             dz = zi - pos[j, 2]
@@ -185,9 +187,10 @@ def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
     n_par = params.shape[2]
     width = hist.shape[1]
     for b in range(n_batch):
-        k = touch_k[first + b]
-        i = touch_i[first + b]
-        j = col[k]
+        # unsigned indices: numba then skips its negative-index wraparound on each access
+        k = np.uint64(touch_k[first + b])
+        i = np.uint64(touch_i[first + b])
+        j = np.uint64(col[k])
         for c in range(3):
             a[(DX + c) * s + b] = pos[i, c] - pos[j, c]
             a[(VX + c) * s + b] = vel[i, c] - vel[j, c]
@@ -199,8 +202,8 @@ def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
         a[MJ * s + b] = mass[j]
         for c in range(width):
             a[(H0 + c) * s + b] = hist[k, c]
-        ma = material[i]
-        mb = material[j]
+        ma = np.uint64(material[i])
+        mb = np.uint64(material[j])
         for c in range(n_par):
             a[(P0 + c) * s + b] = params[ma, mb, c]
 
@@ -213,9 +216,9 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
     width = hist.shape[1]
     depth, di, dj = deepest
     for b in range(n_batch):
-        k = touch_k[first + b]
-        i = touch_i[first + b]
-        j = col[k]
+        k = np.uint64(touch_k[first + b])
+        i = np.uint64(touch_i[first + b])
+        j = np.uint64(col[k])
         for c in range(3):
             f = o[(FX + c) * s + b]
             force[i, c] += f
@@ -229,8 +232,8 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
         r = o[DEPTH * s + b]
         if r > depth:
             depth = r
-            di = i
-            dj = j
+            di = np.int64(i)
+            dj = np.int64(j)
     return depth, di, dj
 
 
