@@ -186,6 +186,7 @@ def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
     s = BATCH
     n_par = params.shape[2]
     width = hist.shape[1]
+    single = params.shape[0] == 1
     for b in range(n_batch):
         # unsigned indices: numba then skips its negative-index wraparound on each access
         k = np.uint64(touch_k[first + b])
@@ -202,10 +203,16 @@ def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
         a[MJ * s + b] = mass[j]
         for c in range(width):
             a[(H0 + c) * s + b] = hist[k, c]
-        ma = np.uint64(material[i])
-        mb = np.uint64(material[j])
+        if not single:
+            ma = np.uint64(material[i])
+            mb = np.uint64(material[j])
+            for c in range(n_par):
+                a[(P0 + c) * s + b] = params[ma, mb, c]
+    if single:  # one material: the same parameters for the whole batch
         for c in range(n_par):
-            a[(P0 + c) * s + b] = params[ma, mb, c]
+            value = params[0, 0, c]
+            for b in range(n_batch):
+                a[(P0 + c) * s + b] = value
 
 
 @numba.njit(inline="always", error_model="numpy")
