@@ -13,6 +13,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from granflow.integrate_kernels import PARALLEL_PARTICLES
+
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
 
 
@@ -236,8 +238,6 @@ def _max_displacement_sq_parallel(n, pos, pos_at_build):
 def max_displacement_sq(n, pos, pos_at_build):
     """Largest squared displacement since the last build (threaded for large n only, as
     the integrator's passes: see granflow.integrate_kernels.PARALLEL_PARTICLES)."""
-    from granflow.integrate_kernels import PARALLEL_PARTICLES
-
     threaded = n >= PARALLEL_PARTICLES and numba.get_num_threads() > 1
     fn = _max_displacement_sq_parallel if threaded else _max_displacement_sq_serial
     return fn(n, pos, pos_at_build)
