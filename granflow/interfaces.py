@@ -172,7 +172,9 @@ class ContactLaw(Plugin):
         contact. ``fn_out[k]`` receives the normal force magnitude of pair k (>= 0, zero
         when apart) and ``kn_out[k]`` the tangent normal stiffness dFn/d(overlap).
         ``stats`` (4,) receives [touching pairs, max overlap / min(r_i, r_j), i, j] of
-        the deepest contact.
+        the deepest contact. :mod:`granflow.contact_batch` does all of this but the law's
+        own per-contact arithmetic (touching pairs first, then vectorised batches): the
+        built-in laws' kernels are a dozen lines on it.
 
     ``wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
     wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt, wc_hist,
