@@ -67,3 +67,12 @@ def test_no_particles_and_nothing_charged_is_an_error(write_study):
 def test_unknown_material_of_a_feed_is_named(write_study):
     with pytest.raises(StudyError, match=r"operations\[0\].*'slag' is not defined"):
         Simulation.from_study(load_study(write_study(study([], [feed("slag")], 1e-6))))
+
+
+def test_time_step_checked_for_particles_a_shrink_line_makes_smaller(write_study):
+    # beads of 4 mm at 2e-5 s are fine (Rayleigh time ~1.4e-4 s); shrunk to 0.1 mm radius
+    # their Rayleigh time is ~7e-6 s
+    shrink = {"type": "shrink", "materials": ["beads"],
+              "lines": [{"height": 0.005, "radius": 0.0001}]}
+    with pytest.raises(StudyError, match=r"run\.dt.*beads"):
+        Simulation.from_study(load_study(write_study(study(BEADS, [shrink], 2e-5))))

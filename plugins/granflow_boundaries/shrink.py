@@ -34,7 +34,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig, Rows
+from granflow.interfaces import (
+    Operation,
+    OutputDeclaration,
+    OutputVariable,
+    PlannedParticles,
+    PluginConfig,
+    Rows,
+)
 from granflow.output import RemovalReason
 
 from ._common import Direction, Finite, Positive, Vec3, ledger, material_indices, material_mask
@@ -81,6 +88,17 @@ class Shrink(Operation):
         materials: list[str] | None = None
         keep: Literal["density", "mass"] = "density"
         lines: list[Line] = Field(min_length=1)
+
+    def planned_particles(self, materials: Any) -> list[PlannedParticles]:
+        """The sizes lines with a ``radius`` make of the listed materials, so that the time
+        step is checked for the shrunk particles too (``scale`` lines depend on sizes not
+        known before the run, and ``materials: null`` on what will be present)."""
+        radii = [line.radius for line in self.config.lines if line.radius is not None]
+        if not radii or self.config.materials is None:
+            return []
+        r = min(radii)
+        return [PlannedParticles(materials.index(name), r, r)
+                for name in self.config.materials]
 
     def attach(self, sim: Any) -> None:
         self.materials = material_indices(sim, self, self.config.materials)
