@@ -253,6 +253,14 @@ def scratch(row_start):
             np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
 
 
+@numba.njit(inline="always")
+def clear_rows(n, buffer):
+    """buffer[:n] = 0 (a thread's private force buffer, cleared by that thread)."""
+    for i in range(n):
+        for c in range(3):
+            buffer[i, c] = 0.0
+
+
 @numba.njit(inline="always", error_model="numpy")
 def write_stats(stats, n_touch, deepest):
     stats[0] = n_touch

@@ -176,6 +176,14 @@ class ContactLaw(Plugin):
         own per-contact arithmetic (touching pairs first, then vectorised batches): the
         built-in laws' kernels are a dozen lines on it.
 
+    ``threaded_pair_kernel(row_starts, col, pos, ..., kn_out, force, torque,
+    buffer_force, buffer_torque, n, chunk_stats)`` (optional)
+        The pair kernel over T chunks of the rows in one ``numba.prange`` loop: chunk 0
+        (``row_starts[0]``) adds to ``force``/``torque``, chunk t > 0 clears rows ``:n``
+        of ``buffer_force[t-1]``/``buffer_torque[t-1]`` and adds there; ``chunk_stats[t]``
+        gets each chunk's stats. Without it, chunks run on Python threads (the kernel
+        must then be compiled with ``nogil=True``), which costs more per step.
+
     ``wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
     wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt, wc_hist,
     wc_fn, wc_kn, force, torque, wall_force, stats)``

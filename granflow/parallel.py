@@ -99,9 +99,16 @@ class ChunkedPairs:
             self._key = key
 
     def run_pairs(self, kernel, version, n, row_start, col, before, after, force, torque,
-                  stats, torque_only=False, caller_work=None, caller_cost=0.0):
+                  stats, torque_only=False, caller_work=None, caller_cost=0.0,
+                  threaded=None):
         """Call ``kernel(row_start_t, col, *before, [force_t], torque_t, *after)`` for
         every chunk t; ``version`` changes whenever the neighbour list does.
+
+        ``threaded``, a law's optional ``threaded_pair_kernel(row_starts, col, *before,
+        force, torque, buffer_force, buffer_torque, n, chunk_stats)``, runs all chunks in
+        one numba parallel loop instead (see :class:`granflow.interfaces.ContactLaw`):
+        opening that region costs microseconds, handing chunks to Python threads measured
+        ~0.3 ms a step on P1 (the GIL changes hands twice).
 
         ``caller_work()``, if given, runs on the calling thread after chunk 0 and before
         the other chunks are waited for, adding to ``force``/``torque`` like chunk 0
@@ -118,6 +125,18 @@ class ChunkedPairs:
                 caller_work()
             return
         m = col.shape[0]
+        if threaded is not None and stats is not None and not torque_only:
+            self.prepare(version, row_start, torque.shape[0],
+                         round(64.0 / self.threads) / 64.0)
+            threaded(self.row_starts, col, *before, force, torque, self.force, self.torque,
+                     n, self.stats)
+            if caller_work is not None:
+                caller_work()
+            add_buffers(n, self.torque, torque)
+            add_buffers(n, self.force, force)
+            stats[:] = self.stats[0]
+            self._merge_stats(stats)
+            return
         fair = (m + caller_cost) / self.threads
         # shares rounded to 1/64 so that the chunks are recut only when the cost moves
         first_share = round(64.0 * max(fair - caller_cost, 0.0) / m) / 64.0
@@ -156,8 +175,12 @@ class ChunkedPairs:
         if not torque_only:
             add_buffers(n, self.force, force)
         if stats is not None:
-            for t in range(1, self.threads):
-                s = self.stats[t]
-                stats[0] += s[0]
-                if s[1] > stats[1]:
-                    stats[1:4] = s[1:4]
+            self._merge_stats(stats)
+
+    def _merge_stats(self, stats: np.ndarray) -> None:
+        """Chunk 0's stats are in ``stats``: add the others' counts, keep the deepest."""
+        for t in range(1, self.threads):
+            s = self.stats[t]
+            stats[0] += s[0]
+            if s[1] > stats[1]:
+                stats[1:4] = s[1:4]

@@ -438,7 +438,8 @@ class Simulation:
              st.material, params, self.dt, nl.history["contact"], self.pair_fn,
              self.pair_kn), (self.pair_stats,), st.force, st.torque, self.pair_stats,
             caller_work=lambda: self._wall_contacts(params),
-            caller_cost=WALL_CONTACT_COST * self.wall_contacts.count + WALL_PASS_COST)
+            caller_cost=WALL_CONTACT_COST * self.wall_contacts.count + WALL_PASS_COST,
+            threaded=getattr(type(law), "threaded_pair_kernel", None))
         wc = self.wall_contacts
         torque = self._torque_due is not None and bool(self.walls)
         if self.rolling_law is not None:

@@ -45,6 +45,7 @@ from granflow.contact_batch import (
     P0,
     RI,
     RJ,
+    clear_rows,
     gather,
     pair_geometry,
     scatter,
@@ -117,6 +118,26 @@ def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, mat
         deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
     write_stats(stats, n_touch, deepest)
+
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def hertz_mindlin_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
+                                  params, dt, hist, fn_out, kn_out, force, torque,
+                                  buffer_force, buffer_torque, n, chunk_stats):
+    """All chunks of the pair list in one parallel loop (see granflow.parallel)."""
+    for t in numba.prange(row_starts.shape[0]):
+        if t == 0:
+            hertz_mindlin_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,
+                                      material, params, dt, hist, fn_out, kn_out, force,
+                                      torque, chunk_stats[0])
+        else:
+            clear_rows(n, buffer_force[t - 1])
+            clear_rows(n, buffer_torque[t - 1])
+            hertz_mindlin_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass,
+                                      material, params, dt, hist, fn_out, kn_out,
+                                      buffer_force[t - 1], buffer_torque[t - 1],
+                                      chunk_stats[t])
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -198,6 +219,7 @@ class HertzMindlin(ContactLaw):
 
     # staticmethod: a bare numba dispatcher would bind as a method on instance access
     pair_kernel = staticmethod(hertz_mindlin_pair_kernel)
+    threaded_pair_kernel = staticmethod(hertz_mindlin_threaded_kernel)
     wall_kernel = staticmethod(hertz_mindlin_wall_kernel)
 
     def pair_parameters(self) -> np.ndarray:

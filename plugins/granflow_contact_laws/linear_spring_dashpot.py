@@ -44,6 +44,7 @@ from granflow.contact_batch import (
     P0,
     RI,
     RJ,
+    clear_rows,
     gather,
     pair_geometry,
     scatter,
@@ -105,6 +106,25 @@ def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, 
         deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
     write_stats(stats, n_touch, deepest)
+
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def linear_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
+                           params, dt, hist, fn_out, kn_out, force, torque, buffer_force,
+                           buffer_torque, n, chunk_stats):
+    """All chunks of the pair list in one parallel loop (see granflow.parallel)."""
+    for t in numba.prange(row_starts.shape[0]):
+        if t == 0:
+            linear_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass, material,
+                               params, dt, hist, fn_out, kn_out, force, torque,
+                               chunk_stats[0])
+        else:
+            clear_rows(n, buffer_force[t - 1])
+            clear_rows(n, buffer_torque[t - 1])
+            linear_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass, material,
+                               params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
+                               buffer_torque[t - 1], chunk_stats[t])
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -185,6 +205,7 @@ class LinearSpringDashpot(ContactLaw):
 
     # staticmethod: a bare numba dispatcher would bind as a method on instance access
     pair_kernel = staticmethod(linear_pair_kernel)
+    threaded_pair_kernel = staticmethod(linear_threaded_kernel)
     wall_kernel = staticmethod(linear_wall_kernel)
 
     @property
