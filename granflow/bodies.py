@@ -49,6 +49,11 @@ bodies. Freezing all members of a body (``state.set_fixed``) freezes the body.
 
 A body whose member is removed (an outlet, say) is removed whole, at the next drift.
 
+Bodies are made of member spheres already in the state (:meth:`RigidBodies.add_bodies`,
+before the run: the bodies plugin's ``rigid_bodies`` operation does it for its
+insertions) or inserted during the run with their members (:meth:`RigidBodies.insert`,
+in an operation's ``before_step``: the ``insert_bodies`` operation).
+
 Checkpoints: :meth:`RigidBodies.state_arrays` / :meth:`RigidBodies.load_state_arrays`
 give and take everything the bodies need to continue bit for bit (the templates come
 from the study again); load them after the particle state.
@@ -64,13 +69,19 @@ velocity. At the root, ``particle_body`` gives each particle's body id (-1: none
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from granflow import bodies_kernels as bk
-from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable, Rows
+from granflow.interfaces import (
+    OutputDeclaration,
+    OutputDimension,
+    OutputVariable,
+    ParticleBatch,
+    Rows,
+)
 from granflow.state import BODY_MEMBER, FIXED
 
 #: default quadrature: column side as a fraction of the smallest sub-sphere radius
@@ -355,7 +366,8 @@ class RigidBodies:
 
     Create it with :meth:`attach_to` (once per simulation), register templates with
     :meth:`add_template` and make bodies of already inserted member spheres with
-    :meth:`add_bodies`."""
+    :meth:`add_bodies` (before the run) or insert bodies with :meth:`insert` (during
+    the run)."""
 
     def __init__(self, capacity: int = 64) -> None:
         self.n = 0
@@ -494,6 +506,37 @@ class RigidBodies:
             sim.energy_injected = getattr(sim, "energy_injected", 0.0) + delta
         sim.neighbours.needs_build = True
         self._seen = (st.n, st.next_id)
+        return ids
+
+    def insert(self, sim: Any, batch: ParticleBatch, new: NewBodies) -> np.ndarray:
+        """Insert bodies during a run (in an operation's ``before_step``): their member
+        spheres ``batch`` go in with ``sim.insert`` and become the bodies ``new``, whose
+        ``member_start`` counts from the batch's first sphere; returns the body ids.
+
+        Their energy is put in (``sim.energy_injected``), exact for the bodies (see
+        :meth:`add_bodies`, ``energy="injected"``); their weight acts from the first half
+        kick on, at the centre of mass. The particles go to the output file with their
+        member masses (shares of the body mass)."""
+        self._sync(sim)  # particles removed earlier in this step move members' indices
+        st = sim.state
+        first = st.n
+        # the kernel writes a particle's mass to the output when it inserts it, but a
+        # member's mass is known only once its body is made: the output gets them after
+        writer, sim.writer = sim.writer, None
+        try:
+            pids = sim.insert(batch)
+            placed = replace(new, member_start=np.asarray(new.member_start) + first)
+            ids = self.add_bodies(sim, placed, energy="injected")
+        finally:
+            sim.writer = writer
+        rows = slice(first, st.n)
+        # F(t) of the first half kick: sim.insert gave each member the weight of a whole
+        # sphere; the shares' weights sum to the body's
+        st.force[rows] = st.mass[rows, None] * np.asarray(sim.gravity, dtype=np.float64)
+        st.torque[rows] = 0.0
+        if writer is not None:
+            writer.add_particles(pids, st.radius[rows], st.mass[rows], st.material[rows],
+                                 sim.time)
         return ids
 
     def _member_rows(self, new: NewBodies) -> np.ndarray:

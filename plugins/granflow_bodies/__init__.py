@@ -5,6 +5,10 @@
   softening (``rigid: false``);
 * operation ``rigid_bodies`` (:class:`RigidBodiesOperation`): makes the rigid ones
   rigid bodies of the kernel (:class:`granflow.bodies.RigidBodies`);
+* operation ``insert_bodies`` (:class:`InsertBodies`): rigid bodies inserted during the
+  run, per firing of a schedule or at a mass or count rate;
+* operation ``void_fraction_profile`` (:class:`VoidFractionProfile`): void fraction in
+  horizontal slabs of a box, at every output frame (exact sphere-slab volumes);
 * operations ``freeze`` / ``release`` (:class:`FreezeOperation`,
   :class:`ReleaseOperation`): freeze particles at a time or once they are at rest, and
   let them move again;
@@ -18,12 +22,14 @@ Templates (built-in coke shapes, explicit spheres, STL and ellipsoid lattice fil
 
 from granflow.hooks import hookimpl
 
+from .insert_ops import InsertBodies
 from .insertion import BodiesInsertion
 from .joint_springs import JointSprings
 from .operations import FreezeOperation, ReleaseOperation, RigidBodiesOperation
+from .void_fraction import VoidFractionProfile
 
-__all__ = ["BodiesInsertion", "FreezeOperation", "JointSprings", "ReleaseOperation",
-           "RigidBodiesOperation"]
+__all__ = ["BodiesInsertion", "FreezeOperation", "InsertBodies", "JointSprings",
+           "ReleaseOperation", "RigidBodiesOperation", "VoidFractionProfile"]
 
 
 @hookimpl
@@ -32,4 +38,6 @@ def granflow_register(registry):
     registry.add("operation", RigidBodiesOperation)
     registry.add("operation", FreezeOperation)
     registry.add("operation", ReleaseOperation)
+    registry.add("operation", InsertBodies)
+    registry.add("operation", VoidFractionProfile)
     registry.add("bond", JointSprings)

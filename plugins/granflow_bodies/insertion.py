@@ -18,13 +18,23 @@ Why an insertion (and not only an operation): an insertion is the one place wher
 particles exist before the kernel checks the study, so the sub-spheres take part in the
 time-step assessment (Rayleigh time of the smallest sub-sphere), the neighbour skin, the
 inside-the-walls check and the material-pair check, and a study may consist of bodies
-only. An insertion can only return spheres, though: it returns the member spheres and
-records the bodies it made (:class:`BodyLayout`) on its own config object. The
-``rigid_bodies`` operation (see :mod:`.operations`) turns rigid layouts into rigid bodies
-when the simulation starts; the ``joint_springs`` bond joins the sub-spheres of softening
-layouts. A study with rigid bodies therefore lists ``- type: rigid_bodies`` under
-``operations``; without it the sub-spheres would stay loose spheres, and
-``joint_springs`` refuses to start in that case.
+only. Bodies inserted later in the run are the ``insert_bodies`` operation's (see
+:mod:`.insert_ops`); it places them with the same :func:`place_bodies`.
+
+How the bodies reach the simulation: the kernel keeps only the spheres an insertion
+returns (its :class:`~granflow.interfaces.ParticleBatch`), so the bodies made of them are
+recorded, as a :class:`BodyLayout` each, in the layout book (:func:`record_layout`,
+read back with :func:`layouts`). The book is kept per simulation being built, keyed by
+the simulation's material table (the one object an
+:class:`~granflow.interfaces.InsertionContext` shares with exactly one simulation:
+``ctx.materials is sim.materials``), and forgets it with that table. The ``rigid_bodies``
+operation (see :mod:`.operations`) turns the rigid layouts into rigid bodies when the
+simulation starts (:meth:`granflow.bodies.RigidBodies.add_bodies` with
+:meth:`BodyLayout.new_bodies`); the ``joint_springs`` bond joins the sub-spheres of
+softening layouts. A study with rigid bodies therefore lists ``- type: rigid_bodies``
+under ``operations``; without it the sub-spheres would stay loose spheres, and
+``joint_springs`` refuses to start in that case. :meth:`BodiesInsertion.place` gives the
+spheres and the layout without recording anything.
 
 Size: ``size`` draws each body's volume-equivalent diameter (or radius, per ``of``); the
 template is scaled uniformly to it (sub-sphere radii and offsets alike). Without
@@ -39,15 +49,21 @@ inserted before, or a wall (``signed_distance(centre) >= radius``).
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from typing import Literal, NoReturn
+from typing import Any, Literal, NoReturn
 
 import numba
 import numpy as np
-from pydantic import PrivateAttr
 
-from granflow.bodies import BodyTemplate, quats_to_matrices, random_quaternions
-from granflow.interfaces import Insertion, InsertionContext, ParticleBatch, PluginConfig
+from granflow.bodies import BodyTemplate, NewBodies, quats_to_matrices, random_quaternions
+from granflow.interfaces import (
+    Insertion,
+    InsertionContext,
+    ParticleBatch,
+    PluginConfig,
+    Wall,
+)
 from granflow_insertion.common import PositiveInt, Vec3, inside_walls, material_index
 from granflow_insertion.distributions import SizeDistribution
 from granflow_insertion.random_fill import _free, _insert
@@ -80,6 +96,8 @@ class BodyLayout:
     member_start: np.ndarray  # (nb,) relative to first
     velocity: np.ndarray      # (nb, 3)
     angular_velocity: np.ndarray  # (nb, 3) world
+    #: set once rigid bodies were made of this layout (by ``rigid_bodies``)
+    made: bool = False
 
     @property
     def count(self) -> int:
@@ -88,6 +106,50 @@ class BodyLayout:
     def members(self, b: int) -> np.ndarray:
         s = self.first + int(self.member_start[b])
         return np.arange(s, s + self.template.count)
+
+    def new_bodies(self, template_index: int, density: float) -> NewBodies:
+        """The layout as :class:`granflow.bodies.NewBodies` for
+        :meth:`~granflow.bodies.RigidBodies.add_bodies` (template registered as
+        ``template_index``; member indices absolute)."""
+        nb = self.count
+        return NewBodies(template=np.full(nb, template_index, np.int64), scale=self.scale,
+                         density=np.full(nb, density), position=self.position,
+                         quaternion=self.quaternion, member_start=self.first + self.member_start,
+                         velocity=self.velocity, angular_velocity=self.angular_velocity)
+
+
+# ----------------------------------------------------------------------------- layout book
+
+#: layouts recorded per simulation being built: id(material table) -> layouts
+_BOOK: dict[int, list[BodyLayout]] = {}
+
+
+def record_layout(ctx: InsertionContext, layout: BodyLayout) -> None:
+    """Record the bodies an insertion made for the simulation ``ctx`` belongs to (see the
+    module notes: the book is keyed by ``ctx.materials``, which is ``sim.materials``)."""
+    key = id(ctx.materials)
+    if key not in _BOOK:
+        _BOOK[key] = []
+        # forget the simulation's layouts with it (ids of dead objects are reused)
+        weakref.finalize(ctx.materials, _BOOK.pop, key, None)
+    _BOOK[key].append(layout)
+
+
+def layouts(sim: Any) -> list[BodyLayout]:
+    """The layouts of every ``bodies`` insertion of the simulation, in insertion order."""
+    return list(_BOOK.get(id(sim.materials), []))
+
+
+# ----------------------------------------------------------------------------- placement
+
+@dataclass
+class Placement:
+    """Where :func:`place_bodies` put the first ``count`` bodies asked for."""
+
+    count: int
+    position: np.ndarray      # (count, 3) centre of mass
+    quaternion: np.ndarray    # (count, 4)
+    members: np.ndarray       # (count, k, 3) member centres
 
 
 @numba.njit(cache=True)
@@ -108,14 +170,89 @@ def first_free(members, radii, ok, pos, rad, origin, inv_cell, dims, head, nxt):
     return -1
 
 
-def layouts(sim) -> list[tuple[int, BodyLayout]]:
-    """(index in particles, layout) of every ``bodies`` insertion of the simulation."""
-    out = []
-    for i, cfg in enumerate(getattr(sim.study, "particles", [])):
-        lay = getattr(cfg, "_layout", None)
-        if isinstance(lay, BodyLayout):
-            out.append((i, lay))
-    return out
+def place_bodies(template: BodyTemplate, scale: np.ndarray, region: Any,
+                 rng: np.random.Generator, walls: list[Wall],
+                 existing: ParticleBatch | None, orientation: str = "random",
+                 max_attempts: int = 10_000) -> Placement:
+    """Random sequential addition of bodies of ``template`` scaled by ``scale`` (largest
+    first: the caller sorts) into ``region``, clear of ``existing`` particles, of each
+    other and of the walls. Stops at the first body that finds no free place in
+    ``max_attempts`` candidates; :attr:`Placement.count` says how many were placed."""
+    nb = len(scale)
+    k = template.count
+    bound = template.bounding_radius * scale
+    r_new = float(template.radii.max() * scale[0]) if nb else 0.0
+    lo, hi = region.bounds()
+    ex = existing
+    if ex is not None and len(ex) > 0:
+        near = np.all((ex.position >= lo - (r_new + ex.radius[:, None]))
+                      & (ex.position <= hi + (r_new + ex.radius[:, None])), axis=1)
+        ex_pos, ex_rad = ex.position[near], ex.radius[near]
+    else:
+        ex_pos, ex_rad = np.zeros((0, 3)), np.zeros(0)
+    r_other = max(r_new, float(ex_rad.max()) if len(ex_rad) else 0.0)
+    extent = hi - lo
+    cell = max(r_new + r_other, float(np.prod(extent) / MAX_CELLS) ** (1.0 / 3.0))
+    dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
+    while dims.prod() > MAX_CELLS:
+        cell *= 1.1
+        dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
+    head = np.full(int(dims.prod()), -1, np.int64)
+    total = len(ex_rad) + nb * k
+    pos, rad = np.zeros((total, 3)), np.zeros(total)
+    nxt = np.full(total, -1, np.int64)
+    pos[: len(ex_rad)], rad[: len(ex_rad)] = ex_pos, ex_rad
+    for j in range(len(ex_rad)):
+        _insert(j, pos, lo, 1.0 / cell, dims, head, nxt)
+    n = len(ex_rad)
+
+    centre = np.zeros((nb, 3))
+    quat = np.zeros((nb, 4))
+    members_out = np.zeros((nb, k, 3))
+    for b in range(nb):
+        s = float(scale[b])
+        radii = template.radii * s
+        offsets = template.offsets * s
+        placed = False
+        attempts = 0
+        per = CANDIDATES_FIRST_ROUND
+        while attempts < max_attempts:
+            m = min(per, max_attempts - attempts)
+            per = min(2 * per, 256)
+            attempts += m
+            com = region.sample(rng, np.full(m, bound[b]))
+            if orientation == "random":
+                q = random_quaternions(rng, m)
+            else:
+                q = np.tile([1.0, 0.0, 0.0, 0.0], (m, 1))
+            cand = np.ascontiguousarray(
+                com[:, None, :] + np.einsum("cij,kj->cki", quats_to_matrices(q), offsets))
+            ok = inside_walls(walls, cand.reshape(-1, 3),
+                              np.tile(radii, m)).reshape(m, k).all(axis=1)
+            hit = first_free(cand, radii, ok, pos, rad, lo, 1.0 / cell, dims, head, nxt)
+            if hit >= 0:
+                centre[b], quat[b], members_out[b] = com[hit], q[hit], cand[hit]
+                for j in range(k):
+                    pos[n], rad[n] = cand[hit, j], radii[j]
+                    _insert(n, pos, lo, 1.0 / cell, dims, head, nxt)
+                    n += 1
+                placed = True
+                break
+        if not placed:
+            return Placement(b, centre[:b], quat[:b], members_out[:b])
+    return Placement(nb, centre, quat, members_out)
+
+
+def member_batch(template: BodyTemplate, scale: np.ndarray, placement: Placement,
+                 material: int, velocity: np.ndarray, spin: np.ndarray) -> ParticleBatch:
+    """The member spheres of placed bodies, moving as rigid bodies (``v + w x r``; the
+    rigid-body extension sets the same again)."""
+    nb, k = placement.count, template.count
+    radius = (template.radii[None, :] * scale[:nb, None]).ravel()
+    r = placement.members - placement.position[:, None, :]
+    v = velocity[:, None, :] + np.cross(spin[:, None, :], r)
+    return ParticleBatch(placement.members.reshape(-1, 3), radius, np.full(nb * k, material),
+                         v.reshape(-1, 3), np.repeat(spin, k, axis=0))
 
 
 class BodiesInsertion(Insertion):
@@ -133,9 +270,14 @@ class BodiesInsertion(Insertion):
         velocity: Vec3 | None = None
         angular_velocity: Vec3 | None = None
         max_attempts: PositiveInt = 10_000
-        _layout: BodyLayout | None = PrivateAttr(default=None)
 
     def generate(self, ctx: InsertionContext) -> ParticleBatch:
+        batch, layout = self.place(ctx)
+        record_layout(ctx, layout)
+        return batch
+
+    def place(self, ctx: InsertionContext) -> tuple[ParticleBatch, BodyLayout]:
+        """The member spheres and the bodies they make, recording nothing."""
         c = self.config
         material = material_index(ctx, c.material)
         try:
@@ -149,87 +291,25 @@ class BodiesInsertion(Insertion):
             scale = 2.0 * c.size.sample(ctx.rng, c.count) / d_v
         order = np.argsort(-scale, kind="stable")
         scale = scale[order]
-        region = c.region
         bound = template.bounding_radius * scale
-        if not region.fits(float(bound[0])):
+        if not c.region.fits(float(bound[0])):
             raise ValueError(f"{ctx.location}.region is too small for a body of bounding "
                              f"radius {bound[0]:g} m")
-        k = template.count
         nb = c.count
-        r_new = float(template.radii.max() * scale[0])
-        lo, hi = region.bounds()
-
-        ex = ctx.existing
-        if ex is not None and len(ex) > 0:
-            near = np.all((ex.position >= lo - (r_new + ex.radius[:, None]))
-                          & (ex.position <= hi + (r_new + ex.radius[:, None])), axis=1)
-            ex_pos, ex_rad = ex.position[near], ex.radius[near]
-        else:
-            ex_pos, ex_rad = np.zeros((0, 3)), np.zeros(0)
-        r_other = max(r_new, float(ex_rad.max()) if len(ex_rad) else 0.0)
-        extent = hi - lo
-        cell = max(r_new + r_other, float(np.prod(extent) / MAX_CELLS) ** (1.0 / 3.0))
-        dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-        while dims.prod() > MAX_CELLS:
-            cell *= 1.1
-            dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-        head = np.full(int(dims.prod()), -1, np.int64)
-        total = len(ex_rad) + nb * k
-        pos, rad = np.zeros((total, 3)), np.zeros(total)
-        nxt = np.full(total, -1, np.int64)
-        pos[: len(ex_rad)], rad[: len(ex_rad)] = ex_pos, ex_rad
-        for j in range(len(ex_rad)):
-            _insert(j, pos, lo, 1.0 / cell, dims, head, nxt)
-        n = len(ex_rad)
-
-        centre = np.zeros((nb, 3))
-        quat = np.zeros((nb, 4))
-        members_out = np.zeros((nb, k, 3))
-        for b in range(nb):
-            s = float(scale[b])
-            radii = template.radii * s
-            offsets = template.offsets * s
-            placed = False
-            attempts = 0
-            per = CANDIDATES_FIRST_ROUND
-            while attempts < c.max_attempts:
-                m = min(per, c.max_attempts - attempts)
-                per = min(2 * per, 256)
-                attempts += m
-                com = region.sample(ctx.rng, np.full(m, bound[b]))
-                if c.orientation == "random":
-                    q = random_quaternions(ctx.rng, m)
-                else:
-                    q = np.tile([1.0, 0.0, 0.0, 0.0], (m, 1))
-                cand = np.ascontiguousarray(
-                    com[:, None, :] + np.einsum("cij,kj->cki", quats_to_matrices(q), offsets))
-                ok = inside_walls(ctx.walls, cand.reshape(-1, 3),
-                                  np.tile(radii, m)).reshape(m, k).all(axis=1)
-                hit = first_free(cand, radii, ok, pos, rad, lo, 1.0 / cell, dims, head, nxt)
-                if hit >= 0:
-                    centre[b], quat[b], members_out[b] = com[hit], q[hit], cand[hit]
-                    for j in range(k):
-                        pos[n], rad[n] = cand[hit, j], radii[j]
-                        _insert(n, pos, lo, 1.0 / cell, dims, head, nxt)
-                        n += 1
-                    placed = True
-                    break
-            if not placed:
-                self._jammed(ctx, b, nb)
+        placement = place_bodies(template, scale, c.region, ctx.rng, ctx.walls, ctx.existing,
+                                 c.orientation, c.max_attempts)
+        if placement.count < nb:
+            self._jammed(ctx, placement.count, nb)
         velocity = np.zeros((nb, 3)) if c.velocity is None else np.tile(c.velocity, (nb, 1))
         spin = (np.zeros((nb, 3)) if c.angular_velocity is None
                 else np.tile(c.angular_velocity, (nb, 1)))
-        self.config._layout = BodyLayout(
+        layout = BodyLayout(
             location=ctx.location, first=len(ctx.existing), template=template,
-            material=material, rigid=c.rigid, scale=scale, position=centre, quaternion=quat,
-            member_start=np.arange(nb, dtype=np.int64) * k, velocity=velocity,
+            material=material, rigid=c.rigid, scale=scale, position=placement.position,
+            quaternion=placement.quaternion,
+            member_start=np.arange(nb, dtype=np.int64) * template.count, velocity=velocity,
             angular_velocity=spin)
-        radius = (template.radii[None, :] * scale[:, None]).ravel()
-        # member velocities of the rigid motion v + w x r (the bodies set them again)
-        r = members_out - centre[:, None, :]
-        v = velocity[:, None, :] + np.cross(spin[:, None, :], r)
-        return ParticleBatch(members_out.reshape(-1, 3), radius, np.full(nb * k, material),
-                             v.reshape(-1, 3), np.repeat(spin, k, axis=0))
+        return member_batch(template, scale, placement, material, velocity, spin), layout
 
     def _jammed(self, ctx: InsertionContext, placed: int, total: int) -> NoReturn:
         raise ValueError(

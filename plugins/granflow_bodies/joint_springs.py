@@ -374,8 +374,8 @@ class JointSprings(Bond):
     def attach(self, sim) -> None:
         st = sim.state
         names = sim.materials.names
-        soft = [(i, lay) for i, lay in layouts(sim) if not lay.rigid]
-        rigid = [lay for _, lay in layouts(sim) if lay.rigid]
+        soft = [lay for lay in layouts(sim) if not lay.rigid]
+        rigid = [lay for lay in layouts(sim) if lay.rigid]
         from .operations import RigidBodiesOperation
 
         if rigid and not any(isinstance(op, RigidBodiesOperation)
@@ -388,7 +388,7 @@ class JointSprings(Bond):
                              "softening bodies (rigid: false)")
         bi, bj, r0, mat = [], [], [], []
         sizes: dict[int, list[tuple[float, float]]] = {}
-        for _, lay in soft:
+        for lay in soft:
             name = names[lay.material]
             if name not in self.config.materials:
                 raise StudyError(f"{lay.location}: softening bodies of material {name!r} "

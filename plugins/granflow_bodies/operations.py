@@ -6,8 +6,11 @@
       - type: rigid_bodies
 
 When the simulation starts it turns every rigid ``bodies`` insertion's sub-spheres into
-rigid bodies (:class:`granflow.bodies.RigidBodies`, appended to ``sim.extensions``) and
-adds one line per insertion to ``sim.messages`` (template, count, d_v, sphericity).
+rigid bodies (:class:`granflow.bodies.RigidBodies`, appended to ``sim.extensions``; the
+insertions' :class:`~.insertion.BodyLayout` from the layout book, turned into bodies by
+:meth:`~granflow.bodies.RigidBodies.add_bodies`) and adds one line per insertion to
+``sim.messages`` (template, count, d_v, sphericity). Bodies inserted during the run are
+the ``insert_bodies`` operation's (:mod:`.insert_ops`), which needs no ``rigid_bodies``.
 
 ``freeze``: freeze particles (``state.set_fixed``: zero velocity, not integrated, no
 weight; they stay obstacles) once a time is reached, optionally only when they have come
@@ -38,7 +41,7 @@ from typing import Literal
 
 import numpy as np
 
-from granflow.bodies import NewBodies, RigidBodies
+from granflow.bodies import RigidBodies
 from granflow.interfaces import Operation, PluginConfig
 from granflow.state import FIXED
 from granflow.study import StudyError
@@ -48,26 +51,21 @@ from .insertion import BodiesInsertion, layouts
 
 
 def make_rigid(sim) -> RigidBodies | None:
-    """Turn the rigid layouts of the simulation into bodies (once); returns the extension
-    (None when the study has no rigid bodies)."""
-    todo = [(i, lay) for i, lay in layouts(sim) if lay.rigid]
+    """Turn the rigid layouts of the simulation into bodies (once each); returns the
+    extension (None when the study has no rigid ``bodies`` insertion)."""
+    todo = [lay for lay in layouts(sim) if lay.rigid]
     if not todo:
         return None
     ext = RigidBodies.attach_to(sim)
-    claimed = ext.__dict__.setdefault("claimed_layouts", set())
     density = sim.materials.density
-    for _, lay in todo:
-        if id(lay) in claimed:
+    for lay in todo:
+        if lay.made:
             continue
-        claimed.add(id(lay))
         t = ext.add_template(lay.template)
+        ext.add_bodies(sim, lay.new_bodies(t, float(density[lay.material])),
+                       energy="reference")
+        lay.made = True
         nb = lay.count
-        ext.add_bodies(sim, NewBodies(
-            template=np.full(nb, t, np.int64), scale=lay.scale,
-            density=np.full(nb, density[lay.material]), position=lay.position,
-            quaternion=lay.quaternion, member_start=lay.first + lay.member_start,
-            velocity=lay.velocity, angular_velocity=lay.angular_velocity),
-            energy="reference")
         sim.messages.append(BodiesInsertion.describe(lay) + "; body mass "
                             f"{ext.mass[ext.n - nb: ext.n].mean():.6g} kg (mean)")
     return ext
@@ -80,15 +78,22 @@ class RigidBodiesOperation(Operation):
         type: Literal["rigid_bodies"] = "rigid_bodies"
 
     def attach(self, sim) -> None:
-        if make_rigid(sim) is None and not any(not lay.rigid for _, lay in layouts(sim)):
+        if (make_rigid(sim) is None and not any(not lay.rigid for lay in layouts(sim))
+                and not _has_insert_bodies(sim)):
             raise StudyError("operations: rigid_bodies is listed but no `bodies` insertion "
-                             "makes rigid bodies")
-        for _, lay in layouts(sim):
+                             "or `insert_bodies` operation makes rigid bodies")
+        for lay in layouts(sim):
             if not lay.rigid and not _has_joint_springs(sim):
                 raise StudyError(
                     f"{lay.location}: softening bodies (rigid: false) need a joint_springs "
                     f"bond (bonds: - type: joint_springs); without it their sub-spheres "
                     f"would be loose spheres")
+
+
+def _has_insert_bodies(sim) -> bool:
+    from .insert_ops import InsertBodies
+
+    return any(isinstance(op, InsertBodies) for op in getattr(sim, "operations", []))
 
 
 def _has_joint_springs(sim) -> bool:

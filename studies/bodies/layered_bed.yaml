@@ -16,6 +16,8 @@
 #   granflow run studies/bodies/layered_bed.yaml -o ka_0.1.nc \
 #       --set "bonds[0].materials.ore.schedule[1][1]=0.1"
 #   python studies/bodies/report.py ka_0.1.nc
+# The output also holds the void fraction per height at every frame (group
+# void_fraction: 5 mm slabs of the box, per material), for the bed's evolution.
 name: layered-bed
 seed: 2019
 materials:
@@ -61,6 +63,8 @@ operations:
   - {type: freeze, time: 0.0, materials: [ore]}
   - {type: freeze, time: 0.45, materials: [coke]}
   - {type: release, time: 0.45, materials: [ore]}
+  - {type: void_fraction_profile, region: {lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.45]},
+     thickness: 0.005, per_material: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 1.5e-5
