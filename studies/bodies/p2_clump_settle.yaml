@@ -31,6 +31,13 @@ walls:
 operations:
   - type: rigid_bodies
 gravity: [0.0, 0.0, -9.81]
+# The peers run this case without an overlap guard, and it needs a wider one than the
+# default 20 % of a radius: a clump (m* ~ 2.2e-4 kg against another, R* = 1 mm,
+# E* = 2.7 MPa) landing at sqrt(2 g 0.38 m) = 2.7 m/s overlaps by
+# (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) = 0.8 mm, 40 % of a sub-sphere radius, by Hertz
+# alone: the material is that soft. The guard still stops the run beyond half a radius.
+guard:
+  max_overlap_fraction: 0.5
 run:
   dt: 2.0e-5
   steps: 20000
