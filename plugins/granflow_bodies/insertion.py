@@ -66,7 +66,7 @@ from granflow.interfaces import (
 )
 from granflow_insertion.common import PositiveInt, Vec3, inside_walls, material_index
 from granflow_insertion.distributions import SizeDistribution
-from granflow_insertion.random_fill import _free, _insert
+from granflow_insertion.random_fill import PlacementGrid, _free, _insert
 from granflow_insertion.regions import Region
 
 from .templates import TemplateConfig, describe_template
@@ -74,8 +74,6 @@ from .templates import TemplateConfig, describe_template
 #: orientations and positions tried together in a body's first round (doubled every
 #: round after, up to 256: most bodies of a loose fill fit at the first try)
 CANDIDATES_FIRST_ROUND = 8
-#: grid cells at most
-MAX_CELLS = 2_000_000
 
 
 @dataclass
@@ -183,28 +181,9 @@ def place_bodies(template: BodyTemplate, scale: np.ndarray, region: Any,
     bound = template.bounding_radius * scale
     r_new = float(template.radii.max() * scale[0]) if nb else 0.0
     lo, hi = region.bounds()
-    ex = existing
-    if ex is not None and len(ex) > 0:
-        near = np.all((ex.position >= lo - (r_new + ex.radius[:, None]))
-                      & (ex.position <= hi + (r_new + ex.radius[:, None])), axis=1)
-        ex_pos, ex_rad = ex.position[near], ex.radius[near]
-    else:
-        ex_pos, ex_rad = np.zeros((0, 3)), np.zeros(0)
-    r_other = max(r_new, float(ex_rad.max()) if len(ex_rad) else 0.0)
-    extent = hi - lo
-    cell = max(r_new + r_other, float(np.prod(extent) / MAX_CELLS) ** (1.0 / 3.0))
-    dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-    while dims.prod() > MAX_CELLS:
-        cell *= 1.1
-        dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-    head = np.full(int(dims.prod()), -1, np.int64)
-    total = len(ex_rad) + nb * k
-    pos, rad = np.zeros((total, 3)), np.zeros(total)
-    nxt = np.full(total, -1, np.int64)
-    pos[: len(ex_rad)], rad[: len(ex_rad)] = ex_pos, ex_rad
-    for j in range(len(ex_rad)):
-        _insert(j, pos, lo, 1.0 / cell, dims, head, nxt)
-    n = len(ex_rad)
+    grid = PlacementGrid(lo, hi, r_new, existing, nb * k)
+    pos, rad, nxt, head, dims, cell, n = (grid.pos, grid.rad, grid.nxt, grid.head, grid.dims,
+                                          grid.cell, grid.n)
 
     centre = np.zeros((nb, 3))
     quat = np.zeros((nb, 4))

@@ -109,6 +109,40 @@ def _place(order: np.ndarray, candidates: np.ndarray, ok: np.ndarray, radius: np
     return n
 
 
+class PlacementGrid:
+    """A cell grid over a region holding the particles already there that could touch a
+    new one, with room for ``capacity`` more (random sequential addition, shared with the
+    bodies insertion). Cells are at least one contact reach wide (``r_new`` + the largest
+    radius), so a new particle's neighbours are in the 27 cells around it."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, r_new: float,
+                 existing: ParticleBatch | None, capacity: int) -> None:
+        ex = existing
+        if ex is not None and len(ex) > 0:
+            near = np.all((ex.position >= lo - (r_new + ex.radius[:, None]))
+                          & (ex.position <= hi + (r_new + ex.radius[:, None])), axis=1)
+            ex_pos, ex_rad = ex.position[near], ex.radius[near]
+        else:
+            ex_pos, ex_rad = np.zeros((0, 3)), np.zeros(0)
+        r_other = max(r_new, float(ex_rad.max()) if len(ex_rad) else 0.0)
+        extent = hi - lo
+        cell = max(r_new + r_other, float(np.prod(extent) / MAX_CELLS) ** (1.0 / 3.0))
+        dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
+        while dims.prod() > MAX_CELLS:
+            cell *= 1.1
+            dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
+        self.lo, self.cell, self.dims = lo, cell, dims
+        self.head = np.full(int(dims.prod()), -1, np.int64)
+        total = len(ex_rad) + capacity
+        self.pos, self.rad = np.zeros((total, 3)), np.zeros(total)
+        self.nxt = np.full(total, -1, np.int64)
+        self.pos[: len(ex_rad)], self.rad[: len(ex_rad)] = ex_pos, ex_rad
+        for k in range(len(ex_rad)):
+            _insert(k, self.pos, lo, 1.0 / cell, dims, self.head, self.nxt)
+        #: particles in the grid so far
+        self.n = len(ex_rad)
+
+
 class RandomFillInsertion(Insertion):
     summary = "random non-overlapping fill of a box or cylinder to a count or solid fraction"
 
@@ -181,32 +215,9 @@ class RandomFillInsertion(Insertion):
             raise ValueError(f"{ctx.location}.region is too small for a particle of radius "
                              f"{radius[0]:g}")
         lo, hi = region.bounds()
-        r_new = float(radius[0])
-
-        # particles inserted before that could touch a new one join the grid first
-        ex = ctx.existing
-        if ex is not None and len(ex) > 0:
-            near = np.all((ex.position >= lo - (r_new + ex.radius[:, None]))
-                          & (ex.position <= hi + (r_new + ex.radius[:, None])), axis=1)
-            ex_pos, ex_rad = ex.position[near], ex.radius[near]
-        else:
-            ex_pos, ex_rad = np.zeros((0, 3)), np.zeros(0)
-        r_other = max(r_new, float(ex_rad.max()) if len(ex_rad) else 0.0)
-
-        # cells at least one contact reach wide, so neighbours are in the 27 around
-        extent = hi - lo
-        cell = max(r_new + r_other, float(np.prod(extent) / MAX_CELLS) ** (1.0 / 3.0))
-        dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-        while dims.prod() > MAX_CELLS:
-            cell *= 1.1
-            dims = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
-        head = np.full(int(dims.prod()), -1, np.int64)
-        total = len(ex_rad) + len(radius)
-        pos, rad, nxt = np.zeros((total, 3)), np.zeros(total), np.full(total, -1, np.int64)
-        pos[: len(ex_rad)], rad[: len(ex_rad)] = ex_pos, ex_rad
-        for k in range(len(ex_rad)):
-            _insert(k, pos, lo, 1.0 / cell, dims, head, nxt)
-        n = len(ex_rad)
+        grid = PlacementGrid(lo, hi, float(radius[0]), ctx.existing, len(radius))
+        pos, rad, nxt, head, dims, cell, n = (grid.pos, grid.rad, grid.nxt, grid.head,
+                                              grid.dims, grid.cell, grid.n)
 
         slot = np.full(len(radius), -1, np.int64)
         remaining = np.arange(len(radius))
