@@ -115,6 +115,17 @@ SF_BALANCE = 12.0 / math.pi
 MAX_DT_OMEGA = 0.2
 
 
+@numba.njit(inline="always")
+def _bond_strain(pos, i, j, r0):
+    """Separation x_i - x_j, its length, the rest length |r0| and the normal strain."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    dz = pos[i, 2] - pos[j, 2]
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    l0 = math.sqrt(r0[0] ** 2 + r0[1] ** 2 + r0[2] ** 2)
+    return dx, dy, dz, length, l0, (length - l0) / l0
+
+
 @numba.njit(cache=True)
 def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, ks, zeta,
                         zeta_r, brk, pos, vel, omega, force, torque, out):
@@ -134,12 +145,7 @@ def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, k
         i = bi[k]
         j = bj[k]
         m = material[k]
-        dx = pos[i, 0] - pos[j, 0]
-        dy = pos[i, 1] - pos[j, 1]
-        dz = pos[i, 2] - pos[j, 2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        l0 = math.sqrt(r0[k, 0] ** 2 + r0[k, 1] ** 2 + r0[k, 2] ** 2)
-        strain = (length - l0) / l0
+        dx, dy, dz, length, l0, strain = _bond_strain(pos, i, j, r0[k])
         if strain > smax:
             smax = strain
         if strain > brk[m]:
@@ -223,14 +229,7 @@ def joint_spring_strains(n_bonds, bi, bj, r0, active, pos, out):
     for k in range(n_bonds):
         if not active[k]:
             continue
-        i = bi[k]
-        j = bj[k]
-        dx = pos[i, 0] - pos[j, 0]
-        dy = pos[i, 1] - pos[j, 1]
-        dz = pos[i, 2] - pos[j, 2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        l0 = math.sqrt(r0[k, 0] ** 2 + r0[k, 1] ** 2 + r0[k, 2] ** 2)
-        strain = (length - l0) / l0
+        dx, dy, dz, length, l0, strain = _bond_strain(pos, bi[k], bj[k], r0[k])
         ex = dx / length - r0[k, 0] / l0
         ey = dy / length - r0[k, 1] / l0
         ez = dz / length - r0[k, 2] / l0
