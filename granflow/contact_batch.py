@@ -253,9 +253,10 @@ def scratch(row_start):
             np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
 
 
-@numba.njit(inline="always")
+@numba.njit(cache=True, nogil=True)
 def clear_rows(n, buffer):
-    """buffer[:n] = 0 (a thread's private force buffer, cleared by that thread)."""
+    """buffer[:n] = 0: a thread's private force buffer, cleared by that thread (from a
+    law's threaded kernel, or from Python without holding the GIL)."""
     for i in range(n):
         for c in range(3):
             buffer[i, c] = 0.0

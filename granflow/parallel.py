@@ -19,6 +19,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
+from granflow.contact_batch import clear_rows
+
 
 @numba.njit(cache=True)
 def chunk_row_starts(row_start, n_chunks, first_share):
@@ -47,14 +49,6 @@ def chunk_row_starts(row_start, n_chunks, first_share):
                 out[t, i] = row_start[i]
         first = last
     return out
-
-
-@numba.njit(cache=True, nogil=True)
-def zero_rows(n, buffer):
-    """buffer[:n] = 0 without holding the GIL (each worker clears its own buffers)."""
-    for i in range(n):
-        for c in range(3):
-            buffer[i, c] = 0.0
 
 
 @numba.njit(cache=True)
@@ -152,9 +146,9 @@ class ChunkedPairs:
             jobs.append(args)
         def private(t: int) -> None:
             """Chunk t > 0: clear its own buffers, then run (on whichever thread)."""
-            zero_rows(n, self.torque[t - 1])
+            clear_rows(n, self.torque[t - 1])
             if not torque_only:
-                zero_rows(n, self.force[t - 1])
+                clear_rows(n, self.force[t - 1])
             kernel(*jobs[t])
 
         if self.pool is not None and releases_gil(kernel):
