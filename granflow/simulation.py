@@ -431,7 +431,8 @@ class Simulation:
             self.pair_kn = np.zeros(m)
         law = self.contact_law
         params = self._params()
-        # the wall contacts run on this thread beside the other threads' pair chunks
+        # wall contacts: after the law's threaded kernel, or on this thread beside the
+        # other threads' pair chunks (see ChunkedPairs.run_pairs)
         self.chunks.run_pairs(
             type(law).pair_kernel, nl.version, n, nl.row_start, nl.col,
             (st.position, st.velocity, st.angular_velocity, st.radius, st.contact_mass,
