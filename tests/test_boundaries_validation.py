@@ -6,24 +6,27 @@ through a circular orifice follows Beverloo's law,
 (Beverloo, Leniger and van de Velde 1961; C ~ 0.58, k ~ 1.3-2.9 for spheres), measured
 with the ``outlet_plane`` wall and the ``outlet`` operation.
 
-Set-up: a flat-bottomed cylindrical silo 0.1 m wide filled ~0.11 m high with ~15,000
+Set-up: a flat-bottomed cylindrical silo 0.15 m wide filled ~0.11 m high with ~34,000
 spheres (d = 4 mm, uniform 3.6-4.4 mm, 2500 kg/m^3, E = 5 MPa, restitution 0.5,
-friction 0.5 with each other and the walls), three orifices D = 20, 26, 32 mm (D/d = 5,
-6.5, 8; the silo is >= 3 D wide). Each run fills the silo with the orifice closed,
-opens it at 0.35 s and measures the mean outflow rate from 0.5 s to 0.9 s (the flow is
-steady after ~0.1 s, a few sqrt(D/g)). The bulk density rho_b is measured in the filled
-bed (a slice 2-8 cm above the floor). Fitting W^(2/5) linearly in D gives C and k.
+friction 0.5 with each other and the walls), four orifices D = 20, 26, 32, 40 mm (D/d =
+5, 6.5, 8, 10; the silo is >= 3.75 D wide). Each run fills the silo with the orifice
+closed, opens it at 0.35 s and measures the mean outflow rate from 0.5 s to 0.9 s (the
+flow is steady after ~0.1 s, a few sqrt(D/g)). The bulk density rho_b is measured in the
+filled bed (a slice 2-8 cm above the floor). Fitting W^(2/5) linearly in D gives C and
+k.
 
 Pass: C in 0.5-0.7 (the range the literature reports for this form with the measured
-bulk density), k in 1-3, and the three points on a line (R^2 > 0.99). About 16 min on
-2 cores (3 x 30,000 steps x 15,000 spheres).
+bulk density), k in 1-3, and the points on a line (R^2 > 0.99). About 24 min on 2
+cores (4 x 30,000 steps x 34,000 spheres).
 
-Measured once (2026-12, 2 shared cores): W = 0.0592, 0.1343, 0.2591 kg/s, rho_b =
-1471 kg/m^3 -> C = 0.474, k = 1.29, R^2 = 0.9996. The 5/2 law holds and k is in range,
-but C is below 0.5, so this test FAILS as it stands; with k fixed at 1.5 the three
-points give C = 0.55, 0.51, 0.52. Suspected: the silo is narrow for the largest orifice
-(0.1 m = 3.1 D) and shallow (H ~ 1.1 silo diameters); a wider, taller silo (~3x the
-particles) would tell.
+Measured (2026-12, 2 cores): W = 0.0594, 0.1339, 0.2663, 0.5244 kg/s, rho_b = 1488
+kg/m^3 -> C = 0.520, k = 1.48, R^2 = 0.9994. The design matters, and C and k are
+strongly correlated over a narrow range of D: the first version of this test (a 0.10 m
+silo, 15,000 spheres, only the three smaller orifices) gave C = 0.474, k = 1.29 and
+failed; widening the silo alone (same three orifices) raised the largest orifice's rate
+by 2.8 % (it was 3.1 D from the wall) and gave C = 0.496, k = 1.39; the fourth orifice
+widens the fitted range of D/d and gives the values above. C sits near the low end of
+the window, as DEM studies with friction 0.5 and no rolling resistance tend to.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from granflow.simulation import Simulation
 from granflow.study import load_study
 
 D_PARTICLE = 0.004
-R_SILO = 0.05
+R_SILO = 0.075
 T_OPEN, T0, T1 = 0.35, 0.5, 0.9
 
 
@@ -55,7 +58,7 @@ def silo(D: float) -> dict:
                        "region": {"shape": "cylinder", "center": [0, 0], "radius": R_SILO,
                                   "z_min": 0.0, "z_max": 0.3},
                        "size": {"kind": "uniform", "of": "diameter", "min": 0.9 * d,
-                                "max": 1.1 * d}, "count": 15000}],
+                                "max": 1.1 * d}, "count": 33750}],
         "walls": [{"type": "cylinder", "name": "silo", "material": "steel",
                    "axis_point": [0, 0, 0], "axis": [0, 0, 1], "radius": R_SILO},
                   {"type": "outlet_plane", "name": "floor", "material": "steel",
@@ -85,7 +88,7 @@ def discharge(write_study, D: float) -> tuple[float, float]:
 
 @pytest.mark.validation
 def test_beverloo_silo_discharge(write_study):
-    sizes = np.array([0.020, 0.026, 0.032])
+    sizes = np.array([0.020, 0.026, 0.032, 0.040])
     results = [discharge(write_study, float(D)) for D in sizes]
     W = np.array([w for w, _ in results])
     rho_b = float(np.mean([r for _, r in results]))
