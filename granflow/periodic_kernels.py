@@ -130,14 +130,7 @@ def match_keys(new_keys, new_flipped, old_sorted, old_order):
     for k in range(m):
         for attempt in range(2):
             key = new_keys[k] if attempt == 0 else new_flipped[k]
-            lo = 0
-            hi = mo
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if old_sorted[mid] < key:
-                    lo = mid + 1
-                else:
-                    hi = mid
+            lo = np.searchsorted(old_sorted, key)
             if lo < mo and old_sorted[lo] == key:
                 src[k] = old_order[lo]
                 if attempt == 1:

@@ -39,14 +39,7 @@ def carry(n_wc, keys, old_keys_sorted, old_hist_sorted, hist):
             while lo < m and old_keys_sorted[lo] < key:
                 lo += 1
         else:
-            lo = 0
-            hi = m
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if old_keys_sorted[mid] < key:
-                    lo = mid + 1
-                else:
-                    hi = mid
+            lo = np.searchsorted(old_keys_sorted, key)
         if lo < m and old_keys_sorted[lo] == key:
             for c in range(w):
                 hist[k, c] = old_hist_sorted[lo, c]
