@@ -23,14 +23,20 @@ half-step velocity, as in the simulation kernel).
 History convention checked by :func:`check_history_sign`: the history of pair (i, j)
 seen as pair (j, i) is the negated vector (override with ``swap_history``).
 
+For operations and other stateful plugins, :func:`run_straight_and_resumed` runs a
+study straight through and interrupted then resumed from its restart file, so a test can
+compare the two ends (they must agree bit for bit).
+
 This module imports neither pytest nor any built-in plugin.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -528,3 +534,45 @@ def check_history_sign(law_cls: type, config: Any = None, *,
             "(j, i) must be the negated vector")
     return worst
 
+
+
+def run_straight_and_resumed(loaded: Any, workdir: Path, cut: int,
+                             resumed_at: int) -> tuple[Any, Any]:
+    """Run ``loaded`` (a :class:`granflow.study.LoadedStudy`) straight through in
+    ``workdir/whole`` and, in ``workdir/cut``, interrupted after step ``cut`` (as Ctrl-C
+    would) then resumed from its restart file, which must be the one of step
+    ``resumed_at``, to the end. Both write ``out.nc`` (and their logs) in their own folder
+    so the files can be compared too. Returns (straight, resumed) simulations."""
+    from granflow.checkpoint import resume
+    from granflow.simulation import Simulation
+
+    here = Path.cwd()
+    try:
+        for name in ("whole", "cut"):
+            (workdir / name).mkdir()
+        os.chdir(workdir / "whole")
+        whole = Simulation.from_study(loaded, output_path="out.nc")
+        whole.run()
+        os.chdir(workdir / "cut")
+        first = Simulation.from_study(loaded, output_path="out.nc")
+
+        def interrupt(sim: Any) -> None:
+            if sim.step_count == cut:
+                raise KeyboardInterrupt
+
+        try:
+            first.run(progress=interrupt, progress_every=0.0)
+        except KeyboardInterrupt:
+            pass
+        else:
+            raise AssertionError(f"the run ended before step {cut}: nothing was interrupted")
+        first.close()  # what `granflow run` does on Ctrl-C
+        again = Simulation.from_study(loaded, output_path="out.nc")
+        if not resume(again):
+            raise AssertionError("no restart file to resume from")
+        if again.step_count != resumed_at:
+            raise AssertionError(f"resumed at step {again.step_count}, expected {resumed_at}")
+        again.run()
+    finally:
+        os.chdir(here)
+    return whole, again

@@ -15,10 +15,11 @@ import yaml
 from scipy.spatial import cKDTree
 
 from granflow.bodies import RigidBodies, quat_to_matrix
-from granflow.checkpoint import _jsonable, resume
+from granflow.checkpoint import _jsonable
 from granflow.simulation import Simulation
 from granflow.state import BODY_MEMBER
 from granflow.study import StudyError, load_study
+from granflow.testing import run_straight_and_resumed
 from granflow_bodies.insert_ops import InsertBodies
 from granflow_bodies.insertion import layouts
 
@@ -297,7 +298,7 @@ def _write(tmp_path: Path, data: dict) -> Path:
     return path
 
 
-def test_insert_bodies_resumes_bit_for_bit(tmp_path, monkeypatch):
+def test_insert_bodies_resumes_bit_for_bit(tmp_path):
     """Interrupted after firings that followed the restart file, then resumed: the
     bodies, particles, random draws, waiting bodies, owed mass, log and the mass balance
     end as in the straight run."""
@@ -313,27 +314,9 @@ def test_insert_bodies_resumes_bit_for_bit(tmp_path, monkeypatch):
     data = study(ops, particles=[BEADS], steps=400, every=100,
                  output={"path": "out.nc", "every_steps": 100,
                          "checkpoint_interval": 3600.0})
-    path = _write(tmp_path, data)
-    loaded = load_study(path)
-    for d in ("whole", "cut"):
-        (tmp_path / d).mkdir()
-    monkeypatch.chdir(tmp_path / "whole")
-    whole = Simulation.from_study(loaded, output_path="out.nc")
-    whole.run()
-    monkeypatch.chdir(tmp_path / "cut")
-    first = Simulation.from_study(loaded, output_path="out.nc")
-
-    def interrupt(sim: Simulation) -> None:
-        if sim.step_count == 250:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        first.run(progress=interrupt, progress_every=0.0)
-    first.close()
-    again = Simulation.from_study(loaded, output_path="out.nc")
-    assert resume(again)
-    assert again.step_count == 100  # the only restart file: a long checkpoint_interval
-    again.run()
+    # the only restart file is step 100's: a long checkpoint_interval
+    whole, again = run_straight_and_resumed(load_study(_write(tmp_path, data)), tmp_path,
+                                            cut=250, resumed_at=100)
 
     times = [e[0] for e in whole.operations[0].events]
     assert any(100 * DT - 1e-12 < t < 250 * DT for t in times)  # between file and cut

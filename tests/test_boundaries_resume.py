@@ -22,9 +22,10 @@ import pytest
 import xarray as xr
 import yaml
 
-from granflow.checkpoint import _jsonable, resume
+from granflow.checkpoint import _jsonable
 from granflow.simulation import Simulation
 from granflow.study import load_study
+from granflow.testing import run_straight_and_resumed
 
 BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
 S = 0.02  # box side [m]
@@ -83,28 +84,7 @@ def run_whole_and_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data:
     (from the restart file of step ``resumed_at``) to the end."""
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    loaded = load_study(path)
-    for d in ("whole", "cut"):
-        (tmp_path / d).mkdir()
-    monkeypatch.chdir(tmp_path / "whole")
-    whole = Simulation.from_study(loaded, output_path="out.nc")
-    whole.run()
-
-    monkeypatch.chdir(tmp_path / "cut")
-    first = Simulation.from_study(loaded, output_path="out.nc")
-
-    def interrupt(sim: Simulation) -> None:
-        if sim.step_count == cut:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        first.run(progress=interrupt, progress_every=0.0)
-    first.close()  # what `granflow run` does on Ctrl-C
-    again = Simulation.from_study(loaded, output_path="out.nc")
-    assert resume(again)
-    assert again.step_count == resumed_at
-    again.run()
-    return whole, again
+    return run_straight_and_resumed(load_study(path), tmp_path, cut, resumed_at)
 
 
 def _arrays(obj) -> dict[str, np.ndarray]:
