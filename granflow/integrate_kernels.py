@@ -42,20 +42,61 @@ def _reset_forces(n, force, torque, mass, gravity, flags):
 
 
 @numba.njit(inline="always")
+def _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags,
+                      mass, gravity, pos_at_build):
+    """Kick-drift, the force reset of the coming force pass and the largest squared
+    displacement since the last neighbour build, in one pass over the particles (each
+    pass streams the particle arrays from memory: one instead of three measured 0.16 ->
+    0.11 ms on P1's 19,360 spheres). Only for a step with no extension that moves
+    particles after the drift (see Simulation.step)."""
+    h = 0.5 * dt
+    gx = gravity[0]
+    gy = gravity[1]
+    gz = gravity[2]
+    best = 0.0
+    for i in numba.prange(n):
+        f = flags[i]
+        if not (f & 3):  # fixed or moved by a rigid body
+            a = h * inv_mass[i]
+            b = h * inv_inertia[i]
+            for c in range(3):
+                vel[i, c] += a * force[i, c]
+                omega[i, c] += b * torque[i, c]
+                pos[i, c] += dt * vel[i, c]
+        m = 0.0 if f & 1 else mass[i]  # frozen: no weight
+        force[i, 0] = m * gx
+        force[i, 1] = m * gy
+        force[i, 2] = m * gz
+        torque[i, 0] = 0.0
+        torque[i, 1] = 0.0
+        torque[i, 2] = 0.0
+        dx = pos[i, 0] - pos_at_build[i, 0]
+        dy = pos[i, 1] - pos_at_build[i, 1]
+        dz = pos[i, 2] - pos_at_build[i, 2]
+        best = max(best, dx * dx + dy * dy + dz * dz)
+    return best
+
+
+@numba.njit(inline="always")
 def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
          flags, gravity, out):
     """Second half kick, then step diagnostics in the same pass.
 
     ``out`` receives [translational KE, rotational KE, gravitational PE, max speed,
-    -1, number of particles with a non-finite position or velocity]; which particle is
-    fastest or non-finite is looked up only when the guard needs it.
+    -1, 1 if a position or velocity is not finite else 0]; which particle is fastest or
+    non-finite is looked up only when the guard needs it. A NaN or an infinity anywhere
+    makes one of the three sums non-finite (masses and inertias are positive, and a zero
+    gravity component times an infinite coordinate is NaN), so one test of the sums
+    replaces five per particle.
     """
     h = 0.5 * dt
     ke_t = 0.0
     ke_r = 0.0
     pe = 0.0
     vmax2 = 0.0
-    bad = 0
+    gx = gravity[0]
+    gy = gravity[1]
+    gz = gravity[2]
     for i in numba.prange(n):
         if not (flags[i] & 3):
             a = h * inv_mass[i]
@@ -67,18 +108,14 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
         w2 = omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2
         ke_t += 0.5 * mass[i] * v2
         ke_r += 0.5 * inertia[i] * w2
-        pe -= mass[i] * (gravity[0] * pos[i, 0] + gravity[1] * pos[i, 1]
-                         + gravity[2] * pos[i, 2])
+        pe -= mass[i] * (gx * pos[i, 0] + gy * pos[i, 1] + gz * pos[i, 2])
         vmax2 = max(vmax2, v2)
-        if not (np.isfinite(v2) and np.isfinite(w2) and np.isfinite(pos[i, 0])
-                and np.isfinite(pos[i, 1]) and np.isfinite(pos[i, 2])):
-            bad += 1
     out[0] = ke_t
     out[1] = ke_r
     out[2] = pe
     out[3] = np.sqrt(vmax2)
     out[4] = -1
-    out[5] = bad
+    out[5] = 0.0 if np.isfinite(ke_t + ke_r + pe) else 1.0
 
 
 # Each kernel compiled twice from its inline body: serially and on all threads. Two
@@ -107,6 +144,20 @@ def _reset_forces_parallel(n, force, torque, mass, gravity, flags):
 
 
 @numba.njit(cache=True)
+def _kick_drift_reset_serial(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                             flags, mass, gravity, pos_at_build):
+    return _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                             flags, mass, gravity, pos_at_build)
+
+
+@numba.njit(cache=True, parallel=True)
+def _kick_drift_reset_parallel(n, dt, pos, vel, omega, force, torque, inv_mass,
+                               inv_inertia, flags, mass, gravity, pos_at_build):
+    return _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                             flags, mass, gravity, pos_at_build)
+
+
+@numba.njit(cache=True)
 def _kick_serial(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
                  flags, gravity, out):
     _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
@@ -128,6 +179,15 @@ def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, fla
     """v(t+dt/2) = v + dt/2 F/m, w likewise; x(t+dt) = x + dt v(t+dt/2)."""
     fn = _kick_drift_parallel if _threaded(n) else _kick_drift_serial
     fn(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags)
+
+
+def kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags,
+                     mass, gravity, pos_at_build) -> float:
+    """:func:`kick_drift`, then :func:`reset_forces`; returns the largest squared
+    displacement from ``pos_at_build`` (the neighbour list's check), all in one pass."""
+    fn = _kick_drift_reset_parallel if _threaded(n) else _kick_drift_reset_serial
+    return fn(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, mass,
+              gravity, pos_at_build)
 
 
 def reset_forces(n, force, torque, mass, gravity, flags):

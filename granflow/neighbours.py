@@ -39,8 +39,13 @@ class NeighbourList:
         self.widths[name] = width
         self.history[name] = np.zeros((self.n_pairs, width))
 
-    def moved_too_far(self, state: ParticleState) -> bool:
-        d2 = nk.max_displacement_sq(state.n, state.position, state.position_at_build)
+    def moved_too_far(self, state: ParticleState,
+                      max_displacement_sq: float | None = None) -> bool:
+        """Has a particle moved more than skin/2 since the last build? The largest squared
+        displacement is computed here unless the caller measured it already."""
+        d2 = max_displacement_sq
+        if d2 is None:
+            d2 = nk.max_displacement_sq(state.n, state.position, state.position_at_build)
         return d2 > (0.5 * self.skin) ** 2
 
     def build(self, state: ParticleState, periodic=None) -> None:

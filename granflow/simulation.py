@@ -37,7 +37,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from granflow.integrate_kernels import kick, kick_drift, reset_forces
+from granflow.integrate_kernels import kick, kick_drift, kick_drift_reset, reset_forces
 from granflow.interfaces import InsertionContext, ParticleBatch, PlannedParticles, WallContacts
 from granflow.materials import MaterialTable
 from granflow.neighbours import NeighbourList
@@ -410,11 +410,14 @@ class Simulation:
                                  + self._bond_energy())
 
     # ------------------------------------------------------------------ forces
-    def _forces(self) -> None:
+    def _forces(self, max_displacement_sq: float | None = None) -> None:
+        """Forces at the current positions. ``max_displacement_sq`` given: the step's
+        fused kick-drift pass has already reset the forces and measured the largest
+        displacement since the last neighbour build."""
         st = self.state
         nl = self.neighbours
         pbc = self.periodic
-        if nl.needs_build or nl.moved_too_far(st):
+        if nl.needs_build or nl.moved_too_far(st, max_displacement_sq):
             if pbc is not None:
                 # inserted or grown particles may need a deeper ghost layer
                 reach = 2.0 * float(st.radius[: st.n].max()) + nl.skin
@@ -423,7 +426,8 @@ class Simulation:
             self._wall_candidates()
         elif pbc is not None:
             pbc.update(st)
-        reset_forces(st.n, st.force, st.torque, st.mass, self.gravity, st.flags)
+        if max_displacement_sq is None:
+            reset_forces(st.n, st.force, st.torque, st.mass, self.gravity, st.flags)
         n = st.n + (pbc.n_ghosts if pbc is not None else 0)  # ghosts take pair forces
         m = nl.n_pairs
         if self.pair_fn.shape[0] != m:
@@ -620,11 +624,18 @@ class Simulation:
             op.before_step(self)
         self._torque_due = (self.step_count + 1 if self.writer is not None
                             and self._frame_due(self.step_count + 1) else None)
-        kick_drift(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
-                   st.torque, st.inv_mass, st.inv_inertia, st.flags)
-        for ext in self.extensions:
-            ext.drift(self)
-        self._forces()
+        if self.extensions:
+            kick_drift(st.n, self.dt, st.position, st.velocity, st.angular_velocity,
+                       st.force, st.torque, st.inv_mass, st.inv_inertia, st.flags)
+            for ext in self.extensions:
+                ext.drift(self)  # may read the members' forces, so reset after it
+            self._forces()
+        else:  # nothing moves particles between the drift and the forces: one pass
+            moved = kick_drift_reset(
+                st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
+                st.torque, st.inv_mass, st.inv_inertia, st.flags, st.mass, self.gravity,
+                st.position_at_build)
+            self._forces(moved)
         kick(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
              st.torque, st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags,
              self.gravity, self.last_stats)
@@ -724,17 +735,22 @@ class Simulation:
         s = self.last_stats
         st = self.state
         guard = self.study.guard
-        if s[5] > 0:
+        if s[5] > 0:  # the kick's sums are not finite
             n = st.n
             # a NaN spreads through the contacts within one step: name a particle whose
             # position went bad first, those are the ones it started from
             pos_ok = np.isfinite(st.position[:n]).all(axis=1)
             finite = (pos_ok & np.isfinite(st.velocity[:n]).all(axis=1)
                       & np.isfinite(st.angular_velocity[:n]).all(axis=1))
+            n_bad = int(np.count_nonzero(~finite))
+            if n_bad == 0:  # every value finite, their sum is not
+                raise InstabilityError(
+                    f"unstable {self._where()}: the kinetic or potential energy overflows "
+                    f"({s[0]:.4g} + {s[1]:.4g} J kinetic). {self._dt_advice()}")
             bad = int(np.flatnonzero(~pos_ok)[0] if (~pos_ok).any()
                       else np.flatnonzero(~finite)[0])
             raise InstabilityError(
-                f"unstable {self._where()}: {int(s[5])} particle(s) have a non-finite position or "
+                f"unstable {self._where()}: {n_bad} particle(s) have a non-finite position or "
                 f"velocity, first particle {int(st.ids[bad])}. {self._dt_advice()}")
         for stats in (self.pair_stats, self.wall_stats):
             if stats[1] > guard.max_overlap_fraction:

@@ -81,6 +81,39 @@ def test_reset_forces_gives_weight_except_to_frozen(passes):
     assert not torque.any()
 
 
+def test_fused_kick_drift_reset_equals_the_three_passes(passes):
+    """kick_drift_reset == kick_drift, reset_forces and the displacement check, bit for bit
+    (the same operations on each particle)."""
+    pos, vel, omega, force, torque, mass, inertia, flags = state()
+    dt, g = 1e-3, np.array([0.0, -1.0, -9.81])
+    at_build = pos + RNG.normal(scale=1e-3, size=pos.shape)
+    ref = [a.copy() for a in (pos, vel, omega, force, torque)]
+    n = len(mass)
+    ik.kick_drift(n, dt, *ref, 1 / mass, 1 / inertia, flags)
+    ik.reset_forces(n, ref[3], ref[4], mass, g, flags)
+    ref_d2 = float(((ref[0] - at_build) ** 2).sum(axis=1).max())
+    d2 = ik.kick_drift_reset(n, dt, pos, vel, omega, force, torque, 1 / mass, 1 / inertia,
+                             flags, mass, g, at_build)
+    for a, b in zip((pos, vel, omega, force, torque), ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert d2 == ref_d2
+
+
+def test_kick_flags_an_infinite_position_with_zero_gravity(passes):
+    """The non-finite check reads the energy sums: an infinite coordinate along which
+    gravity is zero must still show (0 x inf is NaN)."""
+    pos, vel, omega, force, torque, mass, inertia, flags = state()
+    out = np.zeros(6)
+    pos[5, 0] = np.inf
+    ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
+            1 / inertia, flags, np.array([0.0, 0.0, -9.81]), out)
+    assert out[5] == 1
+    pos[5, 0] = 0.0
+    ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
+            1 / inertia, flags, np.zeros(3), out)
+    assert out[5] == 0
+
+
 @pytest.mark.parametrize("ordered", [False, True], ids=["shuffled", "sorted"])
 def test_wall_history_carry_matches_dict_oracle(ordered):
     """Both paths of carry: merge walk (keys in order, the usual case) and binary search."""
