@@ -31,8 +31,12 @@ Hertz-Mindlin with history) in a box with an open top, under gravity, starting a
 
 **Run.** dt = 10 % of the Rayleigh time of the smallest sphere (granflow's default skin,
 0.2 smallest diameters), ``--warmup`` steps untimed (the first neighbour build, transients),
-then ``--steps`` timed steps. Each bed runs in its own fresh process, so that memory
-numbers do not mix; the numba cache is shared.
+then ``--steps`` timed steps, repeated from a checkpoint taken after the warm-up until the
+bed has timed ``--particle-steps`` particle-steps (at least three times; 10^3 spheres: 50
+times), and the median repetition is reported: every bed is timed over the same 200
+steps of its motion, a small one long enough to time, and a burst of other work on a
+shared machine moves one repetition, not the result. Each bed runs in its own fresh
+process, so that memory numbers do not mix; the numba cache is shared.
 
 **Reported.** particle-steps per second and nanoseconds per particle-step of the timed
 steps, listed pairs and touching contacts per particle, neighbour builds while timed,
@@ -72,6 +76,7 @@ GAP = 1.001          # lattice spacing / diameter
 VACANCY = 0.19       # share of lattice sites left empty
 MAX_LAYERS = 25
 OVERLAP = 0.0025     # overlap / d of the load-bearing contacts (see compress)
+MIN_REPEATS = 3      # timed repetitions of each bed at least (the median is reported)
 
 
 # ----------------------------------------------------------------------------- beds
@@ -225,6 +230,7 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
 
     if case.get("threads"):
         numba.set_num_threads(min(case["threads"], numba.config.NUMBA_NUM_THREADS))
+    from granflow.checkpoint import load_checkpoint, save_checkpoint
     from granflow.simulation import Simulation
     from granflow.study import load_study
 
@@ -243,12 +249,26 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
     for _ in range(case["warmup"]):
         sim.step()
     builds0 = sim.neighbours.builds
-    t1 = time.perf_counter()
-    cpu0 = time.process_time()
-    for _ in range(case["steps"]):
-        sim.step()
-    wall = time.perf_counter() - t1
-    cpu = time.process_time() - cpu0
+    # the same timed steps repeated from a checkpoint taken here; the median repetition
+    # is reported, so that a burst of other work on a shared machine moves one
+    # repetition, not the result, and a small bed is timed for long enough
+    repeats = max(MIN_REPEATS, math.ceil(case.get("particle_steps", 0) / (n * case["steps"])))
+    walls, cpus = [], []
+    with tempfile.TemporaryDirectory(prefix="granflow_scaling_") as tmp:
+        start = Path(tmp) / "start.npz"
+        if repeats > 1:
+            save_checkpoint(sim, start)
+        for r in range(repeats):
+            if r:
+                load_checkpoint(sim, start)
+            t1 = time.perf_counter()
+            cpu0 = time.process_time()
+            for _ in range(case["steps"]):
+                sim.step()
+            walls.append(time.perf_counter() - t1)
+            cpus.append(time.process_time() - cpu0)
+    wall = float(np.median(walls))
+    cpu = float(np.median(cpus))
     peak = peak_rss_mb()
     r = st.live("radius")
     own = array_bytes(sim)
@@ -260,6 +280,7 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
         "dt": sim.dt, "threads_used": numba.get_num_threads(),
         "threading_layer": numba.threading_layer() if numba.get_num_threads() > 1 else "-",
         "generate_seconds": t_gen - t0, "setup_seconds": setup, "wall_seconds": wall,
+        "repeats": repeats, "repeat_wall_seconds": walls,
         "cpu_utilisation": cpu / (wall * numba.get_num_threads()),
         "particle_steps_per_second": n * case["steps"] / wall,
         "ns_per_particle_step": wall / (n * case["steps"]) * 1e9,
@@ -283,7 +304,7 @@ def spawn(case: dict[str, Any]) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- report
 
 def report(results: list[dict[str, Any]]) -> str:
-    rows = [["bed", "N", "coarse/fines", "d_max/d_min", "fines vol", "dt [s]", "steps",
+    rows = [["bed", "N", "coarse/fines", "d_max/d_min", "fines vol", "dt [s]", "steps x reps",
              "pairs/p", "contacts/p", "builds", "M p-steps/s", "ns/p-step", "CPU use",
              "CPU ns/p-step", "vs mono", "per sim. s vs mono", "own B/p", "peak RSS MB",
              "setup [s]"]]
@@ -305,7 +326,8 @@ def report(results: list[dict[str, Any]]) -> str:
         per_s = rel * ref["dt"] / r["dt"] if ref else math.nan
         rows.append([name, str(r["particles"]), f"{r['coarse']}/{r['fines']}",
                      fmt(r["size_ratio"]), fmt(100 * r["fines_volume_actual"], ".0f") + " %",
-                     fmt(r["dt"]), str(r["steps"]), fmt(r["pairs_per_particle"]),
+                     fmt(r["dt"]), f"{r['steps']} x{r.get('repeats', 1)}",
+                     fmt(r["pairs_per_particle"]),
                      fmt(r["contacts_per_particle"]), str(r["neighbour_builds_timed"]),
                      fmt(r["particle_steps_per_second"] / 1e6),
                      fmt(r["ns_per_particle_step"], ".0f"), fmt(r["cpu_utilisation"], ".2f"),
@@ -317,7 +339,9 @@ def report(results: list[dict[str, Any]]) -> str:
     for r in results:
         if "error" in r:
             out.append(f"{r['kind']} n={r['n']}: {r['error'][-600:]}")
-    out.append("CPU use: CPU seconds / (wall seconds x threads) while timed (below about "
+    out.append("steps x reps: timed steps, and how often they were run from the same start "
+               "(the median repetition is shown); "
+               "CPU use: CPU seconds / (wall seconds x threads) while timed (below about "
                "0.9 the machine was busy and wall times are inflated); vs mono: cost per "
                "particle-step over that of the mono bed of the same N (CPU ns with one "
                "thread, wall ns with more); per sim. s: the same times the ratio of the "
@@ -341,6 +365,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fines-volume", type=float, default=0.3,
                     help="share of the solid volume in fines (poly beds)")
     ap.add_argument("--steps", type=int, default=200, help="timed steps per bed")
+    ap.add_argument("--particle-steps", type=float, default=1e7,
+                    help="repeat the timed steps (from the same start) until each bed has "
+                         "timed at least this many particle-steps (1e7)")
     ap.add_argument("--warmup", type=int, default=20, help="untimed steps first")
     ap.add_argument("--threads", type=int, default=1, help="numba threads")
     ap.add_argument("--quick", action="store_true",
@@ -357,9 +384,9 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(run_case(json.loads(args._case))))
         return 0
     if args.quick:
-        args.sizes, args.poly_n, args.steps = "1e3,1e4", "1e4", 50
+        args.sizes, args.poly_n, args.steps, args.particle_steps = "1e3,1e4", "1e4", 50, 0
     common = {"steps": args.steps, "warmup": args.warmup, "threads": args.threads,
-              "seed": 1}
+              "seed": 1, "particle_steps": args.particle_steps}
     cases = [{"kind": "mono", "n": n, **common} for n in parse_sizes(args.sizes)]
     poly_n = int(float(args.poly_n))
     for ratio in [float(v) for v in args.ratios.split(",") if v.strip()]:
