@@ -20,4 +20,10 @@ if "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
 # spin after a parallel loop would steal their cores, so let them sleep instead.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+# before any kernel is defined: cached kernels compile again when granflow's source
+# changes, not only when their own file does (see granflow.kernel_cache)
+from granflow import kernel_cache as _kernel_cache  # noqa: E402
+
+_kernel_cache.install()
+
 __version__ = "0.1.0"
