@@ -5,9 +5,9 @@ A neighbour list holds about twice as many pairs as touch (the skin), and whethe
 touches is close to a coin toss, so a loop that tests and computes in one pass pays a
 branch misprediction on most pairs and cannot use vector instructions. Splitting it
 measured 1.5x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
-touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, of which
-finding the touching pairs takes 0.45, gathering 0.55, the vector loop 0.5 and adding
-the forces to the particles 0.4.
+touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, and unsigned
+indices (below) took it to 1.6 ms, of which finding the touching pairs takes 0.31,
+gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39.
 
 1. :func:`touching_pairs` walks the neighbour rows once, writes the indices of touching
    pairs into a compact list without branching, sets ``fn_out``/``kn_out`` to zero and
