@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from granflow import contact_batch as cb
 from granflow import integrate_kernels as ik
 from granflow import parallel
 from granflow import periodic_kernels as pk
@@ -223,3 +224,39 @@ def test_periodic_wrap_and_ghosts_match_oracle():
                 if sx or sz:
                     expected.add((i, sx, 0, sz))
     assert {(int(o), *map(int, s)) for o, s in zip(origin, shift, strict=True)} == expected
+
+
+@pytest.mark.parametrize("width", [0, 2, 3, 5])
+def test_touching_pairs_matches_oracle(width):
+    """The touching-pair pass (unsigned indices, branch-free compaction) against plain
+    Python, for the unrolled history width 3 and the general loop: the touching pairs in
+    row order, history kept on them and cleared elsewhere, fn/kn cleared everywhere, and
+    coincident centres counted as apart."""
+    rng = np.random.default_rng(width)
+    n = 40
+    pos = rng.uniform(0.0, 0.04, (n, 3))
+    pos[7] = pos[3]  # coincident centres: no normal, not touching
+    radius = rng.uniform(0.004, 0.008, n)
+    rows = [sorted(rng.choice(n, rng.integers(0, 8), replace=False)) for _ in range(n)]
+    rows[3].append(7)
+    row_start = np.zeros(n + 1, np.int64)
+    row_start[1:] = np.cumsum([len(r) for r in rows])
+    col = np.array([j for r in rows for j in r], np.int64)
+    m = len(col)
+    hist = rng.normal(size=(m, width))
+    fn, kn = rng.normal(size=m), rng.normal(size=m)
+    expected_hist = hist.copy()
+    expected = []
+    for i in range(n):
+        for k in range(row_start[i], row_start[i + 1]):
+            d2 = float(((pos[i] - pos[col[k]]) ** 2).sum())
+            if 0.0 < d2 < (radius[i] + radius[col[k]]) ** 2:
+                expected.append((k, i))
+            else:
+                expected_hist[k] = 0.0
+    touch_k, touch_i, _, _ = cb.scratch(row_start)
+    count = cb.touching_pairs(row_start, col, pos, radius, hist, fn, kn, touch_k, touch_i)
+    assert 5 < count < m - 5, "both kinds of pair exercised"
+    assert list(zip(touch_k[:count], touch_i[:count], strict=True)) == expected
+    np.testing.assert_array_equal(hist, expected_hist)
+    assert not fn.any() and not kn.any()
