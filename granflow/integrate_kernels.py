@@ -18,27 +18,59 @@ PARALLEL_PARTICLES = 100_000
 
 
 @numba.njit(inline="always")
+def _half_kick(i, h, vel, omega, force, torque, inv_mass, inv_inertia):
+    """v += h F/m and w += h T/I of particle i."""
+    a = h * inv_mass[i]
+    b = h * inv_inertia[i]
+    for c in range(3):
+        vel[i, c] += a * force[i, c]
+        omega[i, c] += b * torque[i, c]
+
+
+@numba.njit(inline="always")
+def _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia):
+    """Half kick and drift of particle i: x += dt v(t+dt/2)."""
+    _half_kick(i, 0.5 * dt, vel, omega, force, torque, inv_mass, inv_inertia)
+    for c in range(3):
+        pos[i, c] += dt * vel[i, c]
+
+
+@numba.njit(inline="always")
+def _reset_one(i, force, torque, mass, gx, gy, gz, flags):
+    """Force of particle i back to its weight (none when frozen), torque to zero.
+    Gravity comes as three numbers: read from its array inside the loop, it is loaded
+    again for every particle (the stores to force might alias it)."""
+    m = 0.0 if flags[i] & 1 else mass[i]
+    force[i, 0] = m * gx
+    force[i, 1] = m * gy
+    force[i, 2] = m * gz
+    for c in range(3):
+        torque[i, c] = 0.0
+
+
+@numba.njit(inline="always")
+def displacement_sq(i, pos, reference):
+    """|pos[i] - reference[i]|^2."""
+    dx = pos[i, 0] - reference[i, 0]
+    dy = pos[i, 1] - reference[i, 1]
+    dz = pos[i, 2] - reference[i, 2]
+    return dx * dx + dy * dy + dz * dz
+
+
+@numba.njit(inline="always")
 def _kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags):
     """v(t+dt/2) = v + dt/2 F/m, w likewise; x(t+dt) = x + dt v(t+dt/2)."""
-    h = 0.5 * dt
     for i in numba.prange(n):
-        if flags[i] & 3:  # fixed or moved by a rigid body
-            continue
-        a = h * inv_mass[i]
-        b = h * inv_inertia[i]
-        for c in range(3):
-            vel[i, c] += a * force[i, c]
-            omega[i, c] += b * torque[i, c]
-            pos[i, c] += dt * vel[i, c]
+        if not (flags[i] & 3):  # fixed or moved by a rigid body
+            _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia)
 
 
 @numba.njit(inline="always")
 def _reset_forces(n, force, torque, mass, gravity, flags):
     """Start the force of every particle at its weight, torques at zero."""
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
     for i in numba.prange(n):
-        for c in range(3):
-            force[i, c] = 0.0 if flags[i] & 1 else mass[i] * gravity[c]  # frozen: no weight
-            torque[i, c] = 0.0
+        _reset_one(i, force, torque, mass, gx, gy, gz, flags)
 
 
 @numba.njit(inline="always")
@@ -49,31 +81,13 @@ def _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inert
     pass streams the particle arrays from memory: one instead of three measured 0.16 ->
     0.11 ms on P1's 19,360 spheres). Only for a step with no extension that moves
     particles after the drift (see Simulation.step)."""
-    h = 0.5 * dt
-    gx = gravity[0]
-    gy = gravity[1]
-    gz = gravity[2]
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
     best = 0.0
     for i in numba.prange(n):
-        f = flags[i]
-        if not (f & 3):  # fixed or moved by a rigid body
-            a = h * inv_mass[i]
-            b = h * inv_inertia[i]
-            for c in range(3):
-                vel[i, c] += a * force[i, c]
-                omega[i, c] += b * torque[i, c]
-                pos[i, c] += dt * vel[i, c]
-        m = 0.0 if f & 1 else mass[i]  # frozen: no weight
-        force[i, 0] = m * gx
-        force[i, 1] = m * gy
-        force[i, 2] = m * gz
-        torque[i, 0] = 0.0
-        torque[i, 1] = 0.0
-        torque[i, 2] = 0.0
-        dx = pos[i, 0] - pos_at_build[i, 0]
-        dy = pos[i, 1] - pos_at_build[i, 1]
-        dz = pos[i, 2] - pos_at_build[i, 2]
-        best = max(best, dx * dx + dy * dy + dz * dz)
+        if not (flags[i] & 3):
+            _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia)
+        _reset_one(i, force, torque, mass, gx, gy, gz, flags)
+        best = max(best, displacement_sq(i, pos, pos_at_build))
     return best
 
 
@@ -99,11 +113,7 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
     gz = gravity[2]
     for i in numba.prange(n):
         if not (flags[i] & 3):
-            a = h * inv_mass[i]
-            b = h * inv_inertia[i]
-            for c in range(3):
-                vel[i, c] += a * force[i, c]
-                omega[i, c] += b * torque[i, c]
+            _half_kick(i, h, vel, omega, force, torque, inv_mass, inv_inertia)
         v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
         w2 = omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2
         ke_t += 0.5 * mass[i] * v2

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from granflow.integrate_kernels import PARALLEL_PARTICLES
+from granflow.integrate_kernels import PARALLEL_PARTICLES, displacement_sq
 
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
 
@@ -94,16 +94,11 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
         # own level: the own cell (partners of lower index) and the 13 cells after it,
         # so each pair of cells is searched from one side only; a coarser level: all 27
         same_level = L == Li
-        n_cells = 14 if same_level else 27
-        for q in range(n_cells):
-            if same_level:
-                qx = cx + _HALF_STENCIL[q, 0]
-                qy = cy + _HALF_STENCIL[q, 1]
-                qz = cz + _HALF_STENCIL[q, 2]
-            else:
-                qx = cx + _FULL_STENCIL[q, 0]
-                qy = cy + _FULL_STENCIL[q, 1]
-                qz = cz + _FULL_STENCIL[q, 2]
+        stencil = _HALF_STENCIL if same_level else _FULL_STENCIL
+        for q in range(stencil.shape[0]):
+            qx = cx + stencil[q, 0]
+            qy = cy + stencil[q, 1]
+            qz = cz + stencil[q, 2]
             own_cell = same_level and q == 0
             b = table_offset[L] + _bucket(qx, qy, qz, table_size[L])
             for t in range(bucket_start[b], bucket_start[b + 1]):
@@ -235,11 +230,7 @@ def reindex_pairs(old_start, old_col, new_index, n_new):
 def _max_displacement_sq(n, pos, pos_at_build):
     best = 0.0
     for i in numba.prange(n):
-        dx = pos[i, 0] - pos_at_build[i, 0]
-        dy = pos[i, 1] - pos_at_build[i, 1]
-        dz = pos[i, 2] - pos_at_build[i, 2]
-        d2 = dx * dx + dy * dy + dz * dz
-        best = max(best, d2)
+        best = max(best, displacement_sq(i, pos, pos_at_build))
     return best
 
 
