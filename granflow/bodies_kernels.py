@@ -235,6 +235,28 @@ def place_members(nb, pos, vel, omega, b_pos, b_quat, b_vel, b_omega, b_start, b
                        b_ostart, offset, True)
 
 
+@numba.njit(inline="always")
+def _gather_and_half_kick(b, h, pos, force, torque, b_pos, b_quat, b_vel, b_angmom, b_mass,
+                          b_gmom, b_start, b_count, gravity, b_force, b_torque):
+    """Gather body b's force and torque from its members into ``b_force``/``b_torque``,
+    then ``v += h F/M`` and ``L += h T``."""
+    fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass, b_gmom,
+                                     b_start, b_count, gravity)
+    b_force[b, 0] = fx
+    b_force[b, 1] = fy
+    b_force[b, 2] = fz
+    b_torque[b, 0] = tx
+    b_torque[b, 1] = ty
+    b_torque[b, 2] = tz
+    a = h / b_mass[b]
+    b_vel[b, 0] += a * fx
+    b_vel[b, 1] += a * fy
+    b_vel[b, 2] += a * fz
+    b_angmom[b, 0] += h * tx
+    b_angmom[b, 1] += h * ty
+    b_angmom[b, 2] += h * tz
+
+
 @numba.njit(cache=True, parallel=True)
 def bodies_drift(nb, dt, gravity, pos, vel, omega, force, torque, flags, b_pos, b_quat,
                  b_vel, b_angmom, b_omega, b_mass, b_inertia, b_gmom, b_start, b_count,
@@ -254,26 +276,13 @@ def bodies_drift(nb, dt, gravity, pos, vel, omega, force, torque, flags, b_pos, 
                 b_angmom[b, c] = 0.0
                 b_omega[b, c] = 0.0
             continue
-        fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass,
-                                         b_gmom, b_start, b_count, gravity)
-        b_force[b, 0] = fx
-        b_force[b, 1] = fy
-        b_force[b, 2] = fz
-        b_torque[b, 0] = tx
-        b_torque[b, 1] = ty
-        b_torque[b, 2] = tz
-        a = h / b_mass[b]
-        b_vel[b, 0] += a * fx
-        b_vel[b, 1] += a * fy
-        b_vel[b, 2] += a * fz
+        _gather_and_half_kick(b, h, pos, force, torque, b_pos, b_quat, b_vel, b_angmom,
+                              b_mass, b_gmom, b_start, b_count, gravity, b_force, b_torque)
         for c in range(3):
             b_pos[b, c] += dt * b_vel[b, c]
-        lx = b_angmom[b, 0] + h * tx
-        ly = b_angmom[b, 1] + h * ty
-        lz = b_angmom[b, 2] + h * tz
-        b_angmom[b, 0] = lx
-        b_angmom[b, 1] = ly
-        b_angmom[b, 2] = lz
+        lx = b_angmom[b, 0]
+        ly = b_angmom[b, 1]
+        lz = b_angmom[b, 2]
         inertia = b_inertia[b]
         q0, q1, q2, q3 = _free_rotation(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2],
                                         b_quat[b, 3], lx, ly, lz, inertia, dt)
@@ -314,21 +323,9 @@ def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, mass, inertia, 
             pe += mass[i] * (gravity[0] * pos[i, 0] + gravity[1] * pos[i, 1]
                              + gravity[2] * pos[i, 2])
         if not (flags[s] & 1):
-            fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass,
-                                             b_gmom, b_start, b_count, gravity)
-            b_force[b, 0] = fx
-            b_force[b, 1] = fy
-            b_force[b, 2] = fz
-            b_torque[b, 0] = tx
-            b_torque[b, 1] = ty
-            b_torque[b, 2] = tz
-            a = h / b_mass[b]
-            b_vel[b, 0] += a * fx
-            b_vel[b, 1] += a * fy
-            b_vel[b, 2] += a * fz
-            b_angmom[b, 0] += h * tx
-            b_angmom[b, 1] += h * ty
-            b_angmom[b, 2] += h * tz
+            _gather_and_half_kick(b, h, pos, force, torque, b_pos, b_quat, b_vel, b_angmom,
+                                  b_mass, b_gmom, b_start, b_count, gravity, b_force,
+                                  b_torque)
             wx, wy, wz = _omega(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2], b_quat[b, 3],
                                 b_angmom[b, 0], b_angmom[b, 1], b_angmom[b, 2],
                                 b_inertia[b])
