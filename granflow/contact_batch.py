@@ -199,16 +199,21 @@ def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, t
 
 
 @numba.njit(inline="always", error_model="numpy")
+def _slot_indices(first, slot, touch_k, touch_i, col):
+    """Batch slot b, pair k, row i and partner j of touching pair ``first + slot``, all
+    unsigned."""
+    k = _u(touch_k[first + slot])
+    return _u(slot), k, _u(touch_i[first + slot]), _u(col[k])
+
+
+@numba.njit(inline="always", error_model="numpy")
 def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass, material,
            params, hist, a):
     n_par = params.shape[2]
     width = hist.shape[1]
     single = params.shape[0] == 1
     for slot in range(n_batch):
-        b = _u(slot)
-        k = _u(touch_k[first + slot])
-        i = _u(touch_i[first + slot])
-        j = _u(col[k])
+        b, k, i, j = _slot_indices(first, slot, touch_k, touch_i, col)
         for c in range(3):
             uc = _u(c)
             row = uc * _S + b
@@ -242,10 +247,7 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
     width = hist.shape[1]
     depth, di, dj = deepest
     for slot in range(n_batch):
-        b = _u(slot)
-        k = _u(touch_k[first + slot])
-        i = _u(touch_i[first + slot])
-        j = _u(col[k])
+        b, k, i, j = _slot_indices(first, slot, touch_k, touch_i, col)
         for c in range(3):
             uc = _u(c)
             row = uc * _S + b
