@@ -268,6 +268,80 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
     return depth, di, dj
 
 
+# ---- particle-wall contacts: a law's wall kernel is, per contact k (``law_force`` its
+# per-contact force function)::
+#
+#     for k in range(n_wc):
+#         if wc_overlap[k] <= 0.0:
+#             clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
+#             continue
+#         i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(k, wc_particle, wc_normal,
+#                                                    wc_overlap, wc_wall_vel, vel, omega, radius)
+#         fn, kn, ftx, fty, ftz, hx, hy, hz = law_force(...)
+#         deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
+#                                    fty, ftz, hx, hy, hz, radius, wc_hist, wc_fn, wc_kn,
+#                                    force, torque, wall_force, deepest)
+#         touching += 1
+#     write_stats(stats, touching, deepest)
+#
+# Wall contacts are few (a few percent of the pairs), so these are plain scalar loops.
+
+
+@numba.njit(inline="always", error_model="numpy")
+def clear_wall_contact(k, wc_hist, wc_fn, wc_kn):
+    """A listed wall contact that does not touch: no force, no history."""
+    for c in range(wc_hist.shape[1]):
+        wc_hist[k, c] = 0.0
+    wc_fn[k] = 0.0
+    wc_kn[k] = 0.0
+
+
+@numba.njit(inline="always", error_model="numpy")
+def wall_geometry(k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius):
+    """Particle, overlap, unit normal (wall to particle), lever arm (centre to the middle
+    of the overlap) and the velocity of the particle's surface relative to the wall at the
+    contact point, of wall contact k."""
+    i = wc_particle[k]
+    delta = wc_overlap[k]
+    nx = wc_normal[k, 0]
+    ny = wc_normal[k, 1]
+    nz = wc_normal[k, 2]
+    ai = radius[i] - 0.5 * delta
+    vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
+    vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
+    vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+    return i, delta, nx, ny, nz, ai, vx, vy, vz
+
+
+@numba.njit(inline="always", error_model="numpy")
+def add_wall_contact(k, i, w, delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, hx, hy, hz,
+                     radius, wc_hist, wc_fn, wc_kn, force, torque, wall_force, deepest):
+    """Store the updated spring (three history slots), fn and kn of wall contact k, add
+    the force ``fn n + Ft`` and the torque ``-a (n x Ft)`` to particle i and minus the
+    force to wall w; returns the deepest contact so far (overlap / radius, i, -1 - w)."""
+    wc_hist[k, 0] = hx
+    wc_hist[k, 1] = hy
+    wc_hist[k, 2] = hz
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[i, 2] += fz
+    wall_force[w, 0] -= fx
+    wall_force[w, 1] -= fy
+    wall_force[w, 2] -= fz
+    torque[i, 0] -= ai * (ny * ftz - nz * fty)
+    torque[i, 1] -= ai * (nz * ftx - nx * ftz)
+    torque[i, 2] -= ai * (nx * fty - ny * ftx)
+    wc_fn[k] = fn
+    wc_kn[k] = kn
+    ratio = delta / radius[i]
+    if ratio > deepest[0]:
+        return ratio, np.int64(i), np.int64(-1 - w)
+    return deepest
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def scratch(row_start):
     """Touching-pair index lists for ``row_start``'s pairs and the batch scratch a, o."""

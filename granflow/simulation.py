@@ -406,8 +406,7 @@ class Simulation:
         kick(st.n, 0.0, st.position, st.velocity, st.angular_velocity, st.force, st.torque,
              st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags, self.gravity,
              self.last_stats)
-        self.energy_reference = (self.last_stats[0] + self.last_stats[1] + self.last_stats[2]
-                                 + self._bond_energy())
+        self.energy_reference = self.mechanical_energy
 
     # ------------------------------------------------------------------ forces
     def _forces(self, max_displacement_sq: float | None = None) -> None:
@@ -446,7 +445,7 @@ class Simulation:
             caller_cost=WALL_CONTACT_COST * self.wall_contacts.count + WALL_PASS_COST,
             threaded=getattr(type(law), "threaded_pair_kernel", None))
         wc = self.wall_contacts
-        torque = self._torque_due is not None and bool(self.walls)
+        torque = self._wall_torque_due
         if self.rolling_law is not None:
             rl = self.rolling_law
             rparams = self._rolling_params()
@@ -479,7 +478,7 @@ class Simulation:
         hist = self.wall_history.begin(wc, st.ids, self.n_primitives)
         self.wall_force[:] = 0.0
         self.wall_stats[:] = 0.0
-        torque = self._torque_due is not None and bool(self.walls)
+        torque = self._wall_torque_due
         if torque:
             self._wall_torque_begin()
         if wc.count:
@@ -492,6 +491,11 @@ class Simulation:
                             self.wall_force, self.wall_stats)
         self.wall_history.end(wc.count, self.wc_fn)
         self._wall_work()
+
+    @property
+    def _wall_torque_due(self) -> bool:
+        """Does this force pass feed an output frame, so the walls' torque is wanted?"""
+        return self._torque_due is not None and bool(self.walls)
 
     def _wall_torque_begin(self) -> None:
         self.wall_torque[:] = 0.0

@@ -45,13 +45,16 @@ from granflow.contact_batch import (
     P0,
     RI,
     RJ,
+    add_wall_contact,
     clear_rows,
+    clear_wall_contact,
     gather,
     pair_geometry,
     scatter,
     scratch,
     store_result,
     touching_pairs,
+    wall_geometry,
     write_stats,
 )
 from granflow.interfaces import ContactLaw, PluginConfig
@@ -146,25 +149,13 @@ def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal
                               params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,
                               stats):
     touching = 0
-    deepest = 0.0
-    di = -1
-    dj = -1
+    deepest = (0.0, -1, -1)
     for k in range(n_wc):
-        i = wc_particle[k]
-        delta = wc_overlap[k]
-        if delta <= 0.0:
-            for c in range(wc_hist.shape[1]):
-                wc_hist[k, c] = 0.0
-            wc_fn[k] = 0.0
-            wc_kn[k] = 0.0
+        if wc_overlap[k] <= 0.0:
+            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
             continue
-        nx = wc_normal[k, 0]
-        ny = wc_normal[k, 1]
-        nz = wc_normal[k, 2]
-        ai = radius[i] - 0.5 * delta
-        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
-        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
-        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
+            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
         a = material[i]
         b = wc_material[k]
         # a wall has infinite radius and mass: R* = r_i, m* = m_i
@@ -172,34 +163,11 @@ def hertz_mindlin_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal
             wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz,
             radius[i], mass[i], params[a, b, 0], params[a, b, 1], params[a, b, 2],
             params[a, b, 3], params[a, b, 4], dt)
-        wc_hist[k, 0] = hx
-        wc_hist[k, 1] = hy
-        wc_hist[k, 2] = hz
-        fx = fn * nx + ftx
-        fy = fn * ny + fty
-        fz = fn * nz + ftz
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[i, 2] += fz
-        w = wc_wall[k]
-        wall_force[w, 0] -= fx
-        wall_force[w, 1] -= fy
-        wall_force[w, 2] -= fz
-        torque[i, 0] -= ai * (ny * ftz - nz * fty)
-        torque[i, 1] -= ai * (nz * ftx - nx * ftz)
-        torque[i, 2] -= ai * (nx * fty - ny * ftx)
-        wc_fn[k] = fn
-        wc_kn[k] = kn
+        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx, fty,
+                                   ftz, hx, hy, hz, radius, wc_hist, wc_fn, wc_kn, force,
+                                   torque, wall_force, deepest)
         touching += 1
-        ratio = delta / radius[i]
-        if ratio > deepest:
-            deepest = ratio
-            di = i
-            dj = -1 - w
-    stats[0] = touching
-    stats[1] = deepest
-    stats[2] = di
-    stats[3] = dj
+    write_stats(stats, touching, deepest)
 
 
 class HertzMindlin(ContactLaw):
