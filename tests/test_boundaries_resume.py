@@ -197,17 +197,23 @@ def test_layered_charging_resumes(tmp_path, monkeypatch):
     assert_same_end(whole, again, tmp_path, logs=("layers.csv", "balance.csv"))
 
 
+def beads_feed(rate: dict, every_steps: int) -> dict:
+    """A feed of 4 mm beads (+-10 %) dropped at 0.3 m/s from 2-3 cm up at ``rate``."""
+    return {"type": "feed", "material": "beads",
+            "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044},
+            "rate": rate,
+            "region": {"shape": "box", "lower": [0, 0, 0.02], "upper": [S, S, 0.03]},
+            "velocity": [0, 0, -0.3], "when": {"kind": "every_steps", "steps": every_steps}}
+
+
 def test_continuous_feed_resumes(tmp_path, monkeypatch):
     """The mass owed, the time it is accounted to and the sizes drawn in advance."""
     data = study(
         particles=[fill(8, 0.0, 0.006)],
         walls=box_walls() + [floor()],
         operations=[
-            {"type": "feed", "material": "beads",
-             "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044},
-             "rate": {"kind": "ramp", "start": 0.0, "end": 0.016, "from": 0.05, "to": 0.2},
-             "region": {"shape": "box", "lower": [0, 0, 0.02], "upper": [S, S, 0.03]},
-             "velocity": [0, 0, -0.3], "when": {"kind": "every_steps", "steps": 30}},
+            beads_feed({"kind": "ramp", "start": 0.0, "end": 0.016, "from": 0.05, "to": 0.2},
+                       every_steps=30),
             {"type": "mass_balance"}],
         steps=400)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=250,
@@ -224,11 +230,8 @@ def test_feed_inserting_on_frame_steps_resumes(tmp_path, monkeypatch):
         particles=[fill(8, 0.0, 0.006)],
         walls=box_walls() + [floor()],
         operations=[
-            {"type": "feed", "material": "beads",
-             "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044},
-             "rate": {"kind": "constant", "value": 0.05},  # ~2 spheres a trigger
-             "region": {"shape": "box", "lower": [0, 0, 0.02], "upper": [S, S, 0.03]},
-             "velocity": [0, 0, -0.3], "when": {"kind": "every_steps", "steps": 100}}],
+            beads_feed({"kind": "constant", "value": 0.05},  # ~2 spheres a trigger
+                       every_steps=100)],
         steps=400, every=100)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=250,
                                          resumed_at=200)
