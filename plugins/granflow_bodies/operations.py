@@ -102,6 +102,15 @@ def _has_joint_springs(sim) -> bool:
     return any(isinstance(b, JointSprings) for b in getattr(sim, "bonds", []))
 
 
+def _whole_bodies(st, sel: np.ndarray) -> np.ndarray:
+    """``sel`` widened to every member of each body one of whose members it selects."""
+    body = st.body[: st.n]
+    members = sel & (body >= 0)
+    if members.any():
+        sel = sel | (np.isin(body, np.unique(body[members])) & (body >= 0))
+    return sel
+
+
 class FreezeOperation(Operation):
     summary = "freeze particles (not integrated, no weight) at a time or when at rest"
 
@@ -145,12 +154,8 @@ class FreezeOperation(Operation):
             v = sim.state.velocity[: sim.state.n][sel]
             if len(v) and float(np.max(np.einsum("ij,ij->i", v, v))) >= c.max_speed**2:
                 return
-        # a body freezes whole
         st = sim.state
-        body = st.body[: st.n]
-        members = sel & (body >= 0)
-        if members.any():
-            sel |= np.isin(body, np.unique(body[members])) & (body >= 0)
+        sel = _whole_bodies(st, sel)  # a body freezes whole
         st.set_fixed(sel)
         self.done = True
         self.frozen_at = sim.time
@@ -181,11 +186,7 @@ class ReleaseOperation(FreezeOperation):
         if self.done or sim.time < self.config.time:
             return
         st = sim.state
-        sel = self._selected(sim) & ((st.flags[: st.n] & FIXED) != 0)
-        body = st.body[: st.n]
-        members = sel & (body >= 0)
-        if members.any():
-            sel |= np.isin(body, np.unique(body[members])) & (body >= 0)
+        sel = _whole_bodies(st, self._selected(sim) & ((st.flags[: st.n] & FIXED) != 0))
         st.flags[: st.n][sel] &= ~FIXED
         # pairs of two frozen particles were left out of the neighbour list
         sim.neighbours.needs_build = True
