@@ -908,6 +908,19 @@ def test_softening_body_flattens_as_ka_falls_with_transition_at_sf(tmp_path):
     assert sf_natsui > 2 * SF_BALANCE
 
 
+def separated_block(**extra) -> dict:
+    """One softening body: a 3x3x3 block of ore spheres 2 mm apart whose radii (0.4 of
+    the spacing) keep them from touching, placed near the origin."""
+    a = 0.002
+    g = np.arange(3) * a
+    centres = np.array([[x, y, z] for x in g for y in g for z in g])
+    return {"type": "bodies", "material": "ore", "rigid": False, "count": 1,
+            "template": {"kind": "spheres", "centres": centres.tolist(),
+                         "radii": [0.4 * a] * 27},
+            "region": {"shape": "box", "lower": [-0.05, -0.05, -0.05],
+                       "upper": [0.05, 0.05, 0.05]}, **extra}
+
+
 def test_undamped_joint_spring_body_energy_is_bounded(tmp_path):
     """A 3x3x3 block of spheres (r = 0.4 d_p: they never touch) joined by undamped joint
     springs (k_a = 1 N/m), spinning at 20 rad/s in zero gravity: centrifugal stretching
@@ -917,15 +930,8 @@ def test_undamped_joint_spring_body_energy_is_bounded(tmp_path):
     O((omega dt)^2) oscillation, no drift. Measured max deviation 4.5e-5; bound 1e-4.
     Drift (mean of the last 2000 steps vs the first 2000): measured -1.9e-7; bound
     1e-5."""
-    a = 0.002
-    g = np.arange(3) * a
-    centres = np.array([[x, y, z] for x in g for y in g for z in g])
-    data = study([{"type": "bodies", "material": "ore", "rigid": False, "count": 1,
-                   "template": {"kind": "spheres", "centres": centres.tolist(),
-                                "radii": [0.4 * a] * 27},
-                   "orientation": "template", "angular_velocity": [0.0, 5.0, 20.0],
-                   "region": {"shape": "box", "lower": [-0.05, -0.05, -0.05],
-                              "upper": [0.05, 0.05, 0.05]}}],
+    data = study([separated_block(orientation="template",
+                                  angular_velocity=[0.0, 5.0, 20.0])],
                  gravity=(0, 0, 0), E=1e6, dt=4e-5, duration=0.4, operations=[],
                  bonds=joint_bond(1.0, zeta=0.0))
     sim = build(tmp_path, data)
@@ -949,14 +955,7 @@ def test_spin_dashpot_damps_relative_spin_and_conserves_spin_momentum(tmp_path):
     so sum(I w) stays put (round-off: bound 1e-12 relative; measured 7e-17) while the
     spread falls by more than 100 in 0.1 s (rotational rate of a bond sqrt(k_s d_p^2 /
     I*) = 1.9e3 rad/s, so 0.1 s is ~100 damping times: measured factor 3e15)."""
-    a = 0.002
-    g = np.arange(3) * a
-    centres = np.array([[x, y, z] for x in g for y in g for z in g])
-    data = study([{"type": "bodies", "material": "ore", "rigid": False, "count": 1,
-                   "template": {"kind": "spheres", "centres": centres.tolist(),
-                                "radii": [0.4 * a] * 27},
-                   "region": {"shape": "box", "lower": [-0.05, -0.05, -0.05],
-                              "upper": [0.05, 0.05, 0.05]}}],
+    data = study([separated_block()],
                  gravity=(0, 0, 0), E=1e6, dt=4e-5, duration=0.1, operations=[],
                  bonds=[{"type": "joint_springs", "materials": {"ore": {
                      "stiffness": 1.0, "damping_ratio": 0.0, "spin_damping_ratio": 0.5}}}])
