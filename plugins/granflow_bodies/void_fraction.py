@@ -51,7 +51,7 @@ from typing import Any, Literal
 
 import numba
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field
 
 from granflow.interfaces import (
     Operation,
@@ -61,7 +61,8 @@ from granflow.interfaces import (
     PluginConfig,
 )
 from granflow.study import StudyError
-from granflow_insertion.common import Positive, Vec3
+from granflow_insertion.common import Positive
+from granflow_insertion.regions import BoxRegion
 
 #: Gauss-Legendre points per piece of a clipped sphere's height integral
 GAUSS_POINTS = 24
@@ -256,26 +257,12 @@ def slab_volumes(lower: np.ndarray, upper: np.ndarray, edges: np.ndarray) -> np.
 # ----------------------------------------------------------------------------- operation
 
 
-class SlabBox(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    shape: Literal["box"] = "box"
-    lower: Vec3
-    upper: Vec3
-
-    @model_validator(mode="after")
-    def _ordered(self) -> SlabBox:
-        for axis, lo, hi in zip("xyz", self.lower, self.upper, strict=True):
-            if not hi > lo:
-                raise ValueError(f"upper {axis} = {hi} is not > lower {axis} = {lo}")
-        return self
-
-
 class VoidFractionProfile(Operation):
     summary = "void fraction in horizontal slabs of a box at every output frame"
 
     class Config(PluginConfig):
         type: Literal["void_fraction_profile"] = "void_fraction_profile"
-        region: SlabBox
+        region: BoxRegion
         thickness: Positive = Field(description="slab thickness [m]")
         per_material: bool = False
         volume: Literal["mass", "sphere"] = "mass"
