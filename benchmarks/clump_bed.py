@@ -64,8 +64,8 @@ class PhaseClock:
 def run_study(study: Path, nsettle: int, ndense: int, threads: int) -> dict[str, Any]:
     import numba
 
-    from granflow.simulation import Simulation
-    from granflow.study import load_study
+    from granflow.engine.simulation import Simulation
+    from granflow.io.study import load_study
 
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     t0 = time.perf_counter()

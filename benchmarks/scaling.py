@@ -230,9 +230,9 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
 
     if case.get("threads"):
         numba.set_num_threads(min(case["threads"], numba.config.NUMBA_NUM_THREADS))
-    from granflow.checkpoint import load_checkpoint, save_checkpoint
-    from granflow.simulation import Simulation
-    from granflow.study import load_study
+    from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
+    from granflow.engine.simulation import Simulation
+    from granflow.io.study import load_study
 
     rss0 = rss_mb()
     t0 = time.perf_counter()

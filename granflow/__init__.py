@@ -16,13 +16,13 @@ if "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
     os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp tbb workqueue"
     if "numba" in sys.modules:  # numba has already read its config: tell it directly
         sys.modules["numba"].config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
-# The contact-law kernels run on Python threads (granflow.parallel); OpenMP workers that
+# The contact-law kernels run on Python threads (granflow.contact.parallel); OpenMP workers that
 # spin after a parallel loop would steal their cores, so let them sleep instead.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 # before any kernel is defined: cached kernels compile again when granflow's source
-# changes, not only when their own file does (see granflow.kernel_cache)
-from granflow import kernel_cache as _kernel_cache  # noqa: E402
+# changes, not only when their own file does (see granflow.plugin.kernel_cache)
+from granflow.plugin import kernel_cache as _kernel_cache  # noqa: E402
 
 _kernel_cache.install()
 

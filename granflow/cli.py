@@ -30,7 +30,7 @@ def _fail(message: str, code: int = 2) -> None:
 
 
 def _load(study: Path, overrides: list[str]):
-    from granflow.study import StudyError, load_study
+    from granflow.io.study import StudyError, load_study
 
     try:
         return load_study(study, overrides)
@@ -39,8 +39,8 @@ def _load(study: Path, overrides: list[str]):
 
 
 def _build(loaded, output: Path | None):
-    from granflow.simulation import Simulation
-    from granflow.study import StudyError
+    from granflow.engine.simulation import Simulation
+    from granflow.io.study import StudyError
 
     try:
         return Simulation.from_study(loaded, output_path=output)
@@ -155,8 +155,8 @@ def run(
     loaded = _load(study, set_)
     t_setup = time.perf_counter()
     sim = _build(loaded, output)
-    from granflow.checkpoint import resume as do_resume
-    from granflow.simulation import InstabilityError
+    from granflow.engine.checkpoint import resume as do_resume
+    from granflow.engine.simulation import InstabilityError
 
     for line in sim.messages:
         typer.echo(line, err=True)
@@ -217,7 +217,7 @@ def validate(
 
 
 def schema_text() -> str:
-    from granflow.study import study_model
+    from granflow.io.study import study_model
 
     return json.dumps(study_model().model_json_schema(), indent=2, sort_keys=True) + "\n"
 
@@ -235,7 +235,7 @@ def schema(
 @app.command()
 def plugins() -> None:
     """List the plugins loaded: name, kind, distribution, version."""
-    from granflow.registry import load_registry
+    from granflow.plugin.registry import load_registry
 
     rows = [(p.name, p.kind, p.distribution, p.version) for p in load_registry().all()]
     widths = [max(len(r[c]) for r in rows + [("name", "kind", "distribution", "version")])
@@ -247,7 +247,7 @@ def plugins() -> None:
 @app.command()
 def info(path: Path = typer.Argument(..., help="a granflow netCDF output")) -> None:
     """Summarise an output file."""
-    from granflow.output import describe
+    from granflow.io.output import describe
 
     try:
         typer.echo(describe(path))
@@ -283,8 +283,8 @@ def accuracy(
     """Sweep dt, stiffness and skin on a study: wall time against error (table, CSV, PNG)."""
     import math
 
-    from granflow import accuracy as acc
-    from granflow.study import StudyError
+    from granflow.io.study import StudyError
+    from granflow.tools import accuracy as acc
 
     if threads is not None:
         import numba

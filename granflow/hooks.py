@@ -6,7 +6,7 @@ A plugin is any module or object carrying ``@hookimpl`` functions, registered th
     [project.entry-points.granflow]
     my_laws = "my_package.plugin"
 
-Each hook receives a :class:`granflow.registry.Registry`; the plugin calls
+Each hook receives a :class:`granflow.plugin.registry.Registry`; the plugin calls
 ``registry.add(kind, PluginClass)``. The registry checks what is added at the moment it is
 added (unique ``type`` tag, right base class, a pydantic ``Config`` with a ``type`` literal).
 """
@@ -26,7 +26,7 @@ class GranflowSpecs:
     def granflow_register(self, registry) -> None:
         """Register plugin classes: ``registry.add("contact", HertzMindlin)``.
 
-        Valid kinds are listed in :data:`granflow.registry.KINDS`: ``contact`` (a
+        Valid kinds are listed in :data:`granflow.plugin.registry.KINDS`: ``contact`` (a
         :class:`~granflow.interfaces.ContactLaw`), ``rolling`` (a
         :class:`~granflow.interfaces.RollingLaw`), ``wall`` (a
         :class:`~granflow.interfaces.Wall`), ``insertion`` (a

@@ -41,8 +41,8 @@ from typing import Any
 
 import numpy as np
 
+from granflow.engine.materials import MaterialTable
 from granflow.interfaces import ContactLaw, PluginConfig, RollingLaw
-from granflow.materials import MaterialTable
 
 __all__ = [
     "Collision",
@@ -538,13 +538,13 @@ def check_history_sign(law_cls: type, config: Any = None, *,
 
 def run_straight_and_resumed(loaded: Any, workdir: Path, cut: int,
                              resumed_at: int) -> tuple[Any, Any]:
-    """Run ``loaded`` (a :class:`granflow.study.LoadedStudy`) straight through in
+    """Run ``loaded`` (a :class:`granflow.io.study.LoadedStudy`) straight through in
     ``workdir/whole`` and, in ``workdir/cut``, interrupted after step ``cut`` (as Ctrl-C
     would) then resumed from its restart file, which must be the one of step
     ``resumed_at``, to the end. Both write ``out.nc`` (and their logs) in their own folder
     so the files can be compared too. Returns (straight, resumed) simulations."""
-    from granflow.checkpoint import resume
-    from granflow.simulation import Simulation
+    from granflow.engine.checkpoint import resume
+    from granflow.engine.simulation import Simulation
 
     here = Path.cwd()
     try:

@@ -1,4 +1,4 @@
-"""The speed-against-error sweep (:mod:`granflow.accuracy`, ``granflow accuracy``): bed
+"""The speed-against-error sweep (:mod:`granflow.tools.accuracy`, ``granflow accuracy``): bed
 metrics on known packings, a tiny sweep of each case, the command line."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from granflow import accuracy as acc
 from granflow.cli import app
+from granflow.tools import accuracy as acc
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_SPHERE = ROOT / "studies" / "two_sphere_impact.yaml"

@@ -1,4 +1,4 @@
-"""Tests of rigid multi-sphere bodies (granflow.bodies) and the bodies plugin
+"""Tests of rigid multi-sphere bodies (granflow.engine.rigid_bodies) and the bodies plugin
 (granflow_bodies: templates, insertion, rigid_bodies / freeze operations, joint springs).
 
 Deterministic: every study is seeded and the kernels run in a fixed order. Every numba
@@ -19,19 +19,19 @@ from numpy.polynomial import polynomial as npp
 from scipy import integrate
 from scipy.spatial import cKDTree
 
-from granflow import bodies_kernels as bk
-from granflow.bodies import (
+from granflow.engine import rigid_body_kernels as bk
+from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
+from granflow.engine.rigid_bodies import RigidBodies
+from granflow.engine.simulation import Simulation
+from granflow.engine.state import BODY_MEMBER, FIXED
+from granflow.geometry.mass_properties import (
     BodyTemplate,
-    RigidBodies,
     quat_to_matrix,
     random_quaternions,
     union_mass_properties,
     union_moments,
 )
-from granflow.checkpoint import load_checkpoint, save_checkpoint
-from granflow.simulation import Simulation
-from granflow.state import BODY_MEMBER, FIXED
-from granflow.study import StudyError, load_study
+from granflow.io.study import StudyError, load_study
 from granflow_bodies import reference as ref
 from granflow_bodies.insertion import BodiesInsertion, first_free
 from granflow_bodies.joint_springs import SF_BALANCE, joint_spring_forces
@@ -1003,7 +1003,7 @@ def test_joint_springs_bonds_schedule_breakage_and_dt_check(tmp_path):
 
 
 def test_body_insertion_plugin_is_registered():
-    from granflow.registry import load_registry
+    from granflow.plugin.registry import load_registry
 
     reg = load_registry()
     assert reg.get("insertion", "bodies") is BodiesInsertion

@@ -14,11 +14,12 @@ import xarray as xr
 import yaml
 from scipy.spatial import cKDTree
 
-from granflow.bodies import RigidBodies, quat_to_matrix
-from granflow.checkpoint import _jsonable
-from granflow.simulation import Simulation
-from granflow.state import BODY_MEMBER
-from granflow.study import StudyError, load_study
+from granflow.engine.checkpoint import _jsonable
+from granflow.engine.rigid_bodies import RigidBodies
+from granflow.engine.simulation import Simulation
+from granflow.engine.state import BODY_MEMBER
+from granflow.geometry.mass_properties import quat_to_matrix
+from granflow.io.study import StudyError, load_study
 from granflow.testing import run_straight_and_resumed
 from granflow_bodies.insert_ops import InsertBodies
 from granflow_bodies.insertion import layouts

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from granflow.output import RemovalReason
-from granflow.simulation import Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.output import RemovalReason
+from granflow.io.study import StudyError, load_study
 
 L = 0.05  # box side [m]
 BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}

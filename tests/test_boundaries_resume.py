@@ -22,9 +22,9 @@ import pytest
 import xarray as xr
 import yaml
 
-from granflow.checkpoint import _jsonable
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.checkpoint import _jsonable
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 from granflow.testing import run_straight_and_resumed
 
 BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}

@@ -1,4 +1,4 @@
-"""Schedules (granflow.schedule): triggers fire in the right steps, values have exact
+"""Schedules (granflow.plugin.schedule): triggers fire in the right steps, values have exact
 derivatives and integrals, configs give clear errors.
 
 Integrals are checked against scipy's adaptive quadrature (``quad``, epsabs 1e-13 on
@@ -16,7 +16,7 @@ import pytest
 from pydantic import ValidationError
 from scipy.integrate import quad
 
-from granflow.schedule import TIME_TOLERANCE, as_trigger, as_value
+from granflow.plugin.schedule import TIME_TOLERANCE, as_trigger, as_value
 
 
 def steps_fired(spec, dt=0.01, n=400):

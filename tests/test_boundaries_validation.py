@@ -36,8 +36,8 @@ import math
 import numpy as np
 import pytest
 
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 
 D_PARTICLE = 0.004
 R_SILO = 0.075

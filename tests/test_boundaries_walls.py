@@ -17,7 +17,7 @@ import pytest
 from pydantic import ValidationError
 
 from granflow.interfaces import WallContacts
-from granflow.registry import Registry
+from granflow.plugin.registry import Registry
 from granflow_boundaries import OutletPlaneWall, SectorWall, granflow_register
 
 TOL = 1e-12  # see the module docstring

@@ -24,10 +24,10 @@ import yaml
 from typer.testing import CliRunner
 
 import granflow
-from granflow.checkpoint import resume
 from granflow.cli import app, schema_text
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.checkpoint import resume
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_SPHERE = ROOT / "studies" / "two_sphere_impact.yaml"

@@ -18,7 +18,7 @@ import pytest
 
 import granflow_contact_laws as gcl
 from granflow import testing as gt
-from granflow.registry import Registry
+from granflow.plugin.registry import Registry
 from granflow_contact_laws import EPSD, ConstantTorque, HertzMindlin, LinearSpringDashpot
 from granflow_contact_laws import reference as ref
 from granflow_contact_laws import restitution as rest

@@ -16,9 +16,9 @@ from scipy.spatial import cKDTree
 from scipy.stats import truncnorm
 
 import granflow_insertion
+from granflow.engine.materials import MaterialTable
 from granflow.interfaces import InsertionContext, ParticleBatch, PluginConfig, Wall
-from granflow.materials import MaterialTable
-from granflow.registry import Registry
+from granflow.plugin.registry import Registry
 from granflow_insertion import (
     CsvInsertion,
     ExplicitInsertion,

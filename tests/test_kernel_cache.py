@@ -1,7 +1,7 @@
-"""Cached kernels are compiled again when granflow's source changes (granflow.kernel_cache).
+"""Cached kernels are compiled again when granflow's source changes (granflow.plugin.kernel_cache).
 
 numba keys its on-disk cache by the function's own file; a contact law's kernel inlines
-granflow.contact_batch, so without the extended stamp an edit there (or an upgrade of
+granflow.contact.batch, so without the extended stamp an edit there (or an upgrade of
 granflow under a third-party law) would leave the law running old code.
 """
 
@@ -13,11 +13,11 @@ import subprocess
 import sys
 import textwrap
 
-from granflow import kernel_cache
+from granflow.plugin import kernel_cache
 
 
 def test_granflow_kernels_use_the_extended_stamp(monkeypatch):
-    from granflow.contact_batch import touching_pairs
+    from granflow.contact.batch import touching_pairs
     from granflow_contact_laws.hertz_mindlin import hertz_mindlin_pair_kernel
 
     for kernel in (touching_pairs, hertz_mindlin_pair_kernel):
@@ -32,7 +32,8 @@ def test_granflow_kernels_use_the_extended_stamp(monkeypatch):
 
 def test_sources_cover_the_kernel_and_the_builtin_plugins():
     names = {(f.parent.name, f.name) for f in kernel_cache.source_files()}
-    assert ("granflow", "contact_batch.py") in names
+    assert ("contact", "batch.py") in names  # the kernel's subpackages too
+    assert ("granflow", "interfaces.py") in names
     assert ("granflow_contact_laws", "tangential.py") in names
     assert ("granflow_contact_laws", "hertz_mindlin.py") in names
 
@@ -51,7 +52,7 @@ def test_a_third_party_kernel_compiles_again_when_granflow_changes(tmp_path):
     """))
     script = textwrap.dedent("""
         import json, sys
-        import granflow.kernel_cache as kc
+        import granflow.plugin.kernel_cache as kc
         if sys.argv[1] == "changed":
             kc.source_digest = lambda: "granflow after an edit"
         import third_party_law

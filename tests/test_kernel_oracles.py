@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granflow import contact_batch as cb
-from granflow import integrate_kernels as ik
-from granflow import parallel
-from granflow import periodic_kernels as pk
-from granflow import wall_history as wh
+from granflow.contact import batch as cb
+from granflow.contact import parallel
+from granflow.contact import periodic_kernels as pk
+from granflow.contact import wall_history as wh
+from granflow.engine import integrate_kernels as ik
 from granflow.interfaces import WallContacts
 
 RNG = np.random.default_rng(2024)

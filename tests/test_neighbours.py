@@ -8,9 +8,9 @@ particles far apart (hash collisions), rigid-body and frozen-particle exclusions
 import numpy as np
 import pytest
 
+from granflow.contact.neighbours import NeighbourList
+from granflow.engine.state import FIXED, ParticleState
 from granflow.interfaces import ParticleBatch
-from granflow.neighbours import NeighbourList
-from granflow.state import FIXED, ParticleState
 
 
 def brute_force_pairs(pos, radius, skin, body=None, flags=None):

@@ -1,4 +1,4 @@
-"""Tests for granflow.output: trajectory writer (netCDF4) and reader summary (xarray)."""
+"""Tests for granflow.io.output: trajectory writer (netCDF4) and reader summary (xarray)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 import xarray as xr
 
 import granflow
-from granflow.output import SCHEMA, RemovalReason, TrajectoryWriter, describe
+from granflow.io.output import SCHEMA, RemovalReason, TrajectoryWriter, describe
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MATERIALS = ["glass beads", "steel"]
@@ -187,7 +187,7 @@ def test_interrupted_run_leaves_valid_file(tmp_path: Path) -> None:
         f"""
         import os
         import numpy as np
-        from granflow.output import TrajectoryWriter
+        from granflow.io.output import TrajectoryWriter
 
         w = TrajectoryWriter({str(path)!r}, study_text="s", study_name="demo", seed=7,
                              plugins="", material_names={MATERIALS!r}, wall_names={WALLS!r})

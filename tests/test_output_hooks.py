@@ -13,12 +13,12 @@ import pytest
 import xarray as xr
 import yaml
 
-from granflow.bodies import quats_to_matrices
-from granflow.checkpoint import resume
+from granflow.engine.checkpoint import resume
+from granflow.engine.simulation import Simulation
+from granflow.geometry.mass_properties import quats_to_matrices
 from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable, Rows
-from granflow.output import TrajectoryWriter, describe
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.io.output import TrajectoryWriter, describe
+from granflow.io.study import load_study
 
 MATERIALS = {
     "coke": {"density": 1050.0, "youngs_modulus": 1e7, "poissons_ratio": 0.22},

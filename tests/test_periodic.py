@@ -7,8 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from granflow.simulation import Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import StudyError, load_study
 
 
 def study(positions, velocities, periodic=None, radius=0.005, steps=2000, walls=None):

@@ -40,8 +40,8 @@ import numpy as np
 import pytest
 import yaml
 
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 
 D = 0.01              # sphere diameter [m]
 R = 0.5 * D

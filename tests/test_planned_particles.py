@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from granflow.simulation import Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import StudyError, load_study
 
 SOFT = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
 STIFF = {"density": 3500.0, "youngs_modulus": 5e9, "poissons_ratio": 0.25}

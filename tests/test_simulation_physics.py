@@ -7,7 +7,7 @@ analytic results: Hertz contact time and overlap, restitution, energy conservati
 rolling resistance, mesh walls that behave like planes, the stability guard and free fall.
 
 Every study is built as a dict, written to YAML in ``tmp_path`` and loaded with
-:func:`granflow.study.load_study`, exactly as ``granflow run`` would.
+:func:`granflow.io.study.load_study`, exactly as ``granflow run`` would.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from granflow.simulation import InstabilityError, Simulation
-from granflow.study import load_study
+from granflow.engine.simulation import InstabilityError, Simulation
+from granflow.io.study import load_study
 
 # A soft glass-like grain (DEM-typical reduced modulus keeps the steps few) and a stiffer
 # steel-like wall material, so that E* mixes two materials.

@@ -15,9 +15,9 @@ import math
 import numpy as np
 import pytest
 
-from granflow.registry import load_registry
-from granflow.simulation import InstabilityError, Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import InstabilityError, Simulation
+from granflow.io.study import StudyError, load_study
+from granflow.plugin.registry import load_registry
 
 G = 9.81
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 ALL = sorted(STUDIES.rglob("*.yaml"))

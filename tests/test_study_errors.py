@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from granflow.simulation import Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import StudyError, load_study
 
 
 def build(path, overrides=None):

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 import xarray as xr
 
-from granflow.registry import load_registry
+from granflow.plugin.registry import load_registry
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_SRC = ROOT / "tests" / "third_party_plugin"

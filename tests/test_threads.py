@@ -8,8 +8,8 @@ import numba
 import numpy as np
 import pytest
 
-from granflow.simulation import Simulation
-from granflow.study import load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
 
 pytestmark = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                 reason="needs two numba threads")

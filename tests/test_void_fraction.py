@@ -14,8 +14,8 @@ import xarray as xr
 import yaml
 from scipy import integrate
 
-from granflow.simulation import Simulation
-from granflow.study import StudyError, load_study
+from granflow.engine.simulation import Simulation
+from granflow.io.study import StudyError, load_study
 from granflow_bodies.void_fraction import (
     disc_rectangle_area,
     slab_edges,

@@ -17,7 +17,7 @@ from pydantic import ValidationError
 from scipy.optimize import minimize
 
 from granflow.interfaces import WallContacts
-from granflow.registry import Registry
+from granflow.plugin.registry import Registry
 from granflow_walls import (
     BoxWall,
     ConeWall,

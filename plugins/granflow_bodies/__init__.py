@@ -4,7 +4,7 @@
   positions and orientations with a size distribution, without overlaps; rigid or
   softening (``rigid: false``);
 * operation ``rigid_bodies`` (:class:`RigidBodiesOperation`): makes the rigid ones
-  rigid bodies of the kernel (:class:`granflow.bodies.RigidBodies`);
+  rigid bodies of the kernel (:class:`granflow.engine.rigid_bodies.RigidBodies`);
 * operation ``insert_bodies`` (:class:`InsertBodies`): rigid bodies inserted during the
   run, per firing of a schedule or at a mass or count rate;
 * operation ``void_fraction_profile`` (:class:`VoidFractionProfile`): void fraction in

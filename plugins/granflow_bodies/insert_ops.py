@@ -24,12 +24,13 @@ and the template scaled to it (without ``size`` the template is used as it is). 
 firing of ``when`` the bodies due are placed in ``region`` by the same random sequential
 addition as the ``bodies`` insertion (:func:`.insertion.place_bodies`: largest first,
 uniformly random orientations, clear of every particle present, of each other and of the
-walls); they become rigid bodies of the kernel (:meth:`granflow.bodies.RigidBodies.insert`)
-at once, so they start moving in the same step. Bodies that find no free place (the
-region is crowded: the first failure ends the firing) wait and go first at the next
-firing (``waiting``). Rates: the mass (or count) owed is the exact integral of the rate
-since the start; at each firing the bodies whose masses fit in what is owed are due
-(sizes drawn one ahead, so the owed mass never goes negative).
+walls); they become rigid bodies of the kernel
+(:meth:`granflow.engine.rigid_bodies.RigidBodies.insert`) at once, so they start moving
+in the same step. Bodies that find no free place (the region is crowded: the first
+failure ends the firing) wait and go first at the next firing (``waiting``). Rates: the
+mass (or count) owed is the exact integral of the rate since the start; at each firing
+the bodies whose masses fit in what is owed are due (sizes drawn one ahead, so the owed
+mass never goes negative).
 
 Only rigid bodies: a softening body inserted during a run would need its joint springs
 made then, which the ``joint_springs`` bond does only when the run starts. Periodic
@@ -56,10 +57,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from granflow.bodies import BodyTemplate, NewBodies, RigidBodies
+from granflow.engine.rigid_bodies import NewBodies, RigidBodies
+from granflow.geometry.mass_properties import BodyTemplate
 from granflow.interfaces import Operation, PlannedParticles, PluginConfig
-from granflow.schedule import TriggerSpec, ValueSpec
-from granflow.study import StudyError
+from granflow.io.study import StudyError
+from granflow.plugin.schedule import TriggerSpec, ValueSpec
 from granflow_boundaries._common import (
     CsvLog,
     live_batch,

@@ -29,7 +29,7 @@ the simulation's material table (the one object an
 :class:`~granflow.interfaces.InsertionContext` shares with exactly one simulation:
 ``ctx.materials is sim.materials``), and forgets it with that table. The ``rigid_bodies``
 operation (see :mod:`.operations`) turns the rigid layouts into rigid bodies when the
-simulation starts (:meth:`granflow.bodies.RigidBodies.add_bodies` with
+simulation starts (:meth:`granflow.engine.rigid_bodies.RigidBodies.add_bodies` with
 :meth:`BodyLayout.new_bodies`); the ``joint_springs`` bond joins the sub-spheres of
 softening layouts. A study with rigid bodies therefore lists ``- type: rigid_bodies``
 under ``operations``; without it the sub-spheres would stay loose spheres, and
@@ -56,7 +56,8 @@ from typing import Any, Literal, NoReturn
 import numba
 import numpy as np
 
-from granflow.bodies import BodyTemplate, NewBodies, quats_to_matrices, random_quaternions
+from granflow.engine.rigid_bodies import NewBodies
+from granflow.geometry.mass_properties import BodyTemplate, quats_to_matrices, random_quaternions
 from granflow.interfaces import (
     Insertion,
     InsertionContext,
@@ -106,8 +107,8 @@ class BodyLayout:
         return np.arange(s, s + self.template.count)
 
     def new_bodies(self, template_index: int, density: float) -> NewBodies:
-        """The layout as :class:`granflow.bodies.NewBodies` for
-        :meth:`~granflow.bodies.RigidBodies.add_bodies` (template registered as
+        """The layout as :class:`granflow.engine.rigid_bodies.NewBodies` for
+        :meth:`~granflow.engine.rigid_bodies.RigidBodies.add_bodies` (template registered as
         ``template_index``; member indices absolute)."""
         nb = self.count
         return NewBodies(template=np.full(nb, template_index, np.int64), scale=self.scale,

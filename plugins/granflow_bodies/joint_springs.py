@@ -103,7 +103,7 @@ from granflow.interfaces import (
     OutputVariable,
     PluginConfig,
 )
-from granflow.study import StudyError
+from granflow.io.study import StudyError
 from granflow_insertion.common import NonNegative, Positive
 
 from .insertion import layouts

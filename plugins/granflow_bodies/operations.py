@@ -6,9 +6,9 @@
       - type: rigid_bodies
 
 When the simulation starts it turns every rigid ``bodies`` insertion's sub-spheres into
-rigid bodies (:class:`granflow.bodies.RigidBodies`, appended to ``sim.extensions``; the
+rigid bodies (:class:`granflow.engine.rigid_bodies.RigidBodies`, appended to ``sim.extensions``; the
 insertions' :class:`~.insertion.BodyLayout` from the layout book, turned into bodies by
-:meth:`~granflow.bodies.RigidBodies.add_bodies`) and adds one line per insertion to
+:meth:`~granflow.engine.rigid_bodies.RigidBodies.add_bodies`) and adds one line per insertion to
 ``sim.messages`` (template, count, d_v, sphericity). Bodies inserted during the run are
 the ``insert_bodies`` operation's (:mod:`.insert_ops`), which needs no ``rigid_bodies``.
 
@@ -41,10 +41,10 @@ from typing import Literal
 
 import numpy as np
 
-from granflow.bodies import RigidBodies
+from granflow.engine.rigid_bodies import RigidBodies
+from granflow.engine.state import FIXED
 from granflow.interfaces import Operation, PluginConfig
-from granflow.state import FIXED
-from granflow.study import StudyError
+from granflow.io.study import StudyError
 from granflow_insertion.common import NonNegative, Positive, PositiveInt
 
 from .insertion import BodiesInsertion, layouts

@@ -1,4 +1,5 @@
-"""Plain-Python oracles of the bodies kernels (granflow.bodies_kernels and this plugin's).
+"""Plain-Python oracles of the bodies kernels (granflow.engine.rigid_body_kernels and this
+plugin's).
 
 Written independently of the kernels, from the formulas (rotation matrices rather than
 quaternion algebra where that is the plainer route), for the tests to compare against.

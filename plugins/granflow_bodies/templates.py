@@ -43,7 +43,11 @@ import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from granflow.bodies import BodyTemplate, union_mass_properties, voxel_mass_properties
+from granflow.geometry.mass_properties import (
+    BodyTemplate,
+    union_mass_properties,
+    voxel_mass_properties,
+)
 from granflow_insertion.common import Positive, Vec3
 
 #: directions the projected area is averaged over (Fibonacci sphere)

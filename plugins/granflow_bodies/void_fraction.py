@@ -60,7 +60,7 @@ from granflow.interfaces import (
     OutputVariable,
     PluginConfig,
 )
-from granflow.study import StudyError
+from granflow.io.study import StudyError
 from granflow_insertion.common import Positive
 from granflow_insertion.regions import BoxRegion
 

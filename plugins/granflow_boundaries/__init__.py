@@ -1,7 +1,7 @@
 """Built-in process boundaries: moving, vibrated and force-controlled walls, outlets,
 removal zones, shrink lines, charging, the mass balance and sector walls.
 
-Operations (``operations:`` in a study; schedules from :mod:`granflow.schedule`):
+Operations (``operations:`` in a study; schedules from :mod:`granflow.plugin.schedule`):
 
 * ``move_walls`` / ``vibrate_walls`` (:mod:`.motion`): prescribed translation and rotation,
   and sine vibration; wall positions are exact functions of time.

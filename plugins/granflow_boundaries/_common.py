@@ -45,8 +45,8 @@ import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from granflow.interfaces import ParticleBatch
-from granflow.output import RemovalReason
-from granflow.study import StudyError
+from granflow.io.output import RemovalReason
+from granflow.io.study import StudyError
 
 # ----------------------------------------------------------------------------- field types
 

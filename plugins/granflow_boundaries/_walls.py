@@ -1,11 +1,11 @@
 """What this package's walls share beyond the kernel's wall plumbing
-(:mod:`granflow.wall_support`: the contact writer, ``detect()``, rigid motions)."""
+(:mod:`granflow.contact.wall_support`: the contact writer, ``detect()``, rigid motions)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from granflow.wall_support import KernelWall, emit, move_points, rigid_motion
+from granflow.contact.wall_support import KernelWall, emit, move_points, rigid_motion
 
 __all__ = ["BufferWall", "emit", "move_point", "rigid_motion", "rotate_frame"]
 

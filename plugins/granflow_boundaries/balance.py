@@ -30,8 +30,8 @@ from typing import Any, Literal
 from pydantic import Field
 
 from granflow.interfaces import Operation, PluginConfig
-from granflow.output import RemovalReason
-from granflow.schedule import TriggerSpec
+from granflow.io.output import RemovalReason
+from granflow.plugin.schedule import TriggerSpec
 
 from ._common import CsvLog, Positive, is_frame_step, ledger, where
 

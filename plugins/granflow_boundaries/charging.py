@@ -80,7 +80,7 @@ from granflow.interfaces import (
     PlannedParticles,
     PluginConfig,
 )
-from granflow.schedule import TriggerSpec, ValueSpec
+from granflow.plugin.schedule import TriggerSpec, ValueSpec
 from granflow_insertion.distributions import SizeDistribution
 from granflow_insertion.random_fill import RandomFillInsertion
 from granflow_insertion.regions import BoxRegion, CylinderRegion, Region

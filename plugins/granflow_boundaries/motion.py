@@ -18,7 +18,7 @@ and ``vibrate_walls`` (a sine displacement)::
 
 Integration (both operations, in ``before_step`` at time t for the step to t + dt):
 the wall's displacement from its configured place is a closed-form function of time,
-``X(t) = integral_0^t v`` (exact, :meth:`granflow.schedule.Value.integral`) for
+``X(t) = integral_0^t v`` (exact, :meth:`granflow.plugin.schedule.Value.integral`) for
 ``move_walls`` and ``X(t) = A (sin(w (t - t0) + phi) - sin(phi)) e`` for
 ``vibrate_walls``. Each step moves the wall by ``X(t + dt) - X_applied`` where
 ``X_applied`` is the displacement applied so far, so the wall sits at ``X(t + dt)`` to
@@ -53,7 +53,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from granflow.interfaces import Operation, PluginConfig
-from granflow.schedule import ValueSpec
+from granflow.plugin.schedule import ValueSpec
 
 from ._common import (
     Direction,

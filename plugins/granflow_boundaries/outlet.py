@@ -63,9 +63,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from granflow.interfaces import Operation, PluginConfig
-from granflow.output import RemovalReason
-from granflow.schedule import TriggerSpec
-from granflow.study import StudyError
+from granflow.io.output import RemovalReason
+from granflow.io.study import StudyError
+from granflow.plugin.schedule import TriggerSpec
 
 from ._common import (
     CsvLog,

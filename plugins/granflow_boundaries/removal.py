@@ -35,7 +35,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from granflow.interfaces import Operation, PluginConfig
-from granflow.schedule import TriggerSpec, ValueSpec
+from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
 from ._common import (
     REASONS,

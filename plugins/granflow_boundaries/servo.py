@@ -57,7 +57,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig
-from granflow.schedule import ValueSpec
+from granflow.plugin.schedule import ValueSpec
 
 from ._common import (
     CsvLog,

@@ -42,7 +42,7 @@ from granflow.interfaces import (
     PluginConfig,
     Rows,
 )
-from granflow.output import RemovalReason
+from granflow.io.output import RemovalReason
 
 from ._common import Direction, Finite, Positive, Vec3, ledger, material_indices, material_mask
 

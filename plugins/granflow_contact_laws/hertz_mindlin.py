@@ -38,7 +38,7 @@ import numba
 import numpy as np
 from pydantic import Field
 
-from granflow.contact_batch import (
+from granflow.contact.batch import (
     BATCH,
     H0,
     OH0,
@@ -91,7 +91,7 @@ def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt,
 
 @numba.njit(inline="always", error_model="numpy")
 def _hm_batch(n_batch, a, o, dt):
-    """Hertz-Mindlin forces of one batch of touching pairs (see granflow.contact_batch)."""
+    """Hertz-Mindlin forces of one batch of touching pairs (see granflow.contact.batch)."""
     s = BATCH
     for b in range(n_batch):
         nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
@@ -128,7 +128,7 @@ def hertz_mindlin_pair_kernel(row_start, col, pos, vel, omega, radius, mass, mat
 def hertz_mindlin_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
                                   params, dt, hist, fn_out, kn_out, force, torque,
                                   buffer_force, buffer_torque, n, chunk_stats):
-    """All chunks of the pair list in one parallel loop (see granflow.parallel)."""
+    """All chunks of the pair list in one parallel loop (see granflow.contact.parallel)."""
     for t in numba.prange(row_starts.shape[0]):
         if t == 0:
             hertz_mindlin_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,

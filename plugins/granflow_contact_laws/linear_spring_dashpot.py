@@ -37,7 +37,7 @@ import numba
 import numpy as np
 from pydantic import Field
 
-from granflow.contact_batch import (
+from granflow.contact.batch import (
     BATCH,
     H0,
     OH0,
@@ -65,7 +65,7 @@ from .tangential import tangential_spring
 @numba.njit(inline="always", error_model="numpy")
 def _lsd_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, m, kn, kt, mu, zn, zt, dt):
     """Normal force magnitude, stiffness, tangential force on i, updated spring
-    (scalars in and out, no branches: see :mod:`granflow.contact_batch`)."""
+    (scalars in and out, no branches: see :mod:`granflow.contact.batch`)."""
     vn = vx * nx + vy * ny + vz * nz
     vtx = vx - vn * nx
     vty = vy - vn * ny
@@ -116,7 +116,7 @@ def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, 
 def linear_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
                            params, dt, hist, fn_out, kn_out, force, torque, buffer_force,
                            buffer_torque, n, chunk_stats):
-    """All chunks of the pair list in one parallel loop (see granflow.parallel)."""
+    """All chunks of the pair list in one parallel loop (see granflow.contact.parallel)."""
     for t in numba.prange(row_starts.shape[0]):
         if t == 0:
             linear_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass, material,

@@ -8,7 +8,7 @@ spring truncated to ``xi = -Ft / kt``, so that ``kt |xi|`` is exactly the Coulom
 (sliding, no damping beyond it).
 
 Written without branches (conditional expressions only) so that the batched pair loops
-of :mod:`granflow.contact_batch` vectorise; it is also used by the wall kernels.
+of :mod:`granflow.contact.batch` vectorise; it is also used by the wall kernels.
 """
 
 from __future__ import annotations

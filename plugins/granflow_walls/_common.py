@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from granflow.wall_support import (  # noqa: F401 - re-exported to the wall modules
+from granflow.contact.wall_support import (  # noqa: F401 - re-exported to the wall modules
     KernelWall,
     contact_buffers,
     emit,

@@ -37,17 +37,17 @@ from typing import Any
 import numba
 import numpy as np
 
-from granflow.integrate_kernels import kick, kick_drift, kick_drift_reset, reset_forces
+from granflow.contact.neighbours import NeighbourList
+from granflow.contact.parallel import ChunkedPairs
+from granflow.contact.periodic import PeriodicDomain
+from granflow.contact.wall_history import WallHistory
+from granflow.engine.integrate_kernels import kick, kick_drift, kick_drift_reset, reset_forces
+from granflow.engine.materials import MaterialTable
+from granflow.engine.state import ParticleState
+from granflow.engine.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
 from granflow.interfaces import InsertionContext, ParticleBatch, PlannedParticles, WallContacts
-from granflow.materials import MaterialTable
-from granflow.neighbours import NeighbourList
-from granflow.parallel import ChunkedPairs
-from granflow.periodic import PeriodicDomain
-from granflow.registry import Registry, load_registry
-from granflow.state import ParticleState
-from granflow.study import LoadedStudy, StudyError
-from granflow.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
-from granflow.wall_history import WallHistory
+from granflow.io.study import LoadedStudy, StudyError
+from granflow.plugin.registry import Registry, load_registry
 
 #: cost of the wall contacts in listed pairs' worth of work, to balance the threads:
 #: per contact (detection, history, force) and per pass (measured on P1's dense bed:
@@ -672,7 +672,7 @@ class Simulation:
 
     def remove(self, mask: np.ndarray, reason: int) -> int:
         """Remove live particles where ``mask`` (n,) is True, recording why
-        (:class:`granflow.output.RemovalReason`). Returns how many were removed."""
+        (:class:`granflow.io.output.RemovalReason`). Returns how many were removed."""
         st = self.state
         idx = np.flatnonzero(mask[: st.n])
         if len(idx) == 0:
@@ -861,7 +861,7 @@ class Simulation:
                          for p in self.registry.all())
 
     def _open_output(self, resume_frames: int | None = None) -> None:
-        from granflow.output import TrajectoryWriter
+        from granflow.io.output import TrajectoryWriter
 
         self.output_path.parent.mkdir(parents=True, exist_ok=True)
         kwargs = dict(
@@ -914,7 +914,7 @@ class Simulation:
         now = _time.monotonic()
         if (self.checkpoint_path is not None and self.step_count < self.total_steps
                 and now - self._last_checkpoint >= self.study.output.checkpoint_interval):
-            from granflow.checkpoint import save_checkpoint
+            from granflow.engine.checkpoint import save_checkpoint
 
             save_checkpoint(self, self.checkpoint_path)
             self._last_checkpoint = now

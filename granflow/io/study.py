@@ -20,7 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
 from pydantic import model_validator as _model_validator
 
-from granflow.registry import Registry, load_registry
+from granflow.plugin.registry import Registry, load_registry
 
 
 class StudyError(Exception):

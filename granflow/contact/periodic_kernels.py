@@ -1,4 +1,4 @@
-"""Numba kernels of periodic boundaries (orchestrated by :mod:`granflow.periodic`)."""
+"""Numba kernels of periodic boundaries (orchestrated by :mod:`granflow.contact.periodic`)."""
 
 from __future__ import annotations
 

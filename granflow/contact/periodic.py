@@ -5,7 +5,7 @@ integer image flags count the wraps) and every particle within ``2 r_max + skin`
 periodic face gets a ghost: a copy one period away, stored after the live particles. The
 contact laws then see ordinary particles; each step the ghosts take their originals'
 motion, and what the ghosts receive is added back to the originals. A pair across a face
-is listed once (see :func:`granflow.neighbours_kernels._search_row`).
+is listed once (see :func:`granflow.contact.neighbours_kernels._search_row`).
 
 A contact keeps its history across wraps and rebuilds: pairs are matched by the
 originals of their two particles and the relative image between them, which neither a
@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from granflow import periodic_kernels as pk
-from granflow.state import ParticleState
+from granflow.contact import periodic_kernels as pk
+from granflow.engine.state import ParticleState
 
 AXES = {"x": 0, "y": 1, "z": 2}
 

@@ -4,7 +4,7 @@ The settings that make a DEM run cheap — a large time step, a reduced stiffnes
 et al. 2014, *DEM speedup: stiffness effects on behavior of bulk material*, Particuology
 12), a neighbour skin — each trade accuracy for speed in a way that depends on the case.
 :func:`sweep` runs the study once per setting (through the same ``--set`` overrides a user
-would type, :func:`granflow.study.apply_overrides`) and measures, for each, the wall time
+would type, :func:`granflow.io.study.apply_overrides`) and measures, for each, the wall time
 of the time loop and the error of what the study is for against a reference:
 
 * **settled bed** (any study with more than two particles): the metrics of
@@ -26,8 +26,8 @@ material runs with a larger dt, which is where the speed-up comes from), then ev
 of ``skins`` (in smallest diameters) at the study's own dt, and the study's own setting.
 The simulated duration is the study's (``run.steps`` x its dt, or ``run.duration``).
 Settings that stop are kept and marked: ``refused`` (the study was rejected at start,
-e.g. ``run.dt`` above the stability bound: :class:`~granflow.study.StudyError`) or
-``unstable`` (:class:`~granflow.simulation.InstabilityError` during the run).
+e.g. ``run.dt`` above the stability bound: :class:`~granflow.io.study.StudyError`) or
+``unstable`` (:class:`~granflow.engine.simulation.InstabilityError` during the run).
 
 Cost: each run simulates the study's full duration, so the sweep costs about
 ``sum(study dt / dt of each run)`` study runs -- with the defaults, for a study at 8 % of
@@ -398,8 +398,8 @@ def _impact_analytic(sim: Any) -> dict[str, float]:
 def run_setting(path: str | Path, overrides: Sequence[str], setting: Setting,
                 duration: float, materials: dict[str, float], case: str) -> Result:
     """Run one setting of the sweep and measure it (wall time of the time loop only)."""
-    from granflow.simulation import InstabilityError, Simulation
-    from granflow.study import StudyError, load_study
+    from granflow.engine.simulation import InstabilityError, Simulation
+    from granflow.io.study import StudyError, load_study
 
     res = Result(setting)
     try:
@@ -467,8 +467,8 @@ def sweep(path: str | Path, overrides: Sequence[str] = (),
           case: str = "auto",
           progress: Callable[[Result], None] | None = None) -> SweepReport:
     """Run the sweep on the study at ``path`` (with ``overrides``); see the module doc."""
-    from granflow.simulation import Simulation
-    from granflow.study import StudyError, load_study
+    from granflow.engine.simulation import Simulation
+    from granflow.io.study import StudyError, load_study
 
     overrides = list(overrides)
     base_loaded = load_study(path, [*overrides, "output=null"])

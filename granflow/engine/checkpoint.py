@@ -109,7 +109,7 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         nl.row_start = z["nl_row_start"].copy()
         nl.col = z["nl_col"].copy()
         # a new pair list: whatever is cached for the old one (the thread chunks of
-        # granflow.parallel) must be rebuilt, or the kernels run on stale chunk rows
+        # granflow.contact.parallel) must be rebuilt, or the kernels run on stale chunk rows
         nl.version += 1
         nl.builds = int(s[7])
         nl.needs_build = bool(s[8])

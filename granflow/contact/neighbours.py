@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from granflow import neighbours_kernels as nk
-from granflow.state import ParticleState
+from granflow.contact import neighbours_kernels as nk
+from granflow.engine.state import ParticleState
 
 MAX_LEVELS = 8
 
@@ -50,7 +50,7 @@ class NeighbourList:
 
     def build(self, state: ParticleState, periodic=None) -> None:
         """Rebuild from the live particles and, with a periodic domain, its ghosts
-        (stored after the live particles, see :mod:`granflow.periodic`)."""
+        (stored after the live particles, see :mod:`granflow.contact.periodic`)."""
         n_real = state.n
         n_ghosts = periodic.n_ghosts if periodic is not None else 0
         origin = periodic.origin[:n_ghosts] if periodic is not None else np.zeros(0, np.int64)

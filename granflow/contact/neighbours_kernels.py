@@ -1,4 +1,4 @@
-"""Numba kernels of the neighbour search (orchestrated by :mod:`granflow.neighbours`).
+"""Numba kernels of the neighbour search (orchestrated by :mod:`granflow.contact.neighbours`).
 
 Particles are sorted into size levels (radius doubling from the smallest); every level
 has its own grid of cells of side ``2 r_max(level) + skin``, stored in a hash table so
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from granflow.integrate_kernels import PARALLEL_PARTICLES, displacement_sq
+from granflow.engine.integrate_kernels import PARALLEL_PARTICLES, displacement_sq
 
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
 
@@ -246,7 +246,7 @@ def _max_displacement_sq_parallel(n, pos, pos_at_build):
 
 def max_displacement_sq(n, pos, pos_at_build):
     """Largest squared displacement since the last build (threaded for large n only, as
-    the integrator's passes: see granflow.integrate_kernels.PARALLEL_PARTICLES)."""
+    the integrator's passes: see granflow.engine.integrate_kernels.PARALLEL_PARTICLES)."""
     threaded = n >= PARALLEL_PARTICLES and numba.get_num_threads() > 1
     fn = _max_displacement_sq_parallel if threaded else _max_displacement_sq_serial
     return fn(n, pos, pos_at_build)

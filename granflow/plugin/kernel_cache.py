@@ -2,7 +2,7 @@
 
 numba's on-disk cache (``@numba.njit(cache=True)``) keys a compiled function by the
 source of its own file only. A kernel that inlines functions of another module -- every
-contact law inlines :mod:`granflow.contact_batch` and the shared tangential spring --
+contact law inlines :mod:`granflow.contact.batch` and the shared tangential spring --
 stays cached after that module changes and then runs the old code without a word: an
 edit to the batch gather, or an upgrade of granflow under a third-party law, would not
 reach the law's kernel until its own file changed.
@@ -34,7 +34,7 @@ _GROUP = "granflow"
 def source_files() -> tuple[Path, ...]:
     """granflow's own Python sources: the kernel package and the plugin packages that the
     granflow distribution registers itself (found without importing them)."""
-    roots = {Path(__file__).resolve().parent}
+    roots = {Path(__file__).resolve().parent.parent}  # the granflow package
     try:
         points = importlib.metadata.entry_points(group=_GROUP)
     except Exception:  # metadata unreadable: the kernel package alone

@@ -19,7 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
-from granflow.contact_batch import clear_rows
+from granflow.contact.batch import clear_rows
 
 
 @numba.njit(cache=True)

@@ -1,0 +1,1 @@
+"""Geometry shared by the kernel and the plugins: regions and mass properties."""

@@ -1,0 +1,457 @@
+"""The contracts a plugin implements.
+
+A plugin class names its ``kind`` and carries a pydantic ``Config`` model whose ``type``
+field is a ``Literal`` tag; that tag is the name a study file selects it by. The kernel
+never imports a built-in plugin: it only knows these base classes.
+
+Numba kernels are *attributes* of the plugin class (plain ``@numba.njit(cache=True)``
+functions defined at module level of the plugin), so they are compiled once and cached
+on disk. Their argument lists are fixed here; the kernel calls them with whole arrays and
+indices, never with row views.
+
+Conventions shared by every kernel:
+
+* arrays are C-contiguous float64 (int64 for indices, int32 for materials);
+* ``pos, vel, omega, force, torque`` have shape (capacity, 3); only the first ``n`` rows
+  are live;
+* for a particle pair (i, j) the unit normal ``n`` points from j to i and the overlap is
+  ``r_i + r_j - |x_i - x_j|`` (positive when touching);
+* for a wall contact the unit normal points from the wall into the particle;
+* ``mass`` is the mass a contact should see (for a sub-sphere of a rigid body, the body's);
+* ``params`` has shape (n_materials, n_materials, P) from the plugin's ``pair_parameters``;
+* kernels *add* to ``force`` and ``torque``; they never zero them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+# ----------------------------------------------------------------------------- output hook
+#
+# Any object the simulation holds (operations, bonds, walls, the laws, kernel extensions
+# such as the rigid bodies) may add variables to the trajectory file without the writer
+# knowing about it, by having two methods (the plugin base classes below have them, doing
+# nothing; an extension just defines them):
+#
+# ``output_variables(sim) -> OutputDeclaration | None``
+#     Called once when the file is created (and again when a resumed run reopens it):
+#     the groups, dimensions and variables to add. The file's layout is fixed then;
+#     None or an empty declaration adds nothing and the object is never asked again,
+#     so a study without, say, bodies pays nothing per frame.
+# ``frame_output(sim) -> dict[str, Any]``
+#     Called at every output frame, before the frame is flushed: the values of the
+#     declared variables by name (``"bodies/position"``). Every variable along ``time``
+#     must be given (a missing one is written as fill); variables without ``time`` (static
+#     data, e.g. each particle's body) may be given when they have new rows. A value is
+#     an array of the variable's shape without ``time``, or :class:`Rows` for the rows of
+#     an unlimited dimension indexed by permanent id (``particle``, a group's ``body``).
+#     It must only read the simulation: a run writes the same results with or without
+#     output (``tests/test_output_hooks.py`` checks it bit for bit).
+#
+# Names: ``"name"`` is a variable of the root group, ``"group/name"`` one of a netCDF
+# group (read with ``xarray.open_dataset(path, group="group")``). A variable may use the
+# root dimensions ``time``, ``particle``, ``spatial`` (3) and ``wall``, and the
+# dimensions its group declares. Each group with a variable along ``time`` gets a copy of
+# ``time`` so that it reads as a complete dataset. Two objects may declare the same
+# variable (same dims, units, dtype): it is one variable, and they must give the same
+# values (the radius of every particle, from each shrink operation); a clash (same name,
+# different declaration) is an error when the file is created. ``units`` are SI (UDUNITS
+# spelling: "m s-1"); "1" for counts and dimensionless numbers.
+
+
+@dataclass(frozen=True)
+class OutputVariable:
+    """A variable an object adds to the trajectory file (see the output hook above)."""
+
+    name: str                   # "name" (root) or "group/name"
+    dims: tuple[str, ...]       # "time" first for a per-frame variable
+    units: str                  # SI, UDUNITS spelling
+    long_name: str
+    dtype: str = "f8"           # numpy code ("f8", "i8", "i4", "i1") or "str"
+    #: written where a row has no value (absent body, particle); floats: NaN, which is also
+    #: the _FillValue. Integer variables get no _FillValue (xarray would decode them to
+    #: float), so rows never written read as netCDF's default fill.
+    missing: float | int | None = None
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def group(self) -> str:
+        return self.name.rpartition("/")[0]
+
+    @property
+    def per_frame(self) -> bool:
+        return bool(self.dims) and self.dims[0] == "time"
+
+    @property
+    def fill(self) -> float | int | str | None:
+        """The value absent rows are written with."""
+        if self.missing is not None:
+            return self.missing
+        if self.dtype == "str":
+            return ""
+        return np.nan if self.dtype.startswith("f") else -1
+
+
+@dataclass(frozen=True)
+class OutputDimension:
+    """A dimension of a group (``"bodies/body"``); ``size`` None: unlimited, its index
+    being a permanent id of what it counts."""
+
+    name: str
+    size: int | None = None
+
+
+@dataclass
+class OutputDeclaration:
+    """What :meth:`Plugin.output_variables` returns."""
+
+    variables: list[OutputVariable] = field(default_factory=list)
+    dimensions: list[OutputDimension] = field(default_factory=list)
+    #: values of static variables written once, when the file is created ("bodies/axis")
+    static: dict[str, Any] = field(default_factory=dict)
+    #: attributes of groups, by group name
+    group_attrs: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __bool__(self) -> bool:
+        return bool(self.variables)
+
+
+class Rows(NamedTuple):
+    """Values for some rows of a variable's unlimited id dimension (the first one after
+    ``time``): ``values[k]`` goes to row ``ids[k]``. In a per-frame variable the other rows
+    of the frame are written with the variable's ``fill``; in a static one they are kept."""
+
+    ids: np.ndarray
+    values: np.ndarray
+
+
+class PluginConfig(BaseModel):
+    """Base of every plugin's config. Subclasses set ``type: Literal["name"]``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class Plugin(ABC):  # noqa: B024 - kinds below declare the abstract methods
+    """Base of every plugin class."""
+
+    kind: ClassVar[str] = ""
+    Config: ClassVar[type[PluginConfig]]
+    #: one line shown by ``granflow plugins``
+    summary: ClassVar[str] = ""
+
+    @classmethod
+    def type_name(cls) -> str:
+        field = cls.Config.model_fields["type"]
+        return field.default
+
+    def output_variables(self, sim: Any) -> OutputDeclaration | None:
+        """Variables this plugin adds to the trajectory file (the output hook, see the
+        notes above :class:`OutputVariable`); None: nothing."""
+        return None
+
+    def frame_output(self, sim: Any) -> dict[str, Any]:
+        """Values of the declared variables at this output frame, by name."""
+        return {}
+
+
+class ContactLaw(Plugin):
+    """Normal + tangential particle contact law (Hertz-Mindlin, linear spring-dashpot...).
+
+    ``pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+    hist, fn_out, kn_out, force, torque, stats)``
+        Loops over the neighbour pairs in CSR form: for row ``i`` the partners are
+        ``col[row_start[i]:row_start[i+1]]``. ``hist`` (m, history_width) holds the
+        per-pair history (tangential spring...) and is reset to zero for pairs not in
+        contact. ``fn_out[k]`` receives the normal force magnitude of pair k (>= 0, zero
+        when apart) and ``kn_out[k]`` the tangent normal stiffness dFn/d(overlap).
+        ``stats`` (4,) receives [touching pairs, max overlap / min(r_i, r_j), i, j] of
+        the deepest contact. :mod:`granflow.contact.batch` does all of this but the law's
+        own per-contact arithmetic (touching pairs first, then vectorised batches): the
+        built-in laws' kernels are a dozen lines on it.
+
+    ``threaded_pair_kernel(row_starts, col, pos, ..., kn_out, force, torque,
+    buffer_force, buffer_torque, n, chunk_stats)`` (optional)
+        The pair kernel over T chunks of the rows in one ``numba.prange`` loop: chunk 0
+        (``row_starts[0]``) adds to ``force``/``torque``, chunk t > 0 clears rows ``:n``
+        of ``buffer_force[t-1]``/``buffer_torque[t-1]`` and adds there; ``chunk_stats[t]``
+        gets each chunk's stats. Without it, chunks run on Python threads (the kernel
+        must then be compiled with ``nogil=True``), which costs more per step.
+
+    ``wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+    wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt, wc_hist,
+    wc_fn, wc_kn, force, torque, wall_force, stats)``
+        Loops over the first ``n_wc`` particle-wall contacts found by the wall geometry.
+        The wall has infinite mass and radius. ``wall_force[wc_wall[k]]`` accumulates the
+        force the particle exerts on the wall (minus the force on the particle).
+        ``stats`` as above with j = -1 - wall index.
+    """
+
+    kind: ClassVar[str] = "contact"
+    #: floats of per-contact history the kernels keep
+    history_width: ClassVar[int] = 0
+
+    def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.config = config
+        self.materials = materials
+
+    @abstractmethod
+    def pair_parameters(self) -> np.ndarray:
+        """Per material pair parameters, shape (n_materials, n_materials, P)."""
+        ...
+
+    @abstractmethod
+    def contact_time(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                     speed: float) -> float:
+        """Duration [s] of a binary collision at normal ``speed`` [m/s]."""
+        ...
+
+    @abstractmethod
+    def max_overlap(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
+                    speed: float) -> float:
+        """Largest overlap [m] of a binary collision at normal ``speed`` [m/s]."""
+        ...
+
+    @abstractmethod
+    def critical_time_step(self, mat_i: int, mat_j: int, radius_eff: float,
+                           mass_eff: float, overlap: float) -> float:
+        """Explicit-integration stability bound 2/omega [s] of a contact at ``overlap``."""
+        ...
+
+
+class RollingLaw(Plugin):
+    """Rolling resistance, evaluated after the contact law on the same contacts.
+
+    ``pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material, params,
+    dt, fn, kn, hist, torque)`` and ``wall_kernel(n_wc, wc_particle, wc_material,
+    wc_normal, wc_overlap, wc_wall_omega, pos, omega, radius, mass, inertia, material,
+    params, dt, wc_fn, wc_kn, wc_hist, torque)``: ``fn``/``kn`` are what the contact law
+    wrote for each contact; a contact with ``fn == 0`` is apart.
+    """
+
+    kind: ClassVar[str] = "rolling"
+    history_width: ClassVar[int] = 0
+
+    def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.config = config
+        self.materials = materials
+
+    @abstractmethod
+    def pair_parameters(self) -> np.ndarray:
+        ...
+
+
+class PlannedParticles(NamedTuple):
+    """Particles an operation will insert later (see :meth:`Operation.planned_particles`)."""
+
+    #: material index
+    material: int
+    #: smallest and largest radius it can insert [m]
+    min_radius: float
+    max_radius: float
+    #: points (k, 3) spanning where particle centres are placed, e.g. the corners of the
+    #: inlet's bounding box [m], or None if unknown (placed onto what is already there):
+    #: with gravity, the fall from the highest of them sets the impact speed
+    top: np.ndarray | None = None
+    #: speed given at insertion [m/s]
+    speed: float = 0.0
+
+
+class WallContacts:
+    """Growable buffers the wall geometry kernels write particle-wall contacts into."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self.allocate(capacity)
+        self.count = 0
+
+    def allocate(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.particle = np.zeros(capacity, np.int64)
+        self.wall = np.zeros(capacity, np.int64)
+        self.material = np.zeros(capacity, np.int32)
+        #: global primitive id (wall primitive offset + local face / triangle index)
+        self.primitive = np.zeros(capacity, np.int64)
+        self.normal = np.zeros((capacity, 3))
+        self.overlap = np.zeros(capacity)
+        self.point = np.zeros((capacity, 3))
+        self.wall_vel = np.zeros((capacity, 3))
+        self.wall_omega = np.zeros((capacity, 3))
+
+
+class Wall(Plugin):
+    """A named wall with a material, made of one or more geometric primitives.
+
+    Subclasses implement :meth:`detect`, which calls the plugin's own numba kernel to
+    append every particle-wall contact (overlap > 0) to ``contacts`` starting at
+    ``contacts.count``. A kernel that would overflow the buffers keeps counting without
+    writing and :meth:`detect` returns the count it needed; the kernel then grows the
+    buffers and asks again.
+
+    ``motion`` (9,) holds the wall's rigid motion: linear velocity, angular velocity and
+    the origin of rotation; movers (later plugins) update it and call :meth:`move`.
+    """
+
+    kind: ClassVar[str] = "wall"
+
+    def __init__(self, config: PluginConfig, study_dir: Path) -> None:
+        self.config = config
+        self.name: str = config.name
+        self.material_name: str = config.material
+        self.motion = np.zeros(9)
+        self.index = -1            # set by the kernel: position in the wall list
+        self.material_index = -1   # set by the kernel
+        self.primitive_offset = 0  # set by the kernel: first global primitive id
+
+    @property
+    def n_primitives(self) -> int:
+        return 1
+
+    @abstractmethod
+    def detect(self, n: int, pos: np.ndarray, radius: np.ndarray,
+               contacts: WallContacts) -> int:
+        """Append contacts of the first ``n`` particles; return the new total count."""
+        ...
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray | None:
+        """Distance of ``points`` (k, 3) to the wall surface, positive on the side the
+        particles belong to (inside a container). Used to check inserted particles; a
+        wall that cannot tell returns None and is not checked."""
+        return None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Axis-aligned bounds of a finite wall, or None for an infinite one."""
+        return None
+
+    def torque_reference(self) -> np.ndarray:
+        """Point [m] the torque on the wall is reported about (``wall_torque``): the
+        centre of the wall's bounds when it is finite, else the origin of its rotation
+        (``motion[6:9]``, the coordinate origin when it does not rotate). The output
+        writes it beside the torque each frame (``wall_torque_point``), so the torque
+        about any other point p is ``wall_torque + (point - p) x wall_force``."""
+        b = self.bounds()
+        if b is not None:
+            return 0.5 * (np.asarray(b[0], dtype=np.float64) + np.asarray(b[1], dtype=np.float64))
+        return self.motion[6:9].copy()
+
+    @abstractmethod
+    def move(self, displacement: np.ndarray, rotation: np.ndarray | None = None,
+             origin: np.ndarray | None = None) -> None:
+        """Apply a rigid displacement (3,) and optional rotation matrix about origin."""
+        ...
+
+
+class ParticleBatch:
+    """Particles an insertion produces: arrays of equal length k."""
+
+    def __init__(self, position: np.ndarray, radius: np.ndarray, material: np.ndarray,
+                 velocity: np.ndarray | None = None,
+                 angular_velocity: np.ndarray | None = None) -> None:
+        k = len(radius)
+        self.position = np.ascontiguousarray(position, dtype=np.float64).reshape(k, 3)
+        self.radius = np.ascontiguousarray(radius, dtype=np.float64).reshape(k)
+        self.material = np.ascontiguousarray(material, dtype=np.int32).reshape(k)
+        self.velocity = (np.zeros((k, 3)) if velocity is None
+                         else np.ascontiguousarray(velocity, dtype=np.float64).reshape(k, 3))
+        self.angular_velocity = (
+            np.zeros((k, 3)) if angular_velocity is None
+            else np.ascontiguousarray(angular_velocity, dtype=np.float64).reshape(k, 3))
+
+    def __len__(self) -> int:
+        return len(self.radius)
+
+
+class InsertionContext:
+    """What an insertion may look at: materials, walls, what is already inserted."""
+
+    def __init__(self, materials: Any, walls: list[Wall], existing: ParticleBatch,
+                 rng: np.random.Generator, study_dir: Path, location: str) -> None:
+        self.materials = materials
+        self.walls = walls
+        self.existing = existing
+        self.rng = rng
+        self.study_dir = study_dir
+        #: where in the study the insertion sits, e.g. "particles[2]", for error messages
+        self.location = location
+
+
+class Insertion(Plugin):
+    """Creates particles before the run starts (explicit lists, CSV, lattice, fills)."""
+
+    kind: ClassVar[str] = "insertion"
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    @abstractmethod
+    def generate(self, ctx: InsertionContext) -> ParticleBatch:
+        ...
+
+
+class Bond(Plugin):
+    """Forces between particles joined at creation (joint springs of softening bodies,
+    bonded packings). Evaluated after contacts and rolling resistance, before the
+    operations' ``add_forces``."""
+
+    kind: ClassVar[str] = "bond"
+
+    def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.config = config
+        self.materials = materials
+
+    def attach(self, sim: Any) -> None:
+        """Called once when the simulation starts (create the bonds)."""
+
+    def add_forces(self, sim: Any) -> None:
+        """Add bond forces and torques to ``sim.state.force`` / ``torque``."""
+
+    def potential_energy(self) -> float:
+        """Elastic energy the bonds hold at the last :meth:`add_forces` [J]. The stability
+        guard counts it with the kinetic and gravitational energy; a bond whose energy
+        changes by other means than the motion of its particles (a stiffness schedule)
+        adds that change to ``sim.energy_injected``."""
+        return 0.0
+
+
+class Operation(Plugin):
+    """Something that acts on the simulation at fixed points of the step (movers,
+    outlets, charging, drag, analyses). See :class:`granflow.engine.simulation.Simulation` for
+    the step order. Every method is optional."""
+
+    kind: ClassVar[str] = "operation"
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    def attach(self, sim: Any) -> None:
+        """Called once when the simulation starts."""
+
+    def before_step(self, sim: Any) -> None:
+        """Insert / remove particles, move boundaries for the coming step."""
+
+    def add_forces(self, sim: Any) -> None:
+        """Add forces and torques after the contact forces are computed."""
+
+    def after_step(self, sim: Any) -> None:
+        """Analyses on the completed step."""
+
+    def planned_particles(self, materials: Any) -> list[PlannedParticles]:
+        """The particles this operation will insert during the run (charging, feeds),
+        asked before the run starts: the time step, the default skin and the impact speed
+        must allow for them, and a study may start empty when some operation plans
+        particles. ``materials`` is the study's :class:`granflow.engine.materials.MaterialTable`.
+        """
+        return []
+
+    def state_dict(self) -> dict[str, Any]:
+        """What the operation must keep across a checkpoint and resume (JSON values:
+        numbers, strings, lists, dicts; numpy arrays are stored as lists)."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned."""

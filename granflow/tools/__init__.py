@@ -1,0 +1,1 @@
+"""Tools built on the kernel: the speed-against-error sweep."""
