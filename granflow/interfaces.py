@@ -8,6 +8,7 @@ start; the kernel may move its modules, this name stays.
 from granflow.plugin.contracts import (
     Bond,
     ContactLaw,
+    HistorySlot,
     Insertion,
     InsertionContext,
     Operation,
@@ -22,11 +23,12 @@ from granflow.plugin.contracts import (
     Rows,
     Wall,
     WallContacts,
+    vector_slots,
 )
 
 __all__ = [
-    "Bond", "ContactLaw", "Insertion", "InsertionContext", "Operation",
+    "Bond", "ContactLaw", "HistorySlot", "Insertion", "InsertionContext", "Operation",
     "OutputDeclaration", "OutputDimension", "OutputVariable", "ParticleBatch",
     "PlannedParticles", "Plugin", "PluginConfig", "RollingLaw", "Rows", "Wall",
-    "WallContacts",
+    "WallContacts", "vector_slots",
 ]

@@ -21,7 +21,10 @@ Integration: ``v += a dt/2; x += v dt; forces(x, v); v += a dt/2`` (the forces s
 half-step velocity, as in the simulation kernel).
 
 History convention checked by :func:`check_history_sign`: the history of pair (i, j)
-seen as pair (j, i) is the negated vector (override with ``swap_history``).
+seen as pair (j, i) is transformed as the law's ``history_slots`` declare, column by
+column (``negate``, ``keep``, ``reset``; a law that sets only ``history_width``: all
+negated), exactly as the neighbour list carries it over a rebuild (override with
+``swap_history``).
 
 For operations and other stateful plugins, :func:`run_straight_and_resumed` runs a
 study straight through and interrupted then resumed from its restart file, so a test can
@@ -56,6 +59,7 @@ __all__ = [
     "effective_radius_mass",
     "make_law",
     "material_table",
+    "swap_declared",
 ]
 
 #: default test grain: 1 mm glass-like sphere with a soft (DEM-typical) modulus
@@ -127,7 +131,8 @@ class TwoBody:
 
     Body 0 is the upper sphere. In ``"pair"`` mode the pair is listed as (0, 1), or
     (1, 0) after :meth:`swap_order`. Arrays are the kernel's: ``pos, vel, omega, force,
-    torque`` (bodies, 3), ``hist`` (1, width), ``fn``/``kn`` (1,).
+    torque`` (bodies, 3), ``hist`` (1, width), ``fn``/``kn`` (1,). ``swap_history``
+    transforms both histories on a swap; None: each law's declared slot transforms.
     """
 
     def __init__(self, law: ContactLaw, *, rolling: RollingLaw | None = None,
@@ -167,7 +172,10 @@ class TwoBody:
         self.fn = np.zeros(1)
         self.kn = np.zeros(1)
         self.stats = np.zeros(4)
-        self.swap_history = swap_history or (lambda h: -h)
+        self.swap_history = swap_history
+        self._swap = law.history_swap_multipliers()
+        self._rolling_swap = (np.zeros(0) if rolling is None
+                              else rolling.history_swap_multipliers())
         self.swapped = False
         self._set_order()
         # wall contact buffers (one plane, at most one contact)
@@ -195,8 +203,12 @@ class TwoBody:
         """List the pair the other way round, transforming its histories."""
         self.swapped = not self.swapped
         self._set_order()
-        self.hist[:] = self.swap_history(self.hist)
-        self.rolling_hist[:] = self.swap_history(self.rolling_hist)
+        if self.swap_history is not None:
+            self.hist[:] = self.swap_history(self.hist)
+            self.rolling_hist[:] = self.swap_history(self.rolling_hist)
+        else:
+            self.hist[:] = swap_declared(self.hist, self._swap)
+            self.rolling_hist[:] = swap_declared(self.rolling_hist, self._rolling_swap)
 
     def overlap(self) -> float:
         if self.geometry == "pair":
@@ -260,6 +272,15 @@ class TwoBody:
         self.time += dt
 
 
+def swap_declared(hist: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
+    """``hist`` (m, width) as seen from the other particle, column c multiplied by
+    ``multipliers[c]`` (a law's ``history_swap_multipliers()``: -1 negate, +1 keep, 0
+    reset to exactly zero): what the neighbour list does to a pair found the other way
+    round."""
+    with np.errstate(invalid="ignore"):  # 0 x inf in a reset column, replaced by 0
+        return np.where(multipliers != 0.0, hist * multipliers, 0.0)
+
+
 def _place(body: TwoBody, speed: float, angle: float, spin: Sequence[float],
            gap: float) -> None:
     """Bodies ``gap`` apart along z, closing at ``speed`` at ``angle`` from the normal."""
@@ -291,7 +312,8 @@ def collide(law: ContactLaw, *, geometry: str = "pair", speed: float = 1.0,
     velocity of body 0 (body 1 gets the opposite). ``onset_phase`` in [0, 1) sets where in
     a step the first touch falls (the discrete result depends on it at O(dt)).
     ``swap_every > 0`` swaps the pair order every that many steps while in contact,
-    transforming the history with ``swap_history`` (default: negation).
+    transforming the history with ``swap_history`` (default: the laws' declared slot
+    transforms).
     ``on_step(body)`` is called after each step.
     """
     body = TwoBody(law, rolling=rolling, geometry=geometry, radius=radius,
@@ -509,9 +531,11 @@ def check_history_sign(law_cls: type, config: Any = None, *,
                        rolling_friction: float = 0.1, rtol: float = 1e-9,
                        materials: Mapping[str, Any] | None = None) -> float:
     """Listing a pair as (j, i) instead of (i, j) part-way through a contact, with the
-    history transformed by ``swap_history`` (default: negated), gives the same motion:
-    velocities after oblique impacts (sticking and sliding) agree to ``rtol`` with a run
-    that never swaps. Returns the largest relative difference."""
+    history transformed by ``swap_history`` (default: as the law's ``history_slots``
+    declare, as a neighbour rebuild does), gives the same motion: velocities after
+    oblique impacts (sticking and sliding) agree to ``rtol`` with a run that never swaps.
+    A ``reset`` slot passes only if losing it does not change the motion. Returns the
+    largest relative difference."""
     mats = material_table(**{"restitution": 0.5, "friction": 0.5,
                              "rolling_friction": rolling_friction, **(materials or {})})
     law, rolling = _laws(law_cls, config, mats, contact)
@@ -527,11 +551,21 @@ def check_history_sign(law_cls: type, config: Any = None, *,
             scale = max(np.abs(a).max(), 1e-300)
             worst = max(worst, float(np.abs(a - b).max() / scale))
     if not worst <= rtol:
+        checked = rolling if rolling is not None else law
+        slots = checked.check_history()
+        if swap_history is not None:
+            how = "transformed by swap_history"
+        elif all(s.transform == "negate" for s in slots):
+            how = "negated"
+        else:
+            how = "transformed as history_slots declare: " + ", ".join(
+                f"{s.name} {s.transform}" for s in slots)
         raise AssertionError(
-            f"{law_cls.__name__}: swapping the pair order mid-contact (history "
-            f"{'negated' if swap_history is None else 'transformed'}) changes the motion by "
-            f"{worst:.3g} (relative, allowed {rtol:g}); the history of pair (i, j) seen from "
-            "(j, i) must be the negated vector")
+            f"{law_cls.__name__}: swapping the pair order mid-contact (history {how}) "
+            f"changes the motion by {worst:.3g} (relative, allowed {rtol:g}); the history "
+            "of pair (i, j) seen from (j, i) must be what its history_slots declare: the "
+            "negated vector for a vector of i relative to j, kept for a quantity of the "
+            "pair itself")
     return worst
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from granflow.contact import batch as cb
+from granflow.contact import neighbours_kernels as nk
 from granflow.contact import parallel
 from granflow.contact import periodic_kernels as pk
 from granflow.contact import wall_history as wh
@@ -260,3 +261,47 @@ def test_touching_pairs_matches_oracle(width):
     assert list(zip(touch_k[:count], touch_i[:count], strict=True)) == expected
     np.testing.assert_array_equal(hist, expected_hist)
     assert not fn.any() and not kn.any()
+
+
+@pytest.mark.parametrize("width", [0, 1, 3, 5])
+def test_carry_history_matches_oracle(width):
+    """The rebuild's carry-over against plain Python: a pair continued in the same order
+    copies its history, one found from the other particle multiplies column c by
+    swap[c] (-1 negate, +1 keep, 0 reset to exactly +0.0, even from inf or NaN), a new
+    pair starts from zero. Bit-for-bit: a negated column is -1.0 * old, what the single
+    sign of the all-negate carry-over gave."""
+    rng = np.random.default_rng(40 + width)
+    m_old, m = 50, 70
+    old = rng.normal(size=(m_old, width))
+    if width:
+        old[3, 0] = np.inf
+        old[4, -1] = np.nan
+        old[5, 0] = 0.0
+    src = rng.integers(-1, m_old, m)
+    src[:6] = [3, 4, 5, 3, 4, 5]
+    sign = np.where(rng.random(m) < 0.5, -1.0, 1.0)
+    sign[:6] = [-1.0, -1.0, -1.0, 1.0, 1.0, 1.0]
+    swap = rng.choice([-1.0, 1.0, 0.0], width)
+    if width >= 3:
+        swap[:3] = [-1.0, 1.0, 0.0]  # every transform present
+    new = np.full((m, width), 7.0)
+    nk.carry_history(src, sign, swap, old, new)
+    for k in range(m):
+        for c in range(width):
+            if src[k] < 0:
+                want = 0.0
+            elif sign[k] > 0:
+                want = old[src[k], c]
+            elif swap[c] == 0.0:
+                want = 0.0
+            else:
+                want = swap[c] * old[src[k], c]
+            got = new[k, c]
+            assert (got == want or (np.isnan(got) and np.isnan(want))), (k, c, got, want)
+            assert np.signbit(got) == np.signbit(want), (k, c, got, want)
+    # all negate: exactly the former single-sign carry-over
+    negate = np.full(width, -1.0)
+    nk.carry_history(src, sign, negate, old, new)
+    former = np.where((src >= 0)[:, None], sign[:, None] * old[np.maximum(src, 0)], 0.0)
+    assert np.array_equal(new, former, equal_nan=True)
+    assert np.array_equal(np.signbit(new), np.signbit(former))

@@ -10,7 +10,7 @@ import pytest
 
 from granflow.contact.neighbours import NeighbourList
 from granflow.engine.state import FIXED, ParticleState
-from granflow.interfaces import ParticleBatch
+from granflow.interfaces import ContactLaw, HistorySlot, ParticleBatch, vector_slots
 
 
 def brute_force_pairs(pos, radius, skin, body=None, flags=None):
@@ -112,6 +112,77 @@ def test_history_is_carried_over_a_rebuild_with_sign():
             kept += pair in before
             np.testing.assert_array_equal(nl.history["h"][k], expected)
     assert kept > 100
+
+
+class _SlotLaw(ContactLaw):
+    """Only its history layout matters here: a vector, a kept scalar, a reset scalar."""
+
+    history_slots = (*vector_slots("spring"), HistorySlot("peak", "keep"),
+                     HistorySlot("age", "reset"))
+
+
+def test_history_slots_transform_pairs_that_swap_sides():
+    """A rebuild that finds pairs again from the other particle carries each history
+    column by its slot's transform: negate, keep, reset (to +0.0); pairs found in the same
+    order keep every column, new pairs start from zero. Registered by slots, by a law,
+    and by a width alone (all negated, the behaviour for laws that declare no slots).
+    Exact equality: the carry-over is copies and sign changes."""
+    rng = np.random.default_rng(12)
+    n = 300
+    radius = rng.uniform(0.001, 0.004, n)
+    pos = random_bed(n, radius, rng, 0.35)
+    st = make_state(pos, radius)
+    nl = NeighbourList(0.001)
+    layouts = {"slots": (HistorySlot("a", "keep"), HistorySlot("b", "negate"),
+                         HistorySlot("c", "reset"), HistorySlot("d", "keep")),
+               "law": _SlotLaw, "width": 2}
+    for name, layout in layouts.items():
+        nl.register_history(name, layout)
+    swap = {"slots": [1.0, -1.0, 0.0, 1.0], "law": [-1.0, -1.0, -1.0, 1.0, 0.0],
+            "width": [-1.0, -1.0]}
+    nl.build(st)
+    owner = {}  # pair -> (row, partner) it was listed as
+    for name in layouts:
+        nl.history[name][:] = rng.uniform(0.5, 1.5, nl.history[name].shape)
+    old = {}
+    for i in range(n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            j = int(nl.col[k])
+            pair = (min(i, j), max(i, j))
+            owner[pair] = (i, j)
+            old[pair] = {name: nl.history[name][k].copy() for name in layouts}
+    st.position[:n] += rng.normal(0, 2e-4, (n, 3))
+    st.radius[:n] *= rng.uniform(0.95, 1.05, n)  # size levels change: some pairs swap
+    nl.build(st)
+    swapped = same = 0
+    for i in range(n):
+        for k in range(nl.row_start[i], nl.row_start[i + 1]):
+            j = int(nl.col[k])
+            pair = (min(i, j), max(i, j))
+            for name in layouts:
+                got = nl.history[name][k]
+                if pair not in old:
+                    expected = np.zeros(len(swap[name]))
+                elif owner[pair] == (i, j):
+                    expected = old[pair][name]
+                else:
+                    expected = old[pair][name] * np.array(swap[name])
+                np.testing.assert_array_equal(got, expected, err_msg=f"{name} {pair}")
+                if pair in old and owner[pair] != (i, j):
+                    # a reset column is +0.0, not -0.0
+                    assert not np.signbit(got[np.array(swap[name]) == 0.0]).any()
+            if pair in old:
+                swapped += owner[pair] != (i, j)
+                same += owner[pair] == (i, j)
+    assert swapped > 20 and same > 100, (swapped, same)
+
+
+def test_register_history_refuses_what_is_not_a_layout():
+    nl = NeighbourList(0.001)
+    with pytest.raises(ValueError, match="width must be >= 0, got -1"):
+        nl.register_history("h", -1)
+    with pytest.raises(ValueError, match="expected a width, a law or HistorySlot"):
+        nl.register_history("h", ("keep",))
 
 
 def test_removal_reindexes_pairs_and_history():

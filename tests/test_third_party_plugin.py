@@ -1,9 +1,10 @@
 """A contact law from another distribution plugs in through the entry-point group alone.
 
-tests/third_party_plugin (distribution ``granflow-example-law`` 0.2.0, contact law
-``example_linear_elastic``) is installed with pip into a temporary directory, never into
-the test environment, and used by ``granflow`` subprocesses that have that directory on
-PYTHONPATH: ``granflow plugins`` lists it and ``granflow run`` runs a study with it.
+tests/third_party_plugin (distribution ``granflow-example-law`` 0.2.0, contact laws
+``example_linear_elastic`` and ``example_hysteretic_spring``) is installed with pip into
+a temporary directory, never into the test environment, and used by ``granflow``
+subprocesses that have that directory on PYTHONPATH: ``granflow plugins`` lists it and
+``granflow run`` runs a study with it.
 
 ``pip install --no-build-isolation`` builds with the setuptools of this environment, which
 needs a ``bdist_wheel`` command: setuptools >= 70.1 has one, older ones take it from the
@@ -74,6 +75,8 @@ def test_plugins_lists_the_third_party_law(plugin_env):
     assert proc.returncode == 0, proc.stderr
     rows = {tuple(line.split()) for line in proc.stdout.splitlines()}
     assert ("example_linear_elastic", "contact", "granflow-example-law", "0.2.0") in rows
+    # its second law declares history slots (a kept scalar): registration accepts them
+    assert ("example_hysteretic_spring", "contact", "granflow-example-law", "0.2.0") in rows
     # the built-in laws are still there, from granflow
     assert any(r[:3] == ("hertz_mindlin", "contact", "granflow") for r in rows)
 

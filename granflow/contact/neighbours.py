@@ -3,15 +3,22 @@
 Pairs within ``r_i + r_j + skin`` are listed; the list is rebuilt when some particle
 has moved more than ``skin / 2`` since the last build (so no pair can have closed the
 skin unseen), when particles are inserted or removed, or when asked. Per-pair history
-arrays registered with the list are carried over to the new pairs at every rebuild.
+arrays registered with the list are carried over to the new pairs at every rebuild; a
+pair the rebuild finds from the other particle (listed as (j, i) where it was (i, j))
+has each history column transformed as its law's ``history_slots`` declare (negate,
+keep or reset; see :class:`granflow.interfaces.HistorySlot`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from granflow.contact import neighbours_kernels as nk
 from granflow.engine.state import ParticleState
+from granflow.plugin.contracts import HISTORY_TRANSFORMS, HistorySlot
 
 MAX_LEVELS = 8
 
@@ -29,14 +36,38 @@ class NeighbourList:
         #: name -> (m, width) per-pair arrays carried across rebuilds
         self.history: dict[str, np.ndarray] = {}
         self.widths: dict[str, int] = {}
+        #: name -> (width,) multiplier of each column when a pair swaps sides (-1, +1, 0)
+        self.swap: dict[str, np.ndarray] = {}
         self.needs_build = True
 
     @property
     def n_pairs(self) -> int:
         return len(self.col)
 
-    def register_history(self, name: str, width: int) -> None:
+    def register_history(self, name: str,
+                         layout: int | Sequence[HistorySlot] | Any) -> None:
+        """Keep a per-pair history array ``name`` across rebuilds.
+
+        ``layout`` is a law (class or instance: its checked ``history_slots``), a sequence
+        of :class:`HistorySlot`, or a width alone, whose columns are then all negated when
+        a pair swaps sides (right for vector histories only).
+        """
+        if hasattr(layout, "history_swap_multipliers"):
+            swap = np.ascontiguousarray(layout.history_swap_multipliers(), np.float64)
+        elif isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
+            if layout < 0:
+                raise ValueError(f"history {name!r}: width must be >= 0, got {layout}")
+            swap = np.full(int(layout), HISTORY_TRANSFORMS["negate"])
+        else:
+            slots = tuple(layout)
+            bad = [s for s in slots if not isinstance(s, HistorySlot)]
+            if bad:
+                raise ValueError(f"history {name!r}: expected a width, a law or HistorySlot "
+                                 f"entries, got {bad[0]!r}")
+            swap = np.array([HISTORY_TRANSFORMS[s.transform] for s in slots], np.float64)
+        width = len(swap)
         self.widths[name] = width
+        self.swap[name] = swap
         self.history[name] = np.zeros((self.n_pairs, width))
 
     def moved_too_far(self, state: ParticleState,
@@ -94,7 +125,7 @@ class NeighbourList:
         for name, old in self.history.items():
             new = np.zeros((len(col), self.widths[name]))
             if len(col) and len(old):
-                nk.carry_history(src, sign, old, new)
+                nk.carry_history(src, sign, self.swap[name], old, new)
             self.history[name] = new
         self.row_start, self.col = row_start, col
         self.version += 1

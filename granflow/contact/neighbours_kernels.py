@@ -182,8 +182,14 @@ def match_pairs(n, old_start, old_col, new_start, new_col):
 
 
 @numba.njit(cache=True)
-def carry_history(src, sign, old_hist, new_hist):
-    """new_hist[k] = sign[k] * old_hist[src[k]] (zero where src is -1)."""
+def carry_history(src, sign, swap, old_hist, new_hist):
+    """new_hist[k, c] = old_hist[src[k], c], times ``swap[c]`` where ``sign[k]`` is -1
+    (the pair is now found from the other particle), zero where src is -1.
+
+    ``swap`` (width,) holds each column's multiplier for a swapped pair: -1 negate, +1
+    keep, 0 reset (a reset column is set to +0.0 exactly, whatever it held). Selects, not
+    branches: a negated column is ``-1.0 * old``, bit for bit what a sign did before.
+    """
     w = new_hist.shape[1]
     for k in range(src.shape[0]):
         s = src[k]
@@ -191,8 +197,11 @@ def carry_history(src, sign, old_hist, new_hist):
             for c in range(w):
                 new_hist[k, c] = 0.0
         else:
+            flipped = sign[k] < 0.0
             for c in range(w):
-                new_hist[k, c] = sign[k] * old_hist[s, c]
+                f = swap[c] if flipped else 1.0
+                v = f * old_hist[s, c]
+                new_hist[k, c] = v if f != 0.0 else 0.0
 
 
 @numba.njit(cache=True)

@@ -3,6 +3,11 @@
 Wall contacts are found afresh every step. Each is keyed by (particle id, global
 primitive id); the history of a key that was in contact the step before is copied over,
 a new key starts from zero.
+
+A wall contact never swaps sides (the particle is always its first member and the normal
+always points from the wall into the particle), so the laws' ``history_slots``
+transforms (negate / keep / reset, for particle pairs found from the other particle)
+never apply here: every column is copied unchanged.
 """
 
 from __future__ import annotations

@@ -161,7 +161,108 @@ class Plugin(ABC):  # noqa: B024 - kinds below declare the abstract methods
         return {}
 
 
-class ContactLaw(Plugin):
+# ----------------------------------------------------------------------------- history
+#
+# A contact law (and a rolling law) keeps a few floats of history per contact. When a
+# neighbour rebuild finds a particle pair again from the other particle -- listed as
+# (j, i) where it was (i, j) -- each float is carried over by the transform its slot
+# declares: ``negate`` for the component of a vector or an axial vector that belongs to i
+# relative to j (a tangential spring, a rolling spring torque: seen from j it points the
+# other way), ``keep`` for a quantity of the pair itself (a largest overlap reached, a
+# plastic indentation, a damage variable), ``reset`` for one the law would rather start
+# afresh (set to zero). Wall contacts never swap sides (the particle is always first), so
+# their history is carried unchanged. A pair found in the same order keeps every slot.
+
+#: transform -> multiplier applied to a slot's value when its pair is seen from the other
+#: particle
+HISTORY_TRANSFORMS: Mapping[str, float] = {"negate": -1.0, "keep": 1.0, "reset": 0.0}
+
+
+@dataclass(frozen=True)
+class HistorySlot:
+    """One float of per-contact history: its ``name`` (documentation, messages) and how it
+    transforms when the pair is seen from the other particle (``negate``, ``keep`` or
+    ``reset``; see the notes above)."""
+
+    name: str
+    transform: str = "negate"
+
+    def __post_init__(self) -> None:
+        if self.transform not in HISTORY_TRANSFORMS:
+            raise ValueError(
+                f"history slot {self.name!r}: transform {self.transform!r} is not one of "
+                f"{', '.join(HISTORY_TRANSFORMS)}")
+
+
+def vector_slots(name: str, transform: str = "negate") -> tuple[HistorySlot, ...]:
+    """Three slots ``name_x, name_y, name_z`` of one vector (negated by default)."""
+    return tuple(HistorySlot(f"{name}_{c}", transform) for c in "xyz")
+
+
+class _PerContactHistory:
+    """What contact and rolling laws share about their per-contact history.
+
+    A law declares ``history_slots`` (a tuple of :class:`HistorySlot`); ``history_width``
+    is then the number of slots (set when the class is defined). A law that declares only
+    ``history_width`` keeps the convention from before slots: every column is negated
+    when the pair is seen from the other particle (right for vectors only).
+    """
+
+    #: the slots of the per-contact history, in column order
+    history_slots: ClassVar[tuple[HistorySlot, ...]] = ()
+    #: floats of per-contact history the kernels keep (``len(history_slots)`` when the
+    #: law declares slots)
+    history_width: ClassVar[int] = 0
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__
+        if "history_slots" in own and "history_width" not in own:
+            try:
+                cls.history_width = len(own["history_slots"])
+            except TypeError:
+                pass  # not a tuple: check_history says so
+
+    @classmethod
+    def check_history(cls) -> tuple[HistorySlot, ...]:
+        """The law's history slots, checked: every entry a :class:`HistorySlot` with a
+        known transform, as many as ``history_width``. A law that declares only a width
+        gets ``history_width`` negated slots ``h0, h1, ...``. Raises ValueError naming the
+        law, the attribute and the value."""
+        name = cls.__name__
+        width = cls.history_width
+        if isinstance(width, bool) or not isinstance(width, (int, np.integer)) or width < 0:
+            raise ValueError(f"{name}.history_width must be an integer >= 0, got {width!r}")
+        slots = cls.history_slots
+        if not isinstance(slots, (tuple, list)):
+            raise ValueError(f"{name}.history_slots must be a tuple of HistorySlot, got "
+                             f"{slots!r}")
+        for k, slot in enumerate(slots):
+            if not isinstance(slot, HistorySlot):
+                raise ValueError(f"{name}.history_slots[{k}] must be a HistorySlot(name, "
+                                 f"transform), got {slot!r}")
+            if slot.transform not in HISTORY_TRANSFORMS:  # a mutated or forged slot
+                raise ValueError(f"{name}.history_slots[{k}] ({slot.name!r}): transform "
+                                 f"{slot.transform!r} is not one of "
+                                 f"{', '.join(HISTORY_TRANSFORMS)}")
+        if not slots:
+            return tuple(HistorySlot(f"h{c}", "negate") for c in range(int(width)))
+        if len(slots) != width:
+            raise ValueError(
+                f"{name}.history_width is {width} but history_slots declares {len(slots)} "
+                f"slots ({', '.join(s.name for s in slots)}); declare the slots alone and "
+                "the width follows from them")
+        return tuple(slots)
+
+    @classmethod
+    def history_swap_multipliers(cls) -> np.ndarray:
+        """Per history column, what a swapped pair's value is multiplied by (-1 negate,
+        +1 keep, 0 reset): the array the neighbour list's carry-over kernel takes."""
+        return np.array([HISTORY_TRANSFORMS[s.transform] for s in cls.check_history()],
+                        dtype=np.float64)
+
+
+class ContactLaw(_PerContactHistory, Plugin):
     """Normal + tangential particle contact law (Hertz-Mindlin, linear spring-dashpot...).
 
     ``pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
@@ -191,13 +292,17 @@ class ContactLaw(Plugin):
         The wall has infinite mass and radius. ``wall_force[wc_wall[k]]`` accumulates the
         force the particle exerts on the wall (minus the force on the particle).
         ``stats`` as above with j = -1 - wall index.
+
+    ``history_slots``: one :class:`HistorySlot` per float of per-contact history, saying
+    how it transforms when a rebuild lists the pair as (j, i) instead of (i, j) (see the
+    notes above :data:`HISTORY_TRANSFORMS`); ``history_width`` follows from it. A law that
+    sets only ``history_width`` has every column negated.
     """
 
     kind: ClassVar[str] = "contact"
-    #: floats of per-contact history the kernels keep
-    history_width: ClassVar[int] = 0
 
     def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.check_history()
         self.config = config
         self.materials = materials
 
@@ -225,20 +330,21 @@ class ContactLaw(Plugin):
         ...
 
 
-class RollingLaw(Plugin):
+class RollingLaw(_PerContactHistory, Plugin):
     """Rolling resistance, evaluated after the contact law on the same contacts.
 
     ``pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material, params,
     dt, fn, kn, hist, torque)`` and ``wall_kernel(n_wc, wc_particle, wc_material,
     wc_normal, wc_overlap, wc_wall_omega, pos, omega, radius, mass, inertia, material,
     params, dt, wc_fn, wc_kn, wc_hist, torque)``: ``fn``/``kn`` are what the contact law
-    wrote for each contact; a contact with ``fn == 0`` is apart.
+    wrote for each contact; a contact with ``fn == 0`` is apart. History: as for
+    :class:`ContactLaw` (``history_slots``, or ``history_width`` alone: all negated).
     """
 
     kind: ClassVar[str] = "rolling"
-    history_width: ClassVar[int] = 0
 
     def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.check_history()
         self.config = config
         self.materials = materials
 

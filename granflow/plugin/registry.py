@@ -74,6 +74,11 @@ class Registry:
             raise PluginError(
                 f"{cls.__name__}.Config needs `type: Literal[\"name\"] = \"name\"`")
         name = args[0]
+        if issubclass(cls, (ContactLaw, RollingLaw)):
+            try:  # history slots: known transforms, as many as history_width
+                cls.check_history()
+            except ValueError as exc:
+                raise PluginError(str(exc)) from None
         if name in self.plugins[kind]:
             other = self.plugins[kind][name]
             raise PluginError(

@@ -18,7 +18,7 @@ smaller radius, i, j] (0, 0, -1, -1 when nothing touches).
 
 History sign: ``hist[k]`` holds ``xi`` of pair (i, j) as the shear displacement of i
 relative to j. The same pair listed as (j, i) sees ``-xi``: a neighbour rebuild that
-swaps the order of a pair must negate its history.
+swaps the order of a pair negates its history (three ``negate`` history slots).
 
 Parameters per material pair (``pair_parameters()[a, b]``)::
 
@@ -57,7 +57,7 @@ from granflow.contact.batch import (
     wall_geometry,
     write_stats,
 )
-from granflow.interfaces import ContactLaw, PluginConfig
+from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 from .restitution import hertz_collision, hertz_damping_coefficient, pair_damping
 from .tangential import tangential_spring
@@ -180,7 +180,9 @@ class HertzMindlin(ContactLaw):
 
     summary: ClassVar[str] = ("Hertz-Mindlin with tangential history, Coulomb limit and "
                               "damping calibrated to the restitution")
-    history_width: ClassVar[int] = 3
+    #: the shear displacement xi of i relative to j: a vector, negated when the pair is
+    #: seen from j
+    history_slots: ClassVar[tuple[HistorySlot, ...]] = vector_slots("shear_displacement")
     #: names of the entries of pair_parameters()[a, b]
     parameter_names: ClassVar[tuple[str, ...]] = ("E_eff", "G_eff", "friction", "beta_n",
                                                   "beta_t")

@@ -17,7 +17,7 @@ The default ``kt = 2/7 kn`` makes the tangential oscillation of a sphere (effect
 smaller radius, i, j] (0, 0, -1, -1 when nothing touches).
 
 History sign: ``hist[k]`` holds ``xi`` of pair (i, j) as the shear displacement of i
-relative to j; the same pair listed as (j, i) sees ``-xi``.
+relative to j; the same pair listed as (j, i) sees ``-xi`` (three ``negate`` slots).
 
 Parameters per material pair (``pair_parameters()[a, b]``)::
 
@@ -56,7 +56,7 @@ from granflow.contact.batch import (
     wall_geometry,
     write_stats,
 )
-from granflow.interfaces import ContactLaw, PluginConfig
+from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 from .restitution import linear_collision, linear_damping_ratio, pair_damping
 from .tangential import tangential_spring
@@ -167,7 +167,9 @@ class LinearSpringDashpot(ContactLaw):
 
     summary: ClassVar[str] = ("linear spring-dashpot (Cundall-Strack) with tangential "
                               "history and damping calibrated to the restitution")
-    history_width: ClassVar[int] = 3
+    #: the shear displacement xi of i relative to j: a vector, negated when the pair is
+    #: seen from j
+    history_slots: ClassVar[tuple[HistorySlot, ...]] = vector_slots("shear_displacement")
     #: names of the entries of pair_parameters()[a, b]
     parameter_names: ClassVar[tuple[str, ...]] = ("kn", "kt", "friction", "zeta_n", "zeta_t")
 

@@ -28,7 +28,8 @@ Technol. 206, model C)::
 with ``Ir = 1 / (1/(I_i + m_i r_i^2) + 1/(I_j + m_j r_j^2))`` (wall: ``I_i + m_i r_i^2``),
 the inertia of the relative rolling mode about the contact point. ``inertia`` is the
 scalar moment of inertia of each particle about its centre. History sign: ``hist[k]``
-holds the spring torque on i; the pair listed as (j, i) sees ``-Mk``.
+holds the spring torque on i; the pair listed as (j, i) sees ``-Mk`` (three ``negate``
+history slots).
 
 Parameters per material pair: ``constant_torque`` ``[mu_r]``; ``epsd`` ``[mu_r, eta_r]``.
 """
@@ -42,7 +43,7 @@ import numba
 import numpy as np
 from pydantic import Field
 
-from granflow.interfaces import PluginConfig, RollingLaw
+from granflow.interfaces import HistorySlot, PluginConfig, RollingLaw, vector_slots
 
 #: below this relative rotation rate [rad/s] the direction of w is meaningless
 _OMEGA_TINY = 1e-12
@@ -200,7 +201,7 @@ class ConstantTorque(RollingLaw):
         type: Literal["constant_torque"] = "constant_torque"
 
     summary: ClassVar[str] = "constant directional rolling-resistance torque mu_r R* Fn"
-    history_width: ClassVar[int] = 0
+    history_slots: ClassVar[tuple[HistorySlot, ...]] = ()
     parameter_names: ClassVar[tuple[str, ...]] = ("rolling_friction",)
 
     # staticmethod: a bare numba dispatcher would bind as a method on instance access
@@ -222,7 +223,9 @@ class EPSD(RollingLaw):
 
     summary: ClassVar[str] = ("elastic-plastic spring-dashpot rolling resistance "
                               "(Ai et al. 2011)")
-    history_width: ClassVar[int] = 3
+    #: the spring torque Mk on i: an axial vector, negated when the pair is seen from j
+    #: (which receives -Mk, and whose relative rotation rate is -w)
+    history_slots: ClassVar[tuple[HistorySlot, ...]] = vector_slots("spring_torque")
     parameter_names: ClassVar[tuple[str, ...]] = ("rolling_friction", "damping_ratio")
 
     # staticmethod: a bare numba dispatcher would bind as a method on instance access

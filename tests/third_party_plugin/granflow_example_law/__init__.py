@@ -1,8 +1,18 @@
-"""A frictionless linear-spring contact law living outside granflow.
+"""Two contact laws living outside granflow.
 
-It shows everything a third-party law needs: a Config with a ``type`` tag, numba kernels
-with the argument lists of :class:`granflow.interfaces.ContactLaw`, and registration
-through the ``granflow`` entry-point group. No damping: restitution is 1 by design.
+``example_linear_elastic``: a frictionless linear spring. It shows everything a
+third-party law needs: a Config with a ``type`` tag, numba kernels with the argument
+lists of :class:`granflow.interfaces.ContactLaw`, and registration through the
+``granflow`` entry-point group. No damping: restitution is 1 by design.
+
+``example_hysteretic_spring``: a law with a history that is not all vectors. Normal
+force after Walton and Braun (1986): loading along ``k1 d``, unloading and reloading
+along ``k2 (d - d0)`` with ``d0 = d_max (1 - k1/k2)``, so ``Fn = max(0, min(k1 d,
+k2 (d - d0)))`` and a binary collision rebounds with ``e = sqrt(k1/k2)``; tangential: a
+linear spring ``Ft = -kt xi`` on the shear displacement, limited to ``mu Fn``. Its
+history is the largest overlap reached, ``d_max`` (a quantity of the pair: ``keep`` when
+the pair is seen from the other particle), and ``xi`` (a vector of i relative to j:
+``negate``), declared as ``history_slots``.
 """
 
 from __future__ import annotations
@@ -12,10 +22,10 @@ from typing import Literal
 
 import numba
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from granflow.hooks import hookimpl
-from granflow.interfaces import ContactLaw, PluginConfig
+from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,6 +126,226 @@ class LinearElastic(ContactLaw):
         return 2.0 / self._omega(mass_eff)
 
 
+@numba.njit(inline="always")
+def _hysteretic_force(hist, k, delta, nx, ny, nz, vx, vy, vz, k1, k2, kt, mu, dt):
+    """Normal force magnitude, tangent normal stiffness and tangential force on i of a
+    touching contact; updates its history ``hist[k] = (d_max, xi_x, xi_y, xi_z)``."""
+    d_max = max(hist[k, 0], delta)
+    d0 = d_max * (1.0 - k1 / k2)
+    loading = k1 * delta
+    unloading = k2 * (delta - d0)
+    fn = max(0.0, min(loading, unloading))
+    kn = k1 if loading <= unloading else k2
+    # shear displacement: kept in the tangent plane, incremented by the sliding velocity
+    vn = vx * nx + vy * ny + vz * nz
+    hn = hist[k, 1] * nx + hist[k, 2] * ny + hist[k, 3] * nz
+    hx = hist[k, 1] - hn * nx + (vx - vn * nx) * dt
+    hy = hist[k, 2] - hn * ny + (vy - vn * ny) * dt
+    hz = hist[k, 3] - hn * nz + (vz - vn * nz) * dt
+    ftx = -kt * hx
+    fty = -kt * hy
+    ftz = -kt * hz
+    ft = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    limit = mu * fn
+    if ft > limit:  # sliding: the force at the Coulomb limit, the spring truncated to it
+        s = limit / ft
+        ftx *= s
+        fty *= s
+        ftz *= s
+        hx = -ftx / kt
+        hy = -fty / kt
+        hz = -ftz / kt
+    hist[k, 0] = d_max
+    hist[k, 1] = hx
+    hist[k, 2] = hy
+    hist[k, 3] = hz
+    return fn, kn, ftx, fty, ftz
+
+
+@numba.njit(cache=True, nogil=True)
+def _hysteretic_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
+                            dt, hist, fn_out, kn_out, force, torque, stats):
+    touching = 0
+    worst = 0.0
+    wi = -1
+    wj = -1
+    for i in range(row_start.shape[0] - 1):
+        for k in range(row_start[i], row_start[i + 1]):
+            j = col[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            delta = radius[i] + radius[j] - d
+            if delta <= 0.0 or d == 0.0:
+                fn_out[k] = 0.0
+                kn_out[k] = 0.0
+                for c in range(hist.shape[1]):
+                    hist[k, c] = 0.0  # apart: the contact's history ends
+                continue
+            touching += 1
+            ratio = delta / min(radius[i], radius[j])
+            if ratio > worst:
+                worst = ratio
+                wi = i
+                wj = j
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            # lever arms to the middle of the overlap; surface velocity of i relative to j
+            ai = radius[i] - 0.5 * delta
+            aj = radius[j] - 0.5 * delta
+            wx = ai * omega[i, 0] + aj * omega[j, 0]
+            wy = ai * omega[i, 1] + aj * omega[j, 1]
+            wz = ai * omega[i, 2] + aj * omega[j, 2]
+            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
+            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
+            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+            p = params[material[i], material[j]]
+            fn, kn, ftx, fty, ftz = _hysteretic_force(hist, k, delta, nx, ny, nz, vx, vy,
+                                                      vz, p[0], p[1], p[2], p[3], dt)
+            fn_out[k] = fn
+            kn_out[k] = kn
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            # n x Ft: both torques -a (n x Ft)
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            torque[i, 0] -= ai * cx
+            torque[i, 1] -= ai * cy
+            torque[i, 2] -= ai * cz
+            torque[j, 0] -= aj * cx
+            torque[j, 1] -= aj * cy
+            torque[j, 2] -= aj * cz
+    stats[0] = touching
+    stats[1] = worst
+    stats[2] = wi
+    stats[3] = wj
+
+
+@numba.njit(cache=True, nogil=True)
+def _hysteretic_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+                            wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
+                            params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,
+                            stats):
+    touching = 0
+    worst = 0.0
+    wi = -1
+    wj = -1
+    for k in range(n_wc):
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            wc_fn[k] = 0.0
+            wc_kn[k] = 0.0
+            for c in range(wc_hist.shape[1]):
+                wc_hist[k, c] = 0.0
+            continue
+        touching += 1
+        i = wc_particle[k]
+        w = wc_wall[k]
+        ratio = delta / radius[i]
+        if ratio > worst:
+            worst = ratio
+            wi = i
+            wj = -1 - w
+        nx = wc_normal[k, 0]
+        ny = wc_normal[k, 1]
+        nz = wc_normal[k, 2]
+        ai = radius[i] - 0.5 * delta
+        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
+        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
+        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+        p = params[material[i], wc_material[k]]
+        fn, kn, ftx, fty, ftz = _hysteretic_force(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
+                                                  p[0], p[1], p[2], p[3], dt)
+        wc_fn[k] = fn
+        wc_kn[k] = kn
+        fx = fn * nx + ftx
+        fy = fn * ny + fty
+        fz = fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        wall_force[w, 0] -= fx
+        wall_force[w, 1] -= fy
+        wall_force[w, 2] -= fz
+        torque[i, 0] -= ai * (ny * ftz - nz * fty)
+        torque[i, 1] -= ai * (nz * ftx - nx * ftz)
+        torque[i, 2] -= ai * (nx * fty - ny * ftx)
+    stats[0] = touching
+    stats[1] = worst
+    stats[2] = wi
+    stats[3] = wj
+
+
+class HystereticSpring(ContactLaw):
+    """Walton-Braun hysteretic normal spring (``e = sqrt(k1/k2)``) and a linear tangential
+    spring with a Coulomb limit; the history keeps the largest overlap."""
+
+    summary = "hysteretic (Walton-Braun) spring with friction (example third-party law)"
+    #: d_max belongs to the pair (kept when it is seen from the other particle); the shear
+    #: displacement of i relative to j is a vector (negated). history_width follows: 4
+    history_slots = (HistorySlot("max_overlap", "keep"), *vector_slots("shear_displacement"))
+
+    class Config(PluginConfig):
+        type: Literal["example_hysteretic_spring"] = "example_hysteretic_spring"
+        loading_stiffness: float = Field(description="k1, normal loading stiffness [N/m]",
+                                         gt=0)
+        unloading_stiffness: float = Field(
+            description="k2 >= k1, normal unloading stiffness [N/m]; e = sqrt(k1/k2)", gt=0)
+        tangential_stiffness: float = Field(description="kt [N/m]", gt=0)
+
+        @model_validator(mode="after")
+        def _unloading_not_softer(self):
+            if self.unloading_stiffness < self.loading_stiffness:
+                raise ValueError(
+                    f"unloading_stiffness {self.unloading_stiffness} N/m is below "
+                    f"loading_stiffness {self.loading_stiffness} N/m; it must be >= it "
+                    "(e = sqrt(k1/k2) <= 1)")
+            return self
+
+    pair_kernel = staticmethod(_hysteretic_pair_kernel)
+    wall_kernel = staticmethod(_hysteretic_wall_kernel)
+
+    def pair_parameters(self) -> np.ndarray:
+        c = self.config
+        n = self.materials.count
+        p = np.empty((n, n, 4))
+        p[:, :, 0] = c.loading_stiffness
+        p[:, :, 1] = c.unloading_stiffness
+        p[:, :, 2] = c.tangential_stiffness
+        p[:, :, 3] = self.materials.friction
+        return p
+
+    def _omega(self, stiffness: float, mass_eff: float) -> float:
+        return math.sqrt(stiffness / mass_eff)
+
+    def contact_time(self, mat_i, mat_j, radius_eff, mass_eff, speed):
+        """Half a period on k1 (loading) plus half on k2 (unloading), until Fn = 0."""
+        c = self.config
+        return 0.5 * math.pi * (1.0 / self._omega(c.loading_stiffness, mass_eff)
+                                + 1.0 / self._omega(c.unloading_stiffness, mass_eff))
+
+    def max_overlap(self, mat_i, mat_j, radius_eff, mass_eff, speed):
+        return speed / self._omega(self.config.loading_stiffness, mass_eff)
+
+    def critical_time_step(self, mat_i, mat_j, radius_eff, mass_eff, overlap):
+        """``2/omega`` of the stiffer mode: the unloading spring, or the tangential one
+        with the spheres free to spin (mobility 3.5/m)."""
+        c = self.config
+        k = max(c.unloading_stiffness, 3.5 * c.tangential_stiffness)
+        return 2.0 / self._omega(k, mass_eff)
+
+
 @hookimpl
 def granflow_register(registry):
     registry.add("contact", LinearElastic)
+    registry.add("contact", HystereticSpring)

@@ -1,0 +1,120 @@
+"""Contact and rolling laws declare their per-contact history by slot: a name and how it
+transforms when a pair is seen from the other particle (negate, keep, reset).
+
+The built-in laws' layouts, the width derived from the slots, the legacy width-only
+declaration (all negated), and the errors for a malformed declaration, at registration
+and at construction.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+import pytest
+
+from granflow import testing
+from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, RollingLaw, vector_slots
+from granflow.plugin.registry import PluginError, Registry
+from granflow_contact_laws import EPSD, ConstantTorque, HertzMindlin, LinearSpringDashpot
+
+
+def _law(name: str, base: type = ContactLaw, **attrs) -> type:
+    """A registrable law class with the given class attributes (kernels irrelevant)."""
+
+    class Config(PluginConfig):
+        type: Literal[name] = name  # type: ignore[valid-type]
+
+    methods = {m: (lambda self, *a: 1.0) for m in (
+        "pair_parameters", "contact_time", "max_overlap", "critical_time_step")}
+    return type(name.title().replace("_", ""), (base,),
+                {"Config": Config, **methods, **attrs})
+
+
+@pytest.mark.parametrize("law_cls,names", [
+    (HertzMindlin, ["shear_displacement_x", "shear_displacement_y", "shear_displacement_z"]),
+    (LinearSpringDashpot, ["shear_displacement_x", "shear_displacement_y",
+                           "shear_displacement_z"]),
+    (EPSD, ["spring_torque_x", "spring_torque_y", "spring_torque_z"]),
+    (ConstantTorque, []),
+])
+def test_builtin_laws_declare_vector_histories(law_cls, names):
+    """The tangential spring and the EPSD spring torque are vectors of i relative to j:
+    negated when the pair swaps sides, as before slots existed."""
+    slots = law_cls.check_history()
+    assert [s.name for s in slots] == names
+    assert all(s.transform == "negate" for s in slots)
+    assert law_cls.history_width == len(names)
+    assert law_cls.history_swap_multipliers().tolist() == [-1.0] * len(names)
+
+
+def test_width_follows_from_slots_and_is_inherited():
+    law = _law("slotted", history_slots=(HistorySlot("peak", "keep"),
+                                         *vector_slots("spring")))
+    assert law.history_width == 4
+    assert law.history_swap_multipliers().tolist() == [1.0, -1.0, -1.0, -1.0]
+    child = type("Child", (law,), {})
+    assert child.history_width == 4 and child.check_history() == law.check_history()
+    rolling = _law("rolling_slotted", RollingLaw, history_slots=(HistorySlot("a", "reset"),))
+    assert rolling.history_width == 1
+    assert rolling.history_swap_multipliers().tolist() == [0.0]
+
+
+def test_a_width_alone_means_all_negated():
+    law = _law("width_only", history_width=2)
+    assert [(s.name, s.transform) for s in law.check_history()] == [
+        ("h0", "negate"), ("h1", "negate")]
+    assert law.history_swap_multipliers().tolist() == [-1.0, -1.0]
+    registry = Registry()
+    registry.add("contact", law)  # accepted: today's convention
+
+
+def test_unknown_transform_is_refused_where_the_slot_is_made():
+    with pytest.raises(ValueError, match=r"history slot 'peak': transform 'flip' is not "
+                                         r"one of negate, keep, reset"):
+        HistorySlot("peak", "flip")
+
+
+@pytest.mark.parametrize("attrs,message", [
+    (dict(history_slots=(HistorySlot("a", "keep"),), history_width=3),
+     r"Bad\.history_width is 3 but history_slots declares 1 slots \(a\)"),
+    (dict(history_slots=(("a", "keep"),)),
+     r"Bad\.history_slots\[0\] must be a HistorySlot\(name, transform\), got \('a', 'keep'\)"),
+    (dict(history_slots="keep"),
+     r"Bad\.history_slots must be a tuple of HistorySlot, got 'keep'"),
+    (dict(history_width=-2), r"Bad\.history_width must be an integer >= 0, got -2"),
+    (dict(history_width=1.5), r"Bad\.history_width must be an integer >= 0, got 1\.5"),
+])
+@pytest.mark.parametrize("base", [ContactLaw, RollingLaw], ids=["contact", "rolling"])
+def test_malformed_history_is_refused_at_registration_and_construction(attrs, message, base):
+    law = _law("bad", base, **attrs)
+    kind = "contact" if base is ContactLaw else "rolling"
+    with pytest.raises(PluginError, match=message):
+        Registry().add(kind, law)
+    with pytest.raises(ValueError, match=message):
+        law(law.Config(), testing.material_table())
+
+
+def test_a_subclass_that_changes_only_the_width_is_refused():
+    class Wider(HertzMindlin):
+        history_width: ClassVar[int] = 4
+
+    with pytest.raises(ValueError, match=r"Wider\.history_width is 4 but history_slots "
+                                         r"declares 3 slots \(shear_displacement_x"):
+        Wider.check_history()
+
+
+def test_a_forged_transform_is_refused():
+    slot = HistorySlot("a", "keep")
+    object.__setattr__(slot, "transform", "mirror")  # frozen dataclass, forced
+    law = _law("forged", history_slots=(slot,))
+    with pytest.raises(PluginError, match=r"Forged\.history_slots\[0\] \('a'\): transform "
+                                          r"'mirror' is not one of negate, keep, reset"):
+        Registry().add("contact", law)
+
+
+def test_swap_declared_is_the_neighbour_lists_transform():
+    hist = np.array([[1.0, -2.0, np.inf, 4.0]])
+    out = testing.swap_declared(hist, np.array([-1.0, 1.0, 0.0, -1.0]))
+    assert out.tolist() == [[-1.0, -2.0, 0.0, -4.0]]
+    assert not np.signbit(out[0, 2])
