@@ -6,27 +6,33 @@ start; the kernel may move its modules, this name stays.
 """
 
 from granflow.plugin.contracts import (
+    Analysis,
+    AnalysisConfig,
     Bond,
     ContactLaw,
     HistorySlot,
     Insertion,
     InsertionContext,
+    Integrator,
     Operation,
     OutputDeclaration,
     OutputDimension,
     OutputVariable,
     ParticleBatch,
+    ParticleView,
     PlannedParticles,
     Plugin,
     PluginConfig,
     RollingLaw,
     Rows,
+    SimulationSurface,
     Wall,
     WallContacts,
     vector_slots,
 )
 
 __all__ = [
+    "Analysis", "AnalysisConfig", "Integrator", "ParticleView", "SimulationSurface",
     "Bond", "ContactLaw", "HistorySlot", "Insertion", "InsertionContext", "Operation",
     "OutputDeclaration", "OutputDimension", "OutputVariable", "ParticleBatch",
     "PlannedParticles", "Plugin", "PluginConfig", "RollingLaw", "Rows", "Wall",

@@ -549,12 +549,12 @@ def test_first_free_kernel_vs_oracle():
     cell = 2 * 0.004 + 1e-9
     lo = np.zeros(3)
     dims = np.full(3, int(np.ceil(0.05 / cell)), np.int64)
-    from granflow_insertion.random_fill import _insert
+    from granflow.geometry.placement import grid_insert
 
     head = np.full(int(dims.prod()), -1, np.int64)
     nxt = np.full(60, -1, np.int64)
     for j in range(60):
-        _insert(j, placed, lo, 1 / cell, dims, head, nxt)
+        grid_insert(j, placed, lo, 1 / cell, dims, head, nxt)
     got = first_free(cand, radii, ok, placed, prad, lo, 1 / cell, dims, head, nxt)
     assert got == ref.first_free(cand, radii, ok, placed, prad)
     assert got >= 0

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from granflow.geometry.regions import BoxRegion, CylinderRegion, HalfSpaceRegion, SphereRegion
+from granflow.plugin.distributions import ConstantSize, UniformSize
 from granflow_boundaries import ChargeLayers, Feed, RemoveZone, ServoWall, Shrink, VibrateWalls
-from granflow_boundaries._common import BoxZone, CylinderZone, HalfSpaceZone, SphereZone
 from granflow_boundaries.charging import SectorFoot, SectorRegion, _draw_for_mass
 from granflow_boundaries.motion import rotation_matrix
-from granflow_insertion.distributions import ConstantSize, UniformSize
 
 SIZE = {"kind": "constant", "diameter": 0.005}
 
@@ -62,15 +62,15 @@ def test_defaults_are_validated_schedules():
 
 def test_zones_contain_centres():
     pts = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [0.0, 0.0, 0.05], [0.0, 0.3, 0.05]])
-    assert BoxZone(lower=[0, 0, 0], upper=[1, 1, 1]).contains(pts).tolist() == [
+    assert BoxRegion(lower=[0, 0, 0], upper=[1, 1, 1]).contains_centre(pts).tolist() == [
         True, False, True, True]
-    annulus = CylinderZone(center=[0, 0], radius=0.4, inner_radius=0.2, z_min=0, z_max=0.1)
-    assert annulus.contains(pts).tolist() == [False, False, False, True]
+    annulus = CylinderRegion(center=[0, 0], radius=0.4, inner_radius=0.2, z_min=0, z_max=0.1)
+    assert annulus.contains_centre(pts).tolist() == [False, False, False, True]
     assert annulus.volume() == pytest.approx(math.pi * (0.16 - 0.04) * 0.1, rel=1e-15)
-    assert SphereZone(center=[0.5, 0.5, 0.5], radius=0.1).contains(pts).tolist() == [
+    assert SphereRegion(center=[0.5, 0.5, 0.5], radius=0.1).contains_centre(pts).tolist() == [
         True, False, False, False]
-    below = HalfSpaceZone(point=[0, 0, 0.1], normal=[0, 0, -2])
-    assert below.contains(pts).tolist() == [False, False, True, True]
+    below = HalfSpaceRegion(point=[0, 0, 0.1], normal=[0, 0, -2])
+    assert below.contains_centre(pts).tolist() == [False, False, True, True]
 
 
 def test_sector_region_samples_inside_and_knows_its_size():
@@ -79,7 +79,7 @@ def test_sector_region_samples_inside_and_knows_its_size():
     rng = np.random.default_rng(3)
     r = np.full(5000, 0.01)
     pts = region.sample(rng, r)
-    assert region.contains(pts, np.zeros(5000)).all()
+    assert region.contains_sphere(pts, np.zeros(5000)).all()
     # the random fill keeps a sphere within the arc and the z range
     assert (np.hypot(pts[:, 0] - 0.1, pts[:, 1] + 0.2) <= 0.3 - 0.01 + 1e-15).all()
     assert (pts[:, 2] >= 1.01).all() and (pts[:, 2] <= 1.49).all()

@@ -17,7 +17,9 @@ from scipy.stats import truncnorm
 
 import granflow_insertion
 from granflow.engine.materials import MaterialTable
+from granflow.geometry.regions import BoxRegion, CylinderRegion
 from granflow.interfaces import InsertionContext, ParticleBatch, PluginConfig, Wall
+from granflow.plugin.distributions import DiscreteSize, NormalSize, UniformSize
 from granflow.plugin.registry import Registry
 from granflow_insertion import (
     CsvInsertion,
@@ -26,9 +28,7 @@ from granflow_insertion import (
     RandomFillInsertion,
 )
 from granflow_insertion.common import InsertionFileError
-from granflow_insertion.distributions import DiscreteSize, NormalSize, UniformSize
 from granflow_insertion.lattice import closest_jittered
-from granflow_insertion.regions import BoxRegion, CylinderRegion
 
 # --------------------------------------------------------------------------- helpers
 
@@ -270,7 +270,7 @@ def test_lattice_simple_cubic_count_and_spacing():
     d, _ = tree.query(batch.position, k=2)
     # every nearest neighbour exactly one spacing away (rounding: 1e-12 relative)
     np.testing.assert_allclose(d[:, 1], 2 * 0.002 * 1.01, rtol=1e-12)
-    assert BoxRegion(**BOX).contains(batch.position, batch.radius).all()
+    assert BoxRegion(**BOX).contains_sphere(batch.position, batch.radius).all()
     # centred horizontally: equal margins on both sides (1e-12 m)
     lo, hi = batch.position.min(axis=0), batch.position.max(axis=0)
     np.testing.assert_allclose(lo[:2], 0.04 - hi[:2], atol=1e-12)
@@ -307,7 +307,7 @@ def test_lattice_cylinder_and_walls():
     wall = FakePlane(point=[0.0, 0.0, 0.0], normal=[1.0, 0.0, 0.0])  # keeps x >= 0
     batch = lattice(region=region, size=D4, jitter=0.0002).generate(context(walls=[wall]))
     assert len(batch) > 0
-    assert CylinderRegion(**region).contains(batch.position, batch.radius).all()
+    assert CylinderRegion(**region).contains_sphere(batch.position, batch.radius).all()
     assert np.all(batch.position[:, 0] >= batch.radius)
     assert max_overlap(batch) <= 0.0
 
@@ -325,7 +325,7 @@ def test_lattice_jitter_deterministic_and_bounded():
     assert len(sites) == len(a) <= len(plain)
     assert np.abs(a.position - sites).max() <= 0.00015
     assert max_overlap(a) <= 0.0
-    assert BoxRegion(**BOX).contains(a.position, a.radius).all()
+    assert BoxRegion(**BOX).contains_sphere(a.position, a.radius).all()
 
 
 def test_lattice_spacing_must_fit_radius_and_jitter():
@@ -366,7 +366,7 @@ def test_random_fill_count_no_overlap_inside_region_and_walls():
     batch = fill(region=region, size=size, count=3000, velocity=[0, 0, -1]).generate(ctx)
     assert len(batch) == 3000
     assert max_overlap(batch) <= 0.0  # touching allowed, overlap not
-    assert BoxRegion(**region).contains(batch.position, batch.radius).all()
+    assert BoxRegion(**region).contains_sphere(batch.position, batch.radius).all()
     assert np.all(wall.signed_distance(batch.position) >= batch.radius)
     assert np.all(batch.radius >= 0.001) and np.all(batch.radius <= 0.002)
     np.testing.assert_array_equal(batch.velocity, np.tile([0.0, 0.0, -1.0], (3000, 1)))
@@ -388,7 +388,7 @@ def test_random_fill_cylinder_and_existing():
     existing = lattice(region=region, size=D4, count=30).generate(context())
     size = {"kind": "normal", "of": "radius", "mean": 0.0015, "std": 0.0003}
     batch = fill(region=region, size=size, count=1000).generate(context(existing=existing))
-    assert CylinderRegion(**region).contains(batch.position, batch.radius).all()
+    assert CylinderRegion(**region).contains_sphere(batch.position, batch.radius).all()
     both = ParticleBatch(np.vstack([existing.position, batch.position]),
                          np.concatenate([existing.radius, batch.radius]), np.zeros(1030))
     assert max_overlap(both) <= 0.0

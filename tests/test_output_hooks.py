@@ -83,12 +83,12 @@ def springs(**material) -> list:
 
 def run_recording(sim: Simulation, record) -> list:
     """Run to the end writing frames as ``run`` does; ``record(sim)`` at every frame."""
-    sim._open_output()
+    sim.output.open(sim)
     seen = [record(sim)]
     while sim.step_count < sim.total_steps:
         sim.step()
-        if sim._frame_due(sim.step_count):
-            sim.write_frame()
+        sim.output.after_step(sim)
+        if sim.is_frame_step():
             seen.append(record(sim))
     sim.close()
     return seen
@@ -155,7 +155,7 @@ def test_removed_body_reads_nan_and_keeps_its_static_rows(tmp_path):
     sim = build(tmp_path, study([coke(3)], [floor()], steps=40, every=20,
                                 operations=[{"type": "rigid_bodies"}]))
     ext = sim.extensions[0]
-    sim._open_output()
+    sim.output.open(sim)
     for _ in range(20):
         sim.step()
     sim.write_frame()
@@ -222,7 +222,7 @@ def energy_balance(tmp_path, **material) -> tuple[np.ndarray, Simulation]:
     compares kinetic energy against), for the spinning undamped block."""
     sim = build(tmp_path, study([ore_block(**material.pop("block", {}))], steps=500,
                                 gravity=(0, 0, 0), bonds=springs(**material)))
-    sim.output_path = None
+    sim.output.path = None
     gap = np.empty(sim.total_steps)
     for k in range(sim.total_steps):
         sim.step()
@@ -356,11 +356,11 @@ def test_writing_frames_changes_no_result(tmp_path):
                  interaction_defaults={"restitution": 0.3, "friction": 0.43,
                                        "rolling_friction": 0.1})
     quiet = build(tmp_path, data, "quiet.nc")
-    quiet.output_path = None
+    quiet.output.path = None
     quiet.run()
     loud = build(tmp_path, data, "loud.nc")
     loud.run()
-    assert loud.frames_written == 201 and loud.wall_contact_count >= 5
+    assert loud.output.frames_written == 201 and loud.wall_contact_count >= 5
     for name in ("position", "velocity", "angular_velocity"):
         np.testing.assert_array_equal(quiet.state.live(name), loud.state.live(name))
     with xr.open_dataset(tmp_path / "loud.nc") as ds:
@@ -406,7 +406,7 @@ def test_a_study_without_bodies_or_shrinking_adds_nothing(tmp_path):
                    "positions": [[0.0, 0.0, 0.02]]}], [floor()], steps=20, every=10)
     sim = build(tmp_path, data)
     sim.run()
-    assert sim._output_sources == []
+    assert sim.output.hook_sources == []
     path = tmp_path / "out.nc"
     with netCDF4.Dataset(path) as nc:
         assert dict(nc.groups) == {}
@@ -433,14 +433,13 @@ def test_resume_truncates_and_continues_the_groups(tmp_path):
     straight.run()
 
     cut = build(tmp_path, data, "cut.nc")
-    cut._open_output()
+    cut.output.open(cut)
     while cut.step_count < 250:
         cut.step()
-        if cut._frame_due(cut.step_count):
-            if cut.step_count == 200:
-                cut.checkpoint_path = None  # the last checkpoint was at step 150
-            cut.write_frame()
-    cut.writer.close()  # "killed" with frames 200 and 250 past its checkpoint
+        if cut.step_count == 200:
+            cut.output.checkpoint_enabled = False  # the last checkpoint was at step 150
+        cut.output.after_step(cut)
+    cut.output.writer.close()  # "killed" with frames 200 and 250 past its checkpoint
     with xr.open_dataset(tmp_path / "cut.nc", group="bodies") as b:
         assert b.sizes["time"] == 6
 

@@ -1,8 +1,10 @@
 """Restart files: everything the time loop needs to continue bit for bit.
 
-A checkpoint is written beside the output at every frame (atomically: a temporary file
-renamed over the old one), so an interrupted run resumes from its last frame and gives
-the same result as an uninterrupted one.
+A checkpoint is written beside the output (atomically: a temporary file renamed over the
+old one) after a frame once ``output.checkpoint_interval`` seconds have passed, and when a
+run is interrupted (Ctrl-C, SIGTERM), so a resumed run continues from where it stopped and
+gives the same result as an uninterrupted one. It records how many frames and stream
+records the output had, and the resumed run cuts the file back to them.
 """
 
 from __future__ import annotations
@@ -15,9 +17,13 @@ from typing import Any
 
 import numpy as np
 
-_STATE_FIELDS = ("position", "velocity", "angular_velocity", "force", "torque",
-                 "position_at_build", "radius", "mass", "contact_mass", "inertia", "inv_mass",
-                 "inv_inertia", "inserted_at", "material", "body", "flags", "ids", "image")
+from granflow.engine.forces import wall_candidates
+
+
+def _state_fields(st: Any) -> list[str]:
+    """The particle fields a checkpoint keeps: the kernel's and the registered ones that
+    asked for it."""
+    return [name for name, f in st.fields.items() if f.checkpoint]
 
 
 def study_hash(text: str) -> str:
@@ -29,7 +35,7 @@ def save_checkpoint(sim: Any, path: Path) -> None:
     nl = sim.neighbours
     data: dict[str, Any] = {
         "study_hash": np.array(study_hash(sim.loaded.text)),
-        "scalars": np.array([sim.time, sim.step_count, sim.frames_written,
+        "scalars": np.array([sim.time, sim.step_count, sim.output.frames_written,
                              sim.energy_reference, sim.energy_injected, st.n, st.next_id,
                              nl.builds, float(nl.needs_build), sim.dt]),
         "last_stats": sim.last_stats,
@@ -40,8 +46,10 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         "wall_force": sim.wall_force,
         "wall_motion": np.array([w.motion for w in sim.walls]).reshape(len(sim.walls), 9),
     }
-    for f in _STATE_FIELDS:
+    for f in _state_fields(st):
         data[f"state_{f}"] = getattr(st, f)[: st.n]
+    data["output"] = np.array(json.dumps(sim.output.resume_state()))
+    data["energy_by_source"] = np.array(json.dumps(sim.energy_by_source))
     for name, hist in nl.history.items():
         data[f"nl_hist_{name}"] = hist
     data["operations"] = np.array(json.dumps(
@@ -95,13 +103,17 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         n = int(s[5])
         if n > st.capacity:
             st._allocate(n)
-        for f in _STATE_FIELDS:
+        for f in _state_fields(st):
+            if f"state_{f}" not in z.files:
+                raise ValueError(f"checkpoint {str(path)!r} has no particle field {f!r} "
+                                 "(written by another version or set of plugins)")
             getattr(st, f)[:n] = z[f"state_{f}"]
         st.n = n
         st.next_id = int(s[6])
         sim.time = float(s[0])
         sim.step_count = int(s[1])
-        sim.frames_written = int(s[2])
+        sim.output_resume = json.loads(str(z["output"]))
+        sim.energy_by_source = json.loads(str(z["energy_by_source"]))
         sim.energy_reference = float(s[3])
         sim.energy_injected = float(s[4])
         sim.last_stats[:] = z["last_stats"]
@@ -140,17 +152,15 @@ def load_checkpoint(sim: Any, path: Path) -> None:
             p._old_order = z["pbc_old_order"].copy()
             p.fill(st)
     # wall candidates are a filter that is valid whenever it is taken (see
-    # Simulation._wall_candidates), so recomputing them changes no result
-    sim._wall_candidates()
+    # granflow.engine.forces.wall_candidates), so recomputing them changes no result
+    wall_candidates(sim)
 
 
 def resume(sim: Any) -> bool:
     """Continue ``sim`` from the checkpoint beside its output, if there is one."""
-    if sim.output_path is None:
-        return False
-    path = sim.output_path.with_suffix(".restart.npz")
-    if not path.is_file():
+    path = sim.output.checkpoint_path
+    if path is None or not path.is_file():
         return False
     load_checkpoint(sim, path)
-    sim._open_output(resume_frames=sim.frames_written)
+    sim.output.open(sim, resume=sim.output_resume)
     return True

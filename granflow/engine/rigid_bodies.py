@@ -249,21 +249,16 @@ class RigidBodies:
         first = st.n
         # the kernel writes a particle's mass to the output when it inserts it, but a
         # member's mass is known only once its body is made: the output gets them after
-        writer, sim.writer = sim.writer, None
-        try:
+        with sim.output.holding_new_particles():
             pids = sim.insert(batch)
             placed = replace(new, member_start=np.asarray(new.member_start) + first)
             ids = self.add_bodies(sim, placed, energy="injected")
-        finally:
-            sim.writer = writer
         rows = slice(first, st.n)
         # F(t) of the first half kick: sim.insert gave each member the weight of a whole
         # sphere; the shares' weights sum to the body's
         st.force[rows] = st.mass[rows, None] * np.asarray(sim.gravity, dtype=np.float64)
         st.torque[rows] = 0.0
-        if writer is not None:
-            writer.add_particles(pids, st.radius[rows], st.mass[rows], st.material[rows],
-                                 sim.time)
+        sim.output.particles_added(sim, pids, rows)
         return ids
 
     def _member_rows(self, new: NewBodies) -> np.ndarray:

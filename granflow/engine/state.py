@@ -7,6 +7,9 @@ rows in order (stable), so index order stays permanent-id order.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 from granflow.interfaces import ParticleBatch
@@ -17,36 +20,94 @@ BODY_MEMBER = np.uint8(2)  # moved by its rigid body, not integrated as a sphere
 NOT_INTEGRATED = FIXED | BODY_MEMBER
 
 
+@dataclass(frozen=True)
+class ParticleField:
+    """A per-particle array of the state: ``width`` columns (0: a plain (n,) array).
+
+    ``checkpoint``: saved in restart files. ``output``: written to the trajectory at every
+    frame as ``(time, particle[, <name>_component])`` with these units and long name
+    (None: not written). Registered fields are carried through insertion (set to
+    ``default``), removal and compaction like the kernel's own."""
+
+    name: str
+    width: int = 0
+    dtype: Any = np.float64
+    default: float | int = 0
+    checkpoint: bool = True
+    units: str | None = None
+    long_name: str = ""
+
+    @property
+    def shape_tail(self) -> tuple[int, ...]:
+        return (self.width,) if self.width else ()
+
+
+#: the kernel's own fields, in the order of the arrays (their defaults at insertion are
+#: set by :meth:`ParticleState.add` from the batch)
+CORE_FIELDS: tuple[ParticleField, ...] = (
+    *(ParticleField(f, 3) for f in ("position", "velocity", "angular_velocity", "force",
+                                    "torque", "position_at_build")),
+    #: periodic image flags: how many periods each particle was wrapped by, per axis
+    ParticleField("image", 3, np.int32),
+    *(ParticleField(f) for f in ("radius", "mass", "contact_mass", "inertia", "inv_mass",
+                                 "inv_inertia", "inserted_at")),
+    ParticleField("material", 0, np.int32),
+    ParticleField("body", 0, np.int64, default=-1),
+    ParticleField("flags", 0, np.uint8),
+    ParticleField("ids", 0, np.int64),
+)
+
+
 class ParticleState:
-    """Live particles: ids, kinematics, radius, mass, inertia, material, body, flags."""
+    """Live particles: ids, kinematics, radius, mass, inertia, material, body, flags, and
+    the fields plugins registered (:meth:`register_field`)."""
 
     def __init__(self, capacity: int = 1024) -> None:
         self.n = 0
         self.next_id = 0
+        self.fields: dict[str, ParticleField] = {f.name: f for f in CORE_FIELDS}
+        #: names of the fields plugins registered, in registration order
+        self.extra_fields: list[str] = []
+        self.capacity = 0
         self._allocate(max(capacity, 16))
 
-    def _allocate(self, capacity: int) -> None:
-        old = self.__dict__.get("position")
-        n = self.n
-        fields3 = ("position", "velocity", "angular_velocity", "force", "torque",
-                   "position_at_build")
-        fields1 = {"radius": np.float64, "mass": np.float64, "contact_mass": np.float64,
-                   "inertia": np.float64,
-                   "inv_mass": np.float64, "inv_inertia": np.float64,
-                   "inserted_at": np.float64, "material": np.int32, "body": np.int64,
-                   "flags": np.uint8, "ids": np.int64}
-        new3 = {f: np.zeros((capacity, 3)) for f in fields3}
-        #: periodic image flags: how many periods each particle was wrapped by, per axis
-        new3["image"] = np.zeros((capacity, 3), np.int32)
-        new1 = {f: np.zeros(capacity, dt) for f, dt in fields1.items()}
-        new1["body"][:] = -1
+    def register_field(self, name: str, width: int = 0, dtype: Any = np.float64,
+                       default: float | int = 0, checkpoint: bool = True,
+                       units: str | None = None, long_name: str = "") -> np.ndarray:
+        """Add a per-particle field (the drag force on each particle, the gas velocity
+        there, ...): an array ``sim.state.<name>`` of shape (capacity[, width]) whose rows
+        follow the particles through insertion, removal, checkpoint and (with ``units``)
+        output. Registering the same field again with the same layout returns it; a
+        different layout is an error. Returns the array (re-read it after insertions: a
+        growing state reallocates)."""
+        field = ParticleField(name, int(width), np.dtype(dtype).type, default, checkpoint,
+                              units, long_name)
+        old = self.fields.get(name)
         if old is not None:
-            for f in (*fields3, "image"):
-                new3[f][:n] = getattr(self, f)[:n]
-            for f in fields1:
-                new1[f][:n] = getattr(self, f)[:n]
-        for f, a in {**new3, **new1}.items():
-            setattr(self, f, a)
+            if old != field:
+                raise ValueError(f"particle field {name!r} is registered already as "
+                                 f"{old}, not {field}")
+            return getattr(self, name)
+        if not name.isidentifier() or hasattr(self, name):
+            raise ValueError(f"particle field name {name!r} must be a new identifier")
+        if field.width < 0:
+            raise ValueError(f"particle field {name!r}: width must be >= 0")
+        self.fields[name] = field
+        self.extra_fields.append(name)
+        arr = np.full((self.capacity, *field.shape_tail), default, dtype=field.dtype)
+        setattr(self, name, arr)
+        return arr
+
+    def _allocate(self, capacity: int) -> None:
+        n = self.n
+        for f in self.fields.values():
+            new = np.zeros((capacity, *f.shape_tail), f.dtype)
+            if f.default != 0:
+                new[:] = f.default
+            old = self.__dict__.get(f.name)
+            if old is not None:
+                new[:n] = old[:n]
+            setattr(self, f.name, new)
         self.capacity = capacity
 
     def add(self, batch: ParticleBatch, density: np.ndarray, time: float) -> np.ndarray:
@@ -75,6 +136,8 @@ class ParticleState:
         self.material[s] = batch.material
         self.body[s] = -1
         self.flags[s] = 0
+        for name in self.extra_fields:
+            getattr(self, name)[s] = self.fields[name].default
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.ids[s] = ids
         self.next_id += k
@@ -90,11 +153,7 @@ class ParticleState:
         new_index = np.full(self.n, -1, np.int64)
         new_n = int(keep.sum())
         new_index[keep] = np.arange(new_n)
-        for name in ("position", "velocity", "angular_velocity", "force", "torque",
-                     "position_at_build", "radius", "mass", "contact_mass", "inertia",
-                     "inv_mass",
-                     "inv_inertia", "inserted_at", "material", "body", "flags", "ids",
-                     "image"):
+        for name in self.fields:
             a = getattr(self, name)
             a[:new_n] = a[: self.n][keep]
         self.n = new_n

@@ -578,8 +578,10 @@ class TrajectoryWriter:
         compression: bool = DEFAULT_COMPRESSION,
         shuffle: bool = DEFAULT_SHUFFLE,
         outputs: Sequence[OutputDeclaration] = (),
+        keep_records: dict[str, int] | None = None,
     ) -> None:
         self.path = Path(path)
+        self.compression = compression
         # plugin variables (the output hook), merged and checked before the file is touched
         self._hook = _HookSchema(outputs)
         self.material_names = [str(m) for m in material_names]
@@ -611,7 +613,8 @@ class TrajectoryWriter:
                 raise
             self._ds.sync()
         else:
-            self._ds = self._reopen(study_name, seed, keep_frames, checkpoint_time, next_id)
+            self._ds = self._reopen(study_name, seed, keep_frames, checkpoint_time, next_id,
+                                    keep_records or {})
             try:
                 # a file written before a plugin declared its variables gets them now
                 pos = self._ds["position"]
@@ -619,6 +622,7 @@ class TrajectoryWriter:
                 chunks = pos.chunking()
                 self._chunk_particles = (DEFAULT_PARTICLE_CHUNK if chunks == "contiguous"
                                          else int(chunks[1]))
+                self.compression = bool(filters.get("zlib"))
                 self._hook.create(self._ds, self._chunk_particles, bool(filters.get("zlib")),
                                   bool(filters.get("shuffle")))
             except BaseException:
@@ -717,6 +721,7 @@ class TrajectoryWriter:
         keep_frames: int | None,
         checkpoint_time: float | None,
         next_id: int | None = None,
+        keep_records: dict[str, int] | None = None,
     ) -> netCDF4.Dataset:
         if not self.path.exists():
             raise ValueError(f"{self.path}: cannot resume, file does not exist")
@@ -738,6 +743,9 @@ class TrajectoryWriter:
             times = np.ma.filled(ds["time"][:], np.nan).astype(float)
             inserted = np.ma.filled(ds["inserted_at"][:], np.nan).astype(float)
             removed = np.ma.filled(ds["removed_at"][:], np.nan).astype(float)
+            # record streams (analyses, operation logs): groups with their own time
+            records = {name: len(g.dimensions["time"]) for name, g in ds.groups.items()
+                       if getattr(g, "granflow_stream", None) == "records"}
 
         complete = int(np.argmax(np.isnan(times))) if np.isnan(times).any() else times.size
         if keep_frames is None:
@@ -758,8 +766,11 @@ class TrajectoryWriter:
             or (inserted > cutoff).any()  # NaN compares False, so gaps never trigger
             or (removed > cutoff).any()
             or (next_id is not None and inserted.size > next_id)
+            or any(n > (keep_records or {}).get(name, 0) for name, n in records.items())
         ):
-            _rewrite_truncated(self.path, keep, cutoff, next_id)
+            _rewrite_truncated(self.path, keep, cutoff, next_id,
+                               {f"/{name}/time": (keep_records or {}).get(name, 0)
+                                for name in records})
         ds = netCDF4.Dataset(self.path, "a")
         ds.history = f"{ds.history}\n{_now()}: resumed at frame {keep}"
         return ds
@@ -851,6 +862,7 @@ class TrajectoryWriter:
         wall_torque: npt.ArrayLike | None = None,
         wall_torque_point: npt.ArrayLike | None = None,
         extra: dict[str, Any] | None = None,
+        sync: bool = True,
     ) -> None:
         """Append one frame. ``ids`` (k,) are the live particles; vectors are (k, 3).
 
@@ -922,8 +934,14 @@ class TrajectoryWriter:
         ds["step"][t] = int(step)
         # time last: a frame cut short by a crash keeps time = NaN and is dropped on resume.
         ds["time"][t] = float(time)
-        ds.sync()  # an interrupted run leaves a valid file up to this frame
+        if sync:  # (the caller syncs after the records written with the frame)
+            ds.sync()  # an interrupted run leaves a valid file up to this frame
         self._frames = t + 1
+
+    @property
+    def dataset(self) -> netCDF4.Dataset:
+        """The open netCDF dataset (record streams add their groups to it)."""
+        return self._ds
 
     def sync(self) -> None:
         """Flush pending writes (e.g. removals recorded after the last frame) to disk."""
@@ -969,7 +987,8 @@ class TrajectoryWriter:
 
 
 def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float,
-                       next_id: int | None = None) -> None:
+                       next_id: int | None = None,
+                       keep_records: dict[str, int] | None = None) -> None:
     """Rewrite ``path`` keeping the first ``keep_frames`` frames and the particles that
     existed at the checkpoint: ids below ``next_id`` when it is given, else those inserted
     at or before ``cutoff``. Removals after ``cutoff`` are reset. Atomic via rename.
@@ -991,7 +1010,7 @@ def _rewrite_truncated(path: Path, keep_frames: int, cutoff: float,
                 late = inserted > cutoff
             kept = np.flatnonzero(~late & np.isfinite(inserted))
             n_keep = int(kept.max()) + 1 if kept.size else 0
-            length = {"time": keep_frames, "particle": n_keep}
+            length = {"time": keep_frames, "particle": n_keep, **(keep_records or {})}
 
             dst.setncatts({a: src.getncattr(a) for a in src.ncattrs()})
             dst.history = f"{src.history}\n{_now()}: truncated to {keep_frames} frames for resume"
@@ -1022,7 +1041,8 @@ def _blank(dst: netCDF4.Dataset, rows: np.ndarray, **values: Any) -> None:
 
 def _copy_tree(src: netCDF4.Dataset, dst: netCDF4.Dataset, length: dict[str, int]) -> None:
     """Copy the dimensions, variables and (recursively) the groups of ``src`` into ``dst``;
-    the root dimensions named in ``length`` are cut to that length."""
+    the root dimensions named in ``length`` are cut to that length, and a group's own
+    dimensions named there by their path (``"/outflow/time"``, a record stream)."""
     for name, dim in src.dimensions.items():
         dst.createDimension(name, None if dim.isunlimited() else len(dim))
     for var in src.variables.values():
@@ -1054,8 +1074,8 @@ def _copy_variable(
     out.setncatts(attrs)
     # a group's variable may use the root's dimensions (time, particle): those are cut;
     # a group's own dimensions (bodies) keep their length
-    region = [length.get(d.name, len(d)) if d.group().path == "/" else len(d)
-              for d in var.get_dims()]
+    region = [length.get(d.name, len(d)) if d.group().path == "/"
+              else length.get(f"{d.group().path}/{d.name}", len(d)) for d in var.get_dims()]
     if 0 in region:
         return
     if not var.dimensions or var.dimensions[0] != "time":

@@ -11,7 +11,6 @@ Errors are reported as ``path: message`` lines, e.g.
 from __future__ import annotations
 
 import copy
-import math
 from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -20,6 +19,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
 from pydantic import model_validator as _model_validator
 
+from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 from granflow.plugin.registry import Registry, load_registry
 
 
@@ -41,23 +41,12 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-def _positive(v: float, what: str = "> 0") -> float:
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{v!r} is not {what}")
-    return v
-
-
 class Material(_Strict):
     """Bulk properties of a material [SI]."""
 
-    density: float = Field(description="density [kg/m^3]")
-    youngs_modulus: float = Field(description="Young's modulus [Pa]")
+    density: Positive = Field(description="density of the solid [kg/m^3], > 0")
+    youngs_modulus: Positive = Field(description="Young's modulus [Pa], > 0")
     poissons_ratio: float = Field(description="Poisson's ratio [-], in (-1, 0.5)")
-
-    @field_validator("density", "youngs_modulus")
-    @classmethod
-    def _pos(cls, v: float) -> float:
-        return _positive(v)
 
     @field_validator("poissons_ratio")
     @classmethod
@@ -68,22 +57,18 @@ class Material(_Strict):
 
 
 class _PairProperties(_Strict):
-    restitution: float | None = Field(None, description="coefficient of restitution, (0, 1]")
-    friction: float | None = Field(None, description="static (sliding) friction, >= 0")
-    rolling_friction: float | None = Field(None, description="rolling friction, >= 0")
+    restitution: float | None = Field(
+        None, description="coefficient of normal restitution [-], in (0, 1]")
+    friction: NonNegative | None = Field(
+        None, description="sliding (Coulomb) friction coefficient [-], >= 0")
+    rolling_friction: NonNegative | None = Field(
+        None, description="rolling friction coefficient [-], >= 0 (used with `rolling:`)")
 
     @field_validator("restitution")
     @classmethod
     def _e(cls, v: float | None) -> float | None:
         if v is not None and not (0.0 < v <= 1.0):
             raise ValueError(f"{v!r} is not in (0, 1]")
-        return v
-
-    @field_validator("friction", "rolling_friction")
-    @classmethod
-    def _mu(cls, v: float | None) -> float | None:
-        if v is not None and not (math.isfinite(v) and v >= 0.0):
-            raise ValueError(f"{v!r} is not >= 0")
         return v
 
 
@@ -96,35 +81,24 @@ class Interaction(_PairProperties):
 class InteractionDefaults(_PairProperties):
     """Values for every material pair the study does not list."""
 
-    rolling_friction: float | None = 0.0
+    rolling_friction: NonNegative | None = Field(
+        0.0, description="rolling friction coefficient [-], >= 0 (used with `rolling:`)")
 
 
 class Run(_Strict):
     """Time stepping. Give ``dt`` [s] or ``dt_rayleigh_fraction``; ``duration`` [s] or
     ``steps``."""
 
-    dt: float | None = Field(None, description="time step [s]")
-    dt_rayleigh_fraction: float | None = Field(
-        None, description="time step as a fraction of the Rayleigh time")
-    duration: float | None = Field(None, description="simulated time [s]")
-    steps: int | None = Field(None, description="number of steps")
-    skin: float | None = Field(
-        None, description="neighbour skin [m]; default 0.2 x the smallest diameter")
-    impact_speed: float | None = Field(
-        None, description="highest expected impact speed [m/s] for the time-step check; "
-        "default: from initial speeds and the fall height")
-
-    @field_validator("dt", "dt_rayleigh_fraction", "duration", "skin", "impact_speed")
-    @classmethod
-    def _pos(cls, v: float | None) -> float | None:
-        return None if v is None else _positive(v)
-
-    @field_validator("steps")
-    @classmethod
-    def _steps(cls, v: int | None) -> int | None:
-        if v is not None and v <= 0:
-            raise ValueError(f"{v!r} is not > 0")
-        return v
+    dt: Positive | None = Field(None, description="time step [s], > 0")
+    dt_rayleigh_fraction: Positive | None = Field(
+        None, description="time step as a fraction of the smallest Rayleigh time [-], > 0")
+    duration: Positive | None = Field(None, description="simulated time [s], > 0")
+    steps: PositiveInt | None = Field(None, description="number of steps, > 0")
+    skin: Positive | None = Field(
+        None, description="neighbour skin [m], > 0; default 0.2 x the smallest diameter")
+    impact_speed: Positive | None = Field(
+        None, description="highest expected impact speed [m/s], > 0, for the time-step "
+        "check; default: from initial speeds and the fall height")
 
     @_model_validator(mode="after")
     def _one_of(self) -> Run:
@@ -138,41 +112,26 @@ class Run(_Strict):
 class Guard(_Strict):
     """Stability guard: the run stops with a diagnosis when one of these trips."""
 
-    max_overlap_fraction: float = Field(
-        0.2, description="largest overlap allowed, as a fraction of the smaller radius")
-    energy_factor: float = Field(
+    max_overlap_fraction: Positive = Field(
+        0.2, description="largest overlap allowed, as a fraction of the smaller radius [-], "
+        "> 0")
+    energy_factor: Positive = Field(
         10.0, description="kinetic energy allowed, as a multiple of the energy available "
-        "(initial kinetic + gravitational energy released + energy put in)")
-
-    @field_validator("max_overlap_fraction", "energy_factor")
-    @classmethod
-    def _pos(cls, v: float) -> float:
-        return _positive(v)
+        "(initial kinetic + gravitational energy released + energy put in) [-], > 0")
 
 
 class Output(_Strict):
     """Trajectory output. ``every`` [s] or ``every_steps``; default 100 frames a run."""
 
     path: str = Field(description="netCDF file, relative to the working directory")
-    every: float | None = Field(None, description="interval between frames [s]")
-    every_steps: int | None = Field(None, description="interval between frames [steps]")
+    every: Positive | None = Field(None, description="interval between frames [s], > 0")
+    every_steps: PositiveInt | None = Field(
+        None, description="interval between frames [steps], > 0")
     checkpoint: bool = Field(
         True, description="keep a restart file beside the output (for --resume)")
     checkpoint_interval: float = Field(
         60.0, ge=0.0, description="least wall-clock time between restart files [s]; "
         "a restart file is written with a frame; 0 writes one with every frame")
-
-    @field_validator("every")
-    @classmethod
-    def _pos(cls, v: float | None) -> float | None:
-        return None if v is None else _positive(v)
-
-    @field_validator("every_steps")
-    @classmethod
-    def _steps(cls, v: int | None) -> int | None:
-        if v is not None and v <= 0:
-            raise ValueError(f"{v!r} is not > 0")
-        return v
 
 
 def _union(configs: list[type[BaseModel]]) -> Any:
@@ -184,41 +143,65 @@ def _union(configs: list[type[BaseModel]]) -> Any:
     return Annotated[Union[tuple(configs)], Field(discriminator="type")]  # noqa: UP007
 
 
+#: what each plugin section of a study holds (for the field reference)
+_SECTIONS = {
+    "contact": "the contact law of particle-particle and particle-wall contacts",
+    "rolling": "the rolling-resistance law (default: none)",
+    "walls": "the walls, each with a name and a material",
+    "particles": "the insertions that make the particles present at the start",
+    "bonds": "bonds between particles (e.g. the joint springs of softening bodies)",
+    "integration": "integrators of extra degrees of freedom",
+    "operations": "what acts during the run: insertion, removal, wall motion, checks",
+    "analyses": "measurements made during the run or on a written trajectory",
+}
+
+
 def build_study_model(registry: Registry) -> type[BaseModel]:
     """The Study model for the plugins in ``registry``."""
     fields: dict[str, Any] = {
         "name": (str, Field(description="study name")),
-        "description": (str, ""),
+        "description": (str, Field("", description="free text about the study")),
         "seed": (int, Field(0, description="seed of every random choice")),
         "materials": (dict[str, Material], Field(description="materials by name")),
-        "interaction_defaults": (InteractionDefaults | None, None),
-        "interactions": (list[Interaction], []),
-        "gravity": (tuple[float, float, float], (0.0, 0.0, -9.81)),
+        "interaction_defaults": (InteractionDefaults | None, Field(
+            None, description="pair properties of every material pair `interactions` "
+            "does not list")),
+        "interactions": (list[Interaction], Field(
+            [], description="pair properties per material pair")),
+        "gravity": (tuple[float, float, float], Field(
+            (0.0, 0.0, -9.81), description="gravitational acceleration [m/s^2]")),
         "periodic": (dict[Literal["x", "y", "z"], tuple[float, float]] | None, Field(
             None, description="periodic directions and their bounds [m], "
             "e.g. {y: [0.0, 0.06]}")),
-        "run": (Run, ...),
-        "guard": (Guard, Guard()),
-        "output": (Output | None, None),
+        "run": (Run, Field(description="time step and duration")),
+        "guard": (Guard, Field(Guard(), description="stability guard: when a run stops "
+                               "with a diagnosis")),
+        "output": (Output | None, Field(None, description="trajectory output (netCDF); "
+                                        "default: none")),
     }
+
+    def about(section: str) -> str:
+        return _SECTIONS[section] + ", chosen by `type:`"
+
     contact = registry.configs("contact")
     if contact:
-        fields["contact"] = (_union(contact), ...)
+        fields["contact"] = (_union(contact), Field(description=about("contact")))
     rolling = registry.configs("rolling")
     if rolling:
-        fields["rolling"] = (_union(rolling) | None, None)
+        fields["rolling"] = (_union(rolling) | None, Field(None, description=about("rolling")))
     insertion = registry.configs("insertion")
     if insertion:
-        fields["particles"] = (list[_union(insertion)], [])
+        fields["particles"] = (list[_union(insertion)], Field([], description=about("particles")))
     wall = registry.configs("wall")
     if wall:
-        fields["walls"] = (list[_union(wall)], [])
+        fields["walls"] = (list[_union(wall)], Field([], description=about("walls")))
     bond = registry.configs("bond")
     if bond:
-        fields["bonds"] = (list[_union(bond)], [])
+        fields["bonds"] = (list[_union(bond)], Field([], description=about("bonds")))
     operation = registry.configs("operation")
     if operation:
-        fields["operations"] = (list[_union(operation)], [])
+        fields["operations"] = (list[_union(operation)],
+                                Field([], description=about("operations")))
     return create_model("Study", __config__=ConfigDict(extra="forbid"), **fields)
 
 

@@ -28,10 +28,10 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 # ----------------------------------------------------------------------------- output hook
 #
@@ -159,6 +159,12 @@ class Plugin(ABC):  # noqa: B024 - kinds below declare the abstract methods
     def frame_output(self, sim: Any) -> dict[str, Any]:
         """Values of the declared variables at this output frame, by name."""
         return {}
+
+    def check_setup(self, sim: Any) -> None:
+        """Called once after every plugin of the study is attached: check what the others
+        set up (a bond that needs an integrator, an operation that needs a wall) and raise
+        ``ValueError`` with the problem. Default: nothing to check."""
+        return None
 
 
 # ----------------------------------------------------------------------------- history
@@ -434,6 +440,49 @@ class Wall(Plugin):
         """Axis-aligned bounds of a finite wall, or None for an infinite one."""
         return None
 
+    def describe(self) -> str:
+        """One line for ``granflow validate``: what the wall is, how far it extends and
+        which side the particles belong on, e.g. ``wall 'hopper' (cone, material steel):
+        axis z from 0 to 0.3 m, radius 0.05 m at z = 0 -> 0.2 m at z = 0.3; particles
+        inside``. This default gives the bounds only; wall plugins say more."""
+        b = self.bounds()
+        if b is None:
+            return (f"{self.describe_head()}: unbounded; this wall type does not say which "
+                    f"side the particles belong on")
+        return f"{self.describe_head()}: bounds {self.bounds_text(*b)}"
+
+    def describe_head(self) -> str:
+        """``wall 'name' (type, material m)``: how :meth:`describe` lines start."""
+        return f"wall {self.name!r} ({self.type_name()}, material {self.material_name})"
+
+    @staticmethod
+    def number_text(x: float) -> str:
+        """A coordinate or length for :meth:`describe` (6 significant digits)."""
+        return f"{float(x):.6g}"
+
+    @staticmethod
+    def vector_text(v: Any) -> str:
+        """``(x, y, z)``; components that are round-off next to the largest show as 0."""
+        d = np.asarray(v, dtype=np.float64).ravel()
+        d = np.where(np.abs(d) <= 1e-12 * np.abs(d).max(initial=0.0), 0.0, d)
+        return "(" + ", ".join(f"{c:.6g}" for c in d) + ")"
+
+    @staticmethod
+    def axis_name(direction: Any) -> str | None:
+        """"x", "-y", ... for a coordinate direction, None for any other."""
+        d = np.asarray(direction, dtype=np.float64).ravel()
+        k = int(np.argmax(np.abs(d)))
+        if abs(abs(d[k]) - 1.0) > 1e-12:
+            return None
+        return ("-" if d[k] < 0 else "") + "xyz"[k]
+
+    @classmethod
+    def bounds_text(cls, lower: Any, upper: Any) -> str:
+        """``x from 0 to 0.2, y from 0 to 0.2, z from 0 to 0.5 m``."""
+        return ", ".join(f"{c} from {cls.number_text(lo)} to {cls.number_text(hi)}"
+                         for c, lo, hi in zip("xyz", np.ravel(lower), np.ravel(upper),
+                                              strict=True)) + " m"
+
     def torque_reference(self) -> np.ndarray:
         """Point [m] the torque on the wall is reported about (``wall_torque``): the
         centre of the wall's bounds when it is finite, else the origin of its rotation
@@ -476,7 +525,8 @@ class InsertionContext:
     """What an insertion may look at: materials, walls, what is already inserted."""
 
     def __init__(self, materials: Any, walls: list[Wall], existing: ParticleBatch,
-                 rng: np.random.Generator, study_dir: Path, location: str) -> None:
+                 rng: np.random.Generator, study_dir: Path, location: str,
+                 resources: dict[str, Any] | None = None) -> None:
         self.materials = materials
         self.walls = walls
         self.existing = existing
@@ -484,6 +534,9 @@ class InsertionContext:
         self.study_dir = study_dir
         #: where in the study the insertion sits, e.g. "particles[2]", for error messages
         self.location = location
+        #: the simulation's shared resources (``sim.resources``): what an insertion leaves
+        #: for the plugins attached later (the layout of the bodies it placed)
+        self.resources: dict[str, Any] = {} if resources is None else resources
 
 
 class Insertion(Plugin):
@@ -541,7 +594,11 @@ class Operation(Plugin):
         """Insert / remove particles, move boundaries for the coming step."""
 
     def add_forces(self, sim: Any) -> None:
-        """Add forces and torques after the contact forces are computed."""
+        """Add forces and torques after the contact forces are computed. The kernel books
+        the work of what you add (F . v dt) as energy this operation put in, for the
+        stability guard: do not book it yourself. Energy you put in by other means
+        (moving particles by hand, changing a stiffness) goes to
+        ``sim.book_energy(joules, source)``."""
 
     def after_step(self, sim: Any) -> None:
         """Analyses on the completed step."""
@@ -561,3 +618,162 @@ class Operation(Plugin):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned."""
+
+
+class Integrator(Plugin):
+    """An integration method beside the spheres' velocity Verlet: it owns some particles
+    (``flags`` BODY_MEMBER, so the sphere integrator skips them) and moves them itself.
+    Rigid multi-sphere bodies are one. The time loop calls ``drift(sim)`` right after the
+    spheres' kick-drift (before the forces) and ``kick(sim)`` right after their second
+    kick; see :mod:`granflow.engine.simulation` for the step order."""
+
+    kind: ClassVar[str] = "integration"
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    def attach(self, sim: Any) -> None:
+        """Called once when the simulation starts, after the bonds' ``attach``."""
+
+
+# ----------------------------------------------------------------------------- analyses
+
+
+class AnalysisConfig(PluginConfig):
+    """Settings every analysis has, beside its own."""
+
+    when: Any = Field(
+        None, description="when to measure: a trigger (see granflow.plugin.schedule, e.g. "
+        "{kind: every, interval: 0.01}), evaluated on the state after each step; default: "
+        "at the output frames")
+    name: str | None = Field(
+        None, description="the output group its variables go to (default: the type "
+        "name); two analyses of one type need two names")
+    csv: bool | str = Field(
+        False, description="also write the records to a CSV file: true for one beside "
+        "the output named after it (OUT_<name>.csv), or a path")
+
+
+@dataclass
+class ParticleView:
+    """What an analysis sees of one state: the live particles (rows in id order), walls
+    and time. Built from the running simulation or from a frame of a written trajectory
+    (``granflow analyse``), so an analysis that reads only this runs in both places.
+    Arrays are read-only views; do not keep them past :meth:`Analysis.compute`."""
+
+    time: float
+    step: int
+    ids: np.ndarray                 # (n,) permanent ids
+    position: np.ndarray            # (n, 3) [m]
+    velocity: np.ndarray            # (n, 3) [m/s]
+    angular_velocity: np.ndarray    # (n, 3) [rad/s]
+    radius: np.ndarray              # (n,) [m]
+    mass: np.ndarray                # (n,) [kg]
+    material: np.ndarray            # (n,) material index
+    material_names: tuple[str, ...]
+    density: np.ndarray             # (n_materials,) [kg/m^3]
+    wall_names: tuple[str, ...] = ()
+    wall_force: np.ndarray | None = None   # (n_walls, 3) [N]
+    gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    #: the running simulation (None after the fact); an analysis that needs it declares
+    #: ``needs = {"simulation"}`` and then cannot run on a written trajectory
+    sim: Any = None
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+
+class Analysis(Plugin):
+    """A measurement on its own schedule, written to its own group of the output.
+
+    The config derives from :class:`AnalysisConfig` (``when``, ``name``, ``csv``). The
+    kernel calls :meth:`declare` once when the output is opened and :meth:`compute` on
+    every state its ``when`` selects; each record goes to the group ``name`` with the
+    group's own ``time`` and ``step`` coordinates (``xarray.open_dataset(path,
+    group=name)``), flushed with it; a resumed run keeps the records up to its checkpoint.
+    :meth:`compute` sees a :class:`ParticleView`, so the same analysis runs after the fact
+    on a written trajectory (``granflow analyse OUT.nc ANALYSES.yaml``).
+
+    ``needs``: what the kernel must compute on the steps the analysis runs:
+    ``"wall_torque"`` (each wall's torque, see ``sim.wall_torque``), ``"simulation"`` (the
+    live simulation in ``view.sim``: contact lists, forces; the analysis then runs only
+    during a run).
+    """
+
+    kind: ClassVar[str] = "analysis"
+    needs: ClassVar[frozenset[str]] = frozenset()
+
+    def __init__(self, config: AnalysisConfig) -> None:
+        self.config = config
+
+    @property
+    def group(self) -> str:
+        return self.config.name or self.type_name()
+
+    def attach(self, sim: Any) -> None:
+        """Called once when a simulation starts (not for a written trajectory)."""
+
+    @abstractmethod
+    def declare(self, view: ParticleView) -> OutputDeclaration:
+        """The variables of one record (names relative to the analysis' group, e.g.
+        ``"solid_fraction"``; dimensions: ``"time"`` first for a value per record, then
+        the root ``particle`` / ``spatial`` / ``wall`` or dimensions the declaration adds
+        as ``"<name>"``; static variables without ``time``). ``view`` is the first state."""
+
+    @abstractmethod
+    def compute(self, view: ParticleView) -> dict[str, Any]:
+        """The values of one record, by variable name."""
+
+
+# ----------------------------------------------------------------------------- surface
+
+
+@runtime_checkable
+class SimulationSurface(Protocol):
+    """What a plugin may use of the simulation it is attached to (``sim``). Everything
+    else on :class:`granflow.engine.simulation.Simulation` is the kernel's own and may
+    change between versions.
+
+    Read: ``time`` [s], ``step_count``, ``dt`` [s], ``total_steps``, ``gravity`` (3,)
+    [m/s^2], ``materials`` (:class:`granflow.engine.materials.MaterialTable`), ``study``
+    (the validated study model), ``loaded`` (its text and directory), ``walls``,
+    ``wall_force`` (n_walls, 3) [N], ``removed`` (time, id, material, mass, reason of every
+    removed particle), ``messages`` (append lines shown before the run), ``operations``,
+    ``bonds``, ``integrators``. Read and write: ``state`` (the particle arrays, live rows
+    ``[:state.n]``; positions and velocities may be changed between steps). Act:
+    :meth:`insert`, :meth:`remove`, :meth:`radii_changed`, :meth:`walls_changed`,
+    :meth:`book_energy` (energy an operation puts in or takes out, for the guard),
+    :meth:`register_field` (per-particle fields), :meth:`resource` (state shared between
+    plugins: the mass ledger, the body layouts), :meth:`is_frame_step`.
+    """
+
+    time: float
+    step_count: int
+    dt: float
+    total_steps: int
+    gravity: np.ndarray
+    materials: Any
+    study: Any
+    state: Any
+    walls: list[Wall]
+    wall_force: np.ndarray
+    messages: list[str]
+
+    def insert(self, batch: ParticleBatch) -> np.ndarray: ...
+
+    def remove(self, mask: np.ndarray, reason: int) -> int: ...
+
+    def radii_changed(self) -> None: ...
+
+    def walls_changed(self) -> None: ...
+
+    def book_energy(self, joules: float, source: str) -> None: ...
+
+    def register_field(self, name: str, width: int = 0, dtype: Any = np.float64,
+                       default: float | int = 0, checkpoint: bool = True,
+                       units: str | None = None, long_name: str = "") -> np.ndarray: ...
+
+    def resource(self, name: str, factory: Any = None) -> Any: ...
+
+    def is_frame_step(self, step: int | None = None) -> bool: ...

@@ -15,26 +15,16 @@ from functools import lru_cache
 import pluggy
 
 from granflow import hooks
-from granflow.interfaces import (
-    Bond,
-    ContactLaw,
-    Insertion,
-    Operation,
-    Plugin,
-    PluginConfig,
-    RollingLaw,
-    Wall,
-)
+from granflow.plugin.contracts import ContactLaw, Plugin, PluginConfig, RollingLaw
+from granflow.plugin.kinds import BY_NAME
 
-#: kind name -> base class a plugin of that kind must derive from
-KINDS: dict[str, type[Plugin]] = {
-    "contact": ContactLaw,
-    "rolling": RollingLaw,
-    "wall": Wall,
-    "insertion": Insertion,
-    "operation": Operation,
-    "bond": Bond,
-}
+#: kind name -> base class a plugin of that kind must derive from (the kinds table of
+#: granflow.plugin.kinds)
+KINDS: dict[str, type[Plugin]] = {name: kind.base for name, kind in BY_NAME.items()}
+
+
+#: the distribution that ships the built-in plugins
+BUILTIN_DISTRIBUTION = "granflow"
 
 
 class PluginError(Exception):
@@ -99,6 +89,28 @@ class Registry:
 
     def all(self) -> list[RegisteredPlugin]:
         return [p for kind in self.plugins.values() for p in kind.values()]
+
+    def only(self, distribution: str) -> Registry:
+        """A registry with the plugins of one distribution (``BUILTIN_DISTRIBUTION``: the
+        built-ins, whose study schema is the committed one)."""
+        out = Registry()
+        for p in self.all():
+            if p.distribution == distribution:
+                out.plugins[p.kind][p.name] = p
+        return out
+
+    def find(self, name: str) -> list[RegisteredPlugin]:
+        """The plugins of any kind whose ``type`` tag is ``name``."""
+        return [kind[name] for kind in self.plugins.values() if name in kind]
+
+
+def summary_of(cls: type[Plugin]) -> str:
+    """One line about a plugin: its ``summary``, else the first line of its docstring."""
+    if cls.summary:
+        return cls.summary
+    doc = cls.__dict__.get("__doc__") or ""
+    lines = [line.strip() for line in doc.strip().splitlines()]
+    return lines[0] if lines else ""
 
 
 def _distribution_of(plugin: object, distinfo: list) -> tuple[str, str]:

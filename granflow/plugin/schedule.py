@@ -252,7 +252,7 @@ class After(Trigger):
     """On in every step that starts at or after ``time``."""
 
     kind: Literal["after"] = "after"
-    time: float
+    time: float = Field(description="on in every step with t >= time [s]")
 
     @field_validator("time")
     @classmethod
@@ -267,7 +267,7 @@ class Before(Trigger):
     """On in every step that starts before ``time``."""
 
     kind: Literal["before"] = "before"
-    time: float
+    time: float = Field(description="on in every step with t < time [s]")
 
     @field_validator("time")
     @classmethod
@@ -285,8 +285,8 @@ class Between(Trigger):
     """On in every step that starts in ``[start, end)``."""
 
     kind: Literal["between"] = "between"
-    start: float
-    end: float
+    start: float = Field(description="window start [s] (on from it)")
+    end: float = Field(description="window end [s] (off from it), > start")
 
     @model_validator(mode="after")
     def _order(self) -> Between:
@@ -308,7 +308,7 @@ class AllOf(Trigger):
     """On when every trigger in ``of`` is; counts the smallest event count."""
 
     kind: Literal["all"] = "all"
-    of: list[TriggerSpec] = Field(min_length=1)
+    of: list[TriggerSpec] = Field(min_length=1, description="fires when all of these do")
 
     def count(self, step: int, time: float, dt: float) -> int:
         return min(t.count(step, time, dt) for t in self.of)
@@ -323,7 +323,7 @@ class AnyOf(Trigger):
     """On when some trigger in ``of`` is; counts the largest event count."""
 
     kind: Literal["any"] = "any"
-    of: list[TriggerSpec] = Field(min_length=1)
+    of: list[TriggerSpec] = Field(min_length=1, description="fires when any of these does")
 
     def count(self, step: int, time: float, dt: float) -> int:
         return max(t.count(step, time, dt) for t in self.of)
@@ -337,7 +337,7 @@ class NotOf(Trigger):
     """On when the trigger ``of`` is off."""
 
     kind: Literal["not"] = "not"
-    of: TriggerSpec
+    of: TriggerSpec = Field(description="fires when this does not")
 
     def count(self, step: int, time: float, dt: float) -> int:
         return int(self.of.count(step, time, dt) == 0)
@@ -379,7 +379,7 @@ def _out(t: Any, v: np.ndarray) -> float | np.ndarray:
 
 class Constant(Value):
     kind: Literal["constant"] = "constant"
-    value: float
+    value: float = Field(description="the value at every time (in the field's unit)")
 
     @field_validator("value")
     @classmethod
@@ -467,7 +467,9 @@ class Table(_PiecewiseLinear):
     kind: Literal["table"] = "table"
     times: list[float] = Field(min_length=1, description="strictly increasing times [s]")
     values: list[float] = Field(min_length=1, description="value at each time")
-    interpolation: Literal["linear", "previous"] = "linear"
+    interpolation: Literal["linear", "previous"] = Field(
+        "linear", description="linear between times, or previous: the value of the last "
+        "time <= t")
 
     @model_validator(mode="after")
     def _check(self) -> Table:
@@ -488,10 +490,11 @@ class Table(_PiecewiseLinear):
 
 class Sine(Value):
     kind: Literal["sine"] = "sine"
-    amplitude: float
-    frequency: float = Field(description="[Hz], > 0")
-    phase: float = Field(0.0, description="[rad]")
-    offset: float = 0.0
+    amplitude: float = Field(description="amplitude (in the field's unit)")
+    frequency: float = Field(description="frequency [Hz], > 0")
+    phase: float = Field(0.0, description="phase [rad]")
+    offset: float = Field(0.0, description="value the sine oscillates about (in the "
+                          "field's unit)")
 
     @model_validator(mode="after")
     def _check(self) -> Sine:
@@ -525,7 +528,7 @@ class Sine(Value):
 
 class Sum(Value):
     kind: Literal["sum"] = "sum"
-    of: list[ValueSpec] = Field(min_length=1)
+    of: list[ValueSpec] = Field(min_length=1, description="the values added up")
 
     def at(self, t):
         return _out(t, sum(np.asarray(v.at(t)) for v in self.of))

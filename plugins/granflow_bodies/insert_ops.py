@@ -59,8 +59,11 @@ from pydantic import Field, model_validator
 
 from granflow.engine.rigid_bodies import NewBodies, RigidBodies
 from granflow.geometry.mass_properties import BodyTemplate
+from granflow.geometry.regions import FillRegion
 from granflow.interfaces import Operation, PlannedParticles, PluginConfig
 from granflow.io.study import StudyError
+from granflow.plugin.distributions import SizeDistribution
+from granflow.plugin.fields import Positive, PositiveInt, Vec3
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 from granflow_boundaries._common import (
     CsvLog,
@@ -70,9 +73,6 @@ from granflow_boundaries._common import (
     set_rng_state,
     where,
 )
-from granflow_insertion.common import Positive, PositiveInt, Vec3
-from granflow_insertion.distributions import SizeDistribution
-from granflow_insertion.regions import Region
 
 from .insertion import member_batch, place_bodies
 from .templates import StlTemplate, TemplateConfig, describe_template
@@ -89,25 +89,41 @@ class InsertBodies(Operation):
 
     class Config(PluginConfig):
         type: Literal["insert_bodies"] = "insert_bodies"
-        material: str
-        template: TemplateConfig
-        region: Region
-        size: SizeDistribution | None = None
+        material: str = Field(description="material name (a key of `materials`)")
+        template: TemplateConfig = Field(description="the body's shape: builtin, spheres, "
+                                         "stl or ellipsoid")
+        region: FillRegion = Field(description="where the bodies go (every member "
+                                   "inside): box, cylinder or sphere")
+        size: SizeDistribution | None = Field(
+            None, description="each body's volume-equivalent size [m] (of: radius or "
+            "diameter); the template is scaled to it (default: the template as given)")
         when: TriggerSpec = Field(default_factory=lambda: {"kind": "every_steps",
                                                            "steps": 100},
-                                  validate_default=True)
-        count: PositiveInt | None = Field(None, description="bodies per firing")
-        mass: Positive | None = Field(None, description="kg per firing")
-        mass_rate: ValueSpec | None = Field(None, description="[kg/s]")
-        count_rate: ValueSpec | None = Field(None, description="[bodies/s]")
-        total: PositiveInt | None = Field(None, description="bodies in all (default: no "
-                                          "limit)")
-        orientation: Literal["random", "template"] = "random"
-        velocity: Vec3 | None = None
-        angular_velocity: Vec3 | None = None
-        max_attempts: PositiveInt = 2000
-        seed: int = 0
-        log: str | None = None
+                                  validate_default=True,
+                                  description="firings at which bodies are placed "
+                                  "(default: every 100 steps)")
+        count: PositiveInt | None = Field(None, description="bodies per firing, > 0")
+        mass: Positive | None = Field(None, description="mass per firing [kg], > 0 (the "
+                                      "count whose mass is closest)")
+        mass_rate: ValueSpec | None = Field(None, description="mass rate [kg/s], charged "
+                                            "at each firing")
+        count_rate: ValueSpec | None = Field(None, description="count rate [bodies/s]")
+        total: PositiveInt | None = Field(None, description="bodies in all, > 0 (default: "
+                                          "no limit)")
+        orientation: Literal["random", "template"] = Field(
+            "random", description="random: uniformly random orientations; template: "
+            "every body as the template is given")
+        velocity: Vec3 | None = Field(None, description="initial velocity of every body "
+                                      "[m/s]")
+        angular_velocity: Vec3 | None = Field(
+            None, description="initial angular velocity of every body, world frame "
+            "[rad/s]")
+        max_attempts: PositiveInt = Field(
+            2000, description="candidate placements per body and firing, > 0")
+        seed: int = Field(0, description="seed of this operation's random numbers (with "
+                          "the study seed)")
+        log: str | None = Field(None, description="CSV file: one row per firing that "
+                                "placed bodies (relative to the working directory)")
 
         @model_validator(mode="after")
         def _one_amount(self) -> InsertBodies.Config:

@@ -55,9 +55,18 @@ from typing import Any, Literal, NoReturn
 
 import numba
 import numpy as np
+from pydantic import Field
 
 from granflow.engine.rigid_bodies import NewBodies
 from granflow.geometry.mass_properties import BodyTemplate, quats_to_matrices, random_quaternions
+from granflow.geometry.placement import (
+    PlacementGrid,
+    grid_insert,
+    inside_walls,
+    is_free,
+    material_index,
+)
+from granflow.geometry.regions import FillRegion
 from granflow.interfaces import (
     Insertion,
     InsertionContext,
@@ -65,10 +74,8 @@ from granflow.interfaces import (
     PluginConfig,
     Wall,
 )
-from granflow_insertion.common import PositiveInt, Vec3, inside_walls, material_index
-from granflow_insertion.distributions import SizeDistribution
-from granflow_insertion.random_fill import PlacementGrid, _free, _insert
-from granflow_insertion.regions import Region
+from granflow.plugin.distributions import SizeDistribution
+from granflow.plugin.fields import PositiveInt, Vec3
 
 from .templates import TemplateConfig, describe_template
 
@@ -160,8 +167,8 @@ def first_free(members, radii, ok, pos, rad, origin, inv_cell, dims, head, nxt):
             continue
         free = True
         for k in range(members.shape[1]):
-            if not _free(members[c, k], radii[k], pos, rad, origin, inv_cell, dims, head,
-                         nxt):
+            if not is_free(members[c, k], radii[k], pos, rad, origin, inv_cell, dims, head,
+                           nxt):
                 free = False
                 break
         if free:
@@ -214,7 +221,7 @@ def place_bodies(template: BodyTemplate, scale: np.ndarray, region: Any,
                 centre[b], quat[b], members_out[b] = com[hit], q[hit], cand[hit]
                 for j in range(k):
                     pos[n], rad[n] = cand[hit, j], radii[j]
-                    _insert(n, pos, lo, 1.0 / cell, dims, head, nxt)
+                    grid_insert(n, pos, lo, 1.0 / cell, dims, head, nxt)
                     n += 1
                 placed = True
                 break
@@ -240,16 +247,28 @@ class BodiesInsertion(Insertion):
 
     class Config(PluginConfig):
         type: Literal["bodies"] = "bodies"
-        material: str
-        template: TemplateConfig
-        count: PositiveInt
-        region: Region
-        size: SizeDistribution | None = None
-        rigid: bool = True
-        orientation: Literal["random", "template"] = "random"
-        velocity: Vec3 | None = None
-        angular_velocity: Vec3 | None = None
-        max_attempts: PositiveInt = 10_000
+        material: str = Field(description="material name (a key of `materials`)")
+        template: TemplateConfig = Field(description="the body's shape: builtin, spheres, "
+                                         "stl or ellipsoid")
+        count: PositiveInt = Field(description="number of bodies, > 0")
+        region: FillRegion = Field(description="where the bodies go (every member "
+                                   "inside): box, cylinder or sphere")
+        size: SizeDistribution | None = Field(
+            None, description="each body's volume-equivalent size [m] (of: radius or "
+            "diameter); the template is scaled to it (default: the template as given)")
+        rigid: bool = Field(True, description="true: rigid bodies (needs the rigid_bodies "
+                            "operation); false: softening bodies of free sub-spheres "
+                            "joined by joint_springs")
+        orientation: Literal["random", "template"] = Field(
+            "random", description="random: uniformly random orientations; template: "
+            "every body as the template is given")
+        velocity: Vec3 | None = Field(None, description="initial velocity of every body "
+                                      "[m/s]")
+        angular_velocity: Vec3 | None = Field(
+            None, description="initial angular velocity of every body, world frame "
+            "[rad/s]")
+        max_attempts: PositiveInt = Field(
+            10_000, description="candidate placements per body before giving up, > 0")
 
     def generate(self, ctx: InsertionContext) -> ParticleBatch:
         batch, layout = self.place(ctx)

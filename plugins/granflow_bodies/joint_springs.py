@@ -104,7 +104,7 @@ from granflow.interfaces import (
     PluginConfig,
 )
 from granflow.io.study import StudyError
-from granflow_insertion.common import NonNegative, Positive
+from granflow.plugin.fields import NonNegative, Positive
 
 from .insertion import layouts
 
@@ -322,8 +322,12 @@ class JointSprings(Bond):
 
     class Config(PluginConfig):
         type: Literal["joint_springs"] = "joint_springs"
-        materials: dict[str, JointMaterial]
-        connection_length: Positive = 1.5
+        materials: dict[str, JointMaterial] = Field(
+            description="joint properties by material name (the softening bodies' "
+            "material)")
+        connection_length: Positive = Field(
+            1.5, description="sub-spheres closer than this x (r_i + r_j) get a joint [-], "
+            "> 0")
 
     def __init__(self, config: Config, materials) -> None:
         super().__init__(config, materials)

@@ -40,12 +40,13 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from granflow.engine.rigid_bodies import RigidBodies
 from granflow.engine.state import FIXED
 from granflow.interfaces import Operation, PluginConfig
 from granflow.io.study import StudyError
-from granflow_insertion.common import NonNegative, Positive, PositiveInt
+from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 
 from .insertion import BodiesInsertion, layouts
 
@@ -116,10 +117,13 @@ class FreezeOperation(Operation):
 
     class Config(PluginConfig):
         type: Literal["freeze"] = "freeze"
-        time: NonNegative = 0.0
-        materials: list[str] | None = None
-        max_speed: Positive | None = None
-        check_every: PositiveInt = 100
+        time: NonNegative = Field(0.0, description="earliest time to freeze at [s], >= 0")
+        materials: list[str] | None = Field(
+            None, description="materials to freeze (default: every material)")
+        max_speed: Positive | None = Field(
+            None, description="wait until every selected particle is slower than this "
+            "[m/s], > 0 (default: freeze at `time`)")
+        check_every: PositiveInt = Field(100, description="steps between speed checks, > 0")
 
     def __init__(self, config: Config) -> None:
         super().__init__(config)
@@ -179,8 +183,9 @@ class ReleaseOperation(FreezeOperation):
 
     class Config(PluginConfig):
         type: Literal["release"] = "release"
-        time: NonNegative = 0.0
-        materials: list[str] | None = None
+        time: NonNegative = Field(0.0, description="time to release at [s], >= 0")
+        materials: list[str] | None = Field(
+            None, description="materials to release (default: every material)")
 
     def after_step(self, sim) -> None:
         if self.done or sim.time < self.config.time:

@@ -48,7 +48,7 @@ from granflow.geometry.mass_properties import (
     union_mass_properties,
     voxel_mass_properties,
 )
-from granflow_insertion.common import Positive, Vec3
+from granflow.plugin.fields import Positive, Vec3
 
 #: directions the projected area is averaged over (Fibonacci sphere)
 PROJECTION_DIRECTIONS = 64
@@ -296,7 +296,7 @@ class BuiltinTemplate(_Template):
     """One of the built-in shapes (see the module notes)."""
 
     kind: Literal["builtin"] = "builtin"
-    name: BuiltinName
+    name: BuiltinName = Field(description="which built-in shape")
 
     def build(self, study_dir: Path) -> BodyTemplate:
         return builtin_template(self.name)
@@ -306,8 +306,10 @@ class SpheresTemplate(_Template):
     """Sub-spheres given explicitly [m] (overlaps allowed)."""
 
     kind: Literal["spheres"] = "spheres"
-    centres: list[Vec3] = Field(min_length=1)
-    radii: list[Positive] = Field(min_length=1)
+    centres: list[Vec3] = Field(min_length=1, description="sub-sphere centres in the "
+                                "body's frame [m]")
+    radii: list[Positive] = Field(min_length=1, description="sub-sphere radii [m], each > 0, "
+                                  "one per centre")
 
     @model_validator(mode="after")
     def _same_length(self) -> SpheresTemplate:
@@ -325,9 +327,10 @@ class StlTemplate(_Template):
     of that spacing (Natsui's d_p); ``scale`` multiplies the file's coordinates first."""
 
     kind: Literal["stl"] = "stl"
-    path: str
-    spacing: Positive
-    scale: Positive = 1.0
+    path: str = Field(description="closed STL surface, relative to the study file's folder")
+    spacing: Positive = Field(description="sub-sphere diameter and lattice spacing [m], > 0")
+    scale: Positive = Field(1.0, description="factor on the file's coordinates [-] (to "
+                            "metres), > 0")
 
     def build(self, study_dir: Path) -> BodyTemplate:
 
@@ -341,8 +344,9 @@ class EllipsoidTemplate(_Template):
     """An ellipsoid of ``semi_axes`` [m] filled like an STL surface (an ore-like lump)."""
 
     kind: Literal["ellipsoid"] = "ellipsoid"
-    semi_axes: tuple[Positive, Positive, Positive]
-    spacing: Positive
+    semi_axes: tuple[Positive, Positive, Positive] = Field(
+        description="semi-axes along x, y, z of the body's frame [m], each > 0")
+    spacing: Positive = Field(description="sub-sphere diameter and lattice spacing [m], > 0")
 
     def build(self, study_dir: Path) -> BodyTemplate:
         return ellipsoid_template(tuple(self.semi_axes), self.spacing)

@@ -1,5 +1,6 @@
 """Pieces the boundary operations share: wall lookup, the per-simulation ledger of what was
-charged and consumed, random generators, centre-in regions, frame cadence and CSV logs.
+charged and consumed, random generators, frame cadence and CSV logs. Field types are
+:mod:`granflow.plugin.fields`, regions :mod:`granflow.geometry.regions`.
 
 The ledger
 ----------
@@ -34,54 +35,16 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import math
 import weakref
 import zlib
-from abc import abstractmethod
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from granflow.interfaces import ParticleBatch
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
-
-# ----------------------------------------------------------------------------- field types
-
-def _finite(v: float) -> float:
-    if not math.isfinite(v):
-        raise ValueError(f"{v!r} is not a finite number")
-    return v
-
-
-def _positive(v: float) -> float:
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{v!r} is not > 0")
-    return v
-
-
-def _non_negative(v: float) -> float:
-    if not (math.isfinite(v) and v >= 0):
-        raise ValueError(f"{v!r} is not >= 0")
-    return v
-
-
-def _unit(v: tuple[float, float, float]) -> tuple[float, float, float]:
-    for c in v:
-        _finite(c)
-    n = math.sqrt(sum(c * c for c in v))
-    if not n > 0:
-        raise ValueError(f"{list(v)!r} is not a valid direction; give a non-zero vector")
-    return (v[0] / n, v[1] / n, v[2] / n)
-
-
-Finite = Annotated[float, AfterValidator(_finite)]
-Positive = Annotated[float, AfterValidator(_positive)]
-NonNegative = Annotated[float, AfterValidator(_non_negative)]
-Vec3 = tuple[Finite, Finite, Finite]
-Direction = Annotated[tuple[float, float, float], AfterValidator(_unit)]
 
 REASONS = {"outlet": RemovalReason.OUTLET, "removed_by_plugin": RemovalReason.REMOVED_BY_PLUGIN,
            "left_domain": RemovalReason.LEFT_DOMAIN}
@@ -181,9 +144,9 @@ def make_rng(sim: Any, op: Any, seed: int = 0) -> np.random.Generator:
 
 
 def is_frame_step(sim: Any) -> bool:
-    """Whether the step just completed (call in ``after_step``) is an output frame step."""
-    every = int(getattr(sim, "output_every", 0) or 0)
-    return every > 0 and sim.step_count % every == 0
+    """Whether the step just completed (call in ``after_step``) is an output frame step
+    (the kernel's one definition: every ``output.every`` and the last step)."""
+    return sim.is_frame_step()
 
 
 def up_axis(sim: Any, op: Any) -> None:
@@ -248,99 +211,6 @@ class CsvLog:
             self._started = True
             self._size = size
         # else the file is gone or shorter than at the checkpoint: start it afresh
-
-
-# ----------------------------------------------------------------------------- regions
-# A point belongs to a region when the particle's centre is inside (removal zones, shrink
-# lines); the insertion plugin's regions instead hold whole spheres.
-
-class _Region(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    @abstractmethod
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        ...
-
-    @abstractmethod
-    def volume(self) -> float:
-        ...
-
-
-class BoxZone(_Region):
-    shape: Literal["box"] = "box"
-    lower: Vec3
-    upper: Vec3
-
-    @model_validator(mode="after")
-    def _ordered(self) -> BoxZone:
-        for axis, lo, hi in zip("xyz", self.lower, self.upper, strict=True):
-            if not hi > lo:
-                raise ValueError(f"upper {axis} = {hi} is not > lower {axis} = {lo}")
-        return self
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        lo, hi = np.asarray(self.lower), np.asarray(self.upper)
-        return np.all((points >= lo) & (points <= hi), axis=1)
-
-    def volume(self) -> float:
-        return float(np.prod(np.subtract(self.upper, self.lower)))
-
-
-class CylinderZone(_Region):
-    """Vertical cylinder (or annulus with ``inner_radius``) about (x, y) = ``center``."""
-
-    shape: Literal["cylinder"] = "cylinder"
-    center: tuple[Finite, Finite]
-    radius: Positive
-    inner_radius: NonNegative = 0.0
-    z_min: Finite
-    z_max: Finite
-
-    @model_validator(mode="after")
-    def _ordered(self) -> CylinderZone:
-        if not self.z_max > self.z_min:
-            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
-        if not self.inner_radius < self.radius:
-            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
-        return self
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        rho2 = (points[:, 0] - self.center[0]) ** 2 + (points[:, 1] - self.center[1]) ** 2
-        return ((rho2 <= self.radius**2) & (rho2 >= self.inner_radius**2)
-                & (points[:, 2] >= self.z_min) & (points[:, 2] <= self.z_max))
-
-    def volume(self) -> float:
-        return math.pi * (self.radius**2 - self.inner_radius**2) * (self.z_max - self.z_min)
-
-
-class SphereZone(_Region):
-    shape: Literal["sphere"] = "sphere"
-    center: Vec3
-    radius: Positive
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        return ((points - np.asarray(self.center)) ** 2).sum(axis=1) <= self.radius**2
-
-    def volume(self) -> float:
-        return 4.0 / 3.0 * math.pi * self.radius**3
-
-
-class HalfSpaceZone(_Region):
-    """Every point on the side ``normal`` points to of the plane through ``point``."""
-
-    shape: Literal["half_space"] = "half_space"
-    point: Vec3
-    normal: Direction
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        return (points - np.asarray(self.point)) @ np.asarray(self.normal) >= 0.0
-
-    def volume(self) -> float:
-        return math.inf
-
-
-Zone = Annotated[BoxZone | CylinderZone | SphereZone | HalfSpaceZone,
-                 Field(discriminator="shape")]
 
 
 # ----------------------------------------------------------------------------- ledger

@@ -31,9 +31,10 @@ from pydantic import Field
 
 from granflow.interfaces import Operation, PluginConfig
 from granflow.io.output import RemovalReason
+from granflow.plugin.fields import Positive
 from granflow.plugin.schedule import TriggerSpec
 
-from ._common import CsvLog, Positive, is_frame_step, ledger, where
+from ._common import CsvLog, is_frame_step, ledger, where
 
 _COLUMNS = ["time", "step", "charged_count", "present_count", "removed_count",
             "charged_mass", "present_mass", "removed_mass", "consumed_mass", "mass_residual",
@@ -49,10 +50,14 @@ class MassBalance(Operation):
 
     class Config(PluginConfig):
         type: Literal["mass_balance"] = "mass_balance"
-        when: TriggerSpec | None = None
-        tolerance: Positive = Field(1e-9, description="relative mass residual allowed")
-        on_failure: Literal["raise", "warn"] = "raise"
-        log: str | None = None
+        when: TriggerSpec | None = Field(None, description="steps to check at (default: "
+                                         "every output frame)")
+        tolerance: Positive = Field(1e-9, description="relative mass residual allowed [-], "
+                                    "> 0")
+        on_failure: Literal["raise", "warn"] = Field(
+            "raise", description="a failed check stops the run (raise) or warns (warn)")
+        log: str | None = Field(None, description="CSV file of the balance at each check "
+                                "(relative to the working directory)")
 
     def attach(self, sim: Any) -> None:
         self.ledger = ledger(sim)

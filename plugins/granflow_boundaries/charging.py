@@ -33,7 +33,7 @@
 Layers. A layer's particles are drawn from its size distribution (the count whose total
 mass is closest to ``mass``; ``thickness`` asks for ``bulk_solid_fraction x density x
 footprint area x thickness`` kg). They are placed by the insertion plugin's random fill
-(``granflow_insertion.random_fill``: random sequential addition, no overlap with each
+(:func:`granflow.geometry.placement.random_fill`: random sequential addition, no overlap with each
 other, with every particle already present, or with a wall) in a slab over the
 footprint from ``top + gap`` up, where ``top`` is the highest particle surface
 ``max(z + r)`` of the particles whose centre lies over the footprint (with
@@ -73,6 +73,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from granflow.geometry.placement import material_index, random_fill
+from granflow.geometry.regions import BoxRegion, CylinderRegion, FillRegion
 from granflow.interfaces import (
     InsertionContext,
     Operation,
@@ -80,17 +82,12 @@ from granflow.interfaces import (
     PlannedParticles,
     PluginConfig,
 )
+from granflow.plugin.distributions import SizeDistribution
+from granflow.plugin.fields import Finite, NonNegative, Positive, PositiveInt, Vec3
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
-from granflow_insertion.distributions import SizeDistribution
-from granflow_insertion.random_fill import RandomFillInsertion
-from granflow_insertion.regions import BoxRegion, CylinderRegion, Region
 
 from ._common import (
     CsvLog,
-    Finite,
-    NonNegative,
-    Positive,
-    Vec3,
     ledger,
     live_batch,
     make_rng,
@@ -105,17 +102,6 @@ from ._common import (
 SLAB_RETRIES = 3
 #: a batch of the feed is halved this many times at most when the inlet is crowded
 FEED_HALVINGS = 12
-
-
-class _GivenRadii(RandomFillInsertion):
-    """The random fill with radii drawn by the operation (so a mass target is met)."""
-
-    def __init__(self, config: RandomFillInsertion.Config, radii: np.ndarray) -> None:
-        super().__init__(config)
-        self._radii = radii
-
-    def radii(self, ctx: InsertionContext) -> np.ndarray:
-        return np.sort(self._radii)[::-1].copy()
 
 
 def _draw_for_mass(size: Any, rng: np.random.Generator, mass: float, density: float
@@ -141,8 +127,8 @@ def _draw_for_mass(size: Any, rng: np.random.Generator, mass: float, density: fl
 # ----------------------------------------------------------------------------- footprints
 
 class SectorRegion(BaseModel):
-    """A vertical sector of a cylinder, duck-typed as an insertion region (the random fill
-    calls bounds, volume, fits and sample)."""
+    """A vertical sector of a cylinder, duck-typed as a fill region (the random fill
+    calls bounds, volume, fits and sample; see :mod:`granflow.geometry.regions`)."""
 
     model_config = ConfigDict(extra="forbid")
     shape: Literal["sector"] = "sector"
@@ -181,8 +167,8 @@ class SectorRegion(BaseModel):
         return np.column_stack([self.center[0] + rho * np.cos(phi),
                                 self.center[1] + rho * np.sin(phi), z])
 
-    def contains(self, points: np.ndarray, radius: np.ndarray,
-                 jitter: float = 0.0) -> np.ndarray:
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray,
+                        jitter: float = 0.0) -> np.ndarray:
         dx = points[:, 0] - self.center[0]
         dy = points[:, 1] - self.center[1]
         phi = np.degrees(np.arctan2(dy, dx)) - self.start_angle
@@ -210,8 +196,8 @@ class _Foot(BaseModel):
 
 class BoxFoot(_Foot):
     shape: Literal["box"] = "box"
-    lower: tuple[Finite, Finite]
-    upper: tuple[Finite, Finite]
+    lower: tuple[Finite, Finite] = Field(description="lower (x, y) corner [m]")
+    upper: tuple[Finite, Finite] = Field(description="upper (x, y) corner [m], > lower")
 
     @model_validator(mode="after")
     def _ordered(self) -> BoxFoot:
@@ -234,8 +220,8 @@ class BoxFoot(_Foot):
 
 class CylinderFoot(_Foot):
     shape: Literal["cylinder"] = "cylinder"
-    center: tuple[Finite, Finite]
-    radius: Positive
+    center: tuple[Finite, Finite] = Field(description="(x, y) of the vertical axis [m]")
+    radius: Positive = Field(description="radius [m], > 0")
 
     def area(self) -> float:
         return math.pi * self.radius**2
@@ -251,10 +237,11 @@ class CylinderFoot(_Foot):
 
 class SectorFoot(_Foot):
     shape: Literal["sector"] = "sector"
-    center: tuple[Finite, Finite]
-    radius: Positive
-    start_angle: Finite = Field(0.0, description="[deg] from +x, counter-clockwise")
-    angle: Positive = Field(description="[deg], <= 180")
+    center: tuple[Finite, Finite] = Field(description="(x, y) of the vertical axis [m]")
+    radius: Positive = Field(description="radius [m], > 0")
+    start_angle: Finite = Field(0.0, description="first side's azimuth [deg] from +x, "
+                                "counter-clockwise")
+    angle: Positive = Field(description="opening angle [deg], in (0, 180]")
 
     @model_validator(mode="after")
     def _angle(self) -> SectorFoot:
@@ -283,13 +270,16 @@ Footprint = Annotated[BoxFoot | CylinderFoot | SectorFoot, Field(discriminator="
 
 class Layer(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    material: str
-    size: SizeDistribution
-    mass: Positive | None = Field(None, description="[kg]")
-    count: int | None = Field(None, description="particles")
-    thickness: Positive | None = Field(None, description="settled thickness [m]")
-    bulk_solid_fraction: Positive = Field(0.6, description="for thickness")
-    name: str | None = None
+    material: str = Field(description="material name (a key of `materials`)")
+    size: SizeDistribution = Field(description="particle size distribution [m]")
+    mass: Positive | None = Field(None, description="layer mass [kg], > 0 (the count whose "
+                                  "mass is closest)")
+    count: int | None = Field(None, description="number of particles, > 0")
+    thickness: Positive | None = Field(None, description="settled thickness [m], > 0 (at "
+                                       "bulk_solid_fraction over the footprint)")
+    bulk_solid_fraction: Positive = Field(0.6, description="settled solid fraction [-] "
+                                          "that turns thickness into mass, in (0, 1)")
+    name: str | None = Field(None, description="a label for the layer")
 
     @model_validator(mode="after")
     def _one(self) -> Layer:
@@ -305,14 +295,17 @@ class Layer(BaseModel):
 def _fill(sim: Any, location: str, material: str, size: Any, radii: np.ndarray,
           region_dict: dict, region_obj: Any, velocity: Any, max_attempts: int,
           rng: np.random.Generator) -> ParticleBatch:
-    cfg = RandomFillInsertion.Config(type="random_fill", material=material,
-                                     region=region_dict, size=size, count=len(radii),
-                                     velocity=velocity, max_attempts=max_attempts)
-    if not isinstance(region_obj, (BoxRegion, CylinderRegion)):
-        cfg = cfg.model_copy(update={"region": region_obj})
+    """The radii drawn by the operation (so that a mass target is met) placed in
+    ``region_obj`` by random sequential addition, largest first."""
     directory = getattr(getattr(sim, "loaded", None), "directory", Path("."))
     ctx = InsertionContext(sim.materials, sim.walls, live_batch(sim), rng, directory, location)
-    return _GivenRadii(cfg, radii).generate(ctx)
+    index = material_index(ctx, material)
+    radius = np.sort(radii)[::-1].copy()
+    position = random_fill(region_obj, radius, rng, ctx.walls, ctx.existing, max_attempts,
+                           location)
+    k = len(radius)
+    v = None if velocity is None else np.tile(velocity, (k, 1))
+    return ParticleBatch(position, radius, np.full(k, index), v)
 
 
 class ChargeLayers(Operation):
@@ -320,21 +313,30 @@ class ChargeLayers(Operation):
 
     class Config(PluginConfig):
         type: Literal["charge_layers"] = "charge_layers"
-        footprint: Footprint
+        footprint: Footprint = Field(description="horizontal area charged over: box, "
+                                     "cylinder or sector (x, y) [m]")
         base: Finite = Field(description="floor height while the footprint is empty [m]")
-        layers: list[Layer] = Field(min_length=1)
-        repeat: int | None = Field(1, description="times through the list; null: forever")
-        when: TriggerSpec
-        stock_line: float | None = None
+        layers: list[Layer] = Field(min_length=1, description="layers charged in turn, one "
+                                    "per firing of `when`")
+        repeat: int | None = Field(1, description="times through the list, > 0; null: "
+                                   "forever")
+        when: TriggerSpec = Field(description="firings at which a layer is due")
+        stock_line: Finite | None = Field(
+            None, description="charge only while the bed top is below this height [m] "
+            "(default: always)")
         settled_speed: Positive | None = Field(
             None, description="particles faster than this [m/s] are still falling and do "
             "not count for the bed top (default: every particle counts)")
-        gap: NonNegative = 0.0
-        fill_fraction: Positive = 0.2
-        velocity: Vec3 | None = None
-        max_attempts: int = 2000
-        seed: int = 0
-        log: str | None = None
+        gap: NonNegative = Field(0.0, description="clearance above the bed top [m], >= 0")
+        fill_fraction: Positive = Field(0.2, description="solid fraction of the insertion "
+                                        "slab [-], in (0, 0.4)")
+        velocity: Vec3 | None = Field(None, description="initial velocity [m/s]")
+        max_attempts: int = Field(2000, description="candidate positions per particle "
+                                  "before the slab is doubled, > 0")
+        seed: int = Field(0, description="seed of this operation's random numbers (with "
+                          "the study seed)")
+        log: str | None = Field(None, description="CSV file of the layers charged "
+                                "(relative to the working directory)")
 
         @model_validator(mode="after")
         def _check(self) -> ChargeLayers.Config:
@@ -464,16 +466,21 @@ class Feed(Operation):
 
     class Config(PluginConfig):
         type: Literal["feed"] = "feed"
-        material: str
-        size: SizeDistribution
-        rate: ValueSpec = Field(description="[kg/s]")
-        region: Region
-        velocity: Vec3 | None = None
+        material: str = Field(description="material name (a key of `materials`)")
+        size: SizeDistribution = Field(description="particle size distribution [m]")
+        rate: ValueSpec = Field(description="mass rate [kg/s] (a schedule value)")
+        region: FillRegion = Field(description="inlet region the particles are placed in "
+                                   "(whole spheres inside): box, cylinder or sphere")
+        velocity: Vec3 | None = Field(None, description="initial velocity [m/s]")
         when: TriggerSpec = Field(default_factory=lambda: {"kind": "every_steps",
                                                            "steps": 100},
-                                  validate_default=True)
-        max_attempts: int = 200
-        seed: int = 0
+                                  validate_default=True,
+                                  description="firings at which the mass owed is placed "
+                                  "(default: every 100 steps)")
+        max_attempts: PositiveInt = Field(200, description="candidate positions per "
+                                          "particle before a batch is halved, > 0")
+        seed: int = Field(0, description="seed of this operation's random numbers (with "
+                          "the study seed)")
 
     def planned_particles(self, materials: Any) -> list[PlannedParticles]:
         """The feed's material and size range, placed anywhere in its inlet region."""

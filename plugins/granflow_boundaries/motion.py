@@ -53,14 +53,10 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from granflow.interfaces import Operation, PluginConfig
+from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 from granflow.plugin.schedule import ValueSpec
 
 from ._common import (
-    Direction,
-    Finite,
-    NonNegative,
-    Positive,
-    Vec3,
     WallPoses,
     claim_walls,
     find_walls,
@@ -132,8 +128,10 @@ class MoveWalls(_WallMover):
             (0.0, 0.0, 0.0), validate_default=True,
             description="velocity components [m/s] (numbers or values)")
         angular_velocity: ValueSpec = Field(0.0, validate_default=True,
-                                            description="[rad/s] about axis")
-        axis: Direction = (0.0, 0.0, 1.0)
+                                            description="angular velocity about axis "
+                                            "[rad/s] (a number or a schedule value)")
+        axis: Direction = Field((0.0, 0.0, 1.0), description="rotation axis direction "
+                                "(normalised on input)")
         origin: Vec3 = Field((0.0, 0.0, 0.0), description="a point of the rotation axis at "
                              "t = 0 [m]; it moves with the translation")
 
@@ -190,11 +188,12 @@ class VibrateWalls(_WallMover):
 
     class Config(PluginConfig):
         type: Literal["vibrate_walls"] = "vibrate_walls"
-        walls: list[str] = Field(min_length=1)
-        amplitude: NonNegative = Field(description="[m]")
-        frequency: Positive = Field(description="[Hz]")
-        direction: Direction = (0.0, 0.0, 1.0)
-        phase: Finite = Field(0.0, description="[rad]")
+        walls: list[str] = Field(min_length=1, description="names of the walls to vibrate")
+        amplitude: NonNegative = Field(description="displacement amplitude [m], >= 0")
+        frequency: Positive = Field(description="frequency [Hz], > 0")
+        direction: Direction = Field((0.0, 0.0, 1.0), description="direction of the "
+                                     "displacement (normalised on input)")
+        phase: Finite = Field(0.0, description="phase of the sine [rad]")
         start: Finite = Field(0.0, description="time the vibration starts [s]")
         stop: float | None = Field(None, description="time it stops [s]; the wall then "
                                    "stays where the sine left it")

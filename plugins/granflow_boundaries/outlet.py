@@ -65,15 +65,11 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from granflow.interfaces import Operation, PluginConfig
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
+from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 from granflow.plugin.schedule import TriggerSpec
 
 from ._common import (
     CsvLog,
-    Direction,
-    Finite,
-    NonNegative,
-    Positive,
-    Vec3,
     find_walls,
     geometry_changed,
     is_frame_step,
@@ -188,14 +184,14 @@ def _rim(k, pa, wa, ma, pra, nrm, ova, pt, wv, wo, i, wall, material, prim, pos,
 
 class _Opening(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    name: str
+    name: str = Field(description="opening name (unique in the wall)")
     center: tuple[Finite, Finite] = Field(description="(u, v) relative to point [m]")
     open: bool = Field(False, description="open at the start")
 
 
 class CircleOpening(_Opening):
     shape: Literal["circle"] = "circle"
-    radius: Positive
+    radius: Positive = Field(description="radius [m], > 0")
 
     def half(self) -> tuple[float, float]:
         return self.radius, 0.0
@@ -243,12 +239,13 @@ class OutletPlaneWall(BufferWall):
 
     class Config(PluginConfig):
         type: Literal["outlet_plane"] = "outlet_plane"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         point: Vec3 = Field(description="a point on the plane [m]; origin of (u, v)")
         normal: Direction = Field(description="towards the particle side")
         u_axis: Direction | None = Field(None, description="in-plane u direction")
-        openings: list[Opening] = Field(default_factory=list)
+        openings: list[Opening] = Field(default_factory=list, description="holes in the "
+                                        "plate: circles or rectangles, closed or open")
 
         @model_validator(mode="after")
         def _check(self) -> OutletPlaneWall.Config:
@@ -350,7 +347,8 @@ class Outlet(Operation):
                                          "default: keep the wall's initial states")
         drop: NonNegative = Field(0.0, description="remove a particle once its surface is "
                                   "this far below the plate [m]")
-        log: str | None = None
+        log: str | None = Field(None, description="CSV file: time, count, mass, mass rate "
+                                "at every output frame (relative to the working directory)")
 
     def attach(self, sim: Any) -> None:
         c = self.config

@@ -34,13 +34,13 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from granflow.geometry.regions import Region
 from granflow.interfaces import Operation, PluginConfig
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
 from ._common import (
     REASONS,
     ReasonName,
-    Zone,
     ledger,
     make_rng,
     material_indices,
@@ -55,14 +55,23 @@ class RemoveZone(Operation):
 
     class Config(PluginConfig):
         type: Literal["remove_zone"] = "remove_zone"
-        region: Zone
-        materials: list[str] | None = None
-        mode: Literal["on_entry", "mass_rate"] = "on_entry"
-        rate: ValueSpec | None = Field(None, description="[kg/s] for mode mass_rate")
-        order: Literal["lowest", "oldest", "random"] = "lowest"
-        when: TriggerSpec | None = None
-        reason: ReasonName = "removed_by_plugin"
-        seed: int = 0
+        region: Region = Field(description="where particles are removed (by centre): box, "
+                               "cylinder, sphere or half_space")
+        materials: list[str] | None = Field(
+            None, description="materials removed (default: every material)")
+        mode: Literal["on_entry", "mass_rate"] = Field(
+            "on_entry", description="on_entry: every eligible particle in the region; "
+            "mass_rate: at the rate `rate`")
+        rate: ValueSpec | None = Field(None, description="removal rate [kg/s] for mode "
+                                       "mass_rate (a schedule value)")
+        order: Literal["lowest", "oldest", "random"] = Field(
+            "lowest", description="mass_rate: who goes first: lowest, oldest or random")
+        when: TriggerSpec | None = Field(None, description="steps the zone acts in "
+                                         "(default: every step)")
+        reason: ReasonName = Field("removed_by_plugin", description="removal reason "
+                                   "recorded in the output")
+        seed: int = Field(0, description="seed of this operation's random numbers (with "
+                          "the study seed)")
 
         @model_validator(mode="after")
         def _rate(self) -> RemoveZone.Config:
@@ -105,7 +114,7 @@ class RemoveZone(Operation):
         if n == 0 and c.mode == "on_entry":
             return
         eligible = (material_mask(st.material[:n], self.materials)
-                    & c.region.contains(st.position[:n]))
+                    & c.region.contains_centre(st.position[:n]))
         if c.mode == "on_entry":
             self._remove(sim, eligible)
             return

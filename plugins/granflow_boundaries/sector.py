@@ -48,8 +48,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from granflow.interfaces import PluginConfig
+from granflow.plugin.fields import Direction, Finite, NonNegative, Vec3
 
-from ._common import Direction, Finite, NonNegative, Vec3
 from ._walls import BufferWall, emit, move_point, rigid_motion, rotate_frame
 from .outlet import default_u_axis
 
@@ -157,13 +157,18 @@ class SectorWall(BufferWall):
 
     class Config(PluginConfig):
         type: Literal["sector"] = "sector"
-        name: str
-        material: str
-        axis_point: Vec3 = (0.0, 0.0, 0.0)
-        axis: Direction = (0.0, 0.0, 1.0)
-        reference: Direction | None = Field(None, description="azimuth 0 direction")
-        start_angle: Finite = Field(0.0, description="[deg]")
-        angle: float = Field(description="[deg], in (0, 180)")
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
+        axis_point: Vec3 = Field((0.0, 0.0, 0.0), description="a point on the axis the two "
+                                 "planes meet at [m]")
+        axis: Direction = Field((0.0, 0.0, 1.0), description="axis direction (normalised "
+                                "on input)")
+        reference: Direction | None = Field(None, description="azimuth 0 direction, not "
+                                            "parallel to the axis (default: x projected "
+                                            "normal to the axis)")
+        start_angle: Finite = Field(0.0, description="azimuth of the first plane [deg]")
+        angle: float = Field(description="opening angle between the planes [deg], in "
+                             "(0, 180)")
         apex_radius: NonNegative = Field(0.0, description="apex fillet radius [m]")
 
         @model_validator(mode="after")

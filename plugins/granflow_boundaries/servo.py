@@ -57,14 +57,11 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig
+from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 from granflow.plugin.schedule import ValueSpec
 
 from ._common import (
     CsvLog,
-    Direction,
-    Finite,
-    NonNegative,
-    Positive,
     WallPoses,
     claim_walls,
     find_walls,

@@ -43,24 +43,30 @@ from granflow.interfaces import (
     Rows,
 )
 from granflow.io.output import RemovalReason
+from granflow.plugin.fields import Direction, Finite, Positive, Vec3
 
-from ._common import Direction, Finite, Positive, Vec3, ledger, material_indices, material_mask
+from ._common import ledger, material_indices, material_mask
 
 
 class _Plane(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    point: Vec3
-    normal: Direction
+    point: Vec3 = Field(description="a point on the line's plane [m]")
+    normal: Direction = Field(description="the line is crossed towards -normal "
+                              "(normalised on input)")
 
 
 class Line(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    height: Finite | None = None
-    plane: _Plane | None = None
-    radius: Positive | None = None
-    scale: Positive | None = None
-    remove: bool = False
-    keep: Literal["density", "mass"] | None = None
+    height: Finite | None = Field(None, description="horizontal line: crossed below this "
+                                  "height [m] (or give plane)")
+    plane: _Plane | None = Field(None, description="any plane as the line (or give height)")
+    radius: Positive | None = Field(None, description="new radius [m], > 0 (never grows)")
+    scale: Positive | None = Field(None, description="factor on the current radius [-], in "
+                                   "(0, 1]")
+    remove: bool = Field(False, description="remove the particle at this line")
+    keep: Literal["density", "mass"] | None = Field(
+        None, description="what a radius change keeps, for this line (default: the "
+        "operation's keep)")
 
     @model_validator(mode="after")
     def _check(self) -> Line:
@@ -85,9 +91,12 @@ class Shrink(Operation):
 
     class Config(PluginConfig):
         type: Literal["shrink"] = "shrink"
-        materials: list[str] | None = None
-        keep: Literal["density", "mass"] = "density"
-        lines: list[Line] = Field(min_length=1)
+        materials: list[str] | None = Field(
+            None, description="materials shrunk (default: every material)")
+        keep: Literal["density", "mass"] = Field(
+            "density", description="what a radius change keeps: density (the mass falls, "
+            "recorded as consumed) or mass (the density rises)")
+        lines: list[Line] = Field(min_length=1, description="the lines, top to bottom")
 
     def planned_particles(self, materials: Any) -> list[PlannedParticles]:
         """The sizes lines with a ``radius`` make of the listed materials, so that the time

@@ -1,7 +1,7 @@
 """Built-in insertions: ``explicit``, ``csv``, ``lattice`` and ``random_fill``.
 
-Sizes (``size:``) are described in :mod:`granflow_insertion.distributions`, regions
-(``region:``) in :mod:`granflow_insertion.regions`. Every insertion draws its random
+Sizes (``size:``) are described in :mod:`granflow.plugin.distributions`, regions
+(``region:``) in :mod:`granflow.geometry.regions`. Every insertion draws its random
 numbers from ``ctx.rng`` only, so a seeded study gives the same particles.
 """
 

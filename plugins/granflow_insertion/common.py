@@ -1,60 +1,25 @@
-"""Pieces the insertion plugins share: field types, material lookup, overlap and wall checks.
+"""Pieces the insertion plugins share: the missing-file error and the overlap check.
 
-Field validators raise ``ValueError("<value> is not > 0")``-style messages; pydantic adds the
-field location, which the kernel formats (``particles[1].size.mean``). Errors raised while
-generating start with ``ctx.location`` because they are no longer tied to one field.
+Field types come from :mod:`granflow.plugin.fields`, regions from
+:mod:`granflow.geometry.regions`, sizes from :mod:`granflow.plugin.distributions`, and the
+material lookup and wall and neighbour checks from :mod:`granflow.geometry.placement`.
+Errors raised while generating start with ``ctx.location`` because they are no longer
+tied to one field.
 """
 
 from __future__ import annotations
 
-import math
-from typing import Annotated
-
 import numpy as np
-from pydantic import AfterValidator
 from scipy.spatial import cKDTree
 
-from granflow.interfaces import InsertionContext, ParticleBatch, Wall
+from granflow.interfaces import InsertionContext, ParticleBatch
 
 #: overlaps up to this fraction of r_i + r_j count as touching (rounding in written files)
 TOUCH_TOLERANCE = 1e-9
 
 
-def _finite(value: float) -> float:
-    if not math.isfinite(value):
-        raise ValueError(f"{value} is not a finite number")
-    return value
-
-
-def _positive(value: float) -> float:
-    if not value > 0:  # also catches NaN
-        raise ValueError(f"{value} is not > 0")
-    return _finite(value)
-
-
-def _non_negative(value: float) -> float:
-    if not value >= 0:
-        raise ValueError(f"{value} is not >= 0")
-    return _finite(value)
-
-
-Finite = Annotated[float, AfterValidator(_finite)]
-Positive = Annotated[float, AfterValidator(_positive)]
-NonNegative = Annotated[float, AfterValidator(_non_negative)]
-Vec3 = tuple[Finite, Finite, Finite]
-
-
 class InsertionFileError(FileNotFoundError, ValueError):
     """An insertion's input file is missing: catchable as either exception."""
-
-
-def material_index(ctx: InsertionContext, name: str) -> int:
-    """Index of material ``name`` or a ValueError naming the field, value and valid names."""
-    names = tuple(ctx.materials.names)
-    if name not in names:
-        valid = ", ".join(names) or "none defined"
-        raise ValueError(f"{ctx.location}.material: unknown material {name!r}; valid: {valid}")
-    return ctx.materials.index(name)
 
 
 def first_overlap(position: np.ndarray, radius: np.ndarray,
@@ -123,48 +88,3 @@ def check_no_overlap(ctx: InsertionContext, position: np.ndarray, radius: np.nda
 
 def _fmt(p: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:g}" for v in p) + "]"
-
-
-def wall_distances(walls: list[Wall], points: np.ndarray) -> np.ndarray | None:
-    """Smallest signed distance of ``points`` to any wall (positive inside), or None when
-    no wall can tell. Walls without a ``signed_distance`` are skipped: they cannot be
-    checked here."""
-    best: np.ndarray | None = None
-    for wall in walls:
-        raw = wall.signed_distance(points)
-        if raw is None:
-            continue
-        d = np.asarray(raw, dtype=np.float64).reshape(len(points))
-        best = d if best is None else np.minimum(best, d)
-    return best
-
-
-def inside_walls(walls: list[Wall], points: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Mask of spheres that keep ``signed_distance(center) >= radius`` for every wall."""
-    d = wall_distances(walls, points)
-    if d is None:
-        return np.ones(len(points), dtype=bool)
-    return d >= radius
-
-
-def clear_of(existing: ParticleBatch | None, points: np.ndarray,
-             radius: np.ndarray) -> np.ndarray:
-    """Mask of spheres (points, radius) that overlap none of the ``existing`` particles."""
-    clear = np.ones(len(points), dtype=bool)
-    if existing is None or len(existing) == 0 or len(points) == 0:
-        return clear
-    reach = float(radius.max()) + float(existing.radius.max())
-    near = cKDTree(points).sparse_distance_matrix(cKDTree(existing.position), reach,
-                                                  output_type="ndarray")
-    touching = near["v"] < radius[near["i"]] + existing.radius[near["j"]]
-    clear[near["i"][touching]] = False
-    return clear
-
-
-def _positive_int(value: int) -> int:
-    if not value > 0:
-        raise ValueError(f"{value} is not > 0")
-    return value
-
-
-PositiveInt = Annotated[int, AfterValidator(_positive_int)]

@@ -16,10 +16,12 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
+from granflow.geometry.placement import material_index
 from granflow.interfaces import Insertion, InsertionContext, ParticleBatch, PluginConfig
 
-from .common import InsertionFileError, check_no_overlap, material_index
+from .common import InsertionFileError, check_no_overlap
 
 _DIAMETER_NAMES = ("d", "diameter")
 
@@ -29,8 +31,9 @@ class CsvInsertion(Insertion):
 
     class Config(PluginConfig):
         type: Literal["csv"] = "csv"
-        material: str
-        path: str
+        material: str = Field(description="material name (a key of `materials`)")
+        path: str = Field(description="CSV file relative to the study file's folder; "
+                          "columns x, y, z [m], radius or d [m], optional vx, vy, vz [m/s]")
 
     def generate(self, ctx: InsertionContext) -> ParticleBatch:
         material = material_index(ctx, self.config.material)

@@ -15,9 +15,11 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
+from granflow.geometry.placement import material_index
 from granflow.interfaces import Insertion, InsertionContext, ParticleBatch, PluginConfig
+from granflow.plugin.fields import Positive, Vec3
 
-from .common import Positive, Vec3, check_no_overlap, material_index
+from .common import check_no_overlap
 
 
 def _as_list(value: Any) -> Any:
@@ -37,12 +39,18 @@ class ExplicitInsertion(Insertion):
 
     class Config(PluginConfig):
         type: Literal["explicit"] = "explicit"
-        material: str
-        radius: Positive | None = None
-        radii: list[Positive] | None = None
-        positions: list[Vec3] = Field(min_length=1)
-        velocities: PerParticleVec | None = None
-        angular_velocities: PerParticleVec | None = None
+        material: str = Field(description="material name (a key of `materials`)")
+        radius: Positive | None = Field(
+            None, description="radius of every particle [m], > 0 (or give radii)")
+        radii: list[Positive] | None = Field(
+            None, description="radius of each particle [m], each > 0, one per position")
+        positions: list[Vec3] = Field(min_length=1, description="particle centres [m]")
+        velocities: PerParticleVec | None = Field(
+            None, description="initial velocity [m/s]: one triple for all or one per "
+            "position")
+        angular_velocities: PerParticleVec | None = Field(
+            None, description="initial angular velocity [rad/s]: one triple for all or one "
+            "per position")
 
         @model_validator(mode="after")
         def _lengths(self) -> ExplicitInsertion.Config:

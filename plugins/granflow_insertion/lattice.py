@@ -22,22 +22,14 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import Field, model_validator
 from scipy.spatial import cKDTree
 
+from granflow.geometry.placement import clear_of, inside_walls, material_index
+from granflow.geometry.regions import FillRegion
 from granflow.interfaces import Insertion, InsertionContext, ParticleBatch, PluginConfig
-
-from .common import (
-    NonNegative,
-    Positive,
-    PositiveInt,
-    Vec3,
-    clear_of,
-    inside_walls,
-    material_index,
-)
-from .distributions import SizeDistribution
-from .regions import Region
+from granflow.plugin.distributions import SizeDistribution
+from granflow.plugin.fields import NonNegative, Positive, PositiveInt, Vec3
 
 Packing = Literal["simple_cubic", "hcp"]
 
@@ -91,18 +83,26 @@ def default_spacing(packing: Packing, max_radius: float, jitter: float) -> float
 
 
 class LatticeInsertion(Insertion):
-    summary = "a simple-cubic or hcp lattice filling a box or cylinder, optionally jittered"
+    summary = ("a simple-cubic or hcp lattice filling a box, cylinder or sphere, "
+               "optionally jittered")
 
     class Config(PluginConfig):
         type: Literal["lattice"] = "lattice"
-        material: str
-        region: Region
-        size: SizeDistribution
-        packing: Packing = "simple_cubic"
-        spacing: Positive | None = None
-        jitter: NonNegative = 0.0
-        count: PositiveInt | None = None
-        velocity: Vec3 | None = None
+        material: str = Field(description="material name (a key of `materials`)")
+        region: FillRegion = Field(description="where the sites go (whole spheres "
+                                   "inside): box, cylinder or sphere")
+        size: SizeDistribution = Field(description="particle size distribution [m]")
+        packing: Packing = Field("simple_cubic", description="lattice: simple_cubic or hcp "
+                                 "(hexagonal close packed)")
+        spacing: Positive | None = Field(
+            None, description="nearest-neighbour site distance [m], > 0; default: the "
+            "largest diameter x 1.01 plus room for the jitter")
+        jitter: NonNegative = Field(
+            0.0, description="each coordinate moved by uniform(-jitter, jitter) [m], >= 0")
+        count: PositiveInt | None = Field(
+            None, description="keep only the lowest `count` sites, layer by layer, > 0 "
+            "(default: every site)")
+        velocity: Vec3 | None = Field(None, description="initial velocity [m/s]")
 
         @model_validator(mode="after")
         def _spacing_fits(self) -> LatticeInsertion.Config:
@@ -158,7 +158,7 @@ class LatticeInsertion(Insertion):
             xy = patterns[k % 2] + shift
             layer = np.column_stack([xy, np.full(len(xy), k * dz)]) + lo_in
             far = np.full(len(layer), reach)
-            ok = (c.region.contains(layer, np.full(len(layer), r_max), c.jitter)
+            ok = (c.region.contains_sphere(layer, np.full(len(layer), r_max), c.jitter)
                   & inside_walls(ctx.walls, layer, far) & clear_of(ctx.existing, layer, far))
             layer = layer[ok]
             layer = layer[np.lexsort((layer[:, 0], layer[:, 1]))]

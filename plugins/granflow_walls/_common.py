@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from granflow.contact.wall_support import (  # noqa: F401 - re-exported to the wall modules
@@ -13,47 +11,36 @@ from granflow.contact.wall_support import (  # noqa: F401 - re-exported to the w
     move_points,
     rigid_motion,
 )
+from granflow.plugin import fields
 
+#: checked by the check_* validators below, which name the field
 Vec3 = tuple[float, float, float]
 
 
 # ----------------------------------------------------------------------------- config checks
-# Each check raises ValueError with the field name, the value and what is valid; pydantic
-# reports it at the field's location ("walls[2].radius: ...").
+# The checks of granflow.plugin.fields with the field's name in the message: each raises
+# ValueError with the field name, the value and what is valid; pydantic reports it at the
+# field's location ("walls[2].radius: radius is not a positive finite number: got -1.0").
 
 def check_finite(name: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise ValueError(f"{name} is not a finite number: got {value!r}")
-    return value
+    return fields.finite(value, name)
 
 
 def check_positive(name: str, value: float) -> float:
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} is not a positive finite number: got {value!r}; "
-                         f"give a value > 0")
-    return value
+    return fields.positive(value, name)
 
 
 def check_non_negative(name: str, value: float) -> float:
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{name} is not a finite number >= 0: got {value!r}")
-    return value
+    return fields.non_negative(value, name)
 
 
 def check_vector(name: str, value: Vec3) -> Vec3:
-    if not all(math.isfinite(c) for c in value):
-        raise ValueError(f"{name} is not a finite vector: got {list(value)!r}")
-    return value
+    return fields.finite_vector(value, name)
 
 
 def check_direction(name: str, value: Vec3) -> Vec3:
     """A finite, non-zero direction, returned normalised."""
-    check_vector(name, value)
-    length = math.sqrt(sum(c * c for c in value))
-    if not length > 0.0:
-        raise ValueError(f"{name} is not a valid direction: got {list(value)!r}; "
-                         f"give a non-zero vector")
-    return (value[0] / length, value[1] / length, value[2] / length)
+    return fields.unit_vector(value, name)
 
 
 # ----------------------------------------------------------------------------- rigid motions

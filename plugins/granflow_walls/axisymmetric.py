@@ -297,8 +297,8 @@ class CylinderWall(_AxisymmetricWall):
 
     class Config(PluginConfig):
         type: Literal["cylinder"] = "cylinder"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         axis_point: Vec3 = Field(description="a point on the axis [m]")
         axis: Vec3 = Field(description="axis direction (normalised)")
         radius: float = Field(description="inner radius [m]")
@@ -380,8 +380,8 @@ class ConeWall(_AxisymmetricWall):
 
     class Config(PluginConfig):
         type: Literal["cone"] = "cone"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         axis_point: Vec3 = Field(description="a point on the axis [m]")
         axis: Vec3 = Field(description="axis direction (normalised)")
         radius_min: float = Field(description="inner radius at length_min [m], >= 0")

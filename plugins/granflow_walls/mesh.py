@@ -357,8 +357,8 @@ class MeshWall(KernelWall):
 
     class Config(PluginConfig):
         type: Literal["mesh"] = "mesh"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         path: str = Field(description="STL file, relative to the study directory")
         scale: float = Field(1.0, description="factor applied to the coordinates")
         offset: Vec3 = Field((0.0, 0.0, 0.0), description="added after scaling [m]")

@@ -107,8 +107,8 @@ class PlaneWall(_PlanesWall):
 
     class Config(PluginConfig):
         type: Literal["plane"] = "plane"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         point: Vec3 = Field(description="a point on the plane [m]")
         normal: Vec3 = Field(description="direction to the particle side (normalised)")
 
@@ -141,8 +141,8 @@ class BoxWall(_PlanesWall):
 
     class Config(PluginConfig):
         type: Literal["box"] = "box"
-        name: str
-        material: str
+        name: str = Field(description="wall name (unique; operations refer to it)")
+        material: str = Field(description="material name (a key of `materials`)")
         lower: Vec3 = Field(description="lower corner [m]")
         upper: Vec3 = Field(description="upper corner [m], > lower in every component")
         open_top: bool = Field(False, description="leave out the +z face")

@@ -1,5 +1,5 @@
 """Particle size distributions, chosen by ``kind`` (the plugin tag is ``type``, so the two
-never clash).
+never clash): a field type any plugin's ``Config`` may use (``size: SizeDistribution``).
 
 Sizes are SI metres. ``constant`` takes ``radius`` or ``diameter``; the other kinds say
 which one their numbers are with ``of: radius`` or ``of: diameter`` (required, so that a
@@ -21,9 +21,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from scipy.special import ndtr, ndtri
 
-from .common import NonNegative, Positive
+from granflow.plugin.fields import NonNegative, Positive
 
 Measure = Literal["radius", "diameter"]
+_OF = "whether the sizes given are radii or diameters [m]"
 
 #: how far fractions may sum away from 1 (they are then normalised exactly)
 FRACTION_SUM_TOLERANCE = 1e-6
@@ -55,9 +56,9 @@ class _Size(BaseModel):
 class ConstantSize(_Size):
     """Every particle the same size: ``radius`` or ``diameter`` (exactly one)."""
 
-    kind: Literal["constant"] = "constant"
-    radius: Positive | None = None
-    diameter: Positive | None = None
+    kind: Literal["constant"] = Field("constant", description="every particle the same size")
+    radius: Positive | None = Field(None, description="radius [m], > 0 (or give diameter)")
+    diameter: Positive | None = Field(None, description="diameter [m], > 0 (or give radius)")
 
     @model_validator(mode="after")
     def _one_size(self) -> ConstantSize:
@@ -78,10 +79,10 @@ class ConstantSize(_Size):
 class UniformSize(_Size):
     """Sizes uniform in [min, max] (of radius or diameter, which is the same shape)."""
 
-    kind: Literal["uniform"] = "uniform"
-    of: Measure
-    min: Positive
-    max: Positive
+    kind: Literal["uniform"] = Field("uniform", description="sizes uniform in [min, max]")
+    of: Measure = Field(description=_OF)
+    min: Positive = Field(description="smallest size [m], > 0")
+    max: Positive = Field(description="largest size [m], >= min")
 
     @model_validator(mode="after")
     def _ordered(self) -> UniformSize:
@@ -107,11 +108,11 @@ class NormalSize(_Size):
     the caps are. ``cap`` defaults to 0.25 (e.g. std = 5 % of the mean capped at +-25 %).
     """
 
-    kind: Literal["normal"] = "normal"
-    of: Measure
-    mean: Positive
-    std: NonNegative
-    cap: float = 0.25
+    kind: Literal["normal"] = Field("normal", description="truncated normal sizes")
+    of: Measure = Field(description=_OF)
+    mean: Positive = Field(description="mean size [m], > 0")
+    std: NonNegative = Field(description="standard deviation [m], >= 0 (0: all the mean)")
+    cap: float = Field(0.25, description="truncation at mean x (1 +- cap) [-], in (0, 1)")
 
     @field_validator("cap")
     @classmethod
@@ -144,11 +145,13 @@ class DiscreteSize(_Size):
     fractions by dividing by r^3: the particles share one material, so one density.
     """
 
-    kind: Literal["discrete"] = "discrete"
-    of: Measure
-    values: list[Positive] = Field(min_length=1)
-    number_fractions: list[NonNegative] | None = None
-    mass_fractions: list[NonNegative] | None = None
+    kind: Literal["discrete"] = Field("discrete", description="a few size classes")
+    of: Measure = Field(description=_OF)
+    values: list[Positive] = Field(min_length=1, description="the class sizes [m], each > 0")
+    number_fractions: list[NonNegative] | None = Field(
+        None, description="fraction of the particles in each class [-], >= 0, summing to 1")
+    mass_fractions: list[NonNegative] | None = Field(
+        None, description="fraction of the mass in each class [-], >= 0, summing to 1")
 
     @model_validator(mode="after")
     def _fractions(self) -> DiscreteSize:

@@ -1,0 +1,137 @@
+"""The stability guard: checks after every step, and the diagnosis it stops a run with.
+
+Three checks, in this order (the first that trips stops the run with an
+:class:`InstabilityError` whose message is the diagnosis):
+
+1. **Non-finite values.** The kick sums the step's energies; a NaN or Inf anywhere shows
+   in those sums. The particle named is one whose *position* went bad first: a NaN spreads
+   through the contacts within one step, so those are the ones it started from.
+2. **Overlap.** The deepest particle-particle and particle-wall contact of the step, as a
+   fraction of the smaller radius, against ``guard.max_overlap_fraction``.
+3. **Energy.** Kinetic energy above ``guard.energy_factor`` times the energy available
+   (the reference mechanical energy, minus the gravitational and bond energy now, plus what
+   operations, moving walls and insertions put in: ``sim.energy_injected``).
+
+What the advice says depends on what tripped, so that it never contradicts itself:
+
+* an overlap in a contact whose time step resolves it (dt below a tenth of the contact's
+  own stability bound at that overlap) is not a time-step problem: the contact is too soft
+  for its load or the impact too hard, and the advice is a stiffer material, a gentler start,
+  or a larger ``guard.max_overlap_fraction`` if the overlap is acceptable;
+* an overlap in a contact the time step does not resolve: a dt that would;
+* non-finite values and energy growth: a smaller time step (or a softer contact, which
+  raises the stable time step), and for energy, the operations that put energy in.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+#: dt below this fraction of a contact's stability bound resolves the contact
+RESOLVED_FRACTION = 0.1
+#: never advise a time step above this fraction of the Rayleigh time
+ADVISED_RAYLEIGH_FRACTION = 0.1
+
+
+class InstabilityError(RuntimeError):
+    """The run went unstable; the message is the diagnosis."""
+
+
+def check(sim: Any) -> None:
+    """Stop the run (raise :class:`InstabilityError`) if the step just taken went unstable."""
+    s = sim.last_stats
+    st = sim.state
+    guard = sim.study.guard
+    if s[5] > 0:  # the kick's sums are not finite
+        n = st.n
+        pos_ok = np.isfinite(st.position[:n]).all(axis=1)
+        finite = (pos_ok & np.isfinite(st.velocity[:n]).all(axis=1)
+                  & np.isfinite(st.angular_velocity[:n]).all(axis=1))
+        n_bad = int(np.count_nonzero(~finite))
+        if n_bad == 0:  # every value finite, their sum is not
+            raise InstabilityError(
+                f"unstable {where(sim)}: the kinetic or potential energy overflows "
+                f"({s[0]:.4g} + {s[1]:.4g} J kinetic). {dt_advice(sim)}")
+        bad = int(np.flatnonzero(~pos_ok)[0] if (~pos_ok).any()
+                  else np.flatnonzero(~finite)[0])
+        raise InstabilityError(
+            f"unstable {where(sim)}: {n_bad} particle(s) have a non-finite position or "
+            f"velocity, first particle {int(st.ids[bad])}. {dt_advice(sim)}")
+    for stats in (sim.pair_stats, sim.wall_stats):
+        if stats[1] > guard.max_overlap_fraction:
+            i, j = int(stats[2]), int(stats[3])
+            other = (f"particle {int(st.ids[j])}" if j >= 0
+                     else f"wall {sim.walls[-1 - j].name!r}")
+            raise InstabilityError(
+                f"unstable {where(sim)}: contact between particle {int(st.ids[i])} and "
+                f"{other} overlaps by {100 * stats[1]:.3g} % of the smaller radius "
+                f"(guard.max_overlap_fraction = {guard.max_overlap_fraction}). "
+                f"{overlap_advice(sim, i, j, float(stats[1]))}")
+    ke = s[0] + s[1]
+    # the bonds' elastic energy is potential energy: a spring that lets go turns it
+    # into kinetic energy
+    available = sim.energy_reference - s[2] - sim.bond_energy() + sim.energy_injected
+    if ke > guard.energy_factor * max(available, 0.0) + 1e-300 and ke > 1e-12:
+        k = int(np.argmax((st.velocity[: st.n] ** 2).sum(axis=1)))
+        raise InstabilityError(
+            f"unstable {where(sim)}: kinetic energy {ke:.4g} J exceeds "
+            f"{guard.energy_factor} x the energy available ({available:.4g} J); fastest "
+            f"particle {int(st.ids[k])} at {s[3]:.4g} m/s. {energy_sources(sim)}"
+            f"{dt_advice(sim)}")
+
+
+def where(sim: Any) -> str:
+    return f"at step {sim.step_count} (t = {sim.time:.6g} s)"
+
+
+def contact_bound(sim: Any, i: int, j: int, ratio: float) -> float:
+    """Stability bound [s] of the contact between particle ``i`` and particle ``j``
+    (``j < 0``: wall ``-1 - j``) at the overlap ``ratio`` x the smaller radius."""
+    st = sim.state
+    ri = st.radius[i]
+    if j >= 0:
+        rj = st.radius[j]
+        r_eff = ri * rj / (ri + rj)
+        m_eff = st.mass[i] * st.mass[j] / (st.mass[i] + st.mass[j])
+        mj = int(st.material[j])
+        overlap = ratio * min(ri, rj)
+    else:
+        r_eff, m_eff = ri, st.mass[i]
+        mj = sim.walls[-1 - j].material_index
+        overlap = ratio * ri
+    return float(sim.contact_law.critical_time_step(int(st.material[i]), mj, r_eff, m_eff,
+                                                    overlap))
+
+
+def overlap_advice(sim: Any, i: int, j: int, ratio: float) -> str:
+    crit = contact_bound(sim, i, j, ratio)
+    if sim.dt < RESOLVED_FRACTION * crit:
+        return (f"The time step is not the cause: dt = {sim.dt:.4g} s resolves this "
+                f"contact (its stability bound at that overlap is {crit:.3g} s). The "
+                f"contact is too soft for its load or the impact too hard: raise the "
+                f"Young's modulus, start gentler (lower insertion speeds or heights, "
+                f"run.impact_speed), or raise guard.max_overlap_fraction if an overlap "
+                f"that deep is acceptable.")
+    return (f"The time step does not resolve this contact: at that overlap its stability "
+            f"bound is {crit:.3g} s, and a dt below {RESOLVED_FRACTION * crit:.3g} s would "
+            f"resolve it (now {sim.dt:.4g} s).")
+
+
+def dt_advice(sim: Any) -> str:
+    rep = sim.dt_report
+    frac = sim.dt / rep.rayleigh_time
+    suggest = min(ADVISED_RAYLEIGH_FRACTION, 0.5 * frac)  # never the dt that just failed
+    return (f"dt = {sim.dt:.4g} s is {100 * frac:.3g} % of the Rayleigh time; try "
+            f"dt <= {suggest * rep.rayleigh_time:.3g} s ({100 * suggest:.3g} %), or a "
+            f"softer contact (a smaller Young's modulus raises the stable time step).")
+
+
+def energy_sources(sim: Any) -> str:
+    """Which operations put energy in, for the energy diagnosis ('' when none did)."""
+    books = getattr(sim, "energy_by_source", None)
+    if not books:
+        return ""
+    parts = [f"{name} {value:.4g} J" for name, value in books.items() if value != 0.0]
+    return f"Energy put in so far: {', '.join(parts)}. " if parts else ""

@@ -1,0 +1,285 @@
+"""Regions of space, chosen by ``shape``: what insertions fill and what operations select.
+
+::
+
+    region: {shape: box, lower: [0, 0, 0], upper: [0.1, 0.1, 0.2]}
+    region: {shape: cylinder, center: [0, 0], radius: 0.05, z_min: 0, z_max: 0.2}
+    region: {shape: cylinder, center: [0, 0], radius: 0.11, inner_radius: 0.06,
+             z_min: 0, z_max: 0.1}                                   # an annulus
+    region: {shape: sphere, center: [0.1, 0, 0.2], radius: 0.05}
+    region: {shape: half_space, point: [0, 0, 0.5], normal: [0, 0, 1]}   # z >= 0.5
+
+The cylinder's axis is vertical (z); ``center`` is its (x, y); ``inner_radius`` (default
+0) makes it an annulus. A half space is every point on the side ``normal`` points to of
+the plane through ``point``.
+
+Every region answers two membership questions, used by different plugins:
+
+* :meth:`~BaseRegion.contains_centre` -- the particle's centre is inside (removal
+  zones, selections for analyses); boundaries count as inside, exactly;
+* :meth:`~BaseRegion.contains_sphere` -- the whole sphere is inside (insertion: a
+  particle placed in a region must not stick out of it); a sphere touching the
+  boundary counts as inside within a relative 1e-12 of the region's size;
+
+and gives :meth:`~BaseRegion.volume` (``inf`` for a half space) and
+:meth:`~BaseRegion.bounds` (the axis-aligned bounding box, None where unbounded).
+Insertion also needs :meth:`~BaseRegion.fits` and :meth:`~BaseRegion.sample` (uniform
+centres with the whole sphere inside); a half space cannot be sampled and says so.
+
+Use :data:`Region` (every shape) for a field that selects particles and
+:data:`FillRegion` (box, cylinder, sphere: the shapes particles can be placed in) for a
+field that places them, so that a half space given to an insertion is refused when the
+study is read, with the valid shapes listed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
+
+__all__ = ["BaseRegion", "BoxRegion", "CylinderRegion", "FillRegion", "HalfSpaceRegion",
+           "Region", "SphereRegion"]
+
+#: relative slack so that a sphere exactly touching the boundary counts as inside
+_EPS = 1e-12
+
+
+def _radii(points: np.ndarray, radius: np.ndarray | float) -> np.ndarray:
+    return np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(points),))
+
+
+class BaseRegion(BaseModel):
+    """What every region offers. Points are arrays (k, 3) [m], radii (k,) or one float."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    #: whether :meth:`sample` can draw positions in the region
+    samplable: ClassVar[bool] = True
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        """Mask (k,) of the points inside the region (on the boundary counts)."""
+        raise NotImplementedError
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        """Mask (k,) of spheres (centre, radius) wholly inside the region, also after any
+        displacement of up to ``jitter`` [m] along each axis."""
+        raise NotImplementedError
+
+    def volume(self) -> float:
+        """Volume [m^3] (``inf`` where unbounded)."""
+        raise NotImplementedError
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lower and upper corner of the axis-aligned bounding box [m]; None where the
+        region is unbounded."""
+        raise NotImplementedError
+
+    def fits(self, radius: float) -> bool:
+        """Whether a sphere of ``radius`` [m] fits in the region at all."""
+        raise NotImplementedError
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        """One uniformly random centre (k, 3) per radius (k,) such that the sphere is
+        wholly inside the region."""
+        raise NotImplementedError
+
+    def _slack(self) -> float:
+        bounds = self.bounds()
+        assert bounds is not None  # unbounded regions define their own
+        lo, hi = bounds
+        return _EPS * float(np.max(np.abs(np.concatenate([lo, hi]))) + 1.0)
+
+
+class BoxRegion(BaseRegion):
+    """Axis-aligned box from the ``lower`` to the ``upper`` corner."""
+
+    shape: Literal["box"] = Field("box", description="an axis-aligned box")
+    lower: Vec3 = Field(description="lower corner (x, y, z) [m]")
+    upper: Vec3 = Field(description="upper corner (x, y, z) [m], > lower in every "
+                        "component")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BoxRegion:
+        for axis, lo, hi in zip("xyz", self.lower, self.upper, strict=True):
+            if not hi > lo:
+                raise ValueError(f"upper {axis} = {hi} is not > lower {axis} = {lo}")
+        return self
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(self.lower, dtype=np.float64), np.array(self.upper, dtype=np.float64)
+
+    def volume(self) -> float:
+        lo, hi = self.bounds()
+        return float(np.prod(hi - lo))
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds()
+        return np.all((points >= lo) & (points <= hi), axis=1)
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        lo, hi = self.bounds()
+        r = _radii(points, radius)[:, None] + jitter - self._slack()
+        return np.all((points - r >= lo) & (points + r <= hi), axis=1)
+
+    def fits(self, radius: float) -> bool:
+        lo, hi = self.bounds()
+        return bool(np.all(hi - lo >= 2.0 * radius))
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds()
+        r = radius[:, None]
+        return lo + r + rng.random((len(radius), 3)) * (hi - lo - 2.0 * r)
+
+
+class CylinderRegion(BaseRegion):
+    """Vertical cylinder of ``radius`` about (x, y) = ``center`` from ``z_min`` to
+    ``z_max``; an annulus with ``inner_radius`` > 0."""
+
+    shape: Literal["cylinder"] = Field("cylinder", description="a vertical (z) cylinder "
+                                       "or annulus")
+    center: tuple[Finite, Finite] = Field(description="(x, y) of the axis [m]")
+    radius: Positive = Field(description="outer radius [m], > 0")
+    inner_radius: NonNegative = Field(0.0, description="inner radius [m], >= 0 and < "
+                                      "radius; > 0 makes an annulus")
+    z_min: Finite = Field(description="bottom height [m]")
+    z_max: Finite = Field(description="top height [m], > z_min")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CylinderRegion:
+        if not self.z_max > self.z_min:
+            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
+        if not self.inner_radius < self.radius:
+            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
+        return self
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        cx, cy = self.center
+        R = self.radius
+        return (np.array([cx - R, cy - R, self.z_min]), np.array([cx + R, cy + R, self.z_max]))
+
+    def volume(self) -> float:
+        # with inner_radius 0 this is exactly pi R^2 h (R^2 - 0.0 rounds to R^2)
+        return float(np.pi * (self.radius**2 - self.inner_radius**2) * (self.z_max - self.z_min))
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        rho2 = (points[:, 0] - self.center[0]) ** 2 + (points[:, 1] - self.center[1]) ** 2
+        return ((rho2 <= self.radius**2) & (rho2 >= self.inner_radius**2)
+                & (points[:, 2] >= self.z_min) & (points[:, 2] <= self.z_max))
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        r = _radii(points, radius) - self._slack()
+        rho = np.hypot(points[:, 0] - self.center[0], points[:, 1] - self.center[1])
+        # a displacement of up to `jitter` per axis moves a point sqrt(2) * jitter sideways
+        side = np.sqrt(2.0) * jitter
+        inside = ((rho + r + side <= self.radius)
+                  & (points[:, 2] - r - jitter >= self.z_min)
+                  & (points[:, 2] + r + jitter <= self.z_max))
+        if self.inner_radius > 0.0:
+            inside &= rho - r - side >= self.inner_radius
+        return inside
+
+    def fits(self, radius: float) -> bool:
+        wide = (self.radius >= radius if self.inner_radius == 0.0
+                else self.radius - self.inner_radius >= 2.0 * radius)
+        return wide and self.z_max - self.z_min >= 2.0 * radius
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        u = rng.random((len(radius), 3))
+        # sqrt makes the centres uniform over the disc's (annulus's) area, not its radius
+        if self.inner_radius == 0.0:
+            rho = (self.radius - radius) * np.sqrt(u[:, 0])
+        else:
+            a, b = self.inner_radius + radius, self.radius - radius
+            rho = np.sqrt(a**2 + u[:, 0] * (b**2 - a**2))
+        phi = 2.0 * np.pi * u[:, 1]
+        z = self.z_min + radius + u[:, 2] * (self.z_max - self.z_min - 2.0 * radius)
+        return np.column_stack([self.center[0] + rho * np.cos(phi),
+                                self.center[1] + rho * np.sin(phi), z])
+
+
+class SphereRegion(BaseRegion):
+    """Ball of ``radius`` about ``center``."""
+
+    shape: Literal["sphere"] = Field("sphere", description="a ball")
+    center: Vec3 = Field(description="centre (x, y, z) [m]")
+    radius: Positive = Field(description="radius [m], > 0")
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        c = np.array(self.center, dtype=np.float64)
+        return c - self.radius, c + self.radius
+
+    def volume(self) -> float:
+        return 4.0 / 3.0 * math.pi * self.radius**3
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        return ((points - np.asarray(self.center)) ** 2).sum(axis=1) <= self.radius**2
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        r = _radii(points, radius) - self._slack()
+        d = np.linalg.norm(points - np.asarray(self.center), axis=1)
+        # a displacement of up to `jitter` per axis moves a point up to sqrt(3) * jitter
+        return d + r + np.sqrt(3.0) * jitter <= self.radius
+
+    def fits(self, radius: float) -> bool:
+        return self.radius >= radius
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        u = rng.random((len(radius), 3))
+        # cube root: uniform over the ball's volume; uniform cos(theta): over directions
+        rho = (self.radius - radius) * np.cbrt(u[:, 0])
+        cos_t = 2.0 * u[:, 1] - 1.0
+        sin_t = np.sqrt(np.maximum(1.0 - cos_t**2, 0.0))
+        phi = 2.0 * np.pi * u[:, 2]
+        direction = np.column_stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t])
+        return np.asarray(self.center) + rho[:, None] * direction
+
+
+class HalfSpaceRegion(BaseRegion):
+    """Every point on the side ``normal`` points to of the plane through ``point``."""
+
+    shape: Literal["half_space"] = Field("half_space", description="the side of a plane")
+    point: Vec3 = Field(description="a point on the bounding plane [m]")
+    normal: Direction = Field(description="direction into the region (normalised on input)")
+
+    samplable: ClassVar[bool] = False
+
+    def bounds(self) -> None:
+        return None
+
+    def volume(self) -> float:
+        return math.inf
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        return (points - np.asarray(self.point)) @ np.asarray(self.normal) >= 0.0
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        n = np.asarray(self.normal)
+        slack = _EPS * (float(np.max(np.abs(self.point))) + 1.0)
+        d = (points - np.asarray(self.point)) @ n
+        # a displacement of up to `jitter` per axis moves the distance by |n|_1 * jitter
+        return d - _radii(points, radius) - float(np.abs(n).sum()) * jitter >= -slack
+
+    def fits(self, radius: float) -> bool:
+        return True
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        raise ValueError("a half_space region is unbounded, so particles cannot be placed "
+                         "in it; use a box, cylinder or sphere")
+
+
+#: every shape: for fields that select particles (by centre or by whole sphere)
+Region = Annotated[BoxRegion | CylinderRegion | SphereRegion | HalfSpaceRegion,
+                   Field(discriminator="shape")]
+
+#: the shapes particles can be placed in: for fields of insertions
+FillRegion = Annotated[BoxRegion | CylinderRegion | SphereRegion, Field(discriminator="shape")]
