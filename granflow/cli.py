@@ -33,9 +33,13 @@ def _load(study: Path, overrides: list[str]):
     from granflow.io.study import StudyError, load_study
 
     try:
-        return load_study(study, overrides)
+        loaded = load_study(study, overrides)
     except StudyError as exc:
         _fail(str(exc))
+    # before the build, whose errors (a time step refused ...) a unit slip often causes
+    for line in loaded.warnings:
+        typer.secho(line, fg=typer.colors.YELLOW, err=True)
+    return loaded
 
 
 def _build(loaded, output: Path | None):
@@ -207,41 +211,85 @@ def validate(
     study: Path = typer.Argument(..., help="study file (YAML)"),
     set_: list[str] = typer.Option([], "--set", help="override a field: dotted.path=value"),
 ) -> None:
-    """Check a study without running it (also builds particles and walls)."""
+    """Check a study without running it (also builds particles and walls); says what
+    each wall is: its extent and which side the particles belong on."""
     loaded = _load(study, set_)
     sim = _build(loaded, None)
     for line in sim.messages:
         typer.echo(line)
+    for wall in sim.walls:
+        typer.echo(wall.describe())
     typer.echo(f"{study}: valid ({sim.state.n} particles, {len(sim.walls)} walls, "
                f"{sim.total_steps} steps)")
 
 
-def schema_text() -> str:
-    from granflow.io.study import study_model
+def schema_text(all_plugins: bool = False) -> str:
+    """The JSON Schema of a study file: for the built-in plugins (those of the granflow
+    distribution; the committed schemas/study.schema.json), or for every plugin
+    installed."""
+    from granflow.io.study import build_study_model, study_model
+    from granflow.plugin.registry import BUILTIN_DISTRIBUTION, load_registry
 
-    return json.dumps(study_model().model_json_schema(), indent=2, sort_keys=True) + "\n"
+    model = (study_model() if all_plugins
+             else build_study_model(load_registry().only(BUILTIN_DISTRIBUTION)))
+    return json.dumps(model.model_json_schema(), indent=2, sort_keys=True) + "\n"
 
 
 @app.command()
 def schema(
-    output: Path = typer.Option(SCHEMA_PATH, "-o", "--output", help="where to write"),
+    output: Path | None = typer.Option(
+        None, "-o", "--output",
+        help=f"where to write (default: {SCHEMA_PATH}; with --all, required)"),
+    all_plugins: bool = typer.Option(
+        False, "--all", help="every installed plugin, third-party ones too (the default "
+        "is granflow's own, the schema committed in the repository)"),
 ) -> None:
-    """Write the JSON Schema of a study file."""
+    """Write the JSON Schema of a study file (granflow's built-in plugins; --all: every
+    installed plugin)."""
+    if output is None:
+        if all_plugins:
+            _fail(f"--all needs -o FILE: {SCHEMA_PATH} is the schema of granflow's own "
+                  f"plugins")
+        output = SCHEMA_PATH
     output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text(schema_text())
+    output.write_text(schema_text(all_plugins))
     typer.echo(f"wrote {output}")
 
 
 @app.command()
-def plugins() -> None:
-    """List the plugins loaded: name, kind, distribution, version."""
-    from granflow.plugin.registry import load_registry
+def plugins(
+    name: str | None = typer.Argument(
+        None, help="a plugin's type name: show its kind, summary and every option"),
+) -> None:
+    """List the plugins loaded: name, kind, distribution, version, summary; with NAME,
+    one plugin's options (type, default, unit, description)."""
+    from granflow.plugin.describe import field_lines
+    from granflow.plugin.registry import load_registry, summary_of
 
-    rows = [(p.name, p.kind, p.distribution, p.version) for p in load_registry().all()]
-    widths = [max(len(r[c]) for r in rows + [("name", "kind", "distribution", "version")])
-              for c in range(4)]
-    for r in [("name", "kind", "distribution", "version")] + rows:
-        typer.echo("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip())
+    registry = load_registry()
+    if name is None:
+        header = ("name", "kind", "distribution", "version", "summary")
+        rows = [(p.name, p.kind, p.distribution, p.version, summary_of(p.cls))
+                for p in registry.all()]
+        widths = [max(len(r[c]) for r in rows + [header]) for c in range(4)]
+        for r in [header] + rows:
+            typer.echo("  ".join([v.ljust(w) for v, w in zip(r[:4], widths, strict=True)]
+                                 + [r[4]]).rstrip())
+        return
+    found = registry.find(name)
+    if not found:
+        valid = ", ".join(sorted({p.name for p in registry.all()}))
+        _fail(f"no plugin named {name!r}; plugins: {valid}")
+    for k, p in enumerate(found):
+        if k:
+            typer.echo("")
+        typer.echo(f"{p.name} ({p.kind}) from {p.distribution} {p.version}".rstrip())
+        summary = summary_of(p.cls)
+        if summary:
+            typer.echo(f"  {summary}")
+        typer.echo("options:")
+        for line in field_lines(p.cls.Config):
+            typer.echo(line)
 
 
 @app.command()

@@ -169,8 +169,8 @@ def test_plugins_lists_name_kind_distribution_version():
     result = invoke("plugins")
     assert result.exit_code == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert lines[0].split() == ["name", "kind", "distribution", "version"]
-    rows = {tuple(line.split()) for line in lines[1:]}
+    assert lines[0].split() == ["name", "kind", "distribution", "version", "summary"]
+    rows = {tuple(line.split()[:4]) for line in lines[1:]}  # the summary follows
     version = granflow.__version__
     for name, kind in (("hertz_mindlin", "contact"), ("linear_spring_dashpot", "contact"),
                        ("constant_torque", "rolling"), ("plane", "wall"),

@@ -111,6 +111,7 @@ def test_malformed_yaml_reports_the_line(tmp_path):
 
 def test_dt_above_stability_bound_is_refused(two_sphere_data, write_study):
     two_sphere_data["run"]["dt"] = 1e-4
+    two_sphere_data["output"]["every"] = 1e-4  # not below dt, which is refused at load
     text = error_text(write_study(two_sphere_data))
     assert "run.dt" in text and "above the stability bound" in text
     assert "Rayleigh" in text

@@ -73,7 +73,7 @@ def granflow(env: dict, *args, cwd=None) -> subprocess.CompletedProcess:
 def test_plugins_lists_the_third_party_law(plugin_env):
     proc = granflow(plugin_env, "plugins")
     assert proc.returncode == 0, proc.stderr
-    rows = {tuple(line.split()) for line in proc.stdout.splitlines()}
+    rows = {tuple(line.split()[:4]) for line in proc.stdout.splitlines()}  # then summary
     assert ("example_linear_elastic", "contact", "granflow-example-law", "0.2.0") in rows
     # its second law declares history slots (a kept scalar): registration accepts them
     assert ("example_hysteretic_spring", "contact", "granflow-example-law", "0.2.0") in rows

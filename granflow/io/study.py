@@ -178,6 +178,10 @@ def build_study_model(registry: Registry) -> type[BaseModel]:
                                "with a diagnosis")),
         "output": (Output | None, Field(None, description="trajectory output (netCDF); "
                                         "default: none")),
+        "accept_unusual": (list[str], Field(
+            [], description="dotted paths of values meant as given although they are "
+            "outside what granular materials have (e.g. [materials.glass.density, "
+            "particles[0].radius]): no unit-mistake warning for them or below them")),
     }
 
     def about(section: str) -> str:
@@ -318,11 +322,45 @@ class LoadedStudy:
         self.text = text
         self.directory = directory
         self.source = source
+        #: ``warning: ...`` lines about the study found at load time (values that look
+        #: like unit mistakes); the command line prints them
+        self.warnings: list[str] = []
+
+
+class _DuplicateKey(yaml.YAMLError):
+    """A key given twice in one mapping (raised while the YAML is constructed)."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping: plain YAML keeps the
+    last one silently, so ``run:`` written twice would run the second one only. Keys a
+    merge (``<<: *anchor``) brings in may be overridden, as YAML intends: only the
+    mapping's own keys are compared."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        if isinstance(node, yaml.MappingNode):
+            first: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line
+                try:
+                    seen = key in first
+                except TypeError:
+                    continue  # unhashable: the base constructor says so
+                if seen:
+                    raise _DuplicateKey(f"line {line + 1}: key {key!r} appears again "
+                                        f"(first at line {first[key] + 1})")
+                first[key] = line
+        return super().construct_mapping(node, deep=deep)
 
 
 def parse_yaml(text: str, source: str) -> dict:
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+    except _DuplicateKey as exc:
+        raise StudyError(str(exc), source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown line"
@@ -334,10 +372,25 @@ def parse_yaml(text: str, source: str) -> dict:
 
 
 def validate_data(data: dict, source: str = "") -> BaseModel:
+    from granflow.io.plausibility import check_accept_paths, output_every_problem
+
     try:
-        return study_model().model_validate(data)
+        model = study_model().model_validate(data)
     except ValidationError as exc:
         raise StudyError(format_validation_error(exc, data), source) from None
+    # checks across sections (the models see one section each)
+    problems = check_accept_paths(data)
+    out = getattr(model, "output", None)
+    if out is not None and out.every is not None and out.every_steps is not None:
+        problems.append(f"output: give one of every ({out.every!r} s) and every_steps "
+                        f"({out.every_steps!r}), not both")
+    elif out is not None:
+        problem = output_every_problem(out.every, model.run.dt)
+        if problem:
+            problems.append(problem)
+    if problems:
+        raise StudyError(problems, source)
+    return model
 
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> LoadedStudy:
@@ -350,4 +403,8 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> LoadedSt
         data = apply_overrides(data, overrides)
         text = text + "\n# overrides: " + " ".join(overrides) + "\n"
     model = validate_data(data, str(path))
-    return LoadedStudy(model, text, path.resolve().parent, str(path))
+    loaded = LoadedStudy(model, text, path.resolve().parent, str(path))
+    from granflow.io.plausibility import unusual_material_values
+
+    loaded.warnings = unusual_material_values(model)
+    return loaded

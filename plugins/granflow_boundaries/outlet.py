@@ -326,6 +326,21 @@ class OutletPlaneWall(BufferWall):
         """Height over the plane (negative below it), openings ignored."""
         return self.plane_coordinates(points)[0]
 
+    def describe(self) -> str:
+        num = self.number_text
+        holes = []
+        for k, name in enumerate(self.opening_names):
+            (cu, cv, hu, hv) = self._geom[k]
+            shape = (f"circle of radius {num(hu)} m" if self._kinds[k] == CIRCLE
+                     else f"rectangle {num(2 * hu)} x {num(2 * hv)} m")
+            state = "open" if self.is_open[k] else "closed"
+            holes.append(f"{name!r} {shape} at (u, v) = ({num(cu)}, {num(cv)}), {state}")
+        openings = "; openings: " + ", ".join(holes) if holes else "; no openings"
+        return (f"{self.describe_head()}: infinite plate through "
+                f"{self.vector_text(self._point)} m, normal {self.vector_text(self._normal)}, "
+                f"u along {self.vector_text(self._u)}, v along {self.vector_text(self._v)}; "
+                f"particles on the side the normal points to{openings}")
+
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
         self._point = move_point(self._point, rot, o, d)

@@ -207,6 +207,21 @@ class SectorWall(BufferWall):
                              self._apex, self.index, self.material_index,
                              self.primitive_offset, self.motion, start, out)
 
+    def describe(self) -> str:
+        cfg, num = self.config, self.number_text
+        half = self._half
+        # the two planes' directions from the axis (at angle -/+ half from the bisector)
+        first = math.cos(half) * self._b1 - math.sin(half) * self._b2
+        second = math.cos(half) * self._b1 + math.sin(half) * self._b2
+        fillet = (f", apex rounded with radius {num(self._apex)} m" if self._apex > 0
+                  else "")
+        return (f"{self.describe_head()}: two half-planes from the axis "
+                f"{self.vector_text(self._e)} through {self.vector_text(self._a)} m, at "
+                f"azimuth {num(cfg.start_angle)} deg (towards {self.vector_text(first)}) and "
+                f"{num(cfg.start_angle + cfg.angle)} deg (towards "
+                f"{self.vector_text(second)}){fillet}; particles between them, within the "
+                f"{num(cfg.angle)} deg opening")
+
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
         out = np.empty(len(p))

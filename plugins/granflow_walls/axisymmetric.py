@@ -280,6 +280,41 @@ class _AxisymmetricWall(KernelWall):
         upper = np.maximum(ends[0][0] + ends[0][1], ends[1][0] + ends[1][1])
         return lower, upper
 
+    def describe(self) -> str:
+        l0, l1, r0, r1 = (float(x) for x in self._geo[:4])
+        a, e, num = self._a, self._e, self.number_text
+        name = self.axis_name(e)
+        if name is not None:  # along a coordinate: say where in that coordinate
+            c = name[-1]
+            k = "xyz".index(c)
+            sign = -1.0 if name[0] == "-" else 1.0
+            axis = f"axis {c} (at " + ", ".join(
+                f"{'xyz'[j]} = {num(a[j])}" for j in range(3) if j != k) + ")"
+
+            def at(t: float) -> str:
+                return f"{c} = {num(a[k] + sign * t)}"
+        else:
+            c, sign = "t", 1.0
+            axis = (f"axis along {self.vector_text(e)} through {self.vector_text(a)} "
+                    f"(t: distance along it)")
+
+            def at(t: float) -> str:
+                return f"t = {num(t)}"
+        if math.isinf(l0) and math.isinf(l1):
+            extent = f"{axis}, infinite"
+        else:
+            extent = f"{axis} from {at(l0)} to {at(l1)} m"
+        if r0 == r1:
+            shape = f"radius {num(r0)} m"
+        else:
+            wider = "widens" if (r1 - r0) * sign > 0 else "narrows"
+            shape = (f"radius {num(r0)} m at {at(l0)} -> {num(r1)} m at {at(l1)} "
+                     f"({wider} towards +{c})")
+        caps = [f"cap at {at(t)}" for t, cap in ((l0, self._caps[0]), (l1, self._caps[1]))
+                if cap >= 0]
+        ends = ", ".join(caps) if caps else "open ends"
+        return f"{self.describe_head()}: {extent}, {shape}, {ends}; particles inside"
+
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
         self._a = move_points(self._a[None, :], rot, o, d)[0]

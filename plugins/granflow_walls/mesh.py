@@ -468,6 +468,14 @@ class MeshWall(KernelWall):
         world = self.triangles.reshape(-1, 3)
         return world.min(axis=0), world.max(axis=0)
 
+    def describe(self) -> str:
+        lo, hi = self.bounds()
+        size = " x ".join(self.number_text(s) for s in hi - lo)
+        return (f"{self.describe_head()}: {self.n_primitives} triangles from "
+                f"{self.config.path!r} (scale {self.number_text(self.config.scale)}), "
+                f"{self.bounds_text(lo, hi)} ({size} m); two-sided: particles on either "
+                f"side")
+
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
         # world' = rot (world - o) + o + d with world = R local + t

@@ -127,6 +127,16 @@ class PlaneWall(_PlanesWall):
         self._points = np.array([config.point], dtype=np.float64)
         self._normals = np.array([config.normal], dtype=np.float64)
 
+    def describe(self) -> str:
+        p, nrm = self._points[0], self._normals[0]
+        text = (f"{self.describe_head()}: infinite plane through {self.vector_text(p)} m, "
+                f"normal {self.vector_text(nrm)}; particles on the side the normal points to")
+        axis = self.axis_name(nrm)
+        if axis is not None:
+            k = "xyz".index(axis[-1])
+            text += f" ({axis[-1]} {'<' if axis[0] == '-' else '>'} {self.number_text(p[k])})"
+        return text
+
 
 class BoxWall(_PlanesWall):
     """An axis-aligned box container, particles inside.
@@ -183,6 +193,13 @@ class BoxWall(_PlanesWall):
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self._corners.min(axis=0), self._corners.max(axis=0)
+
+    def describe(self) -> str:
+        lo, hi = self.bounds()
+        size = " x ".join(self.number_text(s) for s in hi - lo)
+        top = ", open at the top (+z)" if self.config.open_top else ""
+        return (f"{self.describe_head()}: {self.bounds_text(lo, hi)} ({size} m){top}; "
+                f"particles inside")
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
