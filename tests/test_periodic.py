@@ -109,3 +109,29 @@ def test_short_period_is_refused(write_study):
         build(write_study, study([[0.01, 0, 0]], [[0, 0, 0]], periodic={"x": [0.0, 0.015]}))
     with pytest.raises(StudyError, match="needs upper > lower"):
         build(write_study, study([[0.01, 0, 0]], [[0, 0, 0]], periodic={"x": [0.1, 0.0]}))
+
+
+def test_frames_hold_positions_inside_the_period_and_image_counts(write_study, tmp_path):
+    """Positions are wrapped only at neighbour rebuilds, so between rebuilds a particle
+    may be up to half a skin outside the period. Frames write positions inside it and the
+    image count per particle and axis, so that position + image * period is the path
+    (here a particle crossing the x faces three times at 1 m/s: a straight line)."""
+    data = study([[0.05, 0.05, 0.05], [0.05, 0.02, 0.05]],
+                 [[1.0, 0.0, 0.0], [-0.7, 0.0, 0.0]],
+                 periodic={"x": [0.0, 0.1]}, steps=150_000)
+    data["output"] = {"path": str(tmp_path / "out.nc"), "every_steps": 1237,
+                      "checkpoint": False}
+    sim = build(write_study, data)
+    sim.run()
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        x = ds["position"].values[:, :, 0]
+        image = ds["image"].values[:, :, 0]
+        t = ds["time"].values
+        assert ds["image"].attrs["period"].tolist() == [0.1, 0.0, 0.0]
+    assert ((x >= 0.0) & (x < 0.1)).all()
+    unwrapped = x + image * 0.1
+    np.testing.assert_allclose(unwrapped[:, 0], 0.05 + 1.0 * t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(unwrapped[:, 1], 0.05 - 0.7 * t, rtol=0, atol=1e-12)
+    assert image[-1, 0] == 3 and image[-1, 1] == -2

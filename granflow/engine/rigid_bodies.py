@@ -226,9 +226,16 @@ class RigidBodies:
                          self.position, self.quaternion, self.velocity, self.omega,
                          self.member_start, self.member_count, self.offset_start, self.offset)
         after = self._body_energy(slice(self.n - k, self.n), g)
-        delta = after - before
+        parts = after - before
+        delta = float(parts.sum())
         if energy == "reference":
             sim.energy_reference = getattr(sim, "energy_reference", 0.0) + delta
+            # the step statistics of the state before the first step (what frame 0
+            # reports) counted the members as free spheres of their own mass: make them
+            # the bodies' (a spinning clump's energy is all rotational)
+            stats = getattr(sim, "last_stats", None)
+            if stats is not None:
+                stats[:3] += parts
         else:
             sim.energy_injected = getattr(sim, "energy_injected", 0.0) + delta
         sim.neighbours.needs_build = True
@@ -266,12 +273,12 @@ class RigidBodies:
         return np.concatenate([np.arange(s, s + c) for s, c in zip(new.member_start, counts,
                                                                    strict=True)])
 
-    def _body_energy(self, sl: slice, g: np.ndarray) -> float:
+    def _body_energy(self, sl: slice, g: np.ndarray) -> np.ndarray:
+        """(translational, rotational kinetic, gravitational) energy of bodies ``sl``."""
         m = self.mass[sl]
-        ke = 0.5 * float((m[:, None] * self.velocity[sl] ** 2).sum())
-        ke += 0.5 * float((self.omega[sl] * self.angular_momentum[sl]).sum())
-        pe = -float((m[:, None] * self.position[sl] * g).sum())
-        return ke + pe
+        return np.array([0.5 * float((m[:, None] * self.velocity[sl] ** 2).sum()),
+                         0.5 * float((self.omega[sl] * self.angular_momentum[sl]).sum()),
+                         -float((m[:, None] * self.position[sl] * g).sum())])
 
     # -------------------------------------------------------------- bookkeeping
     def _sync(self, sim: Any) -> None:
@@ -482,10 +489,11 @@ class RigidBodies:
         self._seen = (-1, -1)
 
 
-def _member_energy(st: Any, rows: np.ndarray, g: np.ndarray) -> float:
-    """Energy the step statistics count for particles ``rows`` as free spheres."""
+def _member_energy(st: Any, rows: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(translational, rotational kinetic, gravitational) energy the step statistics count
+    for particles ``rows`` as free spheres."""
     m = st.mass[rows]
-    ke = 0.5 * float((m[:, None] * st.velocity[rows] ** 2).sum()
-                     + (st.inertia[rows, None] * st.angular_velocity[rows] ** 2).sum())
-    pe = -float((m[:, None] * st.position[rows] * g).sum())
-    return ke + pe
+    return np.array([0.5 * float((m[:, None] * st.velocity[rows] ** 2).sum()),
+                     0.5 * float((st.inertia[rows, None] * st.angular_velocity[rows] ** 2)
+                                 .sum()),
+                     -float((m[:, None] * st.position[rows] * g).sum())])

@@ -32,6 +32,7 @@ from granflow.engine.materials import MaterialTable
 from granflow.engine.state import ParticleState
 from granflow.engine.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
 from granflow.interfaces import InsertionContext, ParticleBatch, WallContacts
+from granflow.io import plausibility
 from granflow.io.study import LoadedStudy, StudyError
 from granflow.plugin.registry import Registry, load_registry
 
@@ -126,14 +127,23 @@ def build(sim: Any, loaded: LoadedStudy, registry: Registry | None = None,
     sim.gravity = np.array(study.gravity, dtype=np.float64)
     build_walls(sim)
     build_laws(sim)
-    build_particles(sim)
-    build_operations(sim)
+    radii = build_particles(sim)
+    radii.update(build_operations(sim))
     if sim.state.n == 0 and not sim.planned:
         raise StudyError("particles: the study inserts no particle (no `particles:` "
                          "entry gives any, and no operation charges any later)")
-    check_inside_walls(sim)
-    check_pairs(sim)
-    radius = choose_time_step(sim)
+    # radii no granular material has (5 meant in mm) are most often why the checks
+    # below fail: say so beside their message
+    unusual = plausibility.unusual_values(study, radii)
+    try:
+        check_inside_walls(sim)
+        check_pairs(sim)
+        radius = choose_time_step(sim)
+    except StudyError as exc:
+        if unusual:
+            raise StudyError(exc.problems + unusual) from None
+        raise
+    sim.messages += unusual  # after the time-step report, which is messages[0]
     build_contact_search(sim, radius)
     sim.bonds = [guarded(f"bonds[{i}]",
                          lambda cfg=cfg: registry.get("bond", cfg.type)(cfg, sim.materials))
@@ -143,6 +153,8 @@ def build(sim: Any, loaded: LoadedStudy, registry: Registry | None = None,
     sim.analyses = [guarded(f"analyses[{i}]", lambda cfg=cfg: registry.get(
         "analysis", cfg.type)(cfg)) for i, cfg in enumerate(getattr(study, "analyses", []))]
     sim.output.configure(sim, output_path)
+    sim.messages += plausibility.output_cadence(study, sim.dt, sim.total_steps,
+                                                sim.output.every, sim.state.n)
     sim.set_energy_reference()
     for i, bond in enumerate(sim.bonds):
         guarded(f"bonds[{i}]", lambda bond=bond: bond.attach(sim))
@@ -204,13 +216,14 @@ def build_laws(sim: Any) -> None:
         "rolling", lambda: registry.get("rolling", rolling_cfg.type)(rolling_cfg, materials)))
 
 
-def build_particles(sim: Any) -> None:
+def build_particles(sim: Any) -> dict[str, np.ndarray]:
     """The particles of the study's ``particles:`` insertions, in order (each sees the
-    ones before it, to keep clear of them)."""
+    ones before it, to keep clear of them); returns their radii by section."""
     study, materials = sim.study, sim.materials
     rng = np.random.default_rng(study.seed)
     sim.state = ParticleState(1024)
     existing = ParticleBatch(np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int32))
+    radii: dict[str, np.ndarray] = {}
     for i, cfg in enumerate(getattr(study, "particles", [])):
         where = f"particles[{i}]"
         ctx = InsertionContext(materials, sim.walls, existing, rng, sim.loaded.directory,
@@ -222,17 +235,25 @@ def build_particles(sim: Any) -> None:
             np.concatenate([existing.radius, batch.radius]),
             np.concatenate([existing.material, batch.material]))
         sim.state.add(batch, materials.density, 0.0)
+        radii[where] = batch.radius
+    return radii
 
 
-def build_operations(sim: Any) -> None:
-    """Operations (movers, outlets, charging ...) and what they plan to charge."""
+def build_operations(sim: Any) -> dict[str, list[float]]:
+    """Operations (movers, outlets, charging ...) and what they plan to charge; returns
+    the smallest and largest radius each plans, by section."""
     registry = sim.registry
     for i, cfg in enumerate(getattr(sim.study, "operations", [])):
         sim.operations.append(guarded(f"operations[{i}]", lambda cfg=cfg: registry.get(
             "operation", cfg.type)(cfg)))
+    radii: dict[str, list[float]] = {}
     for i, op in enumerate(sim.operations):
-        sim.planned += guarded(f"operations[{i}]",
-                               lambda op=op: op.planned_particles(sim.materials))
+        planned = guarded(f"operations[{i}]", lambda op=op: op.planned_particles(sim.materials))
+        sim.planned += planned
+        if planned:
+            radii[f"operations[{i}]"] = [r for p in planned for r in (p.min_radius,
+                                                                       p.max_radius)]
+    return radii
 
 
 def choose_time_step(sim: Any) -> np.ndarray:
@@ -269,9 +290,9 @@ def build_contact_search(sim: Any, radius: np.ndarray) -> None:
         if problem:
             raise StudyError(f"periodic: {problem}")
     sim.neighbours = NeighbourList(skin)
-    sim.neighbours.register_history("contact", sim.contact_law.history_width)
+    sim.neighbours.register_history("contact", sim.contact_law)
     if sim.rolling_law is not None:
-        sim.neighbours.register_history("rolling", sim.rolling_law.history_width)
+        sim.neighbours.register_history("rolling", sim.rolling_law)
     sim.chunks = ChunkedPairs(numba.get_num_threads())
     sim.pair_fn = np.zeros(0)
     sim.pair_kn = np.zeros(0)

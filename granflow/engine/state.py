@@ -58,6 +58,9 @@ CORE_FIELDS: tuple[ParticleField, ...] = (
 )
 
 
+_CORE_NAMES = frozenset(f.name for f in CORE_FIELDS)
+
+
 class ParticleState:
     """Live particles: ids, kinematics, radius, mass, inertia, material, body, flags, and
     the fields plugins registered (:meth:`register_field`)."""
@@ -82,6 +85,9 @@ class ParticleState:
         growing state reallocates)."""
         field = ParticleField(name, int(width), np.dtype(dtype).type, default, checkpoint,
                               units, long_name)
+        if name in _CORE_NAMES:
+            raise ValueError(f"particle field name {name!r} is the kernel's own; choose a "
+                             f"new identifier")
         old = self.fields.get(name)
         if old is not None:
             if old != field:

@@ -159,6 +159,12 @@ class Recorder:
         fields = self._field_declaration(sim)
         if fields:
             declarations.append(fields)
+        if sim.periodic is not None:
+            declarations.append(OutputDeclaration(variables=[OutputVariable(
+                "image", ("time", "particle", "spatial"), "1",
+                "periodic image: periods the particle has crossed along each axis; the "
+                "unwrapped position is position + image * period", "i4",
+                attrs={"period": sim.periodic.length3})]))
         kwargs["outputs"] = declarations
         view = particle_view(sim)
         for analysis, _ in self._analysis_triggers:
@@ -261,12 +267,16 @@ class Recorder:
         for name in st.extra_fields:
             if st.fields[name].units is not None:
                 extra[name] = st.live(name)
+        position = st.live("position")
+        if sim.periodic is not None:
+            position, extra["image"] = periodic_frame(sim.periodic, position,
+                                                      st.live("image"))
         # the torque is computed in the force pass of frame steps only: a frame written
         # at another step (by hand) has none
         fresh = sim.wall_torque_step == sim.step_count
         self.writer.write_frame(
             time=sim.time, step=sim.step_count, ids=st.live("ids"),
-            position=st.live("position"), velocity=st.live("velocity"),
+            position=position, velocity=st.live("velocity"),
             angular_velocity=st.live("angular_velocity"), ke_translational=ke_t,
             ke_rotational=ke_r, contact_count=sim.contact_count,
             wall_contact_count=sim.wall_contact_count, wall_force=sim.wall_force,
@@ -356,6 +366,25 @@ class Recorder:
         if path is not None and sim.step_count >= sim.total_steps:
             with contextlib.suppress(FileNotFoundError):
                 os.remove(path)
+
+
+def periodic_frame(periodic: Any, position: np.ndarray,
+                   image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions inside the period and image counts, as a frame writes them. The state
+    wraps particles only at neighbour rebuilds, so between them a particle may lie up to
+    half a skin outside; the frame wraps a copy (the state is not touched) so that every
+    written position is inside and ``position + image * period`` is the unwrapped path."""
+    pos = position.copy()
+    img = image.astype(np.int32, copy=True)
+    for a, lo, length in zip(periodic.axes, periodic.lower, periodic.length, strict=True):
+        shift = np.floor((pos[:, a] - lo) / length)
+        pos[:, a] -= shift * length
+        # rounding can leave a value of exactly lo + length: that is lo of the next period
+        over = pos[:, a] >= lo + length
+        pos[over, a] -= length
+        shift[over] += 1
+        img[:, a] += shift.astype(np.int32)
+    return pos, img
 
 
 def particle_view(sim: Any) -> ParticleView:
