@@ -16,7 +16,7 @@ Printed (and written with ``--json``):
 * JIT compile time: the start of a fresh process (import, building the study, the first
   600 steps, which include a neighbour rebuild) with an empty numba cache against the
   same with the cache filled (``--no-jit`` skips it);
-* the final state, by the same definitions for every code (:mod:`granflow.tools.accuracy`):
+* the final state, by the same definitions for every code (:mod:`granflow_analyses.bed`):
   translational and rotational kinetic energy (from the final velocities), bed height
   (mean over 2 d columns of the highest sphere top), solid fraction and coordination
   number of the central region (4 d from the walls, the floor and the surface), and the
@@ -80,7 +80,7 @@ JIT_PROBE_STEPS = 600
 
 def final_state(position: np.ndarray, radius: np.ndarray, mass: np.ndarray,
                 velocity: np.ndarray, omega: np.ndarray | None) -> dict[str, Any]:
-    from granflow.tools.accuracy import bed_metrics, hertz_floor_force
+    from granflow_analyses.bed import bed_metrics, hertz_floor_force
 
     m = bed_metrics(position, radius, floor=0.0)
     weight = float(mass.sum()) * 9.81
@@ -116,7 +116,7 @@ def run_granflow(study: Path, overrides: list[str], nsettle: int, ndense: int,
     import numba
 
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-    from granflow.tools.accuracy import floor_normal_force
+    from granflow_analyses.bed import floor_normal_force
 
     rss0 = rss_mb()
     t0 = time.perf_counter()

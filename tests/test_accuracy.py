@@ -34,7 +34,8 @@ def test_metrics_of_a_simple_cubic_packing():
     a = 2 * r * 0.999
     # the top of the highest layer, everywhere
     assert m["bed_height"] == pytest.approx(11.5 * a + r)
-    # pi/6 of the cube (a little more: the spacing is 0.999 d), sampled spheres at the cut
+    # pi/6 of the cube (a little more: the spacing is 0.999 d); the region is not a whole
+    # number of spacings wide, so its faces cut layers unevenly: within 1 %
     assert m["solid_fraction"] == pytest.approx(math.pi / 6 / 0.999**3, rel=0.01)
     assert m["coordination"] == 6.0
     assert m["particles_in_region"] > 0
@@ -43,9 +44,10 @@ def test_metrics_of_a_simple_cubic_packing():
 def test_solid_fraction_counts_cut_spheres_by_volume():
     r = 0.001
     pos = np.array([[0.0, 0.0, 0.0]])
-    # a box of side r holding exactly one octant of the sphere: (pi r^3 / 6) / r^3
+    # a box of side r holding exactly one octant of the sphere: (pi r^3 / 6) / r^3; the
+    # cut sphere's volume is exact to the kernel's quadrature (3e-13 of a sphere)
     phi = acc.solid_fraction(pos, np.array([r]), [0, 0, 0], [r, r, r])
-    assert phi == pytest.approx(math.pi / 6, rel=0.03)
+    assert phi == pytest.approx(math.pi / 6, rel=1e-12)
     # and a sphere wholly inside counts whole
     phi = acc.solid_fraction(np.array([[2 * r] * 3]), np.array([r]), [0] * 3, [4 * r] * 3)
     assert phi == pytest.approx(math.pi / 48)

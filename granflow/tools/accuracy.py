@@ -35,22 +35,18 @@ the Rayleigh time, some 40 study runs, half of them in the reference (0.5 %). Fo
 study shorten it (``--set run.steps=...`` or ``run.duration``) or sweep a smaller copy
 of the case; the errors of a cheap setting on a small copy are a fair guide.
 
-Metric definitions (also used by ``benchmarks/`` on the output of other codes, so that
-the numbers compare). Gravity is assumed along -z; ``d`` is the mean diameter:
+Metric definitions: those of :mod:`granflow_analyses.bed` (the same functions record
+them as analyses during a run or on a written trajectory, and ``benchmarks/`` use them
+on the output of other codes, so that the numbers compare). Gravity is assumed along -z:
 
-* **bed height** ``H``: the particles' lateral extent (of their centres) is cut into
-  square columns of side ``2 d``; ``H`` is the mean over the non-empty columns of the
-  highest sphere top (z + r) whose centre lies in the column, minus the floor height
-  (default: the lowest sphere bottom, min(z - r)).
-* **central region**: x and y from the lowest sphere surface (min(x - r)) + margin to
-  the highest (max(x + r)) - margin; z from floor + margin to floor + H - margin; margin
-  4 d by default (shrunk to a quarter of the extent for small beds).
+* **bed height** ``H``: mean over lateral columns (side 2 mean diameters) of the highest
+  sphere top, minus the floor (default: the lowest sphere bottom);
+* **central region**: the bed's lateral extent and height, less a margin of 4 mean
+  diameters on every side;
 * **solid fraction**: the volume of the spheres inside the central region over its
-  volume. Spheres cut by the region's boundary count with the fraction of their volume
-  inside (sampled on a 16^3 grid of the unit ball); overlaps between spheres (lenses of
-  order delta^2 R) are counted twice, a relative error below 1e-4 for DEM overlaps.
+  volume, each sphere's part inside computed exactly (cut spheres too);
 * **coordination number**: the mean number of particle contacts (centre distance below
-  r_i + r_j, from positions) of the particles whose centres lie in the central region.
+  r_i + r_j, from positions) of the particles whose centres lie in the central region;
 * **floor force** (of a simulation): the sum over particle-wall contacts whose wall
   normal lies within 25 degrees of "up" of the normal force times n . up, averaged over
   the last 2 % of the steps, reported as a fraction of the particles' weight (below 1
@@ -80,158 +76,22 @@ IMPACT_METRICS = ("contact_duration", "max_overlap", "restitution")
 
 
 # ----------------------------------------------------------------------------- bed metrics
+# one definition of each, in the analyses plugin (also recorded by its analyses)
+from granflow_analyses.bed import (  # noqa: E402
+    bed_height,
+    bed_metrics,
+    box_solid_fraction,
+    central_region,
+    contact_counts,
+    floor_normal_force,
+    hertz_floor_force,
+)
 
-def bed_height(position: np.ndarray, radius: np.ndarray, floor: float | None = None,
-               column: float | None = None) -> float:
-    """Mean over lateral columns of side ``column`` (default 2 mean diameters) of the
-    highest sphere top in each, minus ``floor`` (default min(z - r))."""
-    position = np.asarray(position, dtype=np.float64)
-    radius = np.asarray(radius, dtype=np.float64)
-    if floor is None:
-        floor = float((position[:, 2] - radius).min())
-    if column is None:
-        column = 4.0 * float(radius.mean())
-    xy = position[:, :2]
-    lo = xy.min(axis=0)
-    extent = xy.max(axis=0) - lo
-    n_cols = np.maximum(1, np.round(extent / column).astype(np.int64))
-    width = np.where(extent > 0, extent / n_cols, 1.0)
-    idx = np.minimum(((xy - lo) / width).astype(np.int64), n_cols - 1)
-    flat = idx[:, 0] * n_cols[1] + idx[:, 1]
-    top = np.full(int(n_cols.prod()), -np.inf)
-    np.maximum.at(top, flat, position[:, 2] + radius)
-    return float(top[np.isfinite(top)].mean()) - floor
+#: the solid fraction of a box [lo, hi] (exact sphere volumes)
+solid_fraction = box_solid_fraction
 
-
-def central_region(position: np.ndarray, radius: np.ndarray, height: float, floor: float,
-                   margin: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) corners of the central region (see the module docstring)."""
-    position = np.asarray(position, dtype=np.float64)
-    radius = np.asarray(radius, dtype=np.float64)
-    if margin is None:
-        margin = 8.0 * float(radius.mean())
-    lo = np.empty(3)
-    hi = np.empty(3)
-    lo[:2] = (position[:, :2] - radius[:, None]).min(axis=0)
-    hi[:2] = (position[:, :2] + radius[:, None]).max(axis=0)
-    lo[2], hi[2] = floor, floor + height
-    margin = min(margin, 0.25 * float((hi - lo).min()))
-    return lo + margin, hi - margin
-
-
-def _unit_ball(n: int = 16) -> np.ndarray:
-    g = (np.arange(n) + 0.5) / n * 2.0 - 1.0
-    p = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
-    return p[(p**2).sum(axis=1) <= 1.0]
-
-
-_BALL = _unit_ball()
-
-
-def solid_fraction(position: np.ndarray, radius: np.ndarray, lo: Sequence[float],
-                   hi: Sequence[float]) -> float:
-    """Sphere volume inside the box [lo, hi] over the box volume."""
-    position = np.asarray(position, dtype=np.float64)
-    radius = np.asarray(radius, dtype=np.float64)
-    lo = np.asarray(lo, dtype=np.float64)
-    hi = np.asarray(hi, dtype=np.float64)
-    box = float(np.prod(hi - lo))
-    if not box > 0:
-        return math.nan
-    r = radius[:, None]
-    below, above = position - lo, hi - position
-    inside = np.all((below >= r) & (above >= r), axis=1)
-    outside = np.any((below <= -r) | (above <= -r), axis=1)
-    volume = (4.0 / 3.0) * np.pi * radius**3
-    total = float(volume[inside].sum())
-    cut = np.flatnonzero(~inside & ~outside)
-    for start in range(0, len(cut), 256):
-        k = cut[start:start + 256]
-        pts = position[k, None, :] + radius[k, None, None] * _BALL[None, :, :]
-        frac = np.all((pts >= lo) & (pts <= hi), axis=2).mean(axis=1)
-        total += float((frac * volume[k]).sum())
-    return total / box
-
-
-def contact_counts(position: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Per particle, the number of particles it overlaps (from positions).
-
-    Particles are grouped in size classes (radius doubling from the smallest) and each
-    pair of classes is searched within the sum of their largest radii, so that fines next
-    to coarse particles do not list every fine within a coarse diameter.
-    """
-    from scipy.spatial import cKDTree
-
-    position = np.asarray(position, dtype=np.float64)
-    radius = np.asarray(radius, dtype=np.float64)
-    n = len(position)
-    counts = np.zeros(n, np.int64)
-    if n < 2:
-        return counts
-    level = np.floor(np.log2(radius / radius.min())).astype(np.int64)
-    classes = [np.flatnonzero(level == v) for v in np.unique(level)]
-    trees = [cKDTree(position[c]) for c in classes]
-    r_max = [float(radius[c].max()) for c in classes]
-    for a in range(len(classes)):
-        for b in range(a, len(classes)):
-            reach = r_max[a] + r_max[b]
-            if a == b:
-                pairs = trees[a].query_pairs(reach, output_type="ndarray")
-                i, j = classes[a][pairs[:, 0]], classes[a][pairs[:, 1]]
-            else:
-                near = trees[a].sparse_distance_matrix(trees[b], reach, output_type="ndarray")
-                i, j = classes[a][near["i"]], classes[b][near["j"]]
-            if len(i) == 0:
-                continue
-            d = np.linalg.norm(position[i] - position[j], axis=1)
-            touching = d < radius[i] + radius[j]
-            counts += np.bincount(i[touching], minlength=n)
-            counts += np.bincount(j[touching], minlength=n)
-    return counts
-
-
-def bed_metrics(position: np.ndarray, radius: np.ndarray, floor: float | None = None,
-                margin: float | None = None) -> dict[str, Any]:
-    """Bed height, solid fraction and coordination number of the central region."""
-    position = np.asarray(position, dtype=np.float64)
-    radius = np.asarray(radius, dtype=np.float64)
-    if floor is None:
-        floor = float((position[:, 2] - radius).min())
-    height = bed_height(position, radius, floor)
-    lo, hi = central_region(position, radius, height, floor, margin)
-    in_region = np.all((position >= lo) & (position <= hi), axis=1)
-    counts = contact_counts(position, radius)
-    return {
-        "bed_height": height,
-        "solid_fraction": solid_fraction(position, radius, lo, hi),
-        "coordination": float(counts[in_region].mean()) if in_region.any() else math.nan,
-        "region_lo": lo.tolist(),
-        "region_hi": hi.tolist(),
-        "particles_in_region": int(in_region.sum()),
-    }
-
-
-def floor_normal_force(sim: Any, cone_degrees: float = 25.0) -> float:
-    """Vertical force of the particles on the wall faces that face up (this step)."""
-    g = np.asarray(sim.gravity, dtype=np.float64)
-    up = -g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, 1.0])
-    wc = sim.wall_contacts
-    n = wc.count
-    if n == 0:
-        return 0.0
-    cos = wc.normal[:n] @ up
-    sel = cos > math.cos(math.radians(cone_degrees))
-    return float((sim.wc_fn[:n][sel] * cos[sel]).sum())
-
-
-def hertz_floor_force(position: np.ndarray, radius: np.ndarray, youngs_eff: float,
-                      floor: float = 0.0) -> float:
-    """Elastic Hertz force ``4/3 E* sqrt(r) delta^1.5`` of the spheres overlapping the plane
-    z = floor, from positions alone (for codes whose wall forces are not at hand)."""
-    delta = np.asarray(radius) - (np.asarray(position)[:, 2] - floor)
-    touch = delta > 0
-    return float((4.0 / 3.0 * youngs_eff * np.sqrt(np.asarray(radius)[touch])
-                  * delta[touch] ** 1.5).sum())
+__all__ = ["bed_height", "bed_metrics", "central_region", "contact_counts",
+           "floor_normal_force", "hertz_floor_force", "solid_fraction", "sweep"]
 
 
 # ----------------------------------------------------------------------------- the sweep

@@ -7,8 +7,6 @@
   rigid bodies of the kernel (:class:`granflow.engine.rigid_bodies.RigidBodies`);
 * operation ``insert_bodies`` (:class:`InsertBodies`): rigid bodies inserted during the
   run, per firing of a schedule or at a mass or count rate;
-* operation ``void_fraction_profile`` (:class:`VoidFractionProfile`): void fraction in
-  horizontal slabs of a box, at every output frame (exact sphere-slab volumes);
 * operations ``freeze`` / ``release`` (:class:`FreezeOperation`,
   :class:`ReleaseOperation`): freeze particles at a time or once they are at rest, and
   let them move again;
@@ -26,10 +24,9 @@ from .insert_ops import InsertBodies
 from .insertion import BodiesInsertion
 from .joint_springs import JointSprings
 from .operations import FreezeOperation, ReleaseOperation, RigidBodiesOperation
-from .void_fraction import VoidFractionProfile
 
 __all__ = ["BodiesInsertion", "FreezeOperation", "InsertBodies", "JointSprings",
-           "ReleaseOperation", "RigidBodiesOperation", "VoidFractionProfile"]
+           "ReleaseOperation", "RigidBodiesOperation"]
 
 
 @hookimpl
@@ -39,5 +36,4 @@ def granflow_register(registry):
     registry.add("operation", FreezeOperation)
     registry.add("operation", ReleaseOperation)
     registry.add("operation", InsertBodies)
-    registry.add("operation", VoidFractionProfile)
     registry.add("bond", JointSprings)

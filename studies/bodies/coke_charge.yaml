@@ -38,6 +38,7 @@ operations:
     velocity: [0.0, 0.0, -0.5]
     log: coke_charge_bodies.csv
   - {type: mass_balance}
+analyses:
   - {type: void_fraction_profile, region: {lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.4]},
      thickness: 0.005}
 gravity: [0.0, 0.0, -9.81]

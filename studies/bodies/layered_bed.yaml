@@ -63,6 +63,7 @@ operations:
   - {type: freeze, time: 0.0, materials: [ore]}
   - {type: freeze, time: 0.45, materials: [coke]}
   - {type: release, time: 0.45, materials: [ore]}
+analyses:
   - {type: void_fraction_profile, region: {lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.45]},
      thickness: 0.005, per_material: true}
 gravity: [0.0, 0.0, -9.81]

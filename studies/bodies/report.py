@@ -10,8 +10,8 @@ in slabs of ``--slab`` metres from the floor up to the bed height, overall and p
 material, and per material the layer extremes ``h_max`` (highest top) and ``h_min``
 (lowest bottom) and the layer thickness ``h_max - h_min`` (Natsui et al. 2019, Fig. 8).
 
-Solid volumes are those of the ``void_fraction_profile`` operation's kernel
-(:mod:`granflow_bodies.void_fraction`): each sphere's exact intersection with a slab, a
+Solid volumes are those of the ``void_fraction_profile`` analysis' kernel
+(:mod:`granflow_analyses.void_fraction`): each sphere's exact intersection with a slab, a
 sphere standing for its mass over its material's density (for a body member its share of
 the body's volume, overlaps counted once; for a lattice fill its cube), over the slab's
 volume in the container. The container is the study's first wall (a cylinder or a box);
@@ -31,7 +31,7 @@ import numpy as np
 import xarray as xr
 import yaml
 
-from granflow_bodies.void_fraction import slab_edges, solid_volumes
+from granflow_analyses.void_fraction import slab_edges, solid_volumes
 
 #: default slab thickness of the void-fraction profile [m]
 SLAB = 0.005

@@ -1,7 +1,7 @@
-"""Void fraction per height (``granflow_bodies.void_fraction``) against analytic cases:
+"""Void fraction per height (``granflow_analyses.void_fraction``) against analytic cases:
 the simple cubic lattice (solid fraction pi/6 in slabs of its period), spherical caps,
 half and quarter spheres on the box's sides and corners, and adaptive quadrature for
-spheres clipped anywhere; then the operation's output in a run with rigid bodies."""
+spheres clipped anywhere; then the analysis' output in a run with rigid bodies."""
 
 from __future__ import annotations
 
@@ -15,13 +15,10 @@ import yaml
 from scipy import integrate
 
 from granflow.engine.simulation import Simulation
+from granflow.io.recorder import particle_view
 from granflow.io.study import StudyError, load_study
-from granflow_bodies.void_fraction import (
-    disc_rectangle_area,
-    slab_edges,
-    slab_volumes,
-    solid_volumes,
-)
+from granflow_analyses.void_fraction import slab_edges, slab_volumes, solid_volumes
+from granflow_analyses.volumes import disc_rectangle_area
 
 # closed forms against closed forms: sums of O(10^3) terms of O(1)
 ROUNDOFF = 1e-12
@@ -173,11 +170,11 @@ def test_slab_edges_round_to_whole_slabs():
     np.testing.assert_allclose(np.diff(e), [0.1, 0.1, 0.1, 0.01], rtol=1e-12)
 
 
-# ----------------------------------------------------------------------------- operation
+# ----------------------------------------------------------------------------- analysis
 
 
 def bodies_study(**profile) -> dict:
-    op = {"type": "void_fraction_profile",
+    analysis = {"type": "void_fraction_profile",
           "region": {"lower": [0.0, 0.0, 0.0], "upper": [0.1, 0.1, 0.2]},
           "thickness": 0.01, **profile}
     return {
@@ -197,7 +194,8 @@ def bodies_study(**profile) -> dict:
              "region": {"shape": "box", "lower": [0.0, 0.0, 0.15], "upper": [0.1, 0.1, 0.2]}}],
         "walls": [{"type": "box", "name": "box", "lower": [0, 0, 0], "upper": [0.1, 0.1, 0.2],
                    "open_top": True, "material": "beads"}],
-        "operations": [{"type": "rigid_bodies"}, op],
+        "integration": [{"type": "rigid_bodies"}],
+        "analyses": [analysis],
         "gravity": [0.0, 0.0, -9.81],
         "run": {"dt": 4e-5, "steps": 60},
         "output": {"path": "out.nc", "every_steps": 20},
@@ -212,16 +210,21 @@ def run(tmp_path: Path, data: dict) -> Simulation:
     return sim
 
 
-def test_profile_operation_writes_fractions_per_slab_and_material(tmp_path):
-    """Every frame gets the profile; per material the fractions add up to the total; with
-    ``volume: mass`` the bodies count as their union (overlaps once), so the solid in the
-    box is the bodies' mass over density plus the beads' volume; with ``sphere`` the
-    coke's overlapping sub-spheres count twice where they overlap."""
+def test_profile_analysis_writes_fractions_per_slab_and_material(tmp_path):
+    """Every frame gets the profile, in its own group with its own time; per material
+    the fractions add up to the total; with ``volume: mass`` the bodies count as their
+    union (overlaps once), so the solid in the box is the bodies' mass over density plus
+    the beads' volume; with ``sphere`` the coke's overlapping sub-spheres count twice
+    where they overlap."""
     sim = run(tmp_path, bodies_study(per_material=True))
-    op = sim.operations[1]
-    p = op.profile(sim)
+    op = sim.analyses[0]
+    p = op.profile(particle_view(sim))
+    with xr.open_dataset(tmp_path / "out.nc") as root:
+        frame_times = root["time"].values
     with xr.open_dataset(tmp_path / "out.nc", group="void_fraction") as ds:
         assert ds.sizes["slab"] == 20 and ds.sizes["time"] == 4
+        np.testing.assert_array_equal(ds["time"].values, frame_times)
+        np.testing.assert_array_equal(ds["step"].values, [0, 20, 40, 60])
         np.testing.assert_array_equal(ds["z_lower"].values, np.arange(20) * 0.01)
         np.testing.assert_array_equal(ds["solid_fraction"].values[-1], p["solid_fraction"])
         np.testing.assert_allclose(ds["void_fraction"].values,
@@ -235,7 +238,7 @@ def test_profile_operation_writes_fractions_per_slab_and_material(tmp_path):
     assert vol[:, 1].sum() == pytest.approx(30 * 4 / 3 * math.pi * 0.004**3, rel=1e-12)
 
     sphere = run(tmp_path / "..", bodies_study(volume="sphere", name="vf_spheres"))
-    q = sphere.operations[1].profile(sphere)
+    q = sphere.analyses[0].profile(particle_view(sphere))
     st = sphere.state
     coke = st.material[: st.n] == 0
     assert (q["by_material"][:, 0] * op.slab_volume).sum() == pytest.approx(
@@ -243,7 +246,7 @@ def test_profile_operation_writes_fractions_per_slab_and_material(tmp_path):
     assert (q["by_material"][:, 0] * op.slab_volume).sum() > 1.2 * vol[:, 0].sum()
 
 
-def test_profile_operation_checks_gravity(tmp_path):
+def test_profile_analysis_checks_gravity(tmp_path):
     data = bodies_study()
     data["gravity"] = [9.81, 0.0, 0.0]
     with pytest.raises(StudyError, match="gravity must point to -z"):
