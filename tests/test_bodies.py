@@ -1,5 +1,6 @@
 """Tests of rigid multi-sphere bodies (granflow.engine.rigid_bodies) and the bodies plugin
-(granflow_bodies: templates, insertion, rigid_bodies / freeze operations, joint springs).
+(granflow_bodies: templates, insertion, the rigid_bodies integrator, freeze operations,
+joint springs).
 
 Deterministic: every study is seeded and the kernels run in a fixed order. Every numba
 kernel is compared with its plain-Python oracle in :mod:`granflow_bodies.reference`.
@@ -78,6 +79,16 @@ def study(particles: list, walls: list | None = None, *, E: float = 1e7, dt: flo
     }
     if bonds is not None:
         data["bonds"] = bonds
+    return split_integration(data)
+
+
+def split_integration(data: dict) -> dict:
+    """``rigid_bodies`` given among the operations goes to ``integration:``."""
+    ops = data.get("operations") or []
+    rigid = [o for o in ops if o.get("type") == "rigid_bodies"]
+    if rigid:
+        data["integration"] = rigid
+        data["operations"] = [o for o in ops if o.get("type") != "rigid_bodies"]
     return data
 
 
@@ -713,7 +724,7 @@ def test_freeze_operation_at_rest(tmp_path):
             "check_every": 10}]
     sim = build(tmp_path, study([coke_pour(6)], [floor()], operations=ops, duration=0.3))
     sim.run()
-    fz = sim.operations[1]
+    fz = sim.operations[0]  # rigid_bodies is an integrator, not an operation
     assert fz.done and fz.frozen_count == 42
     assert np.all(sim.state.flags[:42] & FIXED)
     assert np.all(sim.state.velocity[:42] == 0.0)
@@ -741,7 +752,7 @@ def test_freeze_at_start_then_release(tmp_path):
     # free fall from rest: v = g (t - dt/2), exact for velocity Verlet under a constant
     # force (round-off only; bound 1e-9 relative). The dt/2: the forces of the release
     # step were computed while frozen, without weight, and feed the first half kick.
-    t = sim.time - sim.operations[2].frozen_at - 0.5 * sim.dt
+    t = sim.time - sim.operations[1].frozen_at - 0.5 * sim.dt
     assert np.allclose(ext.velocity[:4, 2], -9.81 * t, rtol=1e-9, atol=0)
 
 
@@ -1007,7 +1018,7 @@ def test_body_insertion_plugin_is_registered():
 
     reg = load_registry()
     assert reg.get("insertion", "bodies") is BodiesInsertion
-    for kind, name in (("operation", "rigid_bodies"), ("operation", "freeze"),
+    for kind, name in (("integration", "rigid_bodies"), ("operation", "freeze"),
                        ("bond", "joint_springs")):
         assert reg.get(kind, name) is not None
 

@@ -42,6 +42,9 @@ def study(particles: list, walls: list | None = None, *, dt: float = 4e-5, steps
     }
     if bonds is not None:
         data["bonds"] = bonds
+    ops = data["operations"]
+    data["integration"] = [o for o in ops if o.get("type") == "rigid_bodies"]
+    data["operations"] = [o for o in ops if o.get("type") != "rigid_bodies"]
     return data
 
 
@@ -604,3 +607,29 @@ def test_resuming_a_file_without_the_plugins_variables_adds_them(tmp_path):
     with xr.open_dataset(path, group="things") as g:
         assert g["count"].values[-1] == 4 and g["time"].values[-1] == 0.2
         assert np.isnan(g["time"].values[:2]).all()
+
+
+# --------------------------------------------------------------------------- first frame
+
+
+def test_first_frame_energy_of_a_spinning_clump_is_its_rotational_energy(tmp_path):
+    """A clump that only spins (adema_coke7, omega = 10 rad/s about z, no gravity, no
+    contact): frame 0 must report 1/2 omega . L of the body, all rotational. It used to
+    count each member as a free sphere of its own mass (6.21e-5 J, of which 4.29e-5 J
+    "translational", against 5.85e-5 J); frames after the first were right."""
+    one = dict(coke(1), angular_velocity=[0.0, 0.0, 10.0], orientation="template",
+               region={"shape": "box", "lower": [-0.2, -0.2, -0.2], "upper": [0.2, 0.2, 0.2]})
+    sim = build(tmp_path, study([one], steps=10, every=5, gravity=(0.0, 0.0, 0.0),
+                                operations=[{"type": "rigid_bodies"}]))
+    sim.run()
+    ext = sim.extensions[0]
+    w = np.array([0.0, 0.0, 10.0])
+    R = quats_to_matrices(ext.quaternion[:1])[0]
+    expected = 0.5 * w @ (R @ np.diag(ext.inertia[0]) @ R.T) @ w
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        ke_t = ds["kinetic_energy_translational"].values
+        ke_r = ds["kinetic_energy_rotational"].values
+    # free rotation about a principal axis conserves the energy to round-off
+    assert ke_t[0] == pytest.approx(0.0, abs=1e-15)
+    assert ke_r[0] == pytest.approx(expected, rel=1e-12)
+    np.testing.assert_allclose(ke_r, expected, rtol=1e-9)

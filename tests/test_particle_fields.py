@@ -22,7 +22,7 @@ def test_a_field_follows_its_particles_through_insertion_growth_and_removal():
     drag = st.register_field("drag", 3, default=0.0)
     assert drag.shape == (16, 3)
     st.drag[:10] = np.arange(30.0).reshape(10, 3)  # row k holds 3k, 3k+1, 3k+2
-    tag = st.register_field("tag", 0, np.int64, default=-7)
+    st.register_field("tag", 0, np.int64, default=-7)
     st.tag[:10] = st.ids[:10] * 100
     st.add(batch(20, 1.0), np.array([2500.0]), 0.0)  # grows past the capacity
     assert st.capacity >= 30

@@ -3,8 +3,9 @@
 * insertion ``bodies`` (:class:`BodiesInsertion`): bodies of a template at random
   positions and orientations with a size distribution, without overlaps; rigid or
   softening (``rigid: false``);
-* operation ``rigid_bodies`` (:class:`RigidBodiesOperation`): makes the rigid ones
-  rigid bodies of the kernel (:class:`granflow.engine.rigid_bodies.RigidBodies`);
+* integrator ``rigid_bodies`` (:class:`RigidBodiesIntegrator`, study section
+  ``integration:``): makes the rigid ones rigid bodies of the kernel
+  (:class:`granflow.engine.rigid_bodies.RigidBodies`) and integrates them;
 * operation ``insert_bodies`` (:class:`InsertBodies`): rigid bodies inserted during the
   run, per firing of a schedule or at a mass or count rate;
 * operations ``freeze`` / ``release`` (:class:`FreezeOperation`,
@@ -23,16 +24,16 @@ from granflow.hooks import hookimpl
 from .insert_ops import InsertBodies
 from .insertion import BodiesInsertion
 from .joint_springs import JointSprings
-from .operations import FreezeOperation, ReleaseOperation, RigidBodiesOperation
+from .operations import FreezeOperation, ReleaseOperation, RigidBodiesIntegrator
 
 __all__ = ["BodiesInsertion", "FreezeOperation", "InsertBodies", "JointSprings",
-           "ReleaseOperation", "RigidBodiesOperation"]
+           "ReleaseOperation", "RigidBodiesIntegrator"]
 
 
 @hookimpl
 def granflow_register(registry):
     registry.add("insertion", BodiesInsertion)
-    registry.add("operation", RigidBodiesOperation)
+    registry.add("integration", RigidBodiesIntegrator)
     registry.add("operation", FreezeOperation)
     registry.add("operation", ReleaseOperation)
     registry.add("operation", InsertBodies)

@@ -24,15 +24,13 @@ only. Bodies inserted later in the run are the ``insert_bodies`` operation's (se
 How the bodies reach the simulation: the kernel keeps only the spheres an insertion
 returns (its :class:`~granflow.interfaces.ParticleBatch`), so the bodies made of them are
 recorded, as a :class:`BodyLayout` each, in the layout book (:func:`record_layout`,
-read back with :func:`layouts`). The book is kept per simulation being built, keyed by
-the simulation's material table (the one object an
-:class:`~granflow.interfaces.InsertionContext` shares with exactly one simulation:
-``ctx.materials is sim.materials``), and forgets it with that table. The ``rigid_bodies``
-operation (see :mod:`.operations`) turns the rigid layouts into rigid bodies when the
+read back with :func:`layouts`): a shared resource of the simulation being built
+(``ctx.resources`` is ``sim.resources``, under ``"body_layouts"``). The ``rigid_bodies``
+integrator (see :mod:`.operations`) turns the rigid layouts into rigid bodies when the
 simulation starts (:meth:`granflow.engine.rigid_bodies.RigidBodies.add_bodies` with
 :meth:`BodyLayout.new_bodies`); the ``joint_springs`` bond joins the sub-spheres of
 softening layouts. A study with rigid bodies therefore lists ``- type: rigid_bodies``
-under ``operations``; without it the sub-spheres would stay loose spheres, and
+under ``integration``; without it the sub-spheres would stay loose spheres, and
 ``joint_springs`` refuses to start in that case. :meth:`BodiesInsertion.place` gives the
 spheres and the layout without recording anything.
 
@@ -49,7 +47,6 @@ inserted before, or a wall (``signed_distance(centre) >= radius``).
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 from typing import Any, Literal, NoReturn
 
@@ -127,23 +124,18 @@ class BodyLayout:
 # ----------------------------------------------------------------------------- layout book
 
 #: layouts recorded per simulation being built: id(material table) -> layouts
-_BOOK: dict[int, list[BodyLayout]] = {}
+#: the shared resource of the simulation that holds the layouts
+LAYOUTS = "body_layouts"
 
 
 def record_layout(ctx: InsertionContext, layout: BodyLayout) -> None:
-    """Record the bodies an insertion made for the simulation ``ctx`` belongs to (see the
-    module notes: the book is keyed by ``ctx.materials``, which is ``sim.materials``)."""
-    key = id(ctx.materials)
-    if key not in _BOOK:
-        _BOOK[key] = []
-        # forget the simulation's layouts with it (ids of dead objects are reused)
-        weakref.finalize(ctx.materials, _BOOK.pop, key, None)
-    _BOOK[key].append(layout)
+    """Record the bodies an insertion made for the simulation ``ctx`` belongs to."""
+    ctx.resources.setdefault(LAYOUTS, []).append(layout)
 
 
 def layouts(sim: Any) -> list[BodyLayout]:
     """The layouts of every ``bodies`` insertion of the simulation, in insertion order."""
-    return list(_BOOK.get(id(sim.materials), []))
+    return list(sim.resources.get(LAYOUTS, []))
 
 
 # ----------------------------------------------------------------------------- placement

@@ -379,12 +379,9 @@ class JointSprings(Bond):
         names = sim.materials.names
         soft = [lay for lay in layouts(sim) if not lay.rigid]
         rigid = [lay for lay in layouts(sim) if lay.rigid]
-        from .operations import RigidBodiesOperation
-
-        if rigid and not any(isinstance(op, RigidBodiesOperation)
-                             for op in getattr(sim, "operations", [])):
+        if rigid and not any(i.type_name() == "rigid_bodies" for i in sim.integrators):
             raise StudyError(f"{rigid[0].location}: rigid bodies need the rigid_bodies "
-                             f"operation (operations: - type: rigid_bodies); without it "
+                             f"integrator (integration: - type: rigid_bodies); without it "
                              f"their sub-spheres would be loose spheres")
         if not soft:
             raise StudyError("bonds: joint_springs is listed but no `bodies` insertion makes "

@@ -1,8 +1,8 @@
-"""Operations of the bodies plugin: ``rigid_bodies`` and ``freeze``.
+"""The ``rigid_bodies`` integrator and the ``freeze`` / ``release`` operations.
 
-``rigid_bodies`` (no settings)::
+``rigid_bodies`` (an integration method, no settings)::
 
-    operations:
+    integration:
       - type: rigid_bodies
 
 When the simulation starts it turns every rigid ``bodies`` insertion's sub-spheres into
@@ -44,7 +44,7 @@ from pydantic import Field
 
 from granflow.engine.rigid_bodies import RigidBodies
 from granflow.engine.state import FIXED
-from granflow.interfaces import Operation, PluginConfig
+from granflow.interfaces import Integrator, Operation, PluginConfig
 from granflow.io.study import StudyError
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 
@@ -72,35 +72,33 @@ def make_rigid(sim) -> RigidBodies | None:
     return ext
 
 
-class RigidBodiesOperation(Operation):
-    summary = "make the rigid `bodies` insertions rigid multi-sphere bodies"
+class RigidBodiesIntegrator(Integrator):
+    """Rigid multi-sphere bodies: the rigid `bodies` insertions' sub-spheres move as one
+    body each (velocity Verlet of the centre of mass, a symplectic splitting of the free
+    rotation; see granflow.engine.rigid_bodies)."""
+
+    summary = "integrate the rigid `bodies` insertions as rigid multi-sphere bodies"
 
     class Config(PluginConfig):
         type: Literal["rigid_bodies"] = "rigid_bodies"
 
     def attach(self, sim) -> None:
-        if (make_rigid(sim) is None and not any(not lay.rigid for lay in layouts(sim))
-                and not _has_insert_bodies(sim)):
-            raise StudyError("operations: rigid_bodies is listed but no `bodies` insertion "
+        make_rigid(sim)
+
+    def check_setup(self, sim) -> None:
+        # every plugin is attached: what makes bodies, and what holds softening ones
+        ops = {op.type_name() for op in sim.operations}
+        bonds = {b.type_name() for b in sim.bonds}
+        if not sim.extensions and not any(not lay.rigid for lay in layouts(sim)) \
+                and "insert_bodies" not in ops:
+            raise StudyError("integration: rigid_bodies is listed but no `bodies` insertion "
                              "or `insert_bodies` operation makes rigid bodies")
         for lay in layouts(sim):
-            if not lay.rigid and not _has_joint_springs(sim):
+            if not lay.rigid and "joint_springs" not in bonds:
                 raise StudyError(
                     f"{lay.location}: softening bodies (rigid: false) need a joint_springs "
                     f"bond (bonds: - type: joint_springs); without it their sub-spheres "
                     f"would be loose spheres")
-
-
-def _has_insert_bodies(sim) -> bool:
-    from .insert_ops import InsertBodies
-
-    return any(isinstance(op, InsertBodies) for op in getattr(sim, "operations", []))
-
-
-def _has_joint_springs(sim) -> bool:
-    from .joint_springs import JointSprings
-
-    return any(isinstance(b, JointSprings) for b in getattr(sim, "bonds", []))
 
 
 def _whole_bodies(st, sel: np.ndarray) -> np.ndarray:

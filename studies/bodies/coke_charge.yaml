@@ -25,8 +25,9 @@ particles:
 walls:
   - {type: box, name: box, lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.4], open_top: true,
      material: wall}
-operations:
+integration:                 # the clumps move as rigid bodies
   - type: rigid_bodies
+operations:
   - type: insert_bodies
     material: coke
     template: {kind: builtin, name: adema_coke7}
@@ -36,7 +37,7 @@ operations:
     count: 10
     total: 60
     velocity: [0.0, 0.0, -0.5]
-    log: coke_charge_bodies.csv
+    log: true
   - {type: mass_balance}
 analyses:
   - {type: void_fraction_profile, region: {lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.4]},

@@ -28,7 +28,7 @@ particles:
 walls:
   - {type: cylinder, name: tube, axis_point: [0, 0, 0], axis: [0, 0, 1], radius: 0.1,
      length_min: 0.0, length_max: 1.1, bottom: true, material: steel}
-operations:
+integration:                 # the clumps move as rigid bodies
   - type: rigid_bodies
 gravity: [0.0, 0.0, -9.81]
 run:

@@ -58,8 +58,9 @@ bonds:
         # not Natsui's: damps sub-sphere spins that contacts at zero overlap never stop
         # (without it the bed at rest keeps ~4e-4 J of spin; see joint_springs.py)
         spin_damping_ratio: 0.5
-operations:
+integration:                 # the clumps move as rigid bodies
   - type: rigid_bodies
+operations:
   - {type: freeze, time: 0.0, materials: [ore]}
   - {type: freeze, time: 0.45, materials: [coke]}
   - {type: release, time: 0.45, materials: [ore]}

@@ -28,7 +28,7 @@ particles:
 walls:
   - {type: box, name: box, lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.4], open_top: true,
      material: beads}
-operations:
+integration:                 # the clumps move as rigid bodies
   - type: rigid_bodies
 gravity: [0.0, 0.0, -9.81]
 # The peers run this case without an overlap guard, and it needs a wider one than the
