@@ -1,4 +1,5 @@
-"""Two contact laws living outside granflow.
+"""Two contact laws and an operation living outside granflow (the operation:
+:mod:`.operations`).
 
 ``example_linear_elastic``: a frictionless linear spring. It shows everything a
 third-party law needs: a Config with a ``type`` tag, numba kernels with the argument
@@ -26,6 +27,8 @@ from pydantic import Field, model_validator
 
 from granflow.hooks import hookimpl
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
+
+from .operations import ConstantPush
 
 
 @numba.njit(cache=True, nogil=True)
@@ -100,7 +103,7 @@ class LinearElastic(ContactLaw):
     """F = k overlap along the normal; no friction, no damping."""
 
     summary = "frictionless linear spring (example third-party law)"
-    history_width = 0
+    history_slots = ()  # no per-contact history
 
     class Config(PluginConfig):
         type: Literal["example_linear_elastic"] = "example_linear_elastic"
@@ -349,3 +352,4 @@ class HystereticSpring(ContactLaw):
 def granflow_register(registry):
     registry.add("contact", LinearElastic)
     registry.add("contact", HystereticSpring)
+    registry.add("operation", ConstantPush)
