@@ -304,6 +304,30 @@ def info(path: Path = typer.Argument(..., help="a granflow netCDF output")) -> N
 
 
 @app.command()
+def analyse(
+    trajectory: Path = typer.Argument(..., help="a granflow netCDF output"),
+    analyses: Path = typer.Argument(..., help="YAML file holding `analyses: [...]`"),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="file to write (default: OUT_analysed.nc beside "
+        "the trajectory)"),
+) -> None:
+    """Run analyses on the frames of a written trajectory: a copy of it with their groups."""
+    from granflow.io.study import StudyError
+    from granflow.plugin.registry import PluginError
+    from granflow.tools.analyse import analyse_trajectory
+
+    try:
+        result = analyse_trajectory(trajectory, analyses, output)
+    except StudyError as exc:
+        _fail(str(exc))
+    except (ValueError, OSError, PluginError) as exc:
+        _fail(f"{trajectory}: {exc}" if str(trajectory) not in str(exc) else str(exc))
+    for group, records in result["records"].items():
+        typer.echo(f"  {group}: {records} records")
+    typer.echo(f"wrote {result['path']}")
+
+
+@app.command()
 def accuracy(
     study: Path = typer.Argument(..., help="study file (YAML)"),
     set_: list[str] = typer.Option([], "--set", help="override a field: dotted.path=value"),

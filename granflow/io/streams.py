@@ -88,6 +88,11 @@ class RecordStream:
         """Create the group in ``ds`` (or, in a resumed file, take it over with the
         records it has: ``keep_records`` of them, the rest already cut off)."""
         g = ds.groups.get(self.name)
+        if g is None and self.name in ds.variables:
+            # netCDF groups and variables share one namespace
+            raise ValueError(f"record stream {self.name!r}: the output already has a "
+                             f"variable of that name; give the stream (the analysis' "
+                             f"name) another one")
         if g is None:
             g = ds.createGroup(self.name)
             g.createDimension("time", None)

@@ -10,7 +10,7 @@ compare); the analyses record them during a run or on a written trajectory::
                                         upper: [0.08, 0.08, 0.05]}}
       - {type: coordination, region: {shape: cylinder, center: [0, 0], radius: 0.04,
                                        z_min: 0.01, z_max: 0.05}}
-      - {type: wall_force, walls: [floor]}
+      - {type: wall_force, walls: [floor]}     # group wall_forces
 
 Notation: sphere i has centre ``x_i`` [m], radius ``r_i`` [m], mass ``m_i`` [kg];
 ``d`` = the mean diameter; gravity ``g`` [m/s^2], "up" is ``-g / |g|`` (z when there is
@@ -345,8 +345,8 @@ class WallForce(Analysis):
         type: Literal["wall_force"] = "wall_force"
         walls: list[str] | None = Field(None, min_length=1, description="names of the walls "
                                         "(default: every wall)")
-        name: str | None = Field(None, pattern=_NAME, description="output group (default: "
-                                 "wall_force)")
+        name: str = Field("wall_forces", pattern=_NAME, description="output group (not "
+                          "wall_force: the frames' variable has that name)")
 
     def _indices(self, names: Sequence[str], where: str) -> list[int]:
         asked = self.config.walls
