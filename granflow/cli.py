@@ -67,25 +67,29 @@ def _last_frame_time(path: Path) -> float | None:
 
 
 class _StopBetweenSteps:
-    """Ctrl-C (SIGINT) stops the run between two steps, never inside a kernel.
+    """Ctrl-C (SIGINT) or SIGTERM (what cluster schedulers send) stops the run between two
+    steps, never inside a kernel.
 
     Python raises KeyboardInterrupt wherever the signal handler happens to run; inside a
     numba kernel call that surfaces as ``SystemError: CPUDispatcher(...) returned a result
     with an exception set`` instead, which no ``except KeyboardInterrupt`` catches. So
     the handler only sets a flag, and this object, called by the time loop after every
-    step, raises KeyboardInterrupt there (after that step's frame and restart file). A
-    second Ctrl-C interrupts at once. It also calls ``progress`` every ``every`` seconds.
+    step, raises KeyboardInterrupt there (after that step's output); the run then writes
+    a restart file of that state, so ``--resume`` loses nothing. A second signal
+    interrupts at once. It also calls ``progress`` every ``every`` seconds.
     """
 
     def __init__(self, progress, every: float = 0.5) -> None:
         self.progress = progress
         self.every = every
         self.requested = False
+        self.between_steps = False
         self._last = time.perf_counter()
         self._previous = None
 
     def __call__(self, sim) -> None:
         if self.requested:
+            self.between_steps = True  # the state is whole: a restart file may be taken
             raise KeyboardInterrupt
         if self.progress is not None:
             now = time.perf_counter()
@@ -97,39 +101,58 @@ class _StopBetweenSteps:
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
+        self.signal_name = signal.Signals(signum).name
 
     def __enter__(self) -> _StopBetweenSteps:
+        self.signal_name = "SIGINT"
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+            self._previous = {sig: signal.signal(sig, self._handler)
+                              for sig in (signal.SIGINT, signal.SIGTERM)}
         return self
 
     def __exit__(self, *exc) -> None:
         if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+            for sig, handler in self._previous.items():
+                signal.signal(sig, handler)
             self._previous = None
 
 
 class _Progress:
-    """Simulated time, steps per second and ETA on one refreshed line."""
+    """Simulated time, speed, ETA and what the bed is doing, on one refreshed line.
+
+    The speed is measured over the last few seconds, not since the start: the first
+    steps include compilation, and feeds and outlets change the cost of a step. No ETA
+    is shown until the rate has been measured over at least ``ETA_AFTER`` seconds."""
+
+    ETA_AFTER = 2.0
+    WINDOW = 10.0
 
     def __init__(self, sim) -> None:
         self.sim = sim
         self.t0 = time.perf_counter()
         self.step0 = sim.step_count
         self.tty = sys.stderr.isatty()
+        self._marks: list[tuple[float, int]] = [(self.t0, sim.step_count)]
 
     def __call__(self, sim) -> None:
-        elapsed = time.perf_counter() - self.t0
-        done = sim.step_count - self.step0
-        rate = done / elapsed if elapsed > 0 else 0.0
+        now = time.perf_counter()
+        self._marks.append((now, sim.step_count))
+        while len(self._marks) > 2 and now - self._marks[1][0] > self.WINDOW:
+            self._marks.pop(0)
+        t_first, s_first = self._marks[0]
+        span = now - t_first
+        rate = (sim.step_count - s_first) / span if span > 0 else 0.0
         left = sim.total_steps - sim.step_count
-        eta = left / rate if rate > 0 else float("inf")
+        eta = (f"ETA {left / rate:,.0f} s" if rate > 0 and now - self.t0 >= self.ETA_AFTER
+               else "ETA --")
         frac = sim.step_count / sim.total_steps
-        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        line = (f"[{bar}] {100 * frac:5.1f} %  t = {sim.time:.4g} s  "
-                f"{rate:,.0f} steps/s  ETA {eta:,.0f} s")
+        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
+        ke = sum(sim.kinetic_energy)
+        line = (f"[{bar}] {100 * frac:5.1f} %  t = {sim.time:.4g} s  {rate:,.0f} steps/s  "
+                f"{eta}  {sim.state.n} particles  {sim.contact_count} contacts  "
+                f"KE {ke:.3g} J")
         if self.tty:
-            sys.stderr.write("\r" + line)
+            sys.stderr.write("\r" + line + "\033[K")
         else:
             sys.stderr.write(line + "\n")
         sys.stderr.flush()
@@ -192,9 +215,16 @@ def run(
     except KeyboardInterrupt:
         if progress:
             progress.finish()
+        saved = sim.checkpoint() if stop.between_steps else None
         sim.close()
-        _fail(f"interrupted at step {sim.step_count}; the output is valid up to its last "
-              "frame; continue with --resume", code=130)
+        if saved is not None:
+            _fail(f"interrupted at step {sim.step_count} (t = {sim.time:.6g} s) by "
+                  f"{stop.signal_name}; restart file {saved} written: continue with --resume "
+                  f"(it loses nothing)", code=130)
+        reason = ("the study turns checkpoints off (output.checkpoint: false)"
+                  if sim.output_path is not None else "the run has no output file")
+        _fail(f"interrupted at step {sim.step_count}; no restart file: {reason}; the output "
+              "is valid up to its last frame", code=130)
     if progress:
         progress.finish()
     typer.echo(

@@ -346,9 +346,12 @@ def _restart_step(path: Path) -> int:
         return -1  # not there yet
 
 
-def test_sigint_then_resume_matches_an_uninterrupted_run(resume_study, tmp_path):
-    """A real `granflow run` stopped with SIGINT once its restart file is a sixth of the
-    way in exits 130 with a hint, and `--resume` finishes it to the uninterrupted file."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sigint_then_resume_matches_an_uninterrupted_run(resume_study, tmp_path, signum):
+    """A real `granflow run` stopped with SIGINT (Ctrl-C) or SIGTERM (a cluster scheduler)
+    once its restart file is a sixth of the way in exits 130 with a hint, having written a
+    restart file of the step it stopped at; `--resume` continues from that very step (it
+    loses nothing) and finishes it to the uninterrupted file."""
     whole = tmp_path / "whole.nc"
     result = invoke("run", resume_study, "-o", whole, "-q")
     assert result.exit_code == 0, result.stderr
@@ -364,7 +367,7 @@ def test_sigint_then_resume_matches_an_uninterrupted_run(resume_study, tmp_path)
             assert time.monotonic() < deadline, "no restart file past step 500"
             time.sleep(0.005)
         assert proc.poll() is None, "the run ended before it could be interrupted"
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         _out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -372,6 +375,7 @@ def test_sigint_then_resume_matches_an_uninterrupted_run(resume_study, tmp_path)
             proc.wait()
     assert proc.returncode == 130, err
     assert "interrupted at step" in err and "--resume" in err and "Traceback" not in err
+    assert signal.Signals(signum).name in err and "restart file" in err
     stopped = int(re.search(r"interrupted at step (\d+)", err).group(1))
     assert 500 <= stopped < 3000
     assert restart.is_file()
@@ -381,7 +385,7 @@ def test_sigint_then_resume_matches_an_uninterrupted_run(resume_study, tmp_path)
     proc = run_cli("run", resume_study, "-o", cut, "--resume", "-q")
     assert proc.returncode == 0, proc.stderr
     match = re.search(r"resumed at step (\d+)", proc.stderr)
-    assert match and 500 <= int(match.group(1)) <= stopped, proc.stderr
+    assert match and int(match.group(1)) == stopped, proc.stderr
     assert not restart.exists()
     assert_same_files(whole, cut)
 
