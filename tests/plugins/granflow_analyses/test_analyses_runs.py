@@ -240,3 +240,15 @@ def test_an_analysis_that_needs_the_simulation_is_refused_after_the_fact(tmp_pat
                                          r"simulation, so it cannot run on a written "
                                          r"trajectory"):
         load_analyses(spec, registry)
+
+
+def test_a_group_named_like_a_frame_variable_is_refused(tmp_path):
+    """netCDF groups and variables share names: the run stops at the start naming it."""
+    data = study(steps=2)
+    data["analyses"] = [{"type": "bed_height", "name": "position"}]
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    sim = Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc")
+    with pytest.raises(ValueError, match="record stream 'position': the output already "
+                                         "has a variable of that name"):
+        sim.run()
