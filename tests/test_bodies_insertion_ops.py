@@ -105,7 +105,7 @@ def test_bodies_inserted_per_firing_clear_of_everything_and_books_balance(tmp_pa
         return ids
 
     monkeypatch.setattr(RigidBodies, "insert", checked)
-    data = study([insert(log="bodies.csv"), {"type": "mass_balance"}], particles=[BEADS],
+    data = study([insert(log=True), {"type": "mass_balance"}], particles=[BEADS],
                  steps=350)
     sim = build(tmp_path, data)
     op = sim.operations[0]
@@ -123,10 +123,11 @@ def test_bodies_inserted_per_firing_clear_of_everything_and_books_balance(tmp_pa
     d_v = (6 * ext.mass[:16] / 1050.0 / np.pi) ** (1 / 3)
     assert np.all((d_v > 0.014 * 0.8) & (d_v < 0.014 * 1.2)) and np.std(d_v) > 0
     assert len({tuple(np.round(q, 6)) for q in ext.quaternion[:16]}) == 16
-    # the balance was checked at every frame and closed; and once more at the end
-    # (the last firing came after the last frame's check)
-    assert len(sim.operations[1].rows) == 4
-    balance = sim.operations[1].check(sim)
+    # the balance was checked at t = 0, at every frame and at the end (step 350: the last
+    # frame, after the last firing) and closed
+    rows = sim.operations[1].rows
+    assert [r["step"] for r in rows] == [0, 100, 200, 300, 350]
+    balance = rows[-1]
     assert balance["count_residual"] == 0 and balance["charged_count"] == 152
     assert abs(balance["mass_residual"]) <= 1e-12 * balance["charged_mass"]
     # the output: each member's mass is its share; shares sum to the body mass
@@ -135,8 +136,15 @@ def test_bodies_inserted_per_firing_clear_of_everything_and_books_balance(tmp_pa
         body = ds["particle_body"].values
     np.testing.assert_allclose(np.bincount(body[body >= 0], weights=mass[body >= 0]),
                                ext.mass[:16], rtol=1e-13)
-    log = (tmp_path / "bodies.csv").read_text().splitlines()
-    assert log[0] == "time,bodies,members,mass,waiting" and len(log) == 5
+    # the firings: a record each in the stream insert_bodies_0, and in its CSV copy
+    with xr.open_dataset(tmp_path / "out.nc", group="insert_bodies_0") as g:
+        recorded = list(zip(g["time"].values.tolist(), g["bodies"].values.tolist(),
+                            g["members"].values.tolist(), g["mass"].values.tolist(),
+                            g["waiting"].values.tolist(), strict=True))
+        assert g["step"].values.tolist() == [0, 100, 200, 300]
+    assert recorded == op.events
+    log = (tmp_path / "out_insert_bodies_0.csv").read_text().splitlines()
+    assert log[0] == "time,step,bodies,members,mass,waiting" and len(log) == 5
 
 
 def test_falling_inserted_body_gets_its_weight_at_once_and_energy_balances(tmp_path):
@@ -301,17 +309,17 @@ def _write(tmp_path: Path, data: dict) -> Path:
 
 def test_insert_bodies_resumes_bit_for_bit(tmp_path):
     """Interrupted after firings that followed the restart file, then resumed: the
-    bodies, particles, random draws, waiting bodies, owed mass, log and the mass balance
-    end as in the straight run."""
+    bodies, particles, random draws, waiting bodies, owed mass, the record streams (and
+    their CSV copies) and the mass balance end as in the straight run."""
     ops = [insert(count=None, mass_rate={"kind": "constant", "value": 0.6},
-                  when={"kind": "every_steps", "steps": 30}, log="bodies.csv",
+                  when={"kind": "every_steps", "steps": 30}, log=True,
                   region={"shape": "box", "lower": [0, 0, 0.08], "upper": [SIDE, SIDE, 0.15]}),
            # room for one body only: the others wait, and every firing tries them again
            insert(count=2, size=None, max_attempts=100,
                   when={"kind": "every_steps", "steps": 90, "offset": 10},
                   region={"shape": "box", "lower": [0.01, 0.01, 0.16],
                           "upper": [0.05, 0.05, 0.2]}),
-           {"type": "mass_balance", "log": "balance.csv"}]
+           {"type": "mass_balance", "log": True}]
     data = study(ops, particles=[BEADS], steps=400, every=100,
                  output={"path": "out.nc", "every_steps": 100,
                          "checkpoint_interval": 3600.0})
@@ -335,10 +343,17 @@ def test_insert_bodies_resumes_bit_for_bit(tmp_path):
     for oa, ob in zip(whole.operations, again.operations, strict=True):
         assert (json.dumps(oa.state_dict(), default=_jsonable)
                 == json.dumps(ob.state_dict(), default=_jsonable)), oa.config.type
-    for name in ("bodies.csv", "balance.csv"):
-        text = (tmp_path / "whole" / name).read_text()
+    for name in ("insert_bodies_0", "insert_bodies_1", "mass_balance"):
+        with (xr.open_dataset(tmp_path / "whole" / "out.nc", group=name) as a,
+              xr.open_dataset(tmp_path / "cut" / "out.nc", group=name) as b):
+            # the second operation placed its one body at one firing
+            assert a.sizes["time"] == 1 if name == "insert_bodies_1" else a.sizes["time"] > 2
+            xr.testing.assert_identical(b, a)
+    for name in ("insert_bodies_0", "mass_balance"):  # the two with log: true
+        text = (tmp_path / "whole" / f"out_{name}.csv").read_text()
         assert text.count("\n") > 3
-        assert (tmp_path / "cut" / name).read_text() == text, name
+        assert (tmp_path / "cut" / f"out_{name}.csv").read_text() == text, name
+    assert not (tmp_path / "whole" / "out_insert_bodies_1.csv").exists()
     with (xr.open_dataset(tmp_path / "whole" / "out.nc") as dw,
           xr.open_dataset(tmp_path / "cut" / "out.nc") as dc):
         assert dw.sizes == dc.sizes

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+import xarray as xr
 from scipy.spatial import cKDTree
 
 from granflow.engine.simulation import Simulation
@@ -259,11 +260,13 @@ def test_servo_plate_reaches_and_holds_the_target_pressure(write_study):
 
 # ----------------------------------------------------------------------------- balance
 
-def balance_study(logs) -> dict:
+def balance_study(out) -> dict:
     """A box with an outlet floor: a first fill, layers charged on a schedule, a feed, a
-    removal zone at a mass rate, shrink lines and an outlet that opens and closes."""
+    removal zone at a mass rate, shrink lines and an outlet that opens and closes; output
+    to ``out`` (default cadence: 100 frames), the outflow and balance with CSV copies."""
     return study(
         seed=5,
+        output={"path": str(out)},
         materials={"a": dict(BEADS), "b": dict(BEADS, density=1500.0),
                    "steel": dict(BEADS, density=7800.0)},
         interactions=[],
@@ -301,19 +304,21 @@ def balance_study(logs) -> dict:
                 {"height": 0.012, "remove": True}]},
             {"type": "outlet", "wall": "floor", "open": {"kind": "between", "start": 0.25,
                                                         "end": 0.35},
-             "log": str(logs / "outflow.csv")},
-            {"type": "mass_balance", "log": str(logs / "balance.csv")}])
+             "log": True},
+            {"type": "mass_balance", "log": True}])
 
 
 def test_mass_balance_through_charging_outflow_removal_and_shrinking(write_study, tmp_path):
-    sim = build(write_study, balance_study(tmp_path))
+    sim = build(write_study, balance_study(tmp_path / "out.nc"))
     charge, feed, zone, shrink, outlet, balance = sim.operations
     st = sim.state
     gaps = []
+    sim.output.open(sim)
     while sim.step_count < sim.total_steps:
         first_new = st.next_id
         n_before = len(charge.layers_charged) + feed.inserted_count
         sim.step()
+        sim.output.after_step(sim)
         if len(charge.layers_charged) + feed.inserted_count > n_before:
             # particles charged this step overlap nothing already there (touching allowed)
             ids = st.ids[: st.n]
@@ -355,12 +360,36 @@ def test_mass_balance_through_charging_outflow_removal_and_shrinking(write_study
     # nothing is left below the outlet plate or overlapping the closed opening
     d, u, v = sim.walls[4].plane_coordinates(st.position[: st.n])
     assert (d > -st.radius[: st.n]).all()
-    # the logs: one balance row per check, one outflow row per frame (after t = 0)
-    rows = np.genfromtxt(tmp_path / "balance.csv", delimiter=",", names=True)
-    assert len(rows) == 101 and rows["mass_residual"][-1] == last["mass_residual"]
-    out = np.genfromtxt(tmp_path / "outflow.csv", delimiter=",", names=True)
-    assert len(out) == 100 and out["mass"][-1] == pytest.approx(outlet.mass, rel=1e-15)
-    # the logged mass rate integrates back to the outflow (rate x frame interval)
+    # the streams: one balance record per check, one outflow record per frame after
+    # t = 0, the last state included; their CSV copies beside the output hold the same
+    sim.close()
+    with xr.open_dataset(tmp_path / "out.nc", group="mass_balance") as g:
+        assert g.sizes["time"] == 101 and g["time"].values[-1] == sim.time
+        for k in ("charged_count", "present_count", "removed_count", "charged_mass",
+                  "present_mass", "removed_mass", "consumed_mass", "mass_residual",
+                  "outlet_mass", "plugin_mass", "left_domain_mass"):
+            assert g[k].values.tolist() == [row[k] for row in balance.rows], k
+        rows = np.genfromtxt(tmp_path / "out_mass_balance.csv", delimiter=",", names=True)
+        np.testing.assert_array_equal(rows["mass_residual"], g["mass_residual"].values)
+        np.testing.assert_array_equal(rows["time"], g["time"].values)
+    with xr.open_dataset(tmp_path / "out.nc", group="outflow_floor") as g:
+        assert g.sizes["time"] == 100 and g["time"].values[-1] == sim.time
+        assert g["mass"].values[-1] == outlet.mass and g["count"].values[-1] == outlet.count
+        # per material, summing to the totals: only a flowed out (b goes at the shrink
+        # line 12 mm above the plate)
+        by_count = g["count_by_material"].values
+        by_mass = g["mass_by_material"].values
+        assert (by_count.sum(axis=1) == g["count"].values).all()
+        np.testing.assert_allclose(by_mass.sum(axis=1), g["mass"].values, rtol=1e-12)
+        assert by_count[-1].tolist() == [outlet.by_material.get(m, [0])[0]
+                                         for m in ("a", "b", "steel")]
+        assert by_count[-1, 0] == outlet.count > 0  # the mass: to round-off, above
+        assert g["count_by_opening"].values[-1, 0] == outlet.count
+        out = np.genfromtxt(tmp_path / "out_outflow_floor.csv", delimiter=",", names=True)
+        np.testing.assert_array_equal(out["mass"], g["mass"].values)
+        np.testing.assert_array_equal(out["count_by_material_b"], by_count[:, 1])
+        np.testing.assert_array_equal(out["mass_by_material_a"], by_mass[:, 0])
+    # the recorded mass rate integrates back to the outflow (rate x frame interval)
     dt_frame = np.diff(np.concatenate([[0.0], out["time"]]))
     assert (out["mass_rate"] * dt_frame).sum() == pytest.approx(outlet.mass, rel=1e-12)
 
@@ -429,3 +458,90 @@ def test_shrink_lines_in_order_keeping_mass_or_density(write_study):
     assert shrink.changed == [2, 2, 2] and st.n == 0
     consumed = sim.operations[1].last["consumed_mass"]
     assert consumed == pytest.approx(2 * m0 * (1 - (0.0075 / r0) ** 3), rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- logs
+
+def outflow_study(seed: int = 3) -> dict:
+    """60 beads, some of them under an outlet plate whose opening is open from the start
+    (they are outflow at the first step), the rest falling at 1 m/s; 150 steps with a
+    frame every 40 (so the last frame, step 150, is not on the cadence)."""
+    return study(
+        seed=seed,
+        particles=[{"type": "random_fill", "material": "beads",
+                    "region": {"shape": "box", "lower": [0, 0, -0.02], "upper": [L, L, 0.03]},
+                    "size": {"kind": "uniform", "of": "diameter", "min": 0.0045,
+                             "max": 0.0055}, "count": 60, "velocity": [0, 0, -1.0]}],
+        walls=box_walls(L, L) + [
+            {"type": "outlet_plane", "name": "floor", "material": "plate",
+             "point": [0, 0, 0], "normal": [0, 0, 1],
+             "openings": [{"name": "hole", "shape": "circle", "center": [0.025, 0.025],
+                           "radius": 0.015, "open": True}]}],
+        run={"dt": 4e-5, "steps": 150, "impact_speed": 1.5},
+        output={"path": "out.nc", "every_steps": 40},
+        operations=[{"type": "outlet", "wall": "floor", "log": True},
+                    {"type": "mass_balance", "log": True,
+                     "when": {"kind": "every_steps", "steps": 100}}])
+
+
+def test_two_runs_with_different_outputs_keep_their_own_csv_logs(write_study, tmp_path,
+                                                                 monkeypatch):
+    """A user's report: a second run of one study overwrote the first one's CSV logs.
+    They are named after the output now: each run's beside its own file."""
+    from typer.testing import CliRunner
+
+    from granflow.cli import app
+
+    path = write_study(outflow_study())
+    monkeypatch.chdir(tmp_path)
+    first, second = tmp_path / "a" / "first.nc", tmp_path / "b" / "second.nc"
+    result = CliRunner().invoke(app, ["run", str(path), "-o", str(first), "-q"])
+    assert result.exit_code == 0, result.output
+    csvs = {"outflow_floor", "mass_balance"}
+    assert {p.name for p in first.parent.iterdir()} == {"first.nc"} | {
+        f"first_{c}.csv" for c in csvs}
+    before = {c: (first.parent / f"first_{c}.csv").read_text() for c in csvs}
+    # the same study again, other particles, another output
+    result = CliRunner().invoke(app, ["run", str(path), "-o", str(second), "-q",
+                                      "--set", "seed=4"])
+    assert result.exit_code == 0, result.output
+    for c in csvs:
+        assert (first.parent / f"first_{c}.csv").read_text() == before[c], c
+        again = (second.parent / f"second_{c}.csv").read_text()
+        assert again != before[c], c  # seed 4 gave another outflow: a real second log
+    assert not list(tmp_path.glob("*.csv"))  # nothing in the working directory
+    # the CSV logs end with the final state (step 150), and agree with their streams
+    out = np.genfromtxt(first.parent / "first_outflow_floor.csv", delimiter=",", names=True)
+    assert out["step"].tolist() == [40, 80, 120, 150]
+    bal = np.genfromtxt(first.parent / "first_mass_balance.csv", delimiter=",", names=True)
+    # at t = 0, after the steps its trigger fires on (0 and 100), and at the end
+    assert bal["step"].tolist() == [0, 1, 101, 150]
+    with xr.open_dataset(first, group="outflow_floor") as g:
+        assert g["step"].values.tolist() == [40, 80, 120, 150]
+        np.testing.assert_array_equal(out["mass"], g["mass"].values)
+        np.testing.assert_array_equal(out["count_by_material_beads"], g["count"].values)
+        assert g["count"].values[-1] > 0  # something flowed out
+        assert g.attrs["operation"] == "outlet" and g.attrs["wall"] == "floor"
+
+
+def test_a_log_file_name_is_refused_with_what_to_write(write_study):
+    data = outflow_study()
+    data["operations"][0]["log"] = "outflow.csv"
+    with pytest.raises(StudyError) as err:
+        load_study(write_study(data))
+    text = str(err.value)
+    assert "operations[0].log" in text and "'outflow.csv'" in text
+    assert "log: true" in text and "OUT_<stream>.csv" in text
+
+
+def test_stream_names_clash_and_are_named(write_study, tmp_path):
+    data = outflow_study()
+    data["operations"].append({"type": "mass_balance"})
+    with pytest.raises(StudyError, match=r"operations\[2\].name: .*'mass_balance'"):
+        build(write_study, data)
+    data["operations"][2]["name"] = "second_balance"
+    sim = build(write_study, data)
+    assert set(sim.output.streams) == {"outflow_floor", "mass_balance", "second_balance"}
+    # beside the output (out.nc, relative to the working directory), named after it
+    assert sim.output.streams["mass_balance"].csv_path.name == "out_mass_balance.csv"
+    assert sim.output.streams["second_balance"].csv_path is None

@@ -3,13 +3,14 @@
 Each test runs one small study straight through and once interrupted between frames
 (``KeyboardInterrupt`` from the progress callback, as ``granflow run`` sees Ctrl-C), then
 resumed from the restart file, and asserts that the two end in the same state: particles
-(np.array_equal), removal log, walls, each operation's saved state and its CSV logs.
+(np.array_equal), removal log, walls, each operation's saved state, and its record
+streams: the groups of the two output files and their CSV copies.
 
-The runs happen in two working directories (``whole/`` and ``cut/``) so that the CSV
-logs, whose paths are relative to the working directory, can be compared.
-``checkpoint_interval`` 0 writes a restart file at every frame; a long interval keeps
-only the first one, so that the interrupted run wrote log rows after its restart file
-that the resumed run must replace.
+The runs happen in two folders (``whole/`` and ``cut/``), each writing ``out.nc`` and the
+CSV copies beside it (``out_<stream>.csv``). ``checkpoint_interval`` 0 writes a restart
+file at every frame; a long interval keeps only the first one, so that the interrupted
+run wrote records after its restart file that the resumed run must replace (the
+recorder cuts each stream back to the checkpoint's record count).
 """
 
 from __future__ import annotations
@@ -92,7 +93,9 @@ def _arrays(obj) -> dict[str, np.ndarray]:
 
 
 def assert_same_end(whole: Simulation, again: Simulation, tmp_path: Path,
-                    logs: tuple[str, ...] = ()) -> None:
+                    streams: tuple[str, ...] = ()) -> None:
+    """The two runs end alike; ``streams``: record streams with a CSV copy (``log:
+    true``) whose groups and CSV files must be equal too."""
     assert again.step_count == whole.step_count == whole.total_steps
     a, b = whole.state, again.state
     assert a.n == b.n and a.next_id == b.next_id
@@ -118,17 +121,22 @@ def assert_same_end(whole: Simulation, again: Simulation, tmp_path: Path,
             assert xa.keys() == xb.keys()
             for k in xa:
                 assert np.array_equal(xa[k], xb[k]), f"operations[{i}] {k}"
-    for name in logs:
-        text = (tmp_path / "whole" / name).read_text()
-        assert text.count("\n") > 2, f"{name} has too few rows to test anything"
-        assert (tmp_path / "cut" / name).read_text() == text, name
+    for name in streams:
+        with (xr.open_dataset(tmp_path / "whole" / "out.nc", group=name) as a,
+              xr.open_dataset(tmp_path / "cut" / "out.nc", group=name) as b):
+            assert a.sizes["time"] > 2, f"{name} has too few records to test anything"
+            xr.testing.assert_identical(b, a)  # values (NaN == NaN), sizes, attributes
+        csv = f"out_{name}.csv"
+        text = (tmp_path / "whole" / csv).read_text()
+        assert text.count("\n") == a.sizes["time"] + 1, csv  # a header, a row per record
+        assert (tmp_path / "cut" / csv).read_text() == text, csv
 
 
 # ----------------------------------------------------------------------------- walls
 
 def test_servo_plate_resumes(tmp_path, monkeypatch):
-    """The plate's place, integral and log survive a resume from the first frame, with
-    log rows written after it by the interrupted run."""
+    """The plate's place, integral and record stream survive a resume from the first
+    frame, with records written after it by the interrupted run."""
     side = 0.016
     data = study(
         particles=[{"type": "lattice", "material": "beads",
@@ -140,13 +148,13 @@ def test_servo_plate_resumes(tmp_path, monkeypatch):
                                            "normal": [0, 0, -1]}],
         operations=[{"type": "servo_wall", "walls": ["lid"], "direction": [0, 0, -1],
                      "pressure": 2000.0, "area": side * side, "gain": 0.03,
-                     "max_speed": 0.1, "integral_gain": 0.2, "log": "servo.csv"}],
+                     "max_speed": 0.1, "integral_gain": 0.2, "log": True}],
         steps=500, checkpoint_interval=3600.0)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=370,
                                          resumed_at=100)
     servo = whole.operations[0]
     assert servo.displacement > 1e-4 and servo.integral != 0.0  # it did move and integrate
-    assert_same_end(whole, again, tmp_path, logs=("servo.csv",))
+    assert_same_end(whole, again, tmp_path, streams=("servo_lid",))
 
 
 def test_moving_and_vibrated_walls_resume(tmp_path, monkeypatch):
@@ -172,8 +180,8 @@ def test_moving_and_vibrated_walls_resume(tmp_path, monkeypatch):
 # ----------------------------------------------------------------------------- charging
 
 def test_layered_charging_resumes(tmp_path, monkeypatch):
-    """Layers charged after the restart file (one before the interrupt, whose log row the
-    resumed run writes again, once): the next layer, the random draws and the log."""
+    """Layers charged after the restart file (one before the interrupt, whose record the
+    resumed run writes again, once): the next layer, the random draws and the stream."""
     data = study(
         particles=[fill(8, 0.0, 0.006)],
         walls=box_walls() + [floor()],
@@ -187,14 +195,14 @@ def test_layered_charging_resumes(tmp_path, monkeypatch):
                                   "max": 0.0044}},
                         {"material": "ore", "mass": 0.002,
                          "size": {"kind": "constant", "diameter": 0.004}}],
-             "velocity": [0, 0, -0.3], "log": "layers.csv"},
-            {"type": "mass_balance", "log": "balance.csv"}],
+             "velocity": [0, 0, -0.3], "log": True},
+            {"type": "mass_balance", "log": True}],
         steps=450)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=240,
                                          resumed_at=200)
     charged = whole.operations[0].layers_charged
     assert len(charged) == 4 and charged[-1][0] > 200 * DT  # the last after the resume
-    assert_same_end(whole, again, tmp_path, logs=("layers.csv", "balance.csv"))
+    assert_same_end(whole, again, tmp_path, streams=("layers_0", "mass_balance"))
 
 
 def beads_feed(rate: dict, every_steps: int) -> dict:
@@ -248,7 +256,7 @@ def test_feed_inserting_on_frame_steps_resumes(tmp_path, monkeypatch):
 
 def test_outlet_with_schedule_resumes(tmp_path, monkeypatch):
     """An opening that opened before the restart file and closes after it: its state, the
-    outflow counters, events and log, and the ledger the balance checks."""
+    outflow counters, events and stream, and the ledger the balance checks."""
     data = study(
         particles=[fill(40, 0.002, 0.02, velocity=[0, 0, -0.5])],
         walls=box_walls() + [
@@ -259,14 +267,14 @@ def test_outlet_with_schedule_resumes(tmp_path, monkeypatch):
         operations=[
             {"type": "outlet", "wall": "floor",
              "open": {"kind": "between", "start": 50 * DT, "end": 350 * DT},
-             "log": "outflow.csv"},
-            {"type": "mass_balance", "log": "balance.csv"}],
+             "log": True},
+            {"type": "mass_balance", "log": True}],
         steps=500)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=333,
                                          resumed_at=300)
     outlet = whole.operations[0]
     assert outlet.count > 0 and any(t > 300 * DT for t, _ in outlet.events)
-    assert_same_end(whole, again, tmp_path, logs=("outflow.csv", "balance.csv"))
+    assert_same_end(whole, again, tmp_path, streams=("outflow_floor", "mass_balance"))
 
 
 def test_removal_zone_at_mass_rate_resumes(tmp_path, monkeypatch):

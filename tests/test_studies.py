@@ -1,5 +1,6 @@
-"""Every study shipped in studies/ loads, validates and runs; the two-sphere impact runs
-as written and rebounds with the restitution it asks for."""
+"""Every study shipped in studies/ loads, validates and runs, writing its files beside its
+output and nothing into the working directory; the two-sphere impact runs as written and
+rebounds with the restitution it asks for."""
 
 from __future__ import annotations
 
@@ -24,16 +25,18 @@ def test_there_are_studies():
 
 @pytest.mark.parametrize("path", ALL, ids=lambda p: p.relative_to(STUDIES).as_posix())
 def test_study_validates_and_runs_a_few_steps(path, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # analyses write their tables to the working directory
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
     loaded = load_study(path)
     sim = Simulation.from_study(loaded)
     assert sim.state.n > 0 and sim.total_steps > 0
     assert sim.dt <= sim.dt_report.stability_bound
-    # a few steps through sim.run, writing output and a restart file into tmp_path
+    # a few steps through sim.run, writing output and a restart file into tmp_path/run
     short = load_study(path, ["run.steps=6", "run.duration=null",
                               "output.every_steps=2", "output.every=null",
                               "output.checkpoint_interval=0"])
-    out = tmp_path / "out.nc"
+    out = tmp_path / "run" / "out.nc"
     sim = Simulation.from_study(short, output_path=out)
     summary = sim.run()
     assert summary["steps"] == 6
@@ -42,6 +45,16 @@ def test_study_validates_and_runs_a_few_steps(path, tmp_path, monkeypatch):
     with xr.open_dataset(out) as ds:
         assert ds["step"].values.tolist() == [0, 2, 4, 6]
         assert ds.sizes["particle"] == n
+    # the run's files are beside its output, named after it: the CSV copies of the
+    # streams that ask for one (`log: true`), a header and a row per record each
+    copies = {name: s.csv_path for name, s in sim.output.streams.items() if s.csv_path}
+    assert {p.name for p in out.parent.iterdir()} == {"out.nc"} | {
+        f"out_{name}.csv" for name in copies}
+    for name, csv in copies.items():
+        assert csv.parent == out.parent
+        with xr.open_dataset(out, group=name) as g:
+            assert len(csv.read_text().splitlines()) == 1 + g.sizes["time"], name
+    assert not list(work.iterdir())  # nothing in the working directory
 
 
 def test_two_sphere_impact_as_written_rebounds_with_e_one_half():

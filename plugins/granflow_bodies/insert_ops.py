@@ -17,7 +17,8 @@
         angular_velocity: [0, 0, 0]   # optional, world frame [rad/s]
         max_attempts: 2000     # candidate placements per body and firing
         seed: 0
-        log: bodies.csv        # optional: one row per firing that placed bodies
+        name: coke_bodies      # its record stream (default: insert_bodies_<operation index>)
+        log: true              # also a CSV copy of the stream, beside the output
 
 Each body's volume-equivalent diameter (or radius, per ``of``) is drawn from ``size``
 and the template scaled to it (without ``size`` the template is used as it is). At each
@@ -38,12 +39,17 @@ domains are not considered by the placement.
 
 Books: ``inserted_count`` (bodies), ``inserted_members`` (their spheres) and
 ``inserted_mass`` [kg], and ``events`` (time, bodies, members, mass, waiting) per firing
-that placed bodies. The members are particles of the kernel like any other, with their
-share of the body mass, so the boundary ledger (``mass_balance``) counts them when it
-next looks (their ids are new to it) and balances.
+that placed bodies, recorded (one record per such firing, at the time of the state it
+was placed in, before that step) in the record stream ``insert_bodies_<i>`` (``i``: the
+operation's index in ``operations``; or ``name``) of the output: ``bodies``,
+``members`` [-], ``mass`` [kg] and ``waiting`` [-] (bodies still without a place);
+``log: true`` writes them as CSV beside the output (``OUT_insert_bodies_<i>.csv``).
+The members are particles of the kernel like any other, with their share of the body
+mass, so the boundary ledger (``mass_balance``) counts them when it next looks (their
+ids are new to it) and balances.
 
 Checkpoints: ``state_dict`` keeps the random generator, the bodies waiting, the size
-drawn ahead, the owed amount and the time it is accounted to, the books and the log; the
+drawn ahead, the owed amount and the time it is accounted to and the books; the
 bodies themselves are the kernel extension's. A resumed run inserts what the
 uninterrupted one would, bit for bit.
 """
@@ -60,15 +66,18 @@ from pydantic import Field, model_validator
 from granflow.engine.rigid_bodies import NewBodies, RigidBodies
 from granflow.geometry.mass_properties import BodyTemplate
 from granflow.geometry.regions import FillRegion
-from granflow.interfaces import Operation, PlannedParticles, PluginConfig
+from granflow.interfaces import Operation, OutputVariable, PlannedParticles, PluginConfig
 from granflow.io.study import StudyError
 from granflow.plugin.distributions import SizeDistribution
 from granflow.plugin.fields import Positive, PositiveInt, Vec3
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 from granflow_boundaries._common import (
-    CsvLog,
+    LogSwitch,
+    StreamName,
     live_batch,
     make_rng,
+    op_index,
+    open_stream,
     rng_state,
     set_rng_state,
     where,
@@ -80,8 +89,6 @@ from .templates import StlTemplate, TemplateConfig, describe_template
 #: a count rate's owed count is rounded up to the next body within this (the integral of
 #: a constant rate over n steps is a sum of n products that may fall short by round-off)
 COUNT_TOLERANCE = 1e-9
-
-_LOG_COLUMNS = ["time", "bodies", "members", "mass", "waiting"]
 
 
 class InsertBodies(Operation):
@@ -122,8 +129,11 @@ class InsertBodies(Operation):
             2000, description="candidate placements per body and firing, > 0")
         seed: int = Field(0, description="seed of this operation's random numbers (with "
                           "the study seed)")
-        log: str | None = Field(None, description="CSV file: one row per firing that "
-                                "placed bodies (relative to the working directory)")
+        name: StreamName | None = Field(None, description="name of its record stream of "
+                                        "the firings (default: insert_bodies_<operation "
+                                        "index>)")
+        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
+                               "the output (OUT_<stream>.csv)")
 
         @model_validator(mode="after")
         def _one_amount(self) -> InsertBodies.Config:
@@ -210,7 +220,13 @@ class InsertBodies(Operation):
         self.inserted_members = 0
         self.inserted_mass = 0.0
         self.events: list[tuple[float, int, int, float, int]] = []
-        self._log = CsvLog(c.log, _LOG_COLUMNS)
+        per = ("time",)
+        self._stream = open_stream(sim, self, f"insert_bodies_{op_index(sim, self)}", [
+            OutputVariable("bodies", per, "1", "bodies placed", "i8"),
+            OutputVariable("members", per, "1", "their member spheres", "i8"),
+            OutputVariable("mass", per, "kg", "their mass"),
+            OutputVariable("waiting", per, "1", "bodies due still without a place", "i8")],
+            attrs={"template": describe_template(t)})
         sim.messages.append(f"{where(sim, self)}: insert_bodies of "
                             f"{describe_template(t)}")
 
@@ -220,8 +236,7 @@ class InsertBodies(Operation):
                 "owed": self.owed, "accounted_to": self._accounted_to,
                 "queued": self.queued, "inserted_count": self.inserted_count,
                 "inserted_members": self.inserted_members,
-                "inserted_mass": self.inserted_mass, "events": self.events,
-                "log": self._log.state_dict()}
+                "inserted_mass": self.inserted_mass, "events": self.events}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not state:  # a checkpoint without operation state
@@ -237,7 +252,6 @@ class InsertBodies(Operation):
         self.inserted_mass = float(state["inserted_mass"])
         self.events = [(float(t), int(b), int(m), float(mass), int(w))
                        for t, b, m, mass, w in state["events"]]
-        self._log.load_state_dict(state["log"])
 
     # -------------------------------------------------------------- drawing sizes
     def _draw(self) -> float:
@@ -343,5 +357,6 @@ class InsertBodies(Operation):
         self.inserted_mass += mass
         row = (float(sim.time), k, members, mass, len(self.waiting))
         self.events.append(row)
-        self._log.row(list(row))
+        sim.output.record(sim, self._stream, {"bodies": k, "members": members, "mass": mass,
+                                              "waiting": len(self.waiting)})
         return ids

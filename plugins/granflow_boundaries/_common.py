@@ -1,5 +1,5 @@
 """Pieces the boundary operations share: wall lookup, the per-simulation ledger of what was
-charged and consumed, random generators, frame cadence and CSV logs. Field types are
+charged and consumed, random generators, frame cadence and record streams. Field types are
 :mod:`granflow.plugin.fields`, regions :mod:`granflow.geometry.regions`.
 
 The ledger
@@ -26,24 +26,31 @@ Every operation of this package saves what it keeps between steps in ``state_dic
 (JSON: floats round-trip exactly through their repr) or, for arrays that grow with the
 run, ``state_arrays``; a run resumed from a checkpoint continues bit for bit. Shared
 here: the ledger (each operation that holds it saves a copy; the copies are equal, so
-loading them in turn is harmless), :class:`CsvLog` (cut back to the checkpoint on
-resume), :class:`WallPoses` (the geometry of the walls an operation moves) and
-:func:`rng_state` / :func:`set_rng_state`.
+loading them in turn is harmless), :class:`WallPoses` (the geometry of the walls an
+operation moves) and :func:`rng_state` / :func:`set_rng_state`.
+
+Record streams
+--------------
+What an operation logs (an outlet's outflow, the mass balance, a servo's series, the
+layers or bodies charged) is a record stream of the run's output (:func:`open_stream`,
+:mod:`granflow.io.streams`): a netCDF group, and with ``log: true`` a CSV copy beside the
+output named after it (``OUT_<stream>.csv``). The recorder cuts both back to the
+checkpoint on resume, so the operations keep no log state of their own.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import weakref
 import zlib
-from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import BeforeValidator, Field
 
-from granflow.interfaces import ParticleBatch
+from granflow.interfaces import OutputDimension, OutputVariable, ParticleBatch
 from granflow.io.output import RemovalReason
+from granflow.io.streams import RecordStream
 from granflow.io.study import StudyError
 
 REASONS = {"outlet": RemovalReason.OUTLET, "removed_by_plugin": RemovalReason.REMOVED_BY_PLUGIN,
@@ -157,60 +164,53 @@ def up_axis(sim: Any, op: Any) -> None:
                          f"-z; got gravity {g.tolist()}")
 
 
-class CsvLog:
-    """Rows appended to a CSV file (path relative to the working directory).
+# ----------------------------------------------------------------------------- record streams
 
-    The file is created (header first) only when a row is written while the run steps,
-    so that building a simulation (``granflow validate``) leaves no file behind; rows
-    logged before that (``defer=True``, e.g. the state at t = 0 seen in ``attach``) wait
-    and go first."""
+def _log_switch(value: Any) -> Any:
+    if isinstance(value, str):
+        raise ValueError(
+            f"{value!r} is a file name, which `log` no longer takes: the CSV log is now a "
+            f"copy of the operation's record stream, written beside the output and named "
+            f"after it (OUT_<stream>.csv, OUT being the output file without .nc, so that "
+            f"two runs never write the same file); write `log: true`")
+    return value
 
-    def __init__(self, path: str | None, header: list[str]) -> None:
-        self.path = Path(path) if path else None
-        self.header = header
-        self._started = False
-        self._waiting: list[list[Any]] = []
-        #: bytes in the file after the last row written
-        self._size = 0
 
-    def row(self, values: list[Any], defer: bool = False) -> None:
-        if self.path is None:
-            return
-        if defer:
-            self._waiting.append(values)
-            return
-        mode = "a"
-        if not self._started:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            mode = "w"
-        with open(self.path, mode, newline="") as fh:
-            out = csv.writer(fh)
-            if not self._started:
-                out.writerow(self.header)
-                self._started = True
-            for vals in [*self._waiting, values]:
-                out.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in vals])
-        self._waiting = []
-        self._size = self.path.stat().st_size
+#: the ``log:`` field of an operation: also write its record stream as CSV
+LogSwitch = Annotated[bool, BeforeValidator(_log_switch)]
+#: the ``name:`` field of an operation: its record stream's name
+StreamName = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")]
 
-    def state_dict(self) -> dict[str, Any]:
-        return {"started": self._started, "size": self._size, "waiting": self._waiting}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Continue the file as it was at the checkpoint: rows the interrupted run wrote
-        after it are cut off (the resumed run writes them again)."""
-        self._waiting = [list(r) for r in state["waiting"]]
-        self._started = False
-        self._size = 0
-        if not state["started"] or self.path is None:
-            return
-        size = int(state["size"])
-        if self.path.is_file() and self.path.stat().st_size >= size:
-            with open(self.path, "r+b") as fh:
-                fh.truncate(size)
-            self._started = True
-            self._size = size
-        # else the file is gone or shorter than at the checkpoint: start it afresh
+def plain_name(text: str) -> str:
+    """``text`` usable in a group name (a wall's name, say)."""
+    return "".join(c if c.isalnum() or c in "_-." else "_" for c in text)
+
+
+def open_stream(sim: Any, op: Any, default: str, variables: list[OutputVariable],
+                dimensions: list[OutputDimension] = (), attrs: dict[str, Any] | None = None,
+                labels: dict[str, list[str]] | None = None) -> RecordStream:
+    """The record stream of ``op`` (call in ``attach``): named ``op.config.name`` or
+    ``default``, with a CSV copy when ``op.config.log``."""
+    c = op.config
+    name = c.name or default
+    try:
+        stream = sim.output.stream(sim, name, variables, dimensions, csv=bool(c.log),
+                                   attrs={"operation": c.type, **(attrs or {})},
+                                   labels=labels)
+    except ValueError as exc:
+        raise StudyError(f"{where(sim, op)}.name: {exc}") from None
+    if c.log and sim.output.path is None:
+        sim.messages.append(f"{where(sim, op)}.log: the run has no output file, so no CSV "
+                            f"copy of {name!r} is written")
+    return stream
+
+
+def material_flags(sim: Any) -> dict[str, Any]:
+    """CF attributes of a material-index variable (the CSV copy writes the names)."""
+    names = ["_".join(n.split()) for n in sim.materials.names]
+    return {"flag_values": np.arange(len(names), dtype=np.int32),
+            "flag_meanings": " ".join(names)}
 
 
 # ----------------------------------------------------------------------------- ledger

@@ -1,9 +1,10 @@
 """Mass balance: ``charged = present + removed (+ consumed)`` checked at output frames::
 
     - type: mass_balance
-      log: balance.csv           # optional CSV: one row per check
+      log: true                  # also a CSV copy of its record stream, beside the output
+      name: mass_balance         # the record stream (default: mass_balance)
       when: null                 # a trigger (checked after the step); default: at every
-                                 # output frame step (step_count % output_every == 0)
+                                 # output frame (every output.every and the last step)
       tolerance: 1.0e-9          # relative mass residual allowed (round-off)
       on_failure: raise          # or warn (appends to sim.messages)
 
@@ -16,11 +17,18 @@ What it checks, from the boundary ledger (:mod:`._common`) and the kernel's remo
   constant density took away, to ``tolerance`` x charged mass (the sums run in different
   orders, so the residual is round-off, ~1e-16 x the number of particles).
 
-Each check is kept in ``rows`` (time, step, counts and masses, removed mass by reason);
-``last`` is the latest. The rows, the log and the ledger are checkpointed, so a resumed
-run keeps its books. A checkpoint without them (written by a version that kept no
-operation state) restarts the books from the particles present at the resume, with a
-note in ``sim.messages``.
+Checked: at t = 0, at every firing of ``when`` (default: every output frame), and at the
+last step (the final state). Each check is kept in ``rows``; ``last`` is the latest.
+
+Recorded: one record per check in the record stream ``mass_balance`` (or ``name``) of the
+output, and with ``log: true`` as CSV beside it (``OUT_mass_balance.csv``):
+``charged_count``, ``present_count``, ``removed_count`` [-]; ``charged_mass``,
+``present_mass``, ``removed_mass``, ``consumed_mass`` and ``mass_residual`` [kg]; the
+removed mass by reason, ``outlet_mass``, ``plugin_mass`` and ``left_domain_mass`` [kg].
+
+The rows and the ledger are checkpointed, so a resumed run keeps its books. A checkpoint
+without them (written by a version that kept no operation state) restarts the books from
+the particles present at the resume, with a note in ``sim.messages``.
 """
 
 from __future__ import annotations
@@ -29,16 +37,26 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from granflow.interfaces import Operation, PluginConfig
+from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.io.output import RemovalReason
 from granflow.plugin.fields import Positive
 from granflow.plugin.schedule import TriggerSpec
 
-from ._common import CsvLog, is_frame_step, ledger, where
+from ._common import LogSwitch, StreamName, is_frame_step, ledger, open_stream, where
 
-_COLUMNS = ["time", "step", "charged_count", "present_count", "removed_count",
-            "charged_mass", "present_mass", "removed_mass", "consumed_mass", "mass_residual",
-            "outlet_mass", "plugin_mass", "left_domain_mass"]
+#: the stream's variables: (name, units, long name); counts are integers
+_RECORDED = [
+    ("charged_count", "1", "particles charged: present at the start and inserted since"),
+    ("present_count", "1", "particles present"),
+    ("removed_count", "1", "particles removed"),
+    ("charged_mass", "kg", "mass charged"),
+    ("present_mass", "kg", "mass present"),
+    ("removed_mass", "kg", "mass removed"),
+    ("consumed_mass", "kg", "mass taken away by shrinking at constant density"),
+    ("mass_residual", "kg", "charged - present - removed - consumed mass"),
+    ("outlet_mass", "kg", "mass removed as outflow"),
+    ("plugin_mass", "kg", "mass removed by plugins"),
+    ("left_domain_mass", "kg", "mass removed on leaving the domain")]
 
 
 class MassBalanceError(RuntimeError):
@@ -56,20 +74,25 @@ class MassBalance(Operation):
                                     "> 0")
         on_failure: Literal["raise", "warn"] = Field(
             "raise", description="a failed check stops the run (raise) or warns (warn)")
-        log: str | None = Field(None, description="CSV file of the balance at each check "
-                                "(relative to the working directory)")
+        name: StreamName | None = Field(None, description="name of its record stream "
+                                        "(default: mass_balance)")
+        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
+                               "the output (OUT_<stream>.csv)")
 
     def attach(self, sim: Any) -> None:
         self.ledger = ledger(sim)
         self.rows: list[dict[str, float]] = []
         self.last: dict[str, float] | None = None
-        self._log = CsvLog(self.config.log, _COLUMNS)
+        self._stream = open_stream(sim, self, "mass_balance", [
+            OutputVariable(name, ("time",), units, long_name,
+                           "i8" if name.endswith("_count") else "f8")
+            for name, units, long_name in _RECORDED])
         self._last_step = int(sim.step_count)
-        self.check(sim, defer_log=True)
+        self.check(sim)  # the state at t = 0: recorded once the output is open
 
     def state_dict(self) -> dict[str, Any]:
         return {"rows": self.rows, "last_step": self._last_step,
-                "log": self._log.state_dict(), "ledger": self.ledger.state_dict()}
+                "ledger": self.ledger.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not state:  # a checkpoint without operation state: after_step rebases
@@ -77,7 +100,6 @@ class MassBalance(Operation):
         self.rows = [dict(r) for r in state["rows"]]
         self.last = self.rows[-1] if self.rows else None
         self._last_step = int(state["last_step"])
-        self._log.load_state_dict(state["log"])
         self.ledger.load_state_dict(state["ledger"])
 
     def after_step(self, sim: Any) -> None:
@@ -92,10 +114,10 @@ class MassBalance(Operation):
         self._last_step = int(sim.step_count)
         due = (c.when.fires(int(sim.step_count) - 1, float(sim.time) - float(sim.dt),
                             float(sim.dt)) if c.when is not None else is_frame_step(sim))
-        if due:
+        if due or sim.step_count == sim.total_steps:  # the final state is always checked
             self.check(sim)
 
-    def check(self, sim: Any, defer_log: bool = False) -> dict[str, float]:
+    def check(self, sim: Any) -> dict[str, float]:
         b = self.ledger.balance(sim)
         by = self.ledger.removed_by_reason
         row = {"time": float(sim.time), "step": int(sim.step_count), **b,
@@ -104,7 +126,7 @@ class MassBalance(Operation):
                "left_domain_mass": by.get(int(RemovalReason.LEFT_DOMAIN), [0, 0.0])[1]}
         self.rows.append(row)
         self.last = row
-        self._log.row([row[k] for k in _COLUMNS], defer=defer_log)
+        sim.output.record(sim, self._stream, {k: row[k] for k, _, _ in _RECORDED})
         scale = max(abs(b["charged_mass"]), 1e-300)
         bad = []
         if b["count_residual"] != 0:

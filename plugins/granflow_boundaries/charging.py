@@ -20,6 +20,8 @@
       gap: 0.0                   # clearance above the bed top [m]
       fill_fraction: 0.2         # solid fraction of the insertion slab
       velocity: [0, 0, -0.5]     # optional initial velocity [m/s]
+      name: coke_layers          # its record stream (default: layers_<operation index>)
+      log: true                  # also a CSV copy of the stream, beside the output
 
     - type: feed
       material: pellet
@@ -45,7 +47,13 @@ layer then falls onto whatever lies below. Heights are along z and gravity must 
 
 ``when`` makes a layer due at each firing; a due layer waits (at most one waits) while
 the bed top is at or above ``stock_line``. Charged layers are listed in ``layers_charged``
-(time, layer index, material, count, mass, slab bottom and top).
+(time, layer index, material, count, mass, slab bottom and top) and recorded, one record
+per layer at the time it is charged (the state before that step), in the record stream
+``layers_<i>`` (``i``: the operation's index in ``operations``; or ``name``) of the
+output: ``layer`` (index in ``layers``), ``material`` (index, with the names in
+``flag_meanings``), ``count`` [-], ``mass`` [kg], ``z_bottom`` and ``z_top`` [m] of the
+slab. ``log: true`` writes them as CSV beside the output (``OUT_layers_<i>.csv``, the
+material by name).
 
 Feed. The mass owed is the exact integral of ``rate`` since the start. At each firing of
 ``when`` the particles whose masses fit in what is owed (sizes drawn in advance, one at a
@@ -58,7 +66,7 @@ Every inserted particle goes through the boundary ledger (:mod:`._common`), so t
 balance knows it was charged.
 
 Checkpoints: ``charge_layers`` saves the next layer, whether one is due (waiting for the
-stock line), the layers charged, its log, the random generator and the ledger; ``feed``
+stock line), the layers charged, the random generator and the ledger; ``feed``
 the mass owed and inserted, the time accounted to, the sizes drawn in advance, the random
 generator and the ledger. A resumed run charges what the uninterrupted one would.
 """
@@ -78,6 +86,7 @@ from granflow.geometry.regions import BoxRegion, CylinderRegion, FillRegion
 from granflow.interfaces import (
     InsertionContext,
     Operation,
+    OutputVariable,
     ParticleBatch,
     PlannedParticles,
     PluginConfig,
@@ -87,11 +96,15 @@ from granflow.plugin.fields import Finite, NonNegative, Positive, PositiveInt, V
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
 from ._common import (
-    CsvLog,
+    LogSwitch,
+    StreamName,
     ledger,
     live_batch,
     make_rng,
+    material_flags,
     material_indices,
+    op_index,
+    open_stream,
     rng_state,
     set_rng_state,
     up_axis,
@@ -335,8 +348,11 @@ class ChargeLayers(Operation):
                                   "before the slab is doubled, > 0")
         seed: int = Field(0, description="seed of this operation's random numbers (with "
                           "the study seed)")
-        log: str | None = Field(None, description="CSV file of the layers charged "
-                                "(relative to the working directory)")
+        name: StreamName | None = Field(None, description="name of its record stream of "
+                                        "the layers charged (default: layers_<operation "
+                                        "index>)")
+        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
+                               "the output (OUT_<stream>.csv)")
 
         @model_validator(mode="after")
         def _check(self) -> ChargeLayers.Config:
@@ -366,13 +382,20 @@ class ChargeLayers(Operation):
         self.next_layer = 0
         self.due = False
         self.layers_charged: list[tuple[float, int, str, int, float, float, float]] = []
-        self._log = CsvLog(c.log, ["time", "layer", "material", "count", "mass", "z_bottom",
-                                   "z_top"])
+        t = ("time",)
+        self._stream = open_stream(sim, self, f"layers_{op_index(sim, self)}", [
+            OutputVariable("layer", t, "1", "index of the layer in `layers`", "i4"),
+            OutputVariable("material", t, "1", "material of the layer", "i4",
+                           attrs=material_flags(sim)),
+            OutputVariable("count", t, "1", "particles charged", "i8"),
+            OutputVariable("mass", t, "kg", "mass charged"),
+            OutputVariable("z_bottom", t, "m", "bottom of the insertion slab"),
+            OutputVariable("z_top", t, "m", "top of the insertion slab")])
 
     def state_dict(self) -> dict[str, Any]:
         return {"next_layer": self.next_layer, "due": self.due,
-                "layers_charged": self.layers_charged, "log": self._log.state_dict(),
-                "rng": rng_state(self.rng), "ledger": self.ledger.state_dict()}
+                "layers_charged": self.layers_charged, "rng": rng_state(self.rng),
+                "ledger": self.ledger.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not state:  # a checkpoint without operation state
@@ -382,7 +405,6 @@ class ChargeLayers(Operation):
         self.layers_charged = [(float(t), int(j), str(mat), int(k), float(m), float(z0),
                                 float(z1))
                                for t, j, mat, k, m, z0, z1 in state["layers_charged"]]
-        self._log.load_state_dict(state["log"])
         set_rng_state(self.rng, state["rng"])
         self.ledger.load_state_dict(state["ledger"])
 
@@ -457,7 +479,9 @@ class ChargeLayers(Operation):
         mass = float(st.mass[st.n - len(ids): st.n].sum())
         row = (float(sim.time), j, layer.material, len(ids), mass, z0, z0 + height)
         self.layers_charged.append(row)
-        self._log.row(list(row))
+        sim.output.record(sim, self._stream, {
+            "layer": j, "material": sim.materials.index(layer.material), "count": len(ids),
+            "mass": mass, "z_bottom": z0, "z_top": z0 + height})
         return ids
 
 

@@ -19,7 +19,8 @@ operation that opens / closes them on a schedule and removes what falls through:
         openings: [hole]             # default: all of the wall's openings
         open: {kind: between, start: 7.5, end: 11.5}   # a trigger: open while it is on
         drop: 0.0                    # [m] removed once the whole sphere is this far below
-        log: outflow.csv             # time, count, mass, mass rate at every output frame
+        name: outflow_floor          # its record stream (default: outflow_<wall>)
+        log: true                    # also a CSV copy of the stream, beside the output
 
 Geometry. The wall is an infinitely thin two-sided plate: ``d = (x - point) . normal``
 is the centre's height over it and ``(u, v)`` the centre's in-plane coordinates
@@ -40,16 +41,32 @@ Openings must not overlap (checked). Primitive ids: 0 the plate, then four per o
 (rectangle: edges +u, -u, +v, -v; circle: nearest, farthest rim point).
 
 Outflow. Particles whose centre is more than ``r + drop`` below the plate
-(``d < -(r + drop)``) are removed with ``RemovalReason.OUTLET`` and counted as outflow
-(count, mass, per opening by the nearest opening centre, per material; ``mass_rate``).
+(``d < -(r + drop)``) are removed with ``RemovalReason.OUTLET`` and counted as outflow:
+in total (``count``, ``mass``), per material (``by_material``) and per opening of the
+wall, by the nearest opening centre (``by_opening``).
 Closing: when the trigger turns off, the particles that straddle a closing opening
 (foot inside it, ``|d| < r``) are removed as outflow too: a gate closing across a flowing
 orifice cuts the stream, and a plate appearing through a sphere would otherwise throw it
 with an overlap up to its radius.
 
+Recorded: the record stream ``outflow_<wall>`` (or ``name``) of the output, one record
+at every output frame after t = 0 (the last state included), with the outflow since the
+start of the run:
+
+* ``count`` [-], ``mass`` [kg]: in total;
+* ``count_by_material``, ``mass_by_material`` (along ``material``): per material (their
+  sum is the total: exactly in count, to round-off in mass);
+* ``count_by_opening``, ``mass_by_opening`` (along ``opening``, the wall's openings):
+  per opening, by the nearest opening centre (a wall without openings has none);
+* ``mass_rate`` [kg/s]: the mass removed since the previous record over the time since it
+  (at the first record: since t = 0).
+
+``log: true`` writes the same as CSV beside the output (``OUT_outflow_<wall>.csv``; the
+columns ``count_by_material_<material>``, ``mass_by_opening_<opening>`` and so on).
+
 Checkpoints: the openings' open / closed states (a resumed run must know which are
-closing), the counters, the log and the boundary ledger in ``state_dict``; the list of
-removal events (one per step that removed something) in ``state_arrays``.
+closing), the counters and the boundary ledger in ``state_dict``; the list of removal
+events (one per step that removed something) in ``state_arrays``.
 """
 
 from __future__ import annotations
@@ -62,18 +79,21 @@ import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from granflow.interfaces import Operation, PluginConfig
+from granflow.interfaces import Operation, OutputDimension, OutputVariable, PluginConfig
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 from granflow.plugin.schedule import TriggerSpec
 
 from ._common import (
-    CsvLog,
+    LogSwitch,
+    StreamName,
     find_walls,
     geometry_changed,
     is_frame_step,
     ledger,
+    open_stream,
+    plain_name,
     where,
 )
 from ._walls import BufferWall, emit, move_point, rigid_motion, rotate_frame
@@ -362,8 +382,10 @@ class Outlet(Operation):
                                          "default: keep the wall's initial states")
         drop: NonNegative = Field(0.0, description="remove a particle once its surface is "
                                   "this far below the plate [m]")
-        log: str | None = Field(None, description="CSV file: time, count, mass, mass rate "
-                                "at every output frame (relative to the working directory)")
+        name: StreamName | None = Field(None, description="name of its record stream of "
+                                        "the outflow (default: outflow_<wall>)")
+        log: LogSwitch = Field(False, description="also write the outflow stream as CSV "
+                               "beside the output (OUT_<stream>.csv)")
 
     def attach(self, sim: Any) -> None:
         c = self.config
@@ -385,8 +407,36 @@ class Outlet(Operation):
         self.by_material: dict[str, list[float]] = {}
         #: (time, mass) of every step that removed something
         self.events: list[tuple[float, float]] = []
-        self._log = CsvLog(c.log, ["time", "count", "mass", "mass_rate"])
         self._last_frame = (0.0, 0.0)
+        self._stream = open_stream(sim, self, "outflow_" + plain_name(c.wall),
+                                   *self._declaration(sim))
+
+    def _declaration(self, sim: Any) -> tuple[list[OutputVariable], list[OutputDimension],
+                                              dict[str, Any], dict[str, list[str]]]:
+        """Variables, dimensions, attributes and labels of the outflow stream."""
+        t, tm, to = ("time",), ("time", "material"), ("time", "opening")
+        variables = [
+            OutputVariable("count", t, "1", "particles removed as outflow since the start",
+                           "i8"),
+            OutputVariable("mass", t, "kg", "mass removed as outflow since the start"),
+            OutputVariable("mass_rate", t, "kg s-1",
+                           "outflow mass since the previous record over the time since it"),
+            OutputVariable("count_by_material", tm, "1", "outflow count per material",
+                           "i8"),
+            OutputVariable("mass_by_material", tm, "kg", "outflow mass per material")]
+        dims = [OutputDimension("material", len(sim.materials.names))]
+        openings = self.wall.opening_names
+        if openings:
+            variables += [
+                OutputVariable("count_by_opening", to, "1",
+                               "outflow count per opening (nearest opening centre)", "i8"),
+                OutputVariable("mass_by_opening", to, "kg",
+                               "outflow mass per opening (nearest opening centre)")]
+            dims.append(OutputDimension("opening", len(openings)))
+        attrs: dict[str, Any] = {"wall": self.wall.name}
+        if openings:
+            attrs["openings"] = list(openings)
+        return variables, dims, attrs, {"opening": list(openings)}
 
     def state_dict(self) -> dict[str, Any]:
         return {"is_open": [int(self.wall.is_open[k]) for k in self.indices],
@@ -394,8 +444,7 @@ class Outlet(Operation):
                 # [name, count, mass] lists: the order survives any JSON reader
                 "by_opening": [[k, *v] for k, v in self.by_opening.items()],
                 "by_material": [[k, *v] for k, v in self.by_material.items()],
-                "last_frame": list(self._last_frame), "log": self._log.state_dict(),
-                "ledger": self.ledger.state_dict()}
+                "last_frame": list(self._last_frame), "ledger": self.ledger.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not state:  # a checkpoint without operation state
@@ -408,7 +457,6 @@ class Outlet(Operation):
         self.by_material = {k: [int(c), float(m)] for k, c, m in state["by_material"]}
         t, m = state["last_frame"]
         self._last_frame = (float(t), float(m))
-        self._log.load_state_dict(state["log"])
         self.ledger.load_state_dict(state["ledger"])
 
     def state_arrays(self) -> dict[str, np.ndarray]:
@@ -479,9 +527,21 @@ class Outlet(Operation):
         return m / (t1 - t0)
 
     def after_step(self, sim: Any) -> None:
-        if self._log.path is not None and is_frame_step(sim):
+        if is_frame_step(sim):
             t0, m0 = self._last_frame
             t = float(sim.time)
             rate = (self.mass - m0) / (t - t0) if t > t0 else 0.0
-            self._log.row([t, self.count, self.mass, rate])
+            sim.output.record(sim, self._stream, self.record_values(sim, rate))
             self._last_frame = (t, self.mass)
+
+    def record_values(self, sim: Any, rate: float) -> dict[str, Any]:
+        """One record of the outflow stream (totals since the start)."""
+        per_material = [self.by_material.get(n, [0, 0.0]) for n in sim.materials.names]
+        per_opening = [self.by_opening[n] for n in self.wall.opening_names]
+        values = {"count": self.count, "mass": self.mass, "mass_rate": rate,
+                  "count_by_material": [int(c) for c, _ in per_material],
+                  "mass_by_material": [float(m) for _, m in per_material]}
+        if per_opening:
+            values["count_by_opening"] = [int(c) for c, _ in per_opening]
+            values["mass_by_opening"] = [float(m) for _, m in per_opening]
+        return values

@@ -9,6 +9,7 @@
       max_speed: 0.05           # [m/s]
       integral_gain: 0.0        # [m/s^2 per N]
       start: 0.0                # [s] before this the wall stands still
+      log: true                 # also a CSV copy of its record stream, beside the output
 
 Control law, evaluated in ``before_step`` at time t from the force of the last force
 evaluation (``sim.wall_force``, the bed configuration at t)::
@@ -43,10 +44,17 @@ stiffness under the plate while loading is ~1.9e3 N/m, so tau ~ 17 ms; the force
 from 72 ms later on and within 0.3 % over the last 100 ms of the run.
 
 Measured as attributes: ``force`` (the last F), ``target``, ``velocity`` and
-``displacement`` (along direction); ``log:`` writes them at every output frame.
-Checkpoints: the integral, the last force, target and velocity, the displacement, the
-walls' stored geometry (:class:`._common.WallPoses`) and the log's place are saved, so a
-run resumed from a checkpoint continues with the plate where it was, bit for bit.
+``displacement`` (along direction).
+
+Recorded: the record stream ``servo_<walls>`` (or ``name``) of the output, one record at
+t = 0 and at every output frame (the last state included): ``force`` (F after the step)
+and ``target_force`` [N], ``velocity`` [m/s] and ``displacement`` [m] along direction,
+and with ``area`` also ``pressure`` and ``target_pressure`` [Pa]; ``log: true`` writes
+the same as CSV beside the output (``OUT_servo_<walls>.csv``).
+
+Checkpoints: the integral, the last force, target and velocity, the displacement and the
+walls' stored geometry (:class:`._common.WallPoses`) are saved, so a run resumed from a
+checkpoint continues with the plate where it was, bit for bit.
 """
 
 from __future__ import annotations
@@ -56,16 +64,19 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from granflow.interfaces import Operation, OutputDeclaration, OutputVariable, PluginConfig
+from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 from granflow.plugin.schedule import ValueSpec
 
 from ._common import (
-    CsvLog,
+    LogSwitch,
+    StreamName,
     WallPoses,
     claim_walls,
     find_walls,
     is_frame_step,
+    open_stream,
+    plain_name,
     set_motion,
 )
 
@@ -84,8 +95,10 @@ class ServoWall(Operation):
         max_speed: Positive = Field(description="[m/s]")
         integral_gain: NonNegative = Field(0.0, description="[m/s^2 per N]")
         start: Finite = Field(0.0, description="time control starts [s]")
-        log: str | None = Field(None, description="CSV of time, force, target, velocity, "
-                                "displacement at every output frame")
+        name: StreamName | None = Field(None, description="name of its record stream "
+                                        "(default: servo_<walls>)")
+        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
+                               "the output (OUT_<stream>.csv)")
 
         @model_validator(mode="after")
         def _target(self) -> ServoWall.Config:
@@ -108,14 +121,14 @@ class ServoWall(Operation):
         self.displacement = 0.0
         self.integral = 0.0
         self._moving = False
-        self._log = CsvLog(self.config.log, ["time", "force", "target", "velocity",
-                                             "displacement"])
+        self._stream = open_stream(sim, self, self.output_group(), *self._declaration())
+        # the state at t = 0, once the force pass at t = 0 (after attach) has run
+        sim.output.record(sim, self._stream, lambda: self.record_values(sim))
 
     def state_dict(self) -> dict[str, Any]:
         return {"force": self.force, "target": self.target, "velocity": self.velocity,
                 "displacement": self.displacement, "integral": self.integral,
-                "moving": self._moving, "walls": self._poses.state_dict(),
-                "log": self._log.state_dict()}
+                "moving": self._moving, "walls": self._poses.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not state:  # a checkpoint without operation state
@@ -124,7 +137,6 @@ class ServoWall(Operation):
             setattr(self, k, float(state[k]))
         self._moving = bool(state["moving"])
         self._poses.load_state_dict(state["walls"])
-        self._log.load_state_dict(state["log"])
 
     def target_at(self, t: float) -> float:
         c = self.config
@@ -162,45 +174,40 @@ class ServoWall(Operation):
         self.displacement += v * dt
 
     def after_step(self, sim: Any) -> None:
-        if self._log.path is not None and is_frame_step(sim):
-            self._log.row([float(sim.time), self.measured(sim), self.target_at(sim.time),
-                           self.velocity, self.displacement])
+        if is_frame_step(sim):
+            sim.output.record(sim, self._stream, self.record_values(sim))
 
     def output_group(self) -> str:
-        """The output group of this plate: ``servo_`` and its wall names (a wall has one
-        mover, so the name is unique in a study)."""
-        names = "_".join(w.name for w in self.walls)
-        return "servo_" + "".join(c if c.isalnum() or c in "_-." else "_" for c in names)
+        """The default name of this plate's record stream: ``servo_`` and its wall names
+        (a wall has one mover, so the name is unique in a study)."""
+        return "servo_" + plain_name("_".join(w.name for w in self.walls))
 
-    def output_variables(self, sim: Any) -> OutputDeclaration:
-        """Time series of the control loop, as the ``log:`` CSV has them (measured force
-        of the step just completed, target at the frame time)."""
-        g = self.output_group() + "/"
+    def _declaration(self) -> tuple[list[OutputVariable], list, dict[str, Any]]:
         t = ("time",)
         variables = [
-            OutputVariable(g + "force", t, "N", "force of the bed against the advance"),
-            OutputVariable(g + "target_force", t, "N", "target force"),
-            OutputVariable(g + "velocity", t, "m s-1", "plate velocity along direction"),
-            OutputVariable(g + "displacement", t, "m",
+            OutputVariable("force", t, "N", "force of the bed against the advance"),
+            OutputVariable("target_force", t, "N", "target force"),
+            OutputVariable("velocity", t, "m s-1", "plate velocity along direction"),
+            OutputVariable("displacement", t, "m",
                            "plate position along direction, from where it started"),
         ]
         if self.config.area is not None:
             variables += [
-                OutputVariable(g + "pressure", t, "Pa", "pressure of the bed on the plate"),
-                OutputVariable(g + "target_pressure", t, "Pa", "target pressure"),
+                OutputVariable("pressure", t, "Pa", "pressure of the bed on the plate"),
+                OutputVariable("target_pressure", t, "Pa", "target pressure"),
             ]
-        attrs = {"walls": [w.name for w in self.walls], "direction": self.e.tolist()}
+        attrs: dict[str, Any] = {"walls": [w.name for w in self.walls],
+                                 "direction": self.e.tolist()}
         if self.config.area is not None:
             attrs["area"] = float(self.config.area)
-        return OutputDeclaration(variables=variables,
-                                 group_attrs={self.output_group(): attrs})
+        return variables, [], attrs
 
-    def frame_output(self, sim: Any) -> dict[str, Any]:
-        g = self.output_group() + "/"
+    def record_values(self, sim: Any) -> dict[str, Any]:
+        """One record: the force measured after the step, the target at its time."""
         force, target = self.measured(sim), self.target_at(float(sim.time))
-        out = {g + "force": force, g + "target_force": target,
-               g + "velocity": self.velocity, g + "displacement": self.displacement}
+        out = {"force": force, "target_force": target, "velocity": self.velocity,
+               "displacement": self.displacement}
         if self.config.area is not None:
-            out[g + "pressure"] = force / self.config.area
-            out[g + "target_pressure"] = target / self.config.area
+            out["pressure"] = force / self.config.area
+            out["target_pressure"] = target / self.config.area
         return out

@@ -23,8 +23,10 @@
 # layers charged every 0.5 s while the top is below the stock line at 1.25 m, 2 x 1.25
 # kg/s of coke taken in the raceways from 0.8 s, the cohesive zone as three horizontal
 # lines at 1.0, 0.9 and 0.8 m, 4 s simulated (80,000 steps, ~3,300 particles at the
-# end, 4,270 charged): 3.5 min on 2 cores. The mass balance writes
-# adema_slot_balance.csv, the layers charged adema_slot_*_layers.csv.
+# end, 4,270 charged): 3.5 min on 2 cores. The mass balance and the layers charged are
+# record streams of the output (groups mass_balance, coke_layers, pellet_left_layers,
+# pellet_right_layers), with CSV copies beside it: adema_slot_mass_balance.csv,
+# adema_slot_coke_layers.csv and so on (named after the output: `-o x.nc` gives x_*.csv).
 #   granflow run studies/boundaries/adema_slot.yaml
 # Full-scale variant: adema_slot_full.yaml; results and simplifications: README.md.
 name: adema-slot-reduced
@@ -73,7 +75,8 @@ operations:
     when: {kind: every, interval: 0.5, start: 0.8}
     stock_line: 1.25
     fill_fraction: 0.15
-    log: adema_slot_coke_layers.csv
+    name: coke_layers
+    log: true
   - type: charge_layers   # pellets near the left wall
     footprint: {shape: box, lower: [-0.37, 0.0], upper: [-0.17, 0.06]}
     base: 0.0
@@ -83,7 +86,8 @@ operations:
     when: {kind: every, interval: 0.5, start: 0.55}
     stock_line: 1.25
     fill_fraction: 0.15
-    log: adema_slot_pellet_left_layers.csv
+    name: pellet_left_layers
+    log: true
   - type: charge_layers   # pellets near the right wall
     footprint: {shape: box, lower: [0.17, 0.0], upper: [0.37, 0.06]}
     base: 0.0
@@ -93,7 +97,8 @@ operations:
     when: {kind: every, interval: 0.5, start: 0.55}
     stock_line: 1.25
     fill_fraction: 0.15
-    log: adema_slot_pellet_right_layers.csv
+    name: pellet_right_layers
+    log: true
   - type: remove_zone     # left raceway, in front of the tuyere
     region: {shape: box, lower: [-0.31, -0.01, 0.22], upper: [-0.18, 0.07, 0.36]}
     materials: [coke]
@@ -115,7 +120,7 @@ operations:
       - {height: 1.0, radius: 0.0075}
       - {height: 0.9, radius: 0.005}
       - {height: 0.8, remove: true}
-  - {type: mass_balance, log: adema_slot_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 5.0e-5          # the paper's; 15 % of the Rayleigh time of the 1 cm pellets

@@ -72,7 +72,8 @@ operations:
     when: {kind: every, interval: 0.4, start: 1.0}
     stock_line: 3.85
     fill_fraction: 0.15
-    log: adema_slot_full_coke_bed_layers.csv
+    name: coke_bed_layers
+    log: true
   - type: charge_layers   # burden coke over the middle 1.1 m of the 1.3 m top
     footprint: {shape: box, lower: [-0.55, 0.0], upper: [0.55, 0.06]}
     base: 0.0
@@ -82,7 +83,8 @@ operations:
     when: {kind: every, interval: 1.0, start: 6.5}
     stock_line: 3.85
     fill_fraction: 0.15
-    log: adema_slot_full_coke_layers.csv
+    name: coke_layers
+    log: true
   - type: charge_layers   # pellets near the left wall
     footprint: {shape: box, lower: [-0.64, 0.0], upper: [-0.3, 0.06]}
     base: 0.0
@@ -92,7 +94,8 @@ operations:
     when: {kind: every, interval: 1.0, start: 6.0}
     stock_line: 3.85
     fill_fraction: 0.15
-    log: adema_slot_full_pellet_left_layers.csv
+    name: pellet_left_layers
+    log: true
   - type: charge_layers   # pellets near the right wall
     footprint: {shape: box, lower: [0.3, 0.0], upper: [0.64, 0.06]}
     base: 0.0
@@ -102,7 +105,8 @@ operations:
     when: {kind: every, interval: 1.0, start: 6.0}
     stock_line: 3.85
     fill_fraction: 0.15
-    log: adema_slot_full_pellet_right_layers.csv
+    name: pellet_right_layers
+    log: true
   - type: remove_zone     # left raceway, in front of the tuyere
     region: {shape: box, lower: [-0.61, -0.01, 0.45], upper: [-0.36, 0.07, 0.72]}
     materials: [coke]
@@ -124,7 +128,7 @@ operations:
       - {height: 2.0, radius: 0.0075}
       - {height: 1.8, radius: 0.005}
       - {height: 1.6, remove: true}
-  - {type: mass_balance, log: adema_slot_full_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 5.0e-5          # the paper's; 15 % of the Rayleigh time of the 1 cm pellets

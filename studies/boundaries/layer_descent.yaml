@@ -9,8 +9,9 @@
 #
 # Reduced: a 0.15 m square domain (full: 0.3 m), a 5 cm coke layer (~160 grains) and a
 # 2 cm pellet layer (~4000 pellets), charged at 0 s and 0.35 s, settled by 1.0 s,
-# descending from 1.0 s (ramped up over 50 ms) to 2.0 s. The mass balance writes
-# layer_descent_balance.csv; the layers charged go to layer_descent_layers.csv.
+# descending from 1.0 s (ramped up over 50 ms) to 2.0 s. The mass balance and the layers
+# charged are record streams of the output (groups mass_balance and layers), with CSV
+# copies beside it: layer_descent_mass_balance.csv and layer_descent_layers.csv.
 #   granflow run studies/boundaries/layer_descent.yaml
 # Full-scale variant: layer_descent_full.yaml.
 name: layer-descent-reduced
@@ -48,11 +49,12 @@ operations:
          size: {kind: constant, diameter: 0.005}}
     when: {kind: at, time: [0.0, 0.35]}
     fill_fraction: 0.2
-    log: layer_descent_layers.csv
+    name: layers
+    log: true
   - type: move_walls
     walls: [bottom]
     velocity: [0.0, 0.0, {kind: ramp, start: 1.0, end: 1.05, from: 0.0, to: -0.06}]
-  - {type: mass_balance, log: layer_descent_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.0e-5          # ~11 % of the pellets' Rayleigh time (1.8e-4 s)

@@ -38,11 +38,12 @@ operations:
       - {material: pellet, count: 7499, size: {kind: constant, diameter: 0.005}}
     when: {kind: at, time: [0.0, 4.0]}
     fill_fraction: 0.2
-    log: layer_descent_full_layers.csv
+    name: layers
+    log: true
   - type: move_walls
     walls: [bottom]
     velocity: [0.0, 0.0, {kind: ramp, start: 15.0, end: 15.1, from: 0.0, to: -0.06}]
-  - {type: mass_balance, log: layer_descent_full_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.0e-5

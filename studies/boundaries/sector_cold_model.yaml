@@ -64,7 +64,8 @@ operations:
     when: {kind: every, interval: 0.05}
     stock_line: 0.80
     settled_speed: 0.3     # a layer still falling does not count for the stock line
-    log: sector_cold_model_layers.csv
+    name: layers
+    log: true
   - type: remove_zone   # discharge below the tuyeres: the hearth top, near the wall
     region: {shape: cylinder, center: [0.0, 0.0], radius: 0.11, inner_radius: 0.06,
              z_min: 0.15, z_max: 0.213}
@@ -73,7 +74,7 @@ operations:
     order: lowest
     when: {kind: after, time: 1.5}
     reason: outlet
-  - {type: mass_balance, log: sector_cold_model_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.5e-5          # 14 % of the grains' Rayleigh time (1.8e-4 s)

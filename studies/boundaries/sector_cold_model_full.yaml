@@ -58,7 +58,8 @@ operations:
     when: {kind: every, interval: 0.1}
     stock_line: 0.84
     settled_speed: 0.3
-    log: sector_cold_model_full_layers.csv
+    name: layers
+    log: true
   - type: remove_zone
     region: {shape: cylinder, center: [0.0, 0.0], radius: 0.11, inner_radius: 0.06,
              z_min: 0.15, z_max: 0.213}
@@ -67,7 +68,7 @@ operations:
     order: lowest
     when: {kind: after, time: 5.0}
     reason: outlet
-  - {type: mass_balance, log: sector_cold_model_full_balance.csv}
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 5.0e-6

@@ -4,9 +4,11 @@
 # sizes in equal numbers are fed from the top (three feeds, one material per size class,
 # so the outflow and the bed can be split by size), the silo is filled, then emptied
 # through the opening (outlet: open / closed on a schedule, outflow removed and logged)
-# and refilled, cycle after cycle. The outlet log (silo_cycles_outflow.csv: time, count,
-# mass, mass rate at every frame) and the trajectory give the fines fraction in the silo,
-# its bottom and the outflow; the mass balance (silo_cycles_balance.csv) closes exactly.
+# and refilled, cycle after cycle. The outflow (record stream outflow_floor of the output:
+# count and mass in total, per material, i.e. per size class, and per opening, and the
+# mass rate, at every frame; CSV copy silo-cycles_outflow_floor.csv beside the output) and
+# the trajectory give the fines fraction in the silo, its bottom and the outflow; the mass
+# balance (stream mass_balance, silo-cycles_mass_balance.csv) closes exactly.
 #
 # Reduced: silo 0.2 m wide (full: 1 m), opening 0.06 m square (full 0.3 m), sizes halved
 # (7.5 / 10 / 12.5 mm), a ~12 kg first fill in 1.2 s, then 2 cycles of 0.8 s emptying and
@@ -79,8 +81,8 @@ operations:
   - type: outlet
     wall: floor
     open: {kind: any, of: [{kind: between, start: 1.2, end: 2}, {kind: between, start: 2.8, end: 3.6}]}
-    log: silo-cycles_outflow.csv
-  - {type: mass_balance, log: silo-cycles_balance.csv}
+    log: true
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 4.0e-5          # 15 % of the fine pellets' Rayleigh time (2.7e-4 s)

@@ -70,8 +70,8 @@ operations:
   - type: outlet
     wall: floor
     open: {kind: any, of: [{kind: between, start: 10, end: 14}, {kind: between, start: 21.5, end: 25.5}, {kind: between, start: 33, end: 37}, {kind: between, start: 44.5, end: 48.5}, {kind: between, start: 56, end: 60}, {kind: between, start: 67.5, end: 71.5}, {kind: between, start: 79, end: 83}]}
-    log: silo-cycles-full_outflow.csv
-  - {type: mass_balance, log: silo-cycles-full_balance.csv}
+    log: true
+  - {type: mass_balance, log: true}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 5.0e-5
