@@ -522,6 +522,10 @@ def test_two_runs_with_different_outputs_keep_their_own_csv_logs(write_study, tm
         np.testing.assert_array_equal(out["count_by_material_beads"], g["count"].values)
         assert g["count"].values[-1] > 0  # something flowed out
         assert g.attrs["operation"] == "outlet" and g.attrs["wall"] == "floor"
+    # `granflow info` shows each stream at its own last record (it has fewer than frames)
+    result = CliRunner().invoke(app, ["info", str(first)])
+    assert result.exit_code == 0, result.output
+    assert "mass(time)" in result.output and "(last record)" in result.output
 
 
 def test_a_log_file_name_is_refused_with_what_to_write(write_study):

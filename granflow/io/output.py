@@ -11,7 +11,7 @@ Layout follows the AMBER trajectory style and the CF discrete-sampling-geometry
   not present (before its insertion, after its removal);
 * what plugins add through the output hook (:class:`granflow.interfaces.OutputVariable`):
   root variables (``radius_per_frame`` in a study that shrinks particles, ...) and netCDF
-  groups (``bodies``, ``joint_springs``, ``servo_<walls>``), read with
+  groups (``bodies``, ``joint_springs``), read with
   ``xarray.open_dataset(path, group="bodies")`` or ``xarray.open_datatree(path)``. Each
   group with per-frame data holds its own copy of ``time``.
 
@@ -1127,8 +1127,9 @@ def _walk_groups(g: netCDF4.Dataset) -> list[netCDF4.Dataset]:
 
 
 def _groups_summary(nc: netCDF4.Dataset, last: int | None) -> list[str]:
-    """The netCDF groups plugins added (bodies, joint springs, servo walls): their
-    dimensions and variables, and the last complete frame's value of each scalar series."""
+    """The netCDF groups plugins added (bodies, joint springs, record streams): their
+    dimensions and variables, and the last complete frame's (a stream: record's) value of
+    each scalar series."""
     groups = _walk_groups(nc)
     if not groups:
         return []
@@ -1138,12 +1139,18 @@ def _groups_summary(nc: netCDF4.Dataset, last: int | None) -> list[str]:
         lines.append(f"    {g.path.lstrip('/')}" + (f" ({dims})" if dims else ""))
         heads = {n: f"{n}({', '.join(v.dimensions)})" for n, v in g.variables.items()}
         width = max(map(len, heads.values()), default=0)
+        # a record stream has its own time: its last complete record, not the last frame
+        stream = getattr(g, "granflow_stream", None) == "records" and "time" in g.variables
+        at, what = last, "last frame"
+        if stream:
+            done = np.flatnonzero(np.isfinite(np.ma.filled(g.variables["time"][:], np.nan)))
+            at, what = (int(done[-1]) if done.size else None), "last record"
         for n, v in g.variables.items():
             units = f"[{getattr(v, 'units', '?')}]"
             text = f"      {heads[n]:<{width}}  {units:<9} {getattr(v, 'long_name', '')}"
-            if last is not None and v.dimensions == ("time",) and n != "time":
-                value = np.ma.filled(v[last], np.nan)
-                text += f" = {float(value):.6g} (last frame)"
+            if at is not None and v.dimensions == ("time",) and n != "time":
+                value = np.ma.filled(v[at], np.nan)
+                text += f" = {float(value):.6g} ({what})"
             lines.append(text)
     return lines
 
