@@ -77,15 +77,6 @@ def build_materials(study: Any) -> MaterialTable:
         **tables)
 
 
-def _plugin_error(where: str, exc: Exception) -> StudyError:
-    text = str(exc)
-    if isinstance(exc, FileNotFoundError) and exc.filename:
-        text = f"file {str(exc.filename)!r} not found"
-    if text.startswith(where):  # the plugin already said where
-        return StudyError(text)
-    return StudyError(f"{where}: {text}")
-
-
 def plugin_error(where: str, exc: Exception) -> StudyError:
     """A plugin's error during set-up as a study error naming its section."""
     text = str(exc)

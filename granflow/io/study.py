@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from pydantic import model_validator as _model_validator
 
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
+from granflow.plugin.kinds import KINDS
 from granflow.plugin.registry import Registry, load_registry
 
 
@@ -183,29 +184,19 @@ def build_study_model(registry: Registry) -> type[BaseModel]:
             "outside what granular materials have (e.g. [materials.glass.density, "
             "particles[0].radius]): no unit-mistake warning for them or below them")),
     }
-
-    def about(section: str) -> str:
-        return _SECTIONS[section] + ", chosen by `type:`"
-
-    contact = registry.configs("contact")
-    if contact:
-        fields["contact"] = (_union(contact), Field(description=about("contact")))
-    rolling = registry.configs("rolling")
-    if rolling:
-        fields["rolling"] = (_union(rolling) | None, Field(None, description=about("rolling")))
-    insertion = registry.configs("insertion")
-    if insertion:
-        fields["particles"] = (list[_union(insertion)], Field([], description=about("particles")))
-    wall = registry.configs("wall")
-    if wall:
-        fields["walls"] = (list[_union(wall)], Field([], description=about("walls")))
-    bond = registry.configs("bond")
-    if bond:
-        fields["bonds"] = (list[_union(bond)], Field([], description=about("bonds")))
-    operation = registry.configs("operation")
-    if operation:
-        fields["operations"] = (list[_union(operation)],
-                                Field([], description=about("operations")))
+    # one section per plugin kind (granflow.plugin.kinds), in the table's order
+    for kind in KINDS:
+        configs = registry.configs(kind.name)
+        if not configs:
+            continue
+        union = _union(configs)
+        about = _SECTIONS.get(kind.section, f"{kind.name} plugins") + ", chosen by `type:`"
+        if kind.many:
+            fields[kind.section] = (list[union], Field([], description=about))
+        elif kind.required:
+            fields[kind.section] = (union, Field(description=about))
+        else:
+            fields[kind.section] = (union | None, Field(None, description=about))
     return create_model("Study", __config__=ConfigDict(extra="forbid"), **fields)
 
 

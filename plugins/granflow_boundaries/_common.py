@@ -41,7 +41,6 @@ checkpoint on resume, so the operations keep no log state of their own.
 from __future__ import annotations
 
 import hashlib
-import weakref
 import zlib
 from typing import Annotated, Any, Literal
 
@@ -104,13 +103,11 @@ def material_mask(material: np.ndarray, indices: np.ndarray | None) -> np.ndarra
     return np.isin(material, indices)
 
 
-_OWNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def claim_walls(sim: Any, op: Any, walls: list[Any]) -> None:
     """Record that ``op`` moves ``walls``; two operations may not move one wall (each
-    sets ``wall.motion``, so the second would overwrite the first)."""
-    owners = _OWNERS.setdefault(sim, {})
+    sets ``wall.motion``, so the second would overwrite the first). The owners are a
+    shared resource of the simulation (``"wall_owners"``), seen by every plugin."""
+    owners = sim.resource("wall_owners", dict)
     for w in walls:
         other = owners.get(w.name)
         if other is not None and other is not op:
@@ -339,14 +336,13 @@ class Ledger:
         }
 
 
-_LEDGERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def ledger(sim: Any) -> Ledger:
-    """The simulation's ledger (created on first use: call it in ``attach``)."""
-    led = _LEDGERS.get(sim)
+    """The simulation's mass ledger, a shared resource (``"mass_ledger"``) every operation
+    that charges or removes particles books into (created on first use: call it in
+    ``attach``)."""
+    led = sim.resource("mass_ledger")
     if led is None:
-        led = _LEDGERS[sim] = Ledger(sim)
+        led = sim.resource("mass_ledger", lambda: Ledger(sim))
         # removals logged before the ledger existed: those particles were charged too
         led._seen_removed = 0
         for _, _, _, mass, _ in sim.removed:

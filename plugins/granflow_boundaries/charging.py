@@ -311,7 +311,8 @@ def _fill(sim: Any, location: str, material: str, size: Any, radii: np.ndarray,
     """The radii drawn by the operation (so that a mass target is met) placed in
     ``region_obj`` by random sequential addition, largest first."""
     directory = getattr(getattr(sim, "loaded", None), "directory", Path("."))
-    ctx = InsertionContext(sim.materials, sim.walls, live_batch(sim), rng, directory, location)
+    ctx = InsertionContext(sim.materials, sim.walls, live_batch(sim), rng, directory, location,
+                           resources=sim.resources)
     index = material_index(ctx, material)
     radius = np.sort(radii)[::-1].copy()
     position = random_fill(region_obj, radius, rng, ctx.walls, ctx.existing, max_attempts,
