@@ -10,6 +10,7 @@ built-in laws and fail for deliberately broken ones.
 from __future__ import annotations
 
 import math
+import os
 
 import numba
 import numpy as np
@@ -18,6 +19,7 @@ import pytest
 
 import granflow_contact_laws as gcl
 from granflow import testing as gt
+from granflow.interfaces import HistorySlot
 from granflow.plugin.registry import Registry
 from granflow_contact_laws import EPSD, ConstantTorque, HertzMindlin, LinearSpringDashpot
 from granflow_contact_laws import reference as ref
@@ -691,3 +693,127 @@ def test_rolling_resists_rolling_not_twist(law_cls):
             assert not torque.any()
         else:
             assert torque[0, 0] < 0.0 and torque[0, 1] == 0.0
+
+
+# ------------------------------------------------------------------ the kernel skeleton
+
+#: a third-party law on the skeleton of granflow.contact.batch: a frictionless linear
+#: spring of stiffness STIFFNESS (the marker is replaced to stand in for an edit)
+_SPRING_LAW = '''
+import numba
+from granflow.contact.batch import (BATCH, P0, RI, RJ, contact_law_kernels, pair_geometry,
+                                    store_result)
+
+STIFFNESS = 2.0  # factor on the parameter table's stiffness
+
+@numba.njit(inline="always", error_model="numpy")
+def spring_batch(n_batch, a, o, dt):
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        kn = STIFFNESS * a[P0 * BATCH + b]
+        store_result(o, b, nx, ny, nz, delta, ai, aj, kn * delta, kn, 0.0, 0.0, 0.0,
+                     delta / min(a[RI * BATCH + b], a[RJ * BATCH + b]))
+
+@numba.njit(inline="always", error_model="numpy")
+def spring_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
+    kn = STIFFNESS * params[a, b, 0]
+    return kn * delta, kn, 0.0, 0.0, 0.0
+
+spring_pair_kernel, spring_threaded_kernel, spring_wall_kernel = contact_law_kernels(
+    spring_batch, spring_wall, prefix="spring")
+'''
+
+_SPRING_RUN = '''
+import json, os, sys
+import numpy as np
+import granflow  # noqa: F401
+import spring_law as law
+from granflow.contact import batch
+pos = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0019], [0.0, 0.0021, 0.0]])
+radius = np.full(3, 1e-3)
+row_start = np.array([0, 2, 2, 2]); col = np.array([1, 2])
+force, torque, stats = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(4)
+params = np.full((1, 1, 1), 100.0)
+law.spring_pair_kernel(row_start, col, pos, np.zeros((3, 3)), np.zeros((3, 3)), radius,
+                       np.ones(3), np.zeros(3, np.int32), params, 1e-6, np.zeros((2, 0)),
+                       np.zeros(2), np.zeros(2), force, torque, stats)
+path = law.spring_pair_kernel.py_func.__globals__["__file__"]
+print(json.dumps({"force": force.tolist(), "stats": stats.tolist(),
+                  "hits": sum(law.spring_pair_kernel.stats.cache_hits.values()),
+                  "misses": sum(law.spring_pair_kernel.stats.cache_misses.values()),
+                  "module": path, "mtime": os.stat(path).st_mtime_ns,
+                  "in_dir": os.path.dirname(path) == str(batch.kernel_dir())}))
+'''
+
+
+def test_a_third_party_law_on_the_skeleton_is_cached_and_follows_edits(tmp_path):
+    """A law module outside granflow writes only its batch and wall functions; the
+    skeleton's kernels are right (a linear spring, against its closed form), a second
+    process loads them from numba's cache without rewriting the generated module (numba
+    keys its cache by the file's time stamp), and an edit of the law module compiles them
+    again with the new arithmetic."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "spring_law.py").write_text(_SPRING_LAW)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               GRANFLOW_KERNEL_DIR=str(tmp_path / "kernels"),
+               PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+
+    def run() -> dict:
+        out = subprocess.run([sys.executable, "-c", _SPRING_RUN], env=env, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    first = run()
+    assert first["in_dir"] and first["misses"] == 1 and first["hits"] == 0
+    # pair (0, 1) overlaps 1e-4 m along z, pair (0, 2) is apart: F = 2 * 100 * 1e-4 on 1
+    f = np.array(first["force"])
+    np.testing.assert_allclose(f[1], [0.0, 0.0, 0.02], rtol=1e-12)
+    np.testing.assert_allclose(f[0], -f[1], rtol=0)
+    assert not f[2].any()
+    assert first["stats"][:2] == [1.0, pytest.approx(0.1, rel=1e-12)]
+    second = run()
+    assert second["hits"] == 1 and second["misses"] == 0
+    assert (second["module"], second["mtime"]) == (first["module"], first["mtime"])
+    (tmp_path / "spring_law.py").write_text(_SPRING_LAW.replace("STIFFNESS = 2.0",
+                                                                "STIFFNESS = 3.0"))
+    edited = run()
+    assert edited["misses"] == 1 and edited["hits"] == 0
+    np.testing.assert_allclose(np.array(edited["force"])[1], [0.0, 0.0, 0.03], rtol=1e-12)
+
+
+def test_builtin_laws_use_the_skeleton():
+    """Both built-in laws' kernels are the skeleton's, generated into the kernel folder,
+    and carry the history limit of the batch scratch."""
+    from granflow.contact import batch
+
+    for law in (HertzMindlin, LinearSpringDashpot):
+        for kernel in (law.pair_kernel, law.threaded_pair_kernel, law.wall_kernel):
+            path = kernel.py_func.__globals__["__file__"]
+            assert os.path.dirname(path) == str(batch.kernel_dir())
+        assert law.pair_kernel.max_history_width == batch.HISTORY_SLOTS
+
+
+def test_skeleton_refuses_what_it_cannot_compile():
+    from granflow.contact import batch
+
+    with pytest.raises(TypeError, match="law_batch must be a numba.njit function"):
+        batch.contact_law_kernels(lambda n, a, o, dt: None, _index_ordered_history_pair_kernel)
+    with pytest.raises(TypeError, match="must be defined at module level"):
+        batch.contact_law_kernels(numba.njit(lambda n, a, o, dt: None),
+                                  _index_ordered_history_pair_kernel)
+    with pytest.raises(TypeError, match="must come from the same module"):
+        batch.contact_law_kernels(_index_ordered_history_pair_kernel, batch.pair_geometry)
+
+
+def test_a_history_wider_than_the_scratch_is_refused():
+    class WideHistory(HertzMindlin):
+        history_slots = (*HertzMindlin.history_slots, HistorySlot("extra", "keep"))
+
+    with pytest.raises(ValueError, match=r"WideHistory\.history_width is 4 but its pair "
+                                         r"kernel holds at most 3 history columns"):
+        WideHistory.check_history()

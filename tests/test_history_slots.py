@@ -2,20 +2,25 @@
 transforms when a pair is seen from the other particle (negate, keep, reset).
 
 The built-in laws' layouts, the width derived from the slots, the legacy width-only
-declaration (all negated), and the errors for a malformed declaration, at registration
-and at construction.
+declaration (all negated), the errors for a malformed declaration, at registration and at
+construction, and a run in which a pair swaps sides mid-contact.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+import importlib
+import sys
+from pathlib import Path
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import pytest
 
 from granflow import testing
+from granflow.engine.simulation import Simulation
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, RollingLaw, vector_slots
-from granflow.plugin.registry import PluginError, Registry
+from granflow.io.study import LoadedStudy, build_study_model
+from granflow.plugin.registry import PluginError, Registry, load_registry
 from granflow_contact_laws import EPSD, ConstantTorque, HertzMindlin, LinearSpringDashpot
 
 
@@ -118,3 +123,85 @@ def test_swap_declared_is_the_neighbour_lists_transform():
     out = testing.swap_declared(hist, np.array([-1.0, 1.0, 0.0, -1.0]))
     assert out.tolist() == [[-1.0, -2.0, 0.0, -4.0]]
     assert not np.signbit(out[0, 2])
+
+
+# ------------------------------------------------------- through a run: a kept largest overlap
+
+EXAMPLE_PLUGIN = Path(__file__).resolve().parent / "third_party_plugin"
+
+
+def _hysteretic_law() -> type:
+    """The example plugin's hysteretic law, imported from its source tree (not installed
+    here, so not in the registry)."""
+    sys.path.insert(0, str(EXAMPLE_PLUGIN))
+    try:
+        return importlib.import_module("granflow_example_law").HystereticSpring
+    finally:
+        sys.path.remove(str(EXAMPLE_PLUGIN))
+
+
+def _collision(law: type, all_negated: bool = False) -> tuple[Any, list]:
+    """Sphere 0 hits sphere 1 head on at 2 m/s (a third sphere far off pins the cell grid,
+    whose origin is the lowest particle). Placed so that sphere 0 crosses into sphere 1's
+    cell during unloading: the rebuild after it finds the pair from sphere 1 (listed (1, 0)
+    where it was (0, 1)). Returns the simulation after the collision and the flips seen
+    while in contact: (overlap, kept d_max column)."""
+    registry = Registry()
+    for p in load_registry().all():
+        registry.plugins[p.kind][p.name] = p
+    registry.add("contact", law)
+    r, x0 = 0.005, 0.0013
+    data = {
+        "name": "swap-while-unloading",
+        "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e7,
+                                "poissons_ratio": 0.25}},
+        "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
+                          "friction": 0.3}],
+        "contact": {"type": "example_hysteretic_spring", "loading_stiffness": 1e4,
+                    "unloading_stiffness": 4e4, "tangential_stiffness": 3e3},
+        "particles": [{"type": "explicit", "material": "glass", "radius": r,
+                       "positions": [[x0, 0.0, 0.0], [x0 + 2 * r + 1e-5, 0.0, 0.0],
+                                     [-0.1, 0.0, 0.0]],
+                       "velocities": [[2.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]}],
+        "gravity": [0.0, 0.0, 0.0],
+        "run": {"dt": 2e-6, "steps": 600, "skin": 2e-4},
+        "output": None,
+    }
+    loaded = LoadedStudy(build_study_model(registry).model_validate(data), "", Path.cwd(),
+                         "swap-while-unloading")
+    sim = Simulation.from_study(loaded, registry)
+    nl = sim.neighbours
+    if all_negated:  # what a law declaring only its width would get: all negated
+        nl.swap["contact"] = np.full(law.history_width, -1.0)
+    flips, before = [], None
+    for _ in range(600):
+        sim.step()
+        pair = [(i, int(nl.col[k]), k) for i in range(2)
+                for k in range(nl.row_start[i], nl.row_start[i + 1]) if int(nl.col[k]) < 2]
+        if not pair:
+            continue
+        i, j, k = pair[0]
+        overlap = 2 * r - (sim.state.position[1, 0] - sim.state.position[0, 0])
+        if before is not None and (i, j) != before and overlap > 0.0:
+            flips.append((overlap, float(nl.history["contact"][k, 0])))
+        before = (i, j)
+    return sim, flips
+
+
+def test_a_kept_slot_survives_a_swap_during_a_run():
+    """End to end: the set-up registers the law's slots with the neighbour list, so a pair
+    listed the other way round mid-contact keeps its largest overlap, and the collision
+    rebounds with e = sqrt(k1/k2) = 0.5 (measured 0.4999990 at dt = 0.3 % of the
+    contact). Negated instead, d_max < 0 puts the unloading contact back on the loading
+    branch: e = 0.527 measured, so 1e-4 tells them apart."""
+    law = _hysteretic_law()
+    sim, flips = _collision(law)
+    k1_over_k2 = 0.25
+    during_unloading = [(d, kept) for d, kept in flips
+                        if kept > 0.0 and (1.0 - k1_over_k2) * kept < d < kept]
+    assert during_unloading, f"no swap while unloading: {flips}"
+    v = sim.state.velocity[:2, 0]
+    assert (v[1] - v[0]) / 2.0 == pytest.approx(0.5, abs=1e-4)
+    negated, _ = _collision(law, all_negated=True)
+    v = negated.state.velocity[:2, 0]
+    assert (v[1] - v[0]) / 2.0 > 0.5 + 1e-2  # the test can fail

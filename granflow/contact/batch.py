@@ -21,30 +21,64 @@ gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39
    :func:`scatter` adds them to the particles and stores history, ``fn_out``, ``kn_out``
    and the deepest contact.
 
-A law's pair kernel is then (``law_batch(n, a, o, dt)`` being its batch function,
-compiled ``inline="always"``; a batch function passed as an argument instead would keep
-the kernel out of numba's cache)::
-
-    touch_k, touch_i, a, o = scratch(row_start)
-    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out,
-                             touch_k, touch_i)
-    deepest = (0.0, -1, -1)
-    for first in range(0, n_touch, BATCH):
-        n_batch = min(BATCH, n_touch - first)
-        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
-               material, params, hist, a)
-        law_batch(n_batch, a, o, dt)
-        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out,
-                          kn_out, force, torque, deepest)
-    write_stats(stats, n_touch, deepest)
-
 Forces equal those of a one-pass loop to rounding (the same operations; each particle's
 contributions are summed in the same order).
+
+**The kernel skeleton.** A law writes only its per-contact arithmetic, as two functions
+compiled ``@numba.njit(inline="always", error_model="numpy")`` at module level of its
+own module, and :func:`contact_law_kernels` makes its three kernels of
+:class:`granflow.interfaces.ContactLaw` from them (``pair_kernel``,
+``threaded_pair_kernel``, ``wall_kernel``), the same skeleton for every law:
+
+``law_batch(n_batch, a, o, dt)``
+    The forces of one batch of touching pairs: for ``b < n_batch`` read the gathered
+    inputs of pair b from ``a`` (:func:`pair_geometry` gives the contact frame, relative
+    velocity, R* and m*; ``a[(H0 + c) * BATCH + b]`` history column c,
+    ``a[(P0 + c) * BATCH + b]`` parameter c), write its updated history to
+    ``o[(OH0 + c) * BATCH + b]`` and call :func:`store_result`. The scratch holds at
+    most :data:`HISTORY_SLOTS` history columns (a law with a wider ``history_width`` is
+    refused when it is registered) and :data:`PARAMETER_SLOTS` parameters (more would
+    overrun it: keep ``pair_parameters()`` to that many).
+``law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt)``
+    One touching wall contact k (overlap ``delta``, unit normal from the wall, surface
+    velocity relative to the wall, ``R``/``m`` the particle's radius and contact mass,
+    materials ``a`` of the particle and ``b`` of the wall): update ``wc_hist[k]`` and
+    return ``(fn, kn, ftx, fty, ftz)``, the normal force magnitude, the tangent normal
+    stiffness and the tangential force on the particle.
+
+A law module then writes, after the two functions::
+
+    hertz_mindlin_pair_kernel, hertz_mindlin_threaded_kernel, hertz_mindlin_wall_kernel = (
+        contact_law_kernels(_hm_batch, _hm_wall))
+
+and sets them on its class (as staticmethods). A kernel that took the law's functions as
+arguments, or closed over them, would never be loaded from numba's on-disk cache, so
+:func:`contact_law_kernels` renders the skeleton (:data:`SKELETON`) into a small module of
+its own, ``<kernel dir>/<prefix>_<digest of the law module's path>.py``, which imports
+the two functions from the law's module, and imports it: its kernels are ordinary
+``cache=True`` functions of a real file. The file is rewritten only when its text changes
+(numba keys its cache by the file's time stamp). The text holds the skeleton and a digest
+of the law module's source, so an edit to either compiles again, and an edit to granflow
+does too (:mod:`granflow.plugin.kernel_cache` extends the stamp of every file that
+imports granflow); helpers the law module imports from other files of its own are
+not followed (numba's own rule). The kernel dir is ``$GRANFLOW_KERNEL_DIR``, else
+``$NUMBA_CACHE_DIR/granflow-kernels``, else ``$XDG_CACHE_HOME/granflow/kernels`` (by
+default ``~/.cache/granflow/kernels``); it lies outside granflow's sources, whose digest
+keys every cached kernel.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
 import math
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
@@ -268,23 +302,8 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
     return depth, di, dj
 
 
-# ---- particle-wall contacts: a law's wall kernel is, per contact k (``law_force`` its
-# per-contact force function)::
-#
-#     for k in range(n_wc):
-#         if wc_overlap[k] <= 0.0:
-#             clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
-#             continue
-#         i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(k, wc_particle, wc_normal,
-#                                                    wc_overlap, wc_wall_vel, vel, omega, radius)
-#         fn, kn, ftx, fty, ftz, hx, hy, hz = law_force(...)
-#         deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
-#                                    fty, ftz, hx, hy, hz, radius, wc_hist, wc_fn, wc_kn,
-#                                    force, torque, wall_force, deepest)
-#         touching += 1
-#     write_stats(stats, touching, deepest)
-#
-# Wall contacts are few (a few percent of the pairs), so these are plain scalar loops.
+# ---- particle-wall contacts (the wall kernel of the skeleton below). Wall contacts are
+# few (a few percent of the pairs), so these are plain scalar loops.
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -314,14 +333,11 @@ def wall_geometry(k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega
 
 
 @numba.njit(inline="always", error_model="numpy")
-def add_wall_contact(k, i, w, delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, hx, hy, hz,
-                     radius, wc_hist, wc_fn, wc_kn, force, torque, wall_force, deepest):
-    """Store the updated spring (three history slots), fn and kn of wall contact k, add
-    the force ``fn n + Ft`` and the torque ``-a (n x Ft)`` to particle i and minus the
-    force to wall w; returns the deepest contact so far (overlap / radius, i, -1 - w)."""
-    wc_hist[k, 0] = hx
-    wc_hist[k, 1] = hy
-    wc_hist[k, 2] = hz
+def add_wall_contact(k, i, w, delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, radius, wc_fn,
+                     wc_kn, force, torque, wall_force, deepest):
+    """Store fn and kn of wall contact k, add the force ``fn n + Ft`` and the torque
+    ``-a (n x Ft)`` to particle i and minus the force to wall w; returns the deepest
+    contact so far (overlap / radius, i, -1 - w)."""
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
@@ -366,3 +382,173 @@ def write_stats(stats, n_touch, deepest):
     stats[1] = deepest[0]
     stats[2] = deepest[1]
     stats[3] = deepest[2]
+
+
+# ----------------------------------------------------------------------------- skeleton
+
+#: the three kernels of a contact law around its ``law_batch`` and ``law_wall`` (see the
+#: module notes); ``contact_law_kernels`` fills in the names
+SKELETON = '''"""Kernels of the contact law in {module}: the skeleton of granflow.contact.batch
+around its {batch} and {wall}. Written by granflow.contact.batch.contact_law_kernels
+(rewritten whenever it would differ); do not edit."""
+# law module source sha256 {digest}
+
+import numba
+
+from granflow.contact.batch import (
+    BATCH,
+    add_wall_contact,
+    clear_rows,
+    clear_wall_contact,
+    gather,
+    scatter,
+    scratch,
+    touching_pairs,
+    wall_geometry,
+    write_stats,
+)
+from {module} import {batch} as law_batch
+from {module} import {wall} as law_wall
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
+        dt, hist, fn_out, kn_out, force, torque, stats):
+    touch_k, touch_i, a, o = scratch(row_start)
+    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
+                             touch_i)
+    deepest = (0.0, -1, -1)
+    for first in range(0, n_touch, BATCH):
+        n_batch = min(BATCH, n_touch - first)
+        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
+               material, params, hist, a)
+        law_batch(n_batch, a, o, dt)
+        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+                          force, torque, deepest)
+    write_stats(stats, n_touch, deepest)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def {prefix}_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
+        params, dt, hist, fn_out, kn_out, force, torque, buffer_force, buffer_torque, n,
+        chunk_stats):
+    """All chunks of the pair list in one parallel loop (see granflow.contact.parallel)."""
+    for t in numba.prange(row_starts.shape[0]):
+        if t == 0:
+            {prefix}_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,
+                material, params, dt, hist, fn_out, kn_out, force, torque, chunk_stats[0])
+        else:
+            clear_rows(n, buffer_force[t - 1])
+            clear_rows(n, buffer_torque[t - 1])
+            {prefix}_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass,
+                material, params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
+                buffer_torque[t - 1], chunk_stats[t])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def {prefix}_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+        wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt,
+        wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
+    touching = 0
+    deepest = (0.0, -1, -1)
+    for k in range(n_wc):
+        if wc_overlap[k] <= 0.0:
+            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
+            continue
+        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
+            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
+        # a wall has infinite radius and mass: R* = r_i, m* = m_i
+        fn, kn, ftx, fty, ftz = law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
+                                         radius[i], mass[i], params, material[i],
+                                         wc_material[k], dt)
+        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
+                                   fty, ftz, radius, wc_fn, wc_kn, force, torque,
+                                   wall_force, deepest)
+        touching += 1
+    write_stats(stats, touching, deepest)
+'''
+
+
+def kernel_dir() -> Path:
+    """Where :func:`contact_law_kernels` writes the laws' kernel modules (module notes)."""
+    if os.environ.get("GRANFLOW_KERNEL_DIR"):
+        return Path(os.environ["GRANFLOW_KERNEL_DIR"])
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / "granflow-kernels"
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "granflow" / "kernels"
+
+
+def _module_level_name(fn: Any, what: str) -> tuple[str, str]:
+    """(module, name) of a numba function defined at module level of its module."""
+    py_func = getattr(fn, "py_func", None)
+    if py_func is None:
+        raise TypeError(f"contact_law_kernels: {what} must be a numba.njit function, got "
+                        f"{fn!r}")
+    module, name = py_func.__module__, py_func.__name__
+    if getattr(sys.modules.get(module), name, None) is not fn:
+        raise TypeError(f"contact_law_kernels: {what} {name!r} must be defined at module "
+                        f"level of {module!r} (the kernel module imports it from there)")
+    return module, name
+
+
+def _write_if_changed(path: Path, text: str) -> bool:
+    """Write ``text`` to ``path`` unless it holds it already (numba's cache is keyed by the
+    file's time stamp: an unchanged file must stay untouched). Returns False when the
+    folder cannot be written."""
+    try:
+        if path.read_text() == text:
+            return True
+    except OSError:
+        pass
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)  # atomic: a process starting beside this one sees either
+    except OSError:
+        return False
+    return True
+
+
+def contact_law_kernels(law_batch: Callable, law_wall: Callable, *,
+                        prefix: str | None = None) -> tuple[Any, Any, Any]:
+    """``(pair_kernel, threaded_pair_kernel, wall_kernel)`` of a contact law from its
+    per-batch and per-wall-contact functions (see the module notes), compiled and cached
+    like any ``cache=True`` kernel. ``prefix`` names the kernels (``<prefix>_pair_kernel``
+    ...; default: the law module's last name)."""
+    module, batch_name = _module_level_name(law_batch, "law_batch")
+    wall_module, wall_name = _module_level_name(law_wall, "law_wall")
+    if wall_module != module:
+        raise TypeError(f"contact_law_kernels: law_batch ({module}) and law_wall "
+                        f"({wall_module}) must come from the same module")
+    law_file = Path(sys.modules[module].__file__).resolve()
+    prefix = prefix or module.rpartition(".")[2]
+    if not prefix.isidentifier():
+        raise ValueError(f"contact_law_kernels: prefix {prefix!r} is not a Python name")
+    text = SKELETON.format(module=module, batch=batch_name, wall=wall_name, prefix=prefix,
+                           digest=hashlib.sha256(law_file.read_bytes()).hexdigest())
+    # one file per law module location: two checkouts of a law do not rewrite each other's
+    stem = f"{prefix}_{hashlib.sha256(str(law_file).encode()).hexdigest()[:12]}"
+    path = kernel_dir() / f"{stem}.py"
+    if not _write_if_changed(path, text):
+        path = Path(tempfile.mkdtemp(prefix="granflow-kernels-")) / f"{stem}.py"
+        path.write_text(text)
+        warnings.warn(f"{kernel_dir()} cannot be written: the kernels of {module} are "
+                      "compiled in every process (set GRANFLOW_KERNEL_DIR to a writable "
+                      "folder)", RuntimeWarning, stacklevel=2)
+    name = f"_granflow_kernels_{stem}"
+    generated = sys.modules.get(name)
+    if generated is None or getattr(generated, "__file__", None) != str(path):
+        spec = importlib.util.spec_from_file_location(name, path)
+        generated = importlib.util.module_from_spec(spec)
+        sys.modules[name] = generated
+        spec.loader.exec_module(generated)
+    kernels = tuple(getattr(generated, f"{prefix}_{kind}_kernel")
+                    for kind in ("pair", "threaded", "wall"))
+    for kernel in kernels[:2]:
+        # the batch scratch holds this many history columns: ContactLaw.check_history
+        # refuses a wider history_width at registration (a check in the kernel would change
+        # its compiled code)
+        kernel.max_history_width = HISTORY_SLOTS
+    return kernels

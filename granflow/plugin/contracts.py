@@ -205,8 +205,9 @@ def vector_slots(name: str, transform: str = "negate") -> tuple[HistorySlot, ...
     return tuple(HistorySlot(f"{name}_{c}", transform) for c in "xyz")
 
 
-class _PerContactHistory:
-    """What contact and rolling laws share about their per-contact history.
+class _PairLaw:
+    """What contact and rolling laws share: the study's config and materials, and the
+    per-contact history.
 
     A law declares ``history_slots`` (a tuple of :class:`HistorySlot`); ``history_width``
     is then the number of slots (set when the class is defined). A law that declares only
@@ -219,6 +220,11 @@ class _PerContactHistory:
     #: floats of per-contact history the kernels keep (``len(history_slots)`` when the
     #: law declares slots)
     history_width: ClassVar[int] = 0
+
+    def __init__(self, config: PluginConfig, materials: Any) -> None:
+        self.check_history()
+        self.config = config
+        self.materials = materials
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -251,13 +257,18 @@ class _PerContactHistory:
                 raise ValueError(f"{name}.history_slots[{k}] ({slot.name!r}): transform "
                                  f"{slot.transform!r} is not one of "
                                  f"{', '.join(HISTORY_TRANSFORMS)}")
-        if not slots:
-            return tuple(HistorySlot(f"h{c}", "negate") for c in range(int(width)))
-        if len(slots) != width:
+        if slots and len(slots) != width:
             raise ValueError(
                 f"{name}.history_width is {width} but history_slots declares {len(slots)} "
                 f"slots ({', '.join(s.name for s in slots)}); declare the slots alone and "
                 "the width follows from them")
+        limit = getattr(getattr(cls, "pair_kernel", None), "max_history_width", None)
+        if limit is not None and width > limit:
+            raise ValueError(
+                f"{name}.history_width is {width} but its pair kernel holds at most {limit} "
+                "history columns (the batch scratch of granflow.contact.batch)")
+        if not slots:
+            return tuple(HistorySlot(f"h{c}", "negate") for c in range(int(width)))
         return tuple(slots)
 
     @classmethod
@@ -268,7 +279,7 @@ class _PerContactHistory:
                         dtype=np.float64)
 
 
-class ContactLaw(_PerContactHistory, Plugin):
+class ContactLaw(_PairLaw, Plugin):
     """Normal + tangential particle contact law (Hertz-Mindlin, linear spring-dashpot...).
 
     ``pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
@@ -307,11 +318,6 @@ class ContactLaw(_PerContactHistory, Plugin):
 
     kind: ClassVar[str] = "contact"
 
-    def __init__(self, config: PluginConfig, materials: Any) -> None:
-        self.check_history()
-        self.config = config
-        self.materials = materials
-
     @abstractmethod
     def pair_parameters(self) -> np.ndarray:
         """Per material pair parameters, shape (n_materials, n_materials, P)."""
@@ -336,7 +342,7 @@ class ContactLaw(_PerContactHistory, Plugin):
         ...
 
 
-class RollingLaw(_PerContactHistory, Plugin):
+class RollingLaw(_PairLaw, Plugin):
     """Rolling resistance, evaluated after the contact law on the same contacts.
 
     ``pair_kernel(row_start, col, pos, omega, radius, mass, inertia, material, params,
@@ -348,11 +354,6 @@ class RollingLaw(_PerContactHistory, Plugin):
     """
 
     kind: ClassVar[str] = "rolling"
-
-    def __init__(self, config: PluginConfig, materials: Any) -> None:
-        self.check_history()
-        self.config = config
-        self.materials = materials
 
     @abstractmethod
     def pair_parameters(self) -> np.ndarray:

@@ -44,17 +44,9 @@ from granflow.contact.batch import (
     P0,
     RI,
     RJ,
-    add_wall_contact,
-    clear_rows,
-    clear_wall_contact,
-    gather,
+    contact_law_kernels,
     pair_geometry,
-    scatter,
-    scratch,
     store_result,
-    touching_pairs,
-    wall_geometry,
-    write_stats,
 )
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
@@ -94,66 +86,22 @@ def _lsd_batch(n_batch, a, o, dt):
                      delta / min(a[RI * s + b], a[RJ * s + b]))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def linear_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
-                       hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = scratch(row_start)
-    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
-                             touch_i)
-    deepest = (0.0, -1, -1)
-    for first in range(0, n_touch, BATCH):
-        n_batch = min(BATCH, n_touch - first)
-        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
-               material, params, hist, a)
-        _lsd_batch(n_batch, a, o, dt)
-        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
-                          force, torque, deepest)
-    write_stats(stats, n_touch, deepest)
+@numba.njit(inline="always", error_model="numpy")
+def _lsd_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
+    """Linear spring-dashpot force of touching wall contact k (a wall has infinite mass:
+    m* = m_i)."""
+    fn, kn, ftx, fty, ftz, hx, hy, hz = _lsd_force(
+        wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz, m,
+        params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4],
+        dt)
+    wc_hist[k, 0] = hx
+    wc_hist[k, 1] = hy
+    wc_hist[k, 2] = hz
+    return fn, kn, ftx, fty, ftz
 
 
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def linear_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
-                           params, dt, hist, fn_out, kn_out, force, torque, buffer_force,
-                           buffer_torque, n, chunk_stats):
-    """All chunks of the pair list in one parallel loop (see granflow.contact.parallel)."""
-    for t in numba.prange(row_starts.shape[0]):
-        if t == 0:
-            linear_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass, material,
-                               params, dt, hist, fn_out, kn_out, force, torque,
-                               chunk_stats[0])
-        else:
-            clear_rows(n, buffer_force[t - 1])
-            clear_rows(n, buffer_torque[t - 1])
-            linear_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass, material,
-                               params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
-                               buffer_torque[t - 1], chunk_stats[t])
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def linear_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
-                       wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params,
-                       dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
-    touching = 0
-    deepest = (0.0, -1, -1)
-    for k in range(n_wc):
-        if wc_overlap[k] <= 0.0:
-            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
-            continue
-        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
-            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
-        a = material[i]
-        b = wc_material[k]
-        # a wall has infinite mass: m* = m_i
-        fn, kn, ftx, fty, ftz, hx, hy, hz = _lsd_force(
-            wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz,
-            mass[i], params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3],
-            params[a, b, 4], dt)
-        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx, fty,
-                                   ftz, hx, hy, hz, radius, wc_hist, wc_fn, wc_kn, force,
-                                   torque, wall_force, deepest)
-        touching += 1
-    write_stats(stats, touching, deepest)
+linear_pair_kernel, linear_threaded_kernel, linear_wall_kernel = contact_law_kernels(
+    _lsd_batch, _lsd_wall, prefix="linear")
 
 
 class LinearSpringDashpot(ContactLaw):
