@@ -817,3 +817,17 @@ def test_a_history_wider_than_the_scratch_is_refused():
     with pytest.raises(ValueError, match=r"WideHistory\.history_width is 4 but its pair "
                                          r"kernel holds at most 3 history columns"):
         WideHistory.check_history()
+
+
+def test_an_unwritable_kernel_folder_is_reported_not_fatal(tmp_path):
+    """The generated module goes to a temporary folder (compiled in every process) when
+    the kernel folder cannot be written; writing the same text twice leaves the file."""
+    from granflow.contact import batch
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert not batch._write_if_changed(blocker / "kernels" / "law.py", "text")
+    target = tmp_path / "kernels" / "law.py"
+    assert batch._write_if_changed(target, "text")
+    stamp = target.stat().st_mtime_ns
+    assert batch._write_if_changed(target, "text") and target.stat().st_mtime_ns == stamp
