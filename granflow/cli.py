@@ -373,8 +373,19 @@ def accuracy(
     reference: float = typer.Option(
         0.005, "--reference", help="dt of the reference run, as a fraction of the Rayleigh "
         "time"),
-    case: str = typer.Option("auto", "--case",
-                             help="bed, impact (a two-sphere collision) or auto"),
+    case: str = typer.Option(
+        "auto", "--case", help="bed (a bed settled on a floor), impact (a collision of two "
+        "particles) or auto (impact for two particles at the start, else bed); a study "
+        "that does not fit its case is refused, saying why"),
+    replicates: int = typer.Option(
+        3, "--replicates", min=1, help="reference runs that differ only in the seed: their "
+        "scatter is shown beside each error"),
+    replicate_settings: bool = typer.Option(
+        False, "--replicate-settings", help="run every setting as --replicates runs too "
+        "(their mean is compared)"),
+    settled_below: float = typer.Option(
+        0.01, "--settled-below", help="case bed: kinetic energy per particle, as a fraction "
+        "of m g d (mean mass and diameter), below which the bed counts as settled"),
     output: Path | None = typer.Option(
         None, "-o", "--output", help="prefix of the CSV and PNG written "
         "(default: <study name>_accuracy in the working directory)"),
@@ -411,12 +422,15 @@ def accuracy(
         if not quiet:
             err = ("" if math.isnan(res.error)
                    else f", max rel. error {100 * res.error:.3g} %")
-            typer.echo(f"  {res.setting.label}: {res.status}, {res.wall_seconds:.3g} s{err}",
-                       err=True)
+            runs = f" x {len(res.seeds)} runs" if len(res.seeds) > 1 else ""
+            typer.echo(f"  {res.setting.label}: {res.status}, {res.wall_seconds:.3g} s"
+                       f"{runs}{err}", err=True)
 
     try:
         report = acc.sweep(study, set_, fractions, factors, skin_list, reference, case,
-                           progress=progress)
+                           progress=progress, replicates=replicates,
+                           replicate_settings=replicate_settings,
+                           settled_below=settled_below)
     except StudyError as exc:
         _fail(f"{study}: {exc}")
     typer.echo(acc.format_table(report))

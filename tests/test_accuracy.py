@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from granflow.cli import app
+from granflow.io.study import StudyError
 from granflow.tools import accuracy as acc
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -95,9 +96,15 @@ def test_impact_sweep_returns_sane_numbers(tmp_path):
     skin = by["skin 0.1 d"]
     assert skin.status == "ok" and skin.setting.skin == pytest.approx(0.1 * 0.02)
     assert skin.error == pytest.approx(by["study"].error, rel=1e-6)  # skin changes nothing
+    # explicit positions: the seed changes nothing, two identical replicates, scatter 0
+    # (a two-sphere collision is not chaotic), so no error reads "within scatter"
+    assert ref.seeds == [1, 2]
+    assert report.scatter == {k: 0.0 for k in acc.IMPACT_METRICS}
+    assert fine.beyond_scatter and not fine.within_scatter("contact_duration")
+    assert "auto: 2 particles" in report.case_reason
 
     table = acc.format_table(report)
-    assert "refused" in table and "analytic" in table
+    assert "refused" in table and "analytic" in table and "seeds 1, 2" in table
     acc.write_csv(report, tmp_path / "s.csv")
     rows = list(csv.DictReader((tmp_path / "s.csv").open()))
     assert len(rows) == len(report.results) + 1
@@ -144,6 +151,121 @@ def test_bed_sweep_returns_sane_numbers(write_study):
         assert all(math.isfinite(e) and e >= 0.0 for e in r.errors.values())
     assert report.reference.error == 0.0
     assert max(r.error for r in report.results) < 0.5
+    # a lattice given position by position: the seed changes nothing, so no scatter
+    # estimate, and the table says so instead of calling any error small
+    assert report.reference.seeds == [1, 2]
+    assert all(math.isnan(s) for s in report.scatter.values())
+    assert "no scatter estimate" in acc.format_table(report)
+    assert "auto: 125 particles at the start, not two" in report.case_reason
+
+
+def random_bed(write_study, duration: float = 0.08, lift: float = 0.0) -> Path:
+    """About 100 spheres of random radii (1.8-2.2 mm) on a jittered lattice, dropped into a
+    box: every seed packs them differently. Rolling friction stops the last rolling grains,
+    so that the bed is at rest (kinetic energy 0.5-1.5e-3 m g d per particle) by 0.08 s.
+    ``lift`` raises the lattice: the bed is still falling at the end of a short run."""
+    return write_study({
+        "name": "random-bed", "seed": 1,
+        "materials": {"beads": {"density": 2500.0, "youngs_modulus": 1.0e6,
+                                "poissons_ratio": 0.25}},
+        "interactions": [{"materials": ["beads", "beads"], "restitution": 0.1,
+                          "friction": 0.5, "rolling_friction": 0.1}],
+        "contact": {"type": "hertz_mindlin"},
+        "rolling": {"type": "constant_torque"},
+        "particles": [{"type": "lattice", "material": "beads",
+                       "region": {"shape": "box", "lower": [0.0, 0.0, lift],
+                                  "upper": [0.0235, 0.0235, 0.024 + lift]},
+                       "size": {"kind": "uniform", "of": "radius", "min": 0.0018,
+                                "max": 0.0022},
+                       "spacing": 0.0046, "jitter": 0.0001}],
+        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
+                   "upper": [0.0235, 0.0235, 0.05 + lift], "open_top": True,
+                   "material": "beads"}],
+        "gravity": [0.0, 0.0, -9.81],
+        "run": {"dt_rayleigh_fraction": 0.1, "duration": duration},
+    })
+
+
+def test_bed_sweep_shows_the_scatter_of_replicates(write_study, tmp_path):
+    path = random_bed(write_study)
+    report = acc.sweep(path, [], dt_fractions=(0.3,), moduli=(1.0,), skins=(),
+                       reference_fraction=0.05, replicates=3)
+    ref = report.reference
+    assert report.case == "bed" and ref.status == "ok"
+    assert ref.seeds == [1, 2, 3] and len(ref.replicate_metrics) == 3
+    # three packings (the seeds differ, so do the beds): every metric scatters, and the
+    # scatter is the replicates' own
+    assert len({tuple(m.values()) for m in ref.replicate_metrics}) == 3
+    for k in acc.BED_METRICS:
+        values = [m[k] for m in ref.replicate_metrics]
+        assert report.scatter[k] > 0.0, (k, values)
+        assert report.scatter[k] == pytest.approx(
+            np.std(values, ddof=1) / abs(np.mean(values)), rel=1e-9)
+        assert ref.metrics[k] == pytest.approx(np.mean(values), rel=1e-12)
+    for r in report.results:
+        assert r.status == "ok", r.message
+        assert r.scatter == report.scatter
+        for k in acc.BED_METRICS:  # "within scatter" is exactly error <= scatter
+            assert r.within_scatter(k) == (r.errors[k] <= report.scatter[k])
+    table = acc.format_table(report)
+    assert "seeds 1, 2, 3" in table and "±" in table
+    study = next(r for r in report.results if r.setting.kind == "study")
+    assert study.seeds == [1]      # settings run once unless asked
+    study_row = table.splitlines()[3]
+    assert study_row.startswith("study")
+    assert study_row.endswith("within scatter") == (not study.beyond_scatter)
+    acc.write_csv(report, tmp_path / "b.csv")
+    rows = list(csv.DictReader((tmp_path / "b.csv").open()))
+    assert rows[0]["setting"].startswith("reference") and rows[0]["replicates"] == "3"
+    for k in acc.BED_METRICS:
+        assert float(rows[0][f"rel_scatter_{k}"]) == pytest.approx(report.scatter[k])
+        assert float(rows[0][f"std_{k}"]) > 0.0
+        assert rows[1][f"within_scatter_{k}"] in ("0", "1")
+    assert acc.plot(report, tmp_path / "b.png") is None
+    assert (tmp_path / "b.png").stat().st_size > 1000
+
+
+def test_a_bed_still_falling_is_refused(write_study):
+    # the lattice starts 5 cm up and the run ends after 0.05 s: still falling at 0.5 m/s
+    path = random_bed(write_study, duration=0.05, lift=0.05)
+    with pytest.raises(StudyError) as exc:
+        acc.sweep(path, [], dt_fractions=(0.3,), moduli=(1.0,), skins=(),
+                  reference_fraction=0.05)
+    msg = str(exc.value)
+    assert "case bed (auto:" in msg and "has not settled" in msg
+    assert "the run of the study as given" in msg   # refused before the reference ran
+    assert "m g d" in msg and "run.duration" in msg
+    # the same through the command line: exit code 2 and the reason
+    res = CliRunner().invoke(app, ["accuracy", str(path), "--dt-fractions", "0.3",
+                                   "--moduli", "1", "--skins", "", "-q"])
+    assert res.exit_code == 2 and "has not settled" in res.output
+
+
+def test_bed_checks_each_condition():
+    def facts(**kw):
+        base = {"time": 1.0, "particles_end": 10.0, "energy_per_particle": 1e-9,
+                "energy_scale": 1e-5, "floor_force": 0.5}
+        return acc.Result(acc.Setting("x", 0.1), facts={**base, **kw})
+
+    assert acc._fails_bed(facts(), "the run", 0.01) is None
+    assert "no particles" in acc._fails_bed(facts(particles_end=0.0), "the run", 0.01)
+    msg = acc._fails_bed(facts(energy_per_particle=2e-7), "the run", 0.01)
+    assert "has not settled" in msg and "0.02 m g d" in msg
+    assert acc._fails_bed(facts(energy_per_particle=2e-7), "the run", 0.05) is None
+    assert "no floor" in acc._fails_bed(facts(floor_force=0.0), "the run", 0.01)
+
+
+def test_cases_that_do_not_fit_are_refused_before_any_run(write_study):
+    with pytest.raises(StudyError, match="exactly two particles at the start"):
+        acc.sweep(small_bed(write_study), [], case="impact")
+    with pytest.raises(StudyError, match="do not approach each other"):
+        acc.sweep(TWO_SPHERE, ["particles[0].velocities=[[-1.0, 0, 0], [1.0, 0, 0]]"])
+    with pytest.raises(StudyError, match="case bed needs gravity"):
+        acc.sweep(TWO_SPHERE, [], case="bed")
+    with pytest.raises(StudyError, match="case: 'flow' is not one of auto, bed, impact"):
+        acc.sweep(TWO_SPHERE, [], case="flow")
+    with pytest.raises(StudyError, match="replicates"):
+        acc.sweep(TWO_SPHERE, [], replicates=0)
 
 
 def test_accuracy_command(tmp_path):
@@ -156,3 +278,5 @@ def test_accuracy_command(tmp_path):
     assert (tmp_path / "acc.csv").is_file()
     bad = CliRunner().invoke(app, ["accuracy", str(TWO_SPHERE), "--moduli", "1,x"])
     assert bad.exit_code == 2 and "--moduli" in bad.output
+    bad = CliRunner().invoke(app, ["accuracy", str(TWO_SPHERE), "--replicates", "0"])
+    assert bad.exit_code == 2 and "--replicates" in bad.output
