@@ -1,17 +1,17 @@
 # 4000 coke-like spheres poured into a steel cylinder (radius 80 mm) with a flat bottom.
 # Diameters are normal, mean 10 mm, standard deviation 5 % of the mean, truncated at
 # +-25 % of the mean (7.5-12.5 mm). They start at rest, randomly placed (solid fraction
-# 0.25) in a cylinder region above the bottom, fall and settle into a bed about 0.2 m
-# high; the kinetic energy drops from a peak of ~1.4 J to ~1e-7 J by the end.
+# 0.25) in a cylinder region above the bottom, fall and settle into a bed (at a solid
+# fraction of 0.6 their volume would fill 0.17 m of the cylinder).
 #
 # Coke: particle density ~1050 kg/m^3. Its Young's modulus (GPa in reality) is reduced
 # to 10 MPa as usual in DEM, which sets a time step of 10 % of the Rayleigh time,
-# 2.3e-5 s. Overlaps stay well inside the guard's 20 % of the radius: Hertz gives ~10 %
-# for a first grain hitting the bottom at 3 m/s; the frames show at most 5 % while
-# pouring and 3 % in the settled bed.
+# 2.3e-5 s [claim: cylinder_pour.dt]. Hertz gives an overlap of 8 % of the radius for
+# the largest grain hitting the bottom at 3 m/s [claim: cylinder_pour.overlap], inside
+# the guard's 20 %.
 # Rolling friction stands in for the angular shape of coke lumps.
 #
-# About a minute on 2 cores (34,847 steps, ~2e6 particle-steps/s): granflow run
+# 34,847 steps of 4000 spheres [claim: cylinder_pour.steps]: granflow run
 # studies/cylinder_pour.yaml
 name: cylinder-pour
 seed: 2024

@@ -56,7 +56,7 @@ bonds:
         shear_ratio: 1.0
         damping_ratio: 0.5
         # not Natsui's: damps sub-sphere spins that contacts at zero overlap never stop
-        # (without it the bed at rest keeps ~4e-4 J of spin; see joint_springs.py)
+        # (without it the bed at rest keeps spinning; see joint_springs.py)
         spin_damping_ratio: 0.5
 integration:                 # the clumps move as rigid bodies
   - type: rigid_bodies

@@ -19,14 +19,15 @@
 # 0.4 m high, bosh to 0.8 m wide at 0.8 m, belly to 1.0 m, the bottom of the stack; full:
 # 4 m, hearth 1.2 m), particles at full size, coke as single spheres of the clump's
 # volume (d_v = 28.8 mm; the paper's coke is a 7-sphere clump, 3.6 cm across), a coke
-# bed of 2000 spheres at the start (settles to ~1.1 m; the paper fills the furnace),
+# bed of 2000 spheres at the start (the paper fills the furnace),
 # layers charged every 0.5 s while the top is below the stock line at 1.25 m, 2 x 1.25
 # kg/s of coke taken in the raceways from 0.8 s, the cohesive zone as three horizontal
-# lines at 1.0, 0.9 and 0.8 m, 4 s simulated (80,000 steps, ~3,300 particles at the
-# end, 4,270 charged): 3.5 min on 2 cores. The mass balance and the layers charged are
+# lines at 1.0, 0.9 and 0.8 m, 4 s simulated (80,000 steps [claim: steps.adema_slot]).
+# The mass balance and the layers charged are
 # record streams of the output (groups mass_balance, coke_layers, pellet_left_layers,
-# pellet_right_layers), with CSV copies beside it: adema_slot_mass_balance.csv,
-# adema_slot_coke_layers.csv and so on (named after the output: `-o x.nc` gives x_*.csv).
+# pellet_right_layers), with CSV copies beside it [claim: csv.adema_slot]:
+# adema_slot_mass_balance.csv, adema_slot_coke_layers.csv and so on [claim: csv.adema_slot]
+# (named after the output: `-o x.nc` gives x_*.csv [claim: csv.adema_slot]).
 #   granflow run studies/boundaries/adema_slot.yaml
 # Full-scale variant: adema_slot_full.yaml; results and simplifications: README.md.
 name: adema-slot-reduced
@@ -45,7 +46,7 @@ contact: {type: hertz_mindlin}
 rolling: {type: constant_torque}
 periodic: {y: [0.0, 0.06]}
 particles:
-  # the initial coke bed: a loose random fill of the lower furnace that settles to ~1.1 m
+  # the initial coke bed: a loose random fill of the lower furnace that settles
   - type: random_fill
     material: coke
     size: {kind: constant, diameter: 0.0288}

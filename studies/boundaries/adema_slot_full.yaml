@@ -11,7 +11,7 @@
 # slot they are flat to within 0.03^2 / (2 r) = 0.75 mm.
 #
 # As in the paper: the furnace is first filled with coke (a loose random fill that
-# settles to 1.8 m by 0.8 s, then 13 coke layers from 1.0 to 5.8 s up to about the stock
+# settles, then 13 coke layers from 1.0 to 5.8 s up to about the stock
 # line at 3.85 m), then the first pellet layer is charged (6.0 s) and coke and pellets
 # follow in turn whenever the top is below the stock line, coke over most of the width
 # and pellets near the two side walls (thicker pellet layers at the wall). Coke goes in
@@ -20,9 +20,8 @@
 # shrink from 2 cm to 1.5 cm at 2.0 m and to 1 cm at 1.8 m (keeping their density; the
 # mass lost is "consumed" in the mass balance) and are removed at 1.6 m. Table 1
 # materials and the paper's dt of 5e-5 s. 56 s simulated (50 s of removal), 1.12e6
-# steps, ~16,000 particles at 6 s and ~24,000 later (the paper's burden): about 6 hours
-# on 2 cores at the 1.1e6 particle-steps/s of the reduced run (its first 1.8 s ran here:
-# the coke bed and the first two coke layers). The reduced variant is adema_slot.yaml.
+# steps [claim: steps.adema_slot_full] with the paper's burden of ~24,000 particles. The
+# reduced variant is adema_slot.yaml.
 #
 # Simplified against the paper: coke is a single sphere of the clump's volume (d_v =
 # 28.8 mm) instead of the 7-sphere clump (charging inserts spheres only), the cohesive
@@ -44,7 +43,7 @@ contact: {type: hertz_mindlin}
 rolling: {type: constant_torque}
 periodic: {y: [0.0, 0.06]}
 particles:
-  # the coke bed, first part: a loose random fill of the furnace that settles to 1.8 m
+  # the coke bed, first part: a loose random fill of the furnace that settles
   - type: random_fill
     material: coke
     size: {kind: constant, diameter: 0.0288}

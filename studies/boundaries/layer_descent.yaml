@@ -8,10 +8,11 @@
 # thesis used four multi-sphere shapes); rolling friction stands in for their shape.
 #
 # Reduced: a 0.15 m square domain (full: 0.3 m), a 5 cm coke layer (~160 grains) and a
-# 2 cm pellet layer (~4000 pellets), charged at 0 s and 0.35 s, settled by 1.0 s,
+# 2 cm pellet layer (~4000 pellets), charged at 0 s and 0.35 s, left to settle until 1.0 s,
 # descending from 1.0 s (ramped up over 50 ms) to 2.0 s. The mass balance and the layers
 # charged are record streams of the output (groups mass_balance and layers), with CSV
-# copies beside it: layer_descent_mass_balance.csv and layer_descent_layers.csv.
+# copies beside it: layer_descent_mass_balance.csv [claim: csv.layer_descent] and
+# layer_descent_layers.csv [claim: csv.layer_descent].
 #   granflow run studies/boundaries/layer_descent.yaml
 # Full-scale variant: layer_descent_full.yaml.
 name: layer-descent-reduced

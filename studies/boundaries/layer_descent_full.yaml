@@ -4,7 +4,7 @@
 # std 5 %, capped at +-25 %) and 7500 pellets (5 mm) generated in two layers during the
 # first 8 s, collapsed 8-15 s, then descended by the bottom plate at 0.06 m/s for
 # 15-20 s. Materials of Table 2. Spherical coke (the thesis used four multi-sphere
-# shapes). A few hours on 2 cores (1e6 steps x 8200 particles); the reduced variant is
+# shapes). 1e6 steps [claim: steps.layer_descent_full] of ~8200 particles; the reduced variant is
 # layer_descent.yaml.
 name: layer-descent-full
 seed: 61

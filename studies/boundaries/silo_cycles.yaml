@@ -6,13 +6,15 @@
 # through the opening (outlet: open / closed on a schedule, outflow removed and logged)
 # and refilled, cycle after cycle. The outflow (record stream outflow_floor of the output:
 # count and mass in total, per material, i.e. per size class, and per opening, and the
-# mass rate, at every frame; CSV copy silo-cycles_outflow_floor.csv beside the output) and
+# mass rate, at every frame; CSV copy silo_cycles_outflow_floor.csv [claim: csv.silo_cycles]
+# beside the output) and
 # the trajectory give the fines fraction in the silo, its bottom and the outflow; the mass
-# balance (stream mass_balance, silo-cycles_mass_balance.csv) closes exactly.
+# balance (stream mass_balance, silo_cycles_mass_balance.csv [claim: csv.silo_cycles])
+# closes exactly.
 #
 # Reduced: silo 0.2 m wide (full: 1 m), opening 0.06 m square (full 0.3 m), sizes halved
 # (7.5 / 10 / 12.5 mm), a ~12 kg first fill in 1.2 s, then 2 cycles of 0.8 s emptying and
-# 0.8 s refilling at 3 kg/s (~5000 particles, 110,000 steps): minutes on 2 cores.
+# 0.8 s refilling at 3 kg/s (110,000 steps [claim: steps.silo_cycles]).
 #   granflow run studies/boundaries/silo_cycles.yaml
 # Full-scale variant: silo_cycles_full.yaml.
 name: silo-cycles
