@@ -19,12 +19,13 @@ import pytest
 
 import granflow_contact_laws as gcl
 from granflow import testing as gt
+from granflow.contact.batch import BATCH, H0, OH0, P0, RI, RJ, pair_geometry, store_result
 from granflow.interfaces import HistorySlot
 from granflow.plugin.registry import Registry
 from granflow_contact_laws import EPSD, ConstantTorque, HertzMindlin, LinearSpringDashpot
 from granflow_contact_laws import reference as ref
 from granflow_contact_laws import restitution as rest
-from granflow_contact_laws.hertz_mindlin import hertz_mindlin_pair_kernel
+from granflow_contact_laws.hertz_mindlin import _hm_force, hertz_mindlin_pair_kernel
 from granflow_contact_laws.rolling import constant_torque_wall_kernel
 
 LSD = {"type": "linear_spring_dashpot", "normal_stiffness": 1e3}
@@ -701,26 +702,17 @@ def test_rolling_resists_rolling_not_twist(law_cls):
 #: spring of stiffness STIFFNESS (the marker is replaced to stand in for an edit)
 _SPRING_LAW = '''
 import numba
-from granflow.contact.batch import (BATCH, P0, RI, RJ, contact_law_kernels, pair_geometry,
-                                    store_result)
+from granflow.contact.batch import contact_law_kernels
 
 STIFFNESS = 2.0  # factor on the parameter table's stiffness
 
 @numba.njit(inline="always", error_model="numpy")
-def spring_batch(n_batch, a, o, dt):
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
-        kn = STIFFNESS * a[P0 * BATCH + b]
-        store_result(o, b, nx, ny, nz, delta, ai, aj, kn * delta, kn, 0.0, 0.0, 0.0,
-                     delta / min(a[RI * BATCH + b], a[RJ * BATCH + b]))
-
-@numba.njit(inline="always", error_model="numpy")
-def spring_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
-    kn = STIFFNESS * params[a, b, 0]
+def spring_force(nx, ny, nz, delta, vx, vy, vz, R, m, k, dt):
+    kn = STIFFNESS * k
     return kn * delta, kn, 0.0, 0.0, 0.0
 
 spring_pair_kernel, spring_threaded_kernel, spring_wall_kernel = contact_law_kernels(
-    spring_batch, spring_wall, prefix="spring")
+    force=spring_force, history=0, parameters=1, prefix="spring")
 '''
 
 _SPRING_RUN = '''
@@ -747,8 +739,8 @@ print(json.dumps({"force": force.tolist(), "stats": stats.tolist(),
 
 
 def test_a_third_party_law_on_the_skeleton_is_cached_and_follows_edits(tmp_path):
-    """A law module outside granflow writes only its batch and wall functions; the
-    skeleton's kernels are right (a linear spring, against its closed form), a second
+    """A law module outside granflow writes only its force function; the skeleton's
+    kernels are right (a linear spring, against its closed form), a second
     process loads them from numba's cache without rewriting the generated module (numba
     keys its cache by the file's time stamp), and an edit of the law module compiles them
     again with the new arithmetic."""
@@ -808,6 +800,85 @@ def test_skeleton_refuses_what_it_cannot_compile():
                                   _index_ordered_history_pair_kernel)
     with pytest.raises(TypeError, match="must come from the same module"):
         batch.contact_law_kernels(_index_ordered_history_pair_kernel, batch.pair_geometry)
+    with pytest.raises(TypeError, match="give force, or law_batch and law_wall$"):
+        batch.contact_law_kernels(_hm_like_batch)
+    with pytest.raises(TypeError, match="not both"):
+        batch.contact_law_kernels(_hm_like_batch, _hm_like_wall, force=_hm_like_wall)
+    for kw, message in ((dict(history=4), "history must be an integer from 0 to 3"),
+                        (dict(parameters=9), "parameters must be an integer from 0 to 8"),
+                        (dict(history=True), "history must be an integer")):
+        with pytest.raises(ValueError, match=message):
+            batch.contact_law_kernels(force=_hm_like_wall, **kw)
+
+
+# Hertz-Mindlin written for the skeleton's other form (its own batch and wall functions,
+# as the built-in law was before its force function served both)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _hm_like_batch(n_batch, a, o, dt):
+    s = BATCH
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
+            a[H0 * s + b], a[(H0 + 1) * s + b], a[(H0 + 2) * s + b], nx, ny, nz, delta,
+            vx, vy, vz, R, m, a[P0 * s + b], a[(P0 + 1) * s + b], a[(P0 + 2) * s + b],
+            a[(P0 + 3) * s + b], a[(P0 + 4) * s + b], dt)
+        o[OH0 * s + b] = hx
+        o[(OH0 + 1) * s + b] = hy
+        o[(OH0 + 2) * s + b] = hz
+        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
+                     delta / min(a[RI * s + b], a[RJ * s + b]))
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _hm_like_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
+    fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
+        wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz, R, m,
+        params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4],
+        dt)
+    wc_hist[k, 0] = hx
+    wc_hist[k, 1] = hy
+    wc_hist[k, 2] = hz
+    return fn, kn, ftx, fty, ftz
+
+
+def test_both_forms_of_the_skeleton_give_the_same_kernels(tmp_path, monkeypatch):
+    """The law's own batch and wall functions, or one force function: the same arithmetic,
+    so bit-identical forces, torques, history, fn, kn and stats on random contacts."""
+    from granflow.contact import batch
+
+    monkeypatch.setenv("GRANFLOW_KERNEL_DIR", str(tmp_path))
+    pair, _, wall = batch.contact_law_kernels(_hm_like_batch, _hm_like_wall,
+                                              prefix="hm_like")
+    s = _random_setup(3)
+    law = gt.make_law(HertzMindlin, None, s["mats"])
+    params = law.pair_parameters()
+    n = len(s["radius"])
+
+    def pair_args():
+        m = len(s["col"])
+        return [s["row_start"], s["col"], s["pos"], s["vel"], s["omega"], s["radius"],
+                s["mass"], s["material"], params, s["dt"], s["hist"].copy(), np.zeros(m),
+                np.zeros(m), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)]
+
+    def wall_args():
+        nw = s["n_wc"]
+        return [nw, s["wc_particle"], s["wc_material"], s["wc_wall"], s["wc_normal"],
+                s["wc_overlap"], s["wc_point"], s["wc_wall_vel"], s["pos"], s["vel"],
+                s["omega"], s["radius"], s["mass"], s["material"], params, s["dt"],
+                s["wc_hist"].copy(), np.zeros(nw), np.zeros(nw), np.zeros((n, 3)),
+                np.zeros((n, 3)), np.zeros((3, 3)), np.zeros(4)]
+
+    for theirs, ours, make in ((pair, law.pair_kernel, pair_args),
+                               (wall, law.wall_kernel, wall_args)):
+        a, b = make(), make()
+        theirs(*a)
+        ours(*b)
+        for x, y in zip(a, b, strict=True):
+            if isinstance(x, np.ndarray):
+                assert np.array_equal(x, y) and np.array_equal(np.signbit(x), np.signbit(y))
+        assert a[-1][0] > 10  # contacts were touching
 
 
 def test_a_history_wider_than_the_scratch_is_refused():

@@ -13,13 +13,13 @@ lattice fill of touching spheres, a dumbbell) are summed exactly (sphere moments
 parallel-axis terms). Otherwise a column quadrature is used: exact along z (the chords of
 the spheres through each column are merged exactly) and the midpoint rule over an (x, y)
 grid of columns of side ``h``, by default ``h = r_min / 128`` (at most 4000 columns a
-side). Its error, measured in ``tests/test_bodies.py`` against the analytic single
-sphere, non-overlapping dumbbell, two overlapping spheres (lens formula) and the 7-sphere
-coke (ray-integrated reference), is 3e-6 to 1.5e-5 (relative) in the volume and the
-principal moments at the default resolution, and up to 3.1e-5 on grids that do not
-start at a sphere's edge (h = r/160, r/192); it falls roughly like ``(h / r)^1.5``, with
-scatter. The template is then expressed in its principal frame: the body frame has its
-origin at the centre of mass and its axes along the principal axes (right handed), so
+side). Its error, measured in ``tests/plugins/granflow_bodies/test_bodies.py`` against the
+analytic single sphere, non-overlapping dumbbell, two overlapping spheres (lens formula)
+and the 7-sphere coke (ray-integrated reference), is 3e-6 to 1.5e-5 (relative) in the
+volume and the principal moments at the default resolution, and up to 3.1e-5 on grids that
+do not start at a sphere's edge (h = r/160, r/192); it falls roughly like ``(h / r)^1.5``,
+with scatter. The template is then expressed in its principal frame: the body frame has
+its origin at the centre of mass and its axes along the principal axes (right handed), so
 the inertia tensor is ``diag(I1, I2, I3)``.
 """
 

@@ -60,8 +60,8 @@ written) adds, beyond Natsui, a dashpot on the relative spin of joined spheres, 
 I*)`` (I* the pair's reduced moment of inertia, k_s |r|^2 the rotational stiffness of
 the shear spring's lever). It conserves angular momentum, only dissipates and leaves a
 body turning as a whole alone, but it also resists sub-spheres rolling over each other:
-at 0.5 the ore lump of ``tests/test_bodies.py`` ends 0.71 instead of 0.81 flattened at
-k_a = 0.001 N/m (and the same, 0.34 / 0.35, at 0.1).
+at 0.5 the ore lump of ``tests/plugins/granflow_bodies/test_bodies.py`` ends 0.71 instead
+of 0.81 flattened at k_a = 0.001 N/m (and the same, 0.34 / 0.35, at 0.1).
 
 Softening number (Natsui Appendix A): ``Sf = rho g d^2 / k`` with the mode change at
 ``Sf = 12/pi`` (gravity dominates above). It is reported per material, at the first and
@@ -69,8 +69,9 @@ last scheduled stiffness, twice: as Natsui applies it, with d the body's
 volume-equivalent diameter d_v and k = k_a (his estimate k = 5.4 N/m for d = 23 mm,
 rho = 3950 kg/m^3), and with k the body's spring constant in the gravity direction for
 a lattice of spacing d_p, K = k_a d_v / d_p (d_v/d_p springs in series, (d_v/d_p)^2
-columns side by side), i.e. ``Sf_body = rho g d_v d_p / k_a``. ``tests/test_bodies.py``
-measures which one marks the flattening of a body on a plate.
+columns side by side), i.e. ``Sf_body = rho g d_v d_p / k_a``.
+``tests/plugins/granflow_bodies/test_bodies.py`` measures which one marks the flattening
+of a body on a plate.
 
 Energy: the springs' elastic energy (``U_n + U_s`` above) is potential energy to the
 stability guard (:meth:`JointSprings.potential_energy`), so an undamped body that trades

@@ -37,11 +37,11 @@ proportional law alone a bed that yields at a steady speed ``u`` (a descending b
 leaves a steady error ``u / gain``; ``integral_gain`` removes it (then the loop is second
 order: keep ``integral_gain <= gain / (4 tau)`` for a damping ratio >= 1).
 
-Measured (``tests/test_boundaries.py``): 250 spheres of 5 mm (E = 5 MPa) in a 0.04 m
-square box, target 2 kPa (3.2 N), gain 0.03 m/s/N, max_speed 0.1 m/s: the bed's
-stiffness under the plate while loading is ~1.9e3 N/m, so tau ~ 17 ms; the force passes
-10 % of the target 0.12 s in (approach at gain x target = 0.096 m/s), stays within 2 %
-from 72 ms later on and within 0.3 % over the last 100 ms of the run.
+Measured (``tests/plugins/granflow_boundaries/test_boundaries.py``): 250 spheres of 5 mm
+(E = 5 MPa) in a 0.04 m square box, target 2 kPa (3.2 N), gain 0.03 m/s/N, max_speed 0.1
+m/s: the bed's stiffness under the plate while loading is ~1.9e3 N/m, so tau ~ 17 ms; the
+force passes 10 % of the target 0.12 s in (approach at gain x target = 0.096 m/s), stays
+within 2 % from 72 ms later on and within 0.3 % over the last 100 ms of the run.
 
 Measured as attributes: ``force`` (the last F), ``target``, ``velocity`` and
 ``displacement`` (along direction).

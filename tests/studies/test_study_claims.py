@@ -20,7 +20,8 @@ from granflow.cli import app
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 
-STUDIES = Path(__file__).resolve().parent.parent / "studies"
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
+STUDIES = ROOT / "studies"
 FILES = sorted(STUDIES.rglob("*.yaml"))
 
 TAG = re.compile(r"\[claim: ([\w.-]+)\]")

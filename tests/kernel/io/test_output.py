@@ -16,7 +16,7 @@ import xarray as xr
 import granflow
 from granflow.io.output import SCHEMA, RemovalReason, TrajectoryWriter, describe
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 MATERIALS = ["glass beads", "steel"]
 WALLS = ["floor", "left wall"]
 

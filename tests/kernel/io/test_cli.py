@@ -29,7 +29,7 @@ from granflow.engine.checkpoint import resume
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 TWO_SPHERE = ROOT / "studies" / "two_sphere_impact.yaml"
 
 

@@ -22,7 +22,8 @@ from granflow.interfaces import Operation, PluginConfig
 from granflow.io.study import LoadedStudy, StudyError, build_study_model
 from granflow.plugin.registry import Registry, load_registry
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "third_party_plugin"))
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
+sys.path.insert(0, str(ROOT / "tests" / "third_party_plugin"))
 from granflow_example_law.operations import ConstantPush  # noqa: E402
 
 

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from granflow.cli import app
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 README = ROOT / "README.md"
 
 #: a line of a block (stripped) -> why that block is not run

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from granflow.cli import schema_text
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 SCHEMA_FILE = ROOT / "schemas" / "study.schema.json"
 HOW = ("regenerate it with `granflow schema` (run from the repository root) and commit "
        "schemas/study.schema.json")

@@ -15,7 +15,7 @@ from granflow.cli import app
 from granflow.io.study import StudyError
 from granflow.tools import accuracy as acc
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 TWO_SPHERE = ROOT / "studies" / "two_sphere_impact.yaml"
 
 

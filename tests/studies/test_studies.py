@@ -13,7 +13,8 @@ import xarray as xr
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 
-STUDIES = Path(__file__).resolve().parent.parent / "studies"
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
+STUDIES = ROOT / "studies"
 ALL = sorted(STUDIES.rglob("*.yaml"))
 
 
