@@ -24,11 +24,29 @@ gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39
 Forces equal those of a one-pass loop to rounding (the same operations; each particle's
 contributions are summed in the same order).
 
-**The kernel skeleton.** A law writes only its per-contact arithmetic, as two functions
-compiled ``@numba.njit(inline="always", error_model="numpy")`` at module level of its
-own module, and :func:`contact_law_kernels` makes its three kernels of
-:class:`granflow.interfaces.ContactLaw` from them (``pair_kernel``,
-``threaded_pair_kernel``, ``wall_kernel``), the same skeleton for every law:
+**The kernel skeleton.** A law writes only its per-contact arithmetic, compiled
+``@numba.njit(inline="always", error_model="numpy")`` at module level of its own module,
+and :func:`contact_law_kernels` makes its three kernels of
+:class:`granflow.interfaces.ContactLaw` around it (``pair_kernel``,
+``threaded_pair_kernel``, ``wall_kernel``), the same skeleton for every law. Usually that
+arithmetic is one scalar function (what the built-in laws give)::
+
+    law_force(h_0, ..., h_H-1, nx, ny, nz, delta, vx, vy, vz, R, m, p_0, ..., p_P-1, dt)
+        -> (fn, kn, ftx, fty, ftz, h_0', ..., h_H-1')
+
+    hertz_mindlin_pair_kernel, hertz_mindlin_threaded_kernel, hertz_mindlin_wall_kernel = (
+        contact_law_kernels(force=_hm_force, history=3, parameters=5))
+
+It gets a contact's ``history`` floats (H <= :data:`HISTORY_SLOTS`), the unit normal
+(from j to i; from the wall into a particle), the overlap, the velocity of i's surface
+relative to j's (or the wall's) at the contact point, the effective radius and mass (a
+wall contact: the particle's), the material pair's first ``parameters`` entries of
+``pair_parameters()`` (P <= :data:`PARAMETER_SLOTS`) and the step; it returns the normal
+force magnitude (>= 0), the tangent normal stiffness, the tangential force on i and the
+updated history, without branches (conditional expressions only: the batch loop must
+vectorise). A law that needs more (its own gather, the material indices at a wall) gives
+the two functions the skeleton calls instead, ``contact_law_kernels(law_batch,
+law_wall)``:
 
 ``law_batch(n_batch, a, o, dt)``
     The forces of one batch of touching pairs: for ``b < n_batch`` read the gathered
@@ -43,19 +61,14 @@ own module, and :func:`contact_law_kernels` makes its three kernels of
     One touching wall contact k (overlap ``delta``, unit normal from the wall, surface
     velocity relative to the wall, ``R``/``m`` the particle's radius and contact mass,
     materials ``a`` of the particle and ``b`` of the wall): update ``wc_hist[k]`` and
-    return ``(fn, kn, ftx, fty, ftz)``, the normal force magnitude, the tangent normal
-    stiffness and the tangential force on the particle.
+    return ``(fn, kn, ftx, fty, ftz)``.
 
-A law module then writes, after the two functions::
-
-    hertz_mindlin_pair_kernel, hertz_mindlin_threaded_kernel, hertz_mindlin_wall_kernel = (
-        contact_law_kernels(_hm_batch, _hm_wall))
-
-and sets them on its class (as staticmethods). A kernel that took the law's functions as
+The law module assigns the three kernels at module level, after its functions, and sets
+them on its class (as staticmethods). A kernel that took the law's functions as
 arguments, or closed over them, would never be loaded from numba's on-disk cache, so
 :func:`contact_law_kernels` renders the skeleton (:data:`SKELETON`) into a small module of
 its own, ``<kernel dir>/<prefix>_<digest of the law module's path>.py``, which imports
-the two functions from the law's module, and imports it: its kernels are ordinary
+the law's functions from its module, and imports it: its kernels are ordinary
 ``cache=True`` functions of a real file. The file is rewritten only when its text changes
 (numba keys its cache by the file's time stamp). The text holds the skeleton and a digest
 of the law module's source, so an edit to either compiles again, and an edit to granflow
@@ -389,26 +402,32 @@ def write_stats(stats, n_touch, deepest):
 #: the three kernels of a contact law around its ``law_batch`` and ``law_wall`` (see the
 #: module notes); ``contact_law_kernels`` fills in the names
 SKELETON = '''"""Kernels of the contact law in {module}: the skeleton of granflow.contact.batch
-around its {batch} and {wall}. Written by granflow.contact.batch.contact_law_kernels
-(rewritten whenever it would differ); do not edit."""
+around its {names}. Written by granflow.contact.batch.contact_law_kernels (rewritten
+whenever it would differ); do not edit."""
 # law module source sha256 {digest}
 
 import numba
 
 from granflow.contact.batch import (
     BATCH,
+    H0,
+    OH0,
+    P0,
+    RI,
+    RJ,
     add_wall_contact,
     clear_rows,
     clear_wall_contact,
     gather,
+    pair_geometry,
     scatter,
     scratch,
+    store_result,
     touching_pairs,
     wall_geometry,
     write_stats,
 )
-from {module} import {batch} as law_batch
-from {module} import {wall} as law_wall
+{law}
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -469,6 +488,49 @@ def {prefix}_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_
 '''
 
 
+#: ``law_batch`` and ``law_wall`` of a law given as one scalar force function (filled in by
+#: ``contact_law_kernels`` with the law's history and parameter slots)
+FORCE_FUNCTIONS = '''from {module} import {force} as law_force
+
+
+@numba.njit(inline="always", error_model="numpy")
+def law_batch(n_batch, a, o, dt):
+    s = BATCH
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        fn, kn, ftx, fty, ftz{h_out} = law_force(
+            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
+{h_store}        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
+                     delta / min(a[RI * s + b], a[RJ * s + b]))
+
+
+@numba.njit(inline="always", error_model="numpy")
+def law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
+    fn, kn, ftx, fty, ftz{h_out} = law_force(
+        {wh_in}nx, ny, nz, delta, vx, vy, vz, R, m, {wp_in}dt)
+{wh_store}    return fn, kn, ftx, fty, ftz
+'''
+
+
+def _row(first: str, c: int) -> str:
+    """``a[FIRST * s + b]``, ``a[(FIRST + c) * s + b]``: row c of a scratch block."""
+    return f"{first} * s + b" if c == 0 else f"({first} + {c}) * s + b"
+
+
+def _force_functions(module: str, force: str, history: int, parameters: int) -> str:
+    """The text of ``law_batch`` and ``law_wall`` around a scalar force function."""
+    h = range(history)
+    return FORCE_FUNCTIONS.format(
+        module=module, force=force,
+        h_out="".join(f", h{c}" for c in h),
+        h_in="".join(f"a[{_row('H0', c)}], " for c in h),
+        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
+        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h),
+        wh_in="".join(f"wc_hist[k, {c}], " for c in h),
+        wp_in="".join(f"params[a, b, {c}], " for c in range(parameters)),
+        wh_store="".join(f"    wc_hist[k, {c}] = h{c}\n" for c in h))
+
+
 def kernel_dir() -> Path:
     """Where :func:`contact_law_kernels` writes the laws' kernel modules (module notes)."""
     if os.environ.get("GRANFLOW_KERNEL_DIR"):
@@ -511,22 +573,43 @@ def _write_if_changed(path: Path, text: str) -> bool:
     return True
 
 
-def contact_law_kernels(law_batch: Callable, law_wall: Callable, *,
+def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | None = None,
+                        *, force: Callable | None = None, history: int = 0,
+                        parameters: int = 0,
                         prefix: str | None = None) -> tuple[Any, Any, Any]:
-    """``(pair_kernel, threaded_pair_kernel, wall_kernel)`` of a contact law from its
-    per-batch and per-wall-contact functions (see the module notes), compiled and cached
-    like any ``cache=True`` kernel. ``prefix`` names the kernels (``<prefix>_pair_kernel``
-    ...; default: the law module's last name)."""
-    module, batch_name = _module_level_name(law_batch, "law_batch")
-    wall_module, wall_name = _module_level_name(law_wall, "law_wall")
-    if wall_module != module:
-        raise TypeError(f"contact_law_kernels: law_batch ({module}) and law_wall "
-                        f"({wall_module}) must come from the same module")
+    """``(pair_kernel, threaded_pair_kernel, wall_kernel)`` of a contact law (see the
+    module notes), compiled and cached like any ``cache=True`` kernel: from its scalar
+    ``force`` function with ``history`` history slots and ``parameters`` parameters, or
+    from its own ``law_batch`` and ``law_wall``. ``prefix`` names the kernels
+    (``<prefix>_pair_kernel`` ...; default: the law module's last name)."""
+    if force is not None:
+        if law_batch is not None or law_wall is not None:
+            raise TypeError("contact_law_kernels: give force, or law_batch and law_wall, "
+                            "not both")
+        for what, value, most in (("history", history, HISTORY_SLOTS),
+                                  ("parameters", parameters, PARAMETER_SLOTS)):
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= most:
+                raise ValueError(f"contact_law_kernels: {what} must be an integer from 0 to "
+                                 f"{most} (the batch scratch), got {value!r}")
+        module, force_name = _module_level_name(force, "force")
+        law = _force_functions(module, force_name, history, parameters)
+        names = f"force function {force_name}"
+    else:
+        if law_batch is None or law_wall is None:
+            raise TypeError("contact_law_kernels: give force, or law_batch and law_wall")
+        module, batch_name = _module_level_name(law_batch, "law_batch")
+        wall_module, wall_name = _module_level_name(law_wall, "law_wall")
+        if wall_module != module:
+            raise TypeError(f"contact_law_kernels: law_batch ({module}) and law_wall "
+                            f"({wall_module}) must come from the same module")
+        law = (f"from {module} import {batch_name} as law_batch\n"
+               f"from {module} import {wall_name} as law_wall\n")
+        names = f"{batch_name} and {wall_name}"
     law_file = Path(sys.modules[module].__file__).resolve()
     prefix = prefix or module.rpartition(".")[2]
     if not prefix.isidentifier():
         raise ValueError(f"contact_law_kernels: prefix {prefix!r} is not a Python name")
-    text = SKELETON.format(module=module, batch=batch_name, wall=wall_name, prefix=prefix,
+    text = SKELETON.format(module=module, names=names, law=law, prefix=prefix,
                            digest=hashlib.sha256(law_file.read_bytes()).hexdigest())
     # one file per law module location: two checkouts of a law do not rewrite each other's
     stem = f"{prefix}_{hashlib.sha256(str(law_file).encode()).hexdigest()[:12]}"

@@ -38,17 +38,7 @@ import numba
 import numpy as np
 from pydantic import Field
 
-from granflow.contact.batch import (
-    BATCH,
-    H0,
-    OH0,
-    P0,
-    RI,
-    RJ,
-    contact_law_kernels,
-    pair_geometry,
-    store_result,
-)
+from granflow.contact.batch import contact_law_kernels
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 from .restitution import hertz_collision, hertz_damping_coefficient, pair_damping
@@ -63,8 +53,10 @@ def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt,
     """Normal force magnitude, tangent stiffness, tangential force on i, updated spring.
 
     ``(vx, vy, vz)`` is the relative velocity of i's surface over j's at the contact
-    point; ``(hx, hy, hz)`` is the stored shear displacement. Scalars in and out, and no
-    branches, so that the batched pair loop vectorises.
+    point; ``(hx, hy, hz)`` is the stored shear displacement; ``R``, ``m`` the effective
+    radius and mass (a wall contact: the particle's). Scalars in and out, and no
+    branches, so that the batched pair loop vectorises: the force function of
+    :func:`granflow.contact.batch.contact_law_kernels` (3 history slots, 5 parameters).
     """
     sqrt_rd = math.sqrt(R * delta)
     sn = 2.0 * E * sqrt_rd
@@ -81,38 +73,9 @@ def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt,
     return fn, sn, ftx, fty, ftz, hx, hy, hz
 
 
-@numba.njit(inline="always", error_model="numpy")
-def _hm_batch(n_batch, a, o, dt):
-    """Hertz-Mindlin forces of one batch of touching pairs (see granflow.contact.batch)."""
-    s = BATCH
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
-        fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
-            a[H0 * s + b], a[(H0 + 1) * s + b], a[(H0 + 2) * s + b], nx, ny, nz, delta,
-            vx, vy, vz, R, m, a[P0 * s + b], a[(P0 + 1) * s + b], a[(P0 + 2) * s + b],
-            a[(P0 + 3) * s + b], a[(P0 + 4) * s + b], dt)
-        o[OH0 * s + b] = hx
-        o[(OH0 + 1) * s + b] = hy
-        o[(OH0 + 2) * s + b] = hz
-        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
-                     delta / min(a[RI * s + b], a[RJ * s + b]))
-
-
-@numba.njit(inline="always", error_model="numpy")
-def _hm_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
-    """Hertz-Mindlin force of touching wall contact k (see granflow.contact.batch)."""
-    fn, kn, ftx, fty, ftz, hx, hy, hz = _hm_force(
-        wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz, R, m,
-        params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4],
-        dt)
-    wc_hist[k, 0] = hx
-    wc_hist[k, 1] = hy
-    wc_hist[k, 2] = hz
-    return fn, kn, ftx, fty, ftz
-
-
+#: the three kernels, from the skeleton of granflow.contact.batch around _hm_force
 hertz_mindlin_pair_kernel, hertz_mindlin_threaded_kernel, hertz_mindlin_wall_kernel = (
-    contact_law_kernels(_hm_batch, _hm_wall))
+    contact_law_kernels(force=_hm_force, history=3, parameters=5))
 
 
 class HertzMindlin(ContactLaw):

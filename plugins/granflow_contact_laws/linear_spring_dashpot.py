@@ -37,17 +37,7 @@ import numba
 import numpy as np
 from pydantic import Field
 
-from granflow.contact.batch import (
-    BATCH,
-    H0,
-    OH0,
-    P0,
-    RI,
-    RJ,
-    contact_law_kernels,
-    pair_geometry,
-    store_result,
-)
+from granflow.contact.batch import contact_law_kernels
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 from .restitution import linear_collision, linear_damping_ratio, pair_damping
@@ -55,9 +45,11 @@ from .tangential import tangential_spring
 
 
 @numba.njit(inline="always", error_model="numpy")
-def _lsd_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, m, kn, kt, mu, zn, zt, dt):
-    """Normal force magnitude, stiffness, tangential force on i, updated spring
-    (scalars in and out, no branches: see :mod:`granflow.contact.batch`)."""
+def _lsd_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, kn, kt, mu, zn, zt, dt):
+    """Normal force magnitude, stiffness, tangential force on i, updated spring (scalars
+    in and out, no branches: the force function of
+    :func:`granflow.contact.batch.contact_law_kernels`; ``R`` unused, ``m`` the effective
+    mass, a wall contact's the particle's)."""
     vn = vx * nx + vy * ny + vz * nz
     vtx = vx - vn * nx
     vty = vy - vn * ny
@@ -69,39 +61,9 @@ def _lsd_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, m, kn, kt, mu, zn, zt,
     return fn, kn, ftx, fty, ftz, hx, hy, hz
 
 
-@numba.njit(inline="always", error_model="numpy")
-def _lsd_batch(n_batch, a, o, dt):
-    """Linear spring-dashpot forces of one batch of touching pairs."""
-    s = BATCH
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, _, m = pair_geometry(a, b)
-        fn, kn, ftx, fty, ftz, hx, hy, hz = _lsd_force(
-            a[H0 * s + b], a[(H0 + 1) * s + b], a[(H0 + 2) * s + b], nx, ny, nz, delta,
-            vx, vy, vz, m, a[P0 * s + b], a[(P0 + 1) * s + b], a[(P0 + 2) * s + b],
-            a[(P0 + 3) * s + b], a[(P0 + 4) * s + b], dt)
-        o[OH0 * s + b] = hx
-        o[(OH0 + 1) * s + b] = hy
-        o[(OH0 + 2) * s + b] = hz
-        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
-                     delta / min(a[RI * s + b], a[RJ * s + b]))
-
-
-@numba.njit(inline="always", error_model="numpy")
-def _lsd_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
-    """Linear spring-dashpot force of touching wall contact k (a wall has infinite mass:
-    m* = m_i)."""
-    fn, kn, ftx, fty, ftz, hx, hy, hz = _lsd_force(
-        wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], nx, ny, nz, delta, vx, vy, vz, m,
-        params[a, b, 0], params[a, b, 1], params[a, b, 2], params[a, b, 3], params[a, b, 4],
-        dt)
-    wc_hist[k, 0] = hx
-    wc_hist[k, 1] = hy
-    wc_hist[k, 2] = hz
-    return fn, kn, ftx, fty, ftz
-
-
+#: the three kernels, from the skeleton of granflow.contact.batch around _lsd_force
 linear_pair_kernel, linear_threaded_kernel, linear_wall_kernel = contact_law_kernels(
-    _lsd_batch, _lsd_wall, prefix="linear")
+    force=_lsd_force, history=3, parameters=5, prefix="linear")
 
 
 class LinearSpringDashpot(ContactLaw):
