@@ -62,6 +62,10 @@ def plugin_env(tmp_path_factory) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         [str(target)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    # the example law's kernels are generated from granflow's skeleton beside the install
+    # (keyed by its path: a temporary install would leave one module per run in the user's
+    # kernel folder)
+    env["GRANFLOW_KERNEL_DIR"] = str(work / "kernels")
     return env
 
 
@@ -106,6 +110,10 @@ def test_run_with_the_third_party_law(plugin_env, tmp_path):
     proc = granflow(plugin_env, "run", study, "-q", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "done: 300 steps" in proc.stdout
+    # its kernels are granflow's skeleton around the law's force function
+    kernels = Path(plugin_env["GRANFLOW_KERNEL_DIR"])
+    assert "example_linear_elastic" in {p.name.rpartition("_")[0]
+                                        for p in kernels.glob("*.py")}
     with xr.open_dataset(tmp_path / "law.nc") as ds:
         assert "example_linear_elastic (contact) from granflow-example-law 0.2.0" in (
             ds.attrs["plugins"])

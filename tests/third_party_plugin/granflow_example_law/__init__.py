@@ -3,10 +3,13 @@
 
 ``example_linear_elastic``: a frictionless linear spring. It shows everything a
 third-party law needs: a Config with a ``type`` tag, numba kernels with the argument
-lists of :class:`granflow.interfaces.ContactLaw`, and registration through the
-``granflow`` entry-point group. No damping: restitution is 1 by design.
+lists of :class:`granflow.interfaces.ContactLaw` (here made by granflow's kernel skeleton,
+:func:`granflow.contact.batch.contact_law_kernels`, around one force function), and
+registration through the ``granflow`` entry-point group. No damping: restitution is 1 by
+design.
 
-``example_hysteretic_spring``: a law with a history that is not all vectors. Normal
+``example_hysteretic_spring``: a law with a history that is not all vectors, and kernels
+written out by hand (four history floats are more than the skeleton's batch holds). Normal
 force after Walton and Braun (1986): loading along ``k1 d``, unloading and reloading
 along ``k2 (d - d0)`` with ``d0 = d_max (1 - k1/k2)``, so ``Fn = max(0, min(k1 d,
 k2 (d - d0)))`` and a binary collision rebounds with ``e = sqrt(k1/k2)``; tangential: a
@@ -25,78 +28,24 @@ import numba
 import numpy as np
 from pydantic import Field, model_validator
 
+from granflow.contact.batch import contact_law_kernels
 from granflow.hooks import hookimpl
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
 from .operations import ConstantPush
 
 
-@numba.njit(cache=True, nogil=True)
-def _pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
-                 hist, fn_out, kn_out, force, torque, stats):
-    touching = 0
-    worst = 0.0
-    wi = -1
-    wj = -1
-    k_n = params[0, 0, 0]
-    for i in range(row_start.shape[0] - 1):
-        for k in range(row_start[i], row_start[i + 1]):
-            j = col[k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            overlap = radius[i] + radius[j] - d
-            if overlap <= 0.0:
-                fn_out[k] = 0.0
-                kn_out[k] = 0.0
-                continue
-            touching += 1
-            ratio = overlap / min(radius[i], radius[j])
-            if ratio > worst:
-                worst = ratio
-                wi = i
-                wj = j
-            f = k_n * overlap
-            fn_out[k] = f
-            kn_out[k] = k_n
-            force[i, 0] += f * dx / d
-            force[i, 1] += f * dy / d
-            force[i, 2] += f * dz / d
-            force[j, 0] -= f * dx / d
-            force[j, 1] -= f * dy / d
-            force[j, 2] -= f * dz / d
-    stats[0] = touching
-    stats[1] = worst
-    stats[2] = wi
-    stats[3] = wj
+@numba.njit(inline="always", error_model="numpy")
+def _linear_elastic_force(nx, ny, nz, delta, vx, vy, vz, R, m, stiffness, dt):
+    """Normal force, its stiffness and the tangential force (none) of a touching contact:
+    all a law on granflow's kernel skeleton writes."""
+    return stiffness * delta, stiffness, 0.0, 0.0, 0.0
 
 
-@numba.njit(cache=True, nogil=True)
-def _wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap, wc_point,
-                 wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt, wc_hist,
-                 wc_fn, wc_kn, force, torque, wall_force, stats):
-    k_n = params[0, 0, 0]
-    worst = 0.0
-    wi = -1
-    wj = -1
-    for k in range(n_wc):
-        i = wc_particle[k]
-        f = k_n * wc_overlap[k]
-        wc_fn[k] = f
-        wc_kn[k] = k_n
-        ratio = wc_overlap[k] / radius[i]
-        if ratio > worst:
-            worst = ratio
-            wi = i
-            wj = -1 - wc_wall[k]
-        for c in range(3):
-            force[i, c] += f * wc_normal[k, c]
-            wall_force[wc_wall[k], c] -= f * wc_normal[k, c]
-    stats[0] = n_wc
-    stats[1] = worst
-    stats[2] = wi
-    stats[3] = wj
+# the pair, threaded and wall kernels, made by granflow's skeleton around the force: no
+# history, one parameter (the stiffness, pair_parameters()[a, b, 0])
+_pair_kernel, _threaded_kernel, _wall_kernel = contact_law_kernels(
+    force=_linear_elastic_force, history=0, parameters=1, prefix="example_linear_elastic")
 
 
 class LinearElastic(ContactLaw):
@@ -109,8 +58,10 @@ class LinearElastic(ContactLaw):
         type: Literal["example_linear_elastic"] = "example_linear_elastic"
         stiffness: float = Field(description="normal stiffness [N/m]", gt=0)
 
-    pair_kernel = _pair_kernel
-    wall_kernel = _wall_kernel
+    # staticmethod: a bare numba dispatcher would bind as a method on instance access
+    pair_kernel = staticmethod(_pair_kernel)
+    threaded_pair_kernel = staticmethod(_threaded_kernel)
+    wall_kernel = staticmethod(_wall_kernel)
 
     def pair_parameters(self) -> np.ndarray:
         n = self.materials.count
