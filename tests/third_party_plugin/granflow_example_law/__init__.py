@@ -28,7 +28,13 @@ import numba
 import numpy as np
 from pydantic import Field, model_validator
 
-from granflow.contact.batch import contact_law_kernels
+from granflow.contact.batch import (
+    add_wall_contact,
+    clear_wall_contact,
+    contact_law_kernels,
+    wall_geometry,
+    write_stats,
+)
 from granflow.hooks import hookimpl
 from granflow.interfaces import ContactLaw, HistorySlot, PluginConfig, vector_slots
 
@@ -190,54 +196,24 @@ def _hysteretic_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, 
                             wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
                             params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force,
                             stats):
+    # granflow.contact.batch's wall-contact helpers: the contact frame, and adding the
+    # force to the particle and the wall
     touching = 0
-    worst = 0.0
-    wi = -1
-    wj = -1
+    deepest = (0.0, -1, -1)
     for k in range(n_wc):
-        delta = wc_overlap[k]
-        if delta <= 0.0:
-            wc_fn[k] = 0.0
-            wc_kn[k] = 0.0
-            for c in range(wc_hist.shape[1]):
-                wc_hist[k, c] = 0.0
+        if wc_overlap[k] <= 0.0:
+            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
             continue
-        touching += 1
-        i = wc_particle[k]
-        w = wc_wall[k]
-        ratio = delta / radius[i]
-        if ratio > worst:
-            worst = ratio
-            wi = i
-            wj = -1 - w
-        nx = wc_normal[k, 0]
-        ny = wc_normal[k, 1]
-        nz = wc_normal[k, 2]
-        ai = radius[i] - 0.5 * delta
-        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
-        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
-        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
+        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
+            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
         p = params[material[i], wc_material[k]]
         fn, kn, ftx, fty, ftz = _hysteretic_force(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
                                                   p[0], p[1], p[2], p[3], dt)
-        wc_fn[k] = fn
-        wc_kn[k] = kn
-        fx = fn * nx + ftx
-        fy = fn * ny + fty
-        fz = fn * nz + ftz
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[i, 2] += fz
-        wall_force[w, 0] -= fx
-        wall_force[w, 1] -= fy
-        wall_force[w, 2] -= fz
-        torque[i, 0] -= ai * (ny * ftz - nz * fty)
-        torque[i, 1] -= ai * (nz * ftx - nx * ftz)
-        torque[i, 2] -= ai * (nx * fty - ny * ftx)
-    stats[0] = touching
-    stats[1] = worst
-    stats[2] = wi
-    stats[3] = wj
+        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx, fty,
+                                   ftz, radius, wc_fn, wc_kn, force, torque, wall_force,
+                                   deepest)
+        touching += 1
+    write_stats(stats, touching, deepest)
 
 
 class HystereticSpring(ContactLaw):
