@@ -53,7 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field
 #     an array of the variable's shape without ``time``, or :class:`Rows` for the rows of
 #     an unlimited dimension indexed by permanent id (``particle``, a group's ``body``).
 #     It must only read the simulation: a run writes the same results with or without
-#     output (``tests/test_output_hooks.py`` checks it bit for bit).
+#     output (``tests/kernel/io/test_output_hooks.py`` checks it bit for bit).
 #
 # Names: ``"name"`` is a variable of the root group, ``"group/name"`` one of a netCDF
 # group (read with ``xarray.open_dataset(path, group="group")``). A variable may use the
