@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import copy
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -28,3 +33,63 @@ def write_study(tmp_path):
         return path
 
     return _write
+
+
+# ------------------------------------------------------------------ third-party plugin
+#
+# tests/third_party_plugin is installed with pip into a temporary directory, never into
+# the test environment; ``pip install --no-build-isolation`` builds with the setuptools of
+# this environment, which needs a ``bdist_wheel`` command: setuptools >= 70.1 has one,
+# older ones take it from the ``wheel`` package. Without either the tests are skipped.
+
+
+def _can_build() -> str | None:
+    """Why pip cannot build the plugin here, or None."""
+    if importlib.util.find_spec("setuptools") is None:
+        return "setuptools is not installed"
+    if (importlib.util.find_spec("setuptools.command.bdist_wheel") is None
+            and importlib.util.find_spec("wheel") is None):
+        return ("pip --no-build-isolation needs bdist_wheel: install setuptools >= 70.1 or "
+                "the wheel package (the test extra should list one of them)")
+    return None
+
+
+@pytest.fixture(scope="session")
+def plugin_env(tmp_path_factory) -> dict:
+    """Environment for subprocesses that see the installed example plugin."""
+    reason = _can_build()
+    if reason:
+        pytest.skip(reason)
+    work = tmp_path_factory.mktemp("plugin")
+    # build from a copy: setuptools writes build/ and *.egg-info beside the sources
+    src = work / "src"
+    shutil.copytree(ROOT / "tests" / "third_party_plugin", src, ignore=shutil.ignore_patterns(
+        "__pycache__", "build", "*.egg-info", "tests"))
+    target = work / "site"
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
+         "--no-index", "--disable-pip-version-check", "--quiet", "--target", str(target),
+         str(src)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (target / "granflow_example_law").is_dir()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(target)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    # the example law's kernels are generated from granflow's skeleton beside the install
+    # (keyed by its path: a temporary install would leave one module per run in the user's
+    # kernel folder)
+    env["GRANFLOW_KERNEL_DIR"] = str(work / "kernels")
+    return env
+
+
+def run_granflow(env: dict, *args, cwd=None) -> subprocess.CompletedProcess:
+    """``granflow ARGS`` in a subprocess with ``env`` (see plugin_env)."""
+    return subprocess.run([sys.executable, "-m", "granflow.cli", *map(str, args)],
+                          capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+
+
+@pytest.fixture
+def granflow_with_plugin(plugin_env):
+    """``granflow_with_plugin(*args, cwd=None)``: the granflow command with the example
+    plugin installed."""
+    return lambda *args, cwd=None: run_granflow(plugin_env, *args, cwd=cwd)

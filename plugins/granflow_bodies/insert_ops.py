@@ -70,8 +70,7 @@ from granflow.interfaces import Operation, OutputVariable, PlannedParticles, Plu
 from granflow.io.study import StudyError
 from granflow.plugin.distributions import SizeDistribution
 from granflow.plugin.fields import Positive, PositiveInt, Vec3
-from granflow.plugin.schedule import TriggerSpec, ValueSpec
-from granflow_boundaries._common import (
+from granflow.plugin.operation_support import (
     LogSwitch,
     StreamName,
     live_batch,
@@ -82,6 +81,7 @@ from granflow_boundaries._common import (
     set_rng_state,
     where,
 )
+from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
 from .insertion import member_batch, place_bodies
 from .templates import StlTemplate, TemplateConfig, describe_template

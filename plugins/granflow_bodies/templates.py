@@ -413,7 +413,7 @@ def ellipsoid_template(semi_axes: tuple[float, float, float], spacing: float) ->
 
 
 def stl_template(path: Path, spacing: float, scale: float = 1.0) -> BodyTemplate:
-    from granflow_walls.stl import read_stl
+    from granflow.geometry.stl import read_stl
 
     tris = np.ascontiguousarray(read_stl(path) * scale)
     holes = open_edges(tris)

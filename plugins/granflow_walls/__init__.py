@@ -5,12 +5,12 @@ what each contact holds) and registers through the ``granflow`` entry-point grou
 third-party plugin would.
 """
 
+from granflow.geometry.stl import read_stl
 from granflow.hooks import hookimpl
 
 from .axisymmetric import ConeWall, CylinderWall
 from .mesh import MeshWall
 from .planes import BoxWall, PlaneWall
-from .stl import read_stl
 
 __all__ = ["BoxWall", "ConeWall", "CylinderWall", "MeshWall", "PlaneWall", "read_stl"]
 

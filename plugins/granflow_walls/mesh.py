@@ -25,6 +25,7 @@ import numba
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
+from granflow.geometry.stl import read_stl
 from granflow.interfaces import PluginConfig
 
 from ._common import (
@@ -35,7 +36,6 @@ from ._common import (
     emit,
     rigid_motion,
 )
-from .stl import read_stl
 
 #: most grid cells per valid triangle (and in all): bounds the memory of the grid
 _CELLS_PER_TRIANGLE = 8

@@ -4,7 +4,7 @@ The schema is assembled from the plugins' Config models, so any change to a buil
 plugin's options changes it; this test fails until schemas/study.schema.json is
 regenerated. Plugins from other distributions (a developer's locally installed one) are
 not in it: ``granflow schema`` writes the schema of granflow's own plugins
-(tests/test_study_checks.py checks that with the example plugin installed).
+(tests/kernel/io/test_study_checks.py checks that with the example plugin installed).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The example operation ``example_push`` (tests/third_party_plugin) is imported from its
 source and registered in a registry of this test's own beside the built-ins, so the
-study runs in this process (tests/test_third_party_plugin.py installs the package and
+study runs in this process (tests/kernel/plugin/test_third_party_plugin.py installs the package and
 runs it through ``granflow run``).
 """
 

@@ -127,7 +127,8 @@ def test_swap_declared_is_the_neighbour_lists_transform():
 
 # ------------------------------------------------------- through a run: a kept largest overlap
 
-EXAMPLE_PLUGIN = Path(__file__).resolve().parent / "third_party_plugin"
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
+EXAMPLE_PLUGIN = ROOT / "tests" / "third_party_plugin"
 
 
 def _hysteretic_law() -> type:

@@ -6,19 +6,14 @@ a temporary directory, never into the test environment, and used by ``granflow``
 subprocesses that have that directory on PYTHONPATH: ``granflow plugins`` lists it and
 ``granflow run`` runs a study with it.
 
-``pip install --no-build-isolation`` builds with the setuptools of this environment, which
-needs a ``bdist_wheel`` command: setuptools >= 70.1 has one, older ones take it from the
-``wheel`` package. Without either the test is skipped, saying so.
+The installed package and the ``granflow`` runner are the fixtures ``plugin_env`` and
+``granflow_with_plugin`` of ``tests/conftest.py`` (shared with the schema test).
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import importlib.util
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -26,56 +21,9 @@ import xarray as xr
 
 from granflow.plugin.registry import load_registry
 
-ROOT = Path(__file__).resolve().parent.parent
-PLUGIN_SRC = ROOT / "tests" / "third_party_plugin"
 
-
-def _can_build() -> str | None:
-    """Why pip cannot build the plugin here, or None."""
-    if importlib.util.find_spec("setuptools") is None:
-        return "setuptools is not installed"
-    if (importlib.util.find_spec("setuptools.command.bdist_wheel") is None
-            and importlib.util.find_spec("wheel") is None):
-        return ("pip --no-build-isolation needs bdist_wheel: install setuptools >= 70.1 or "
-                "the wheel package (the test extra should list one of them)")
-    return None
-
-
-@pytest.fixture(scope="module")
-def plugin_env(tmp_path_factory) -> dict:
-    """Environment for subprocesses that see the installed example plugin."""
-    reason = _can_build()
-    if reason:
-        pytest.skip(reason)
-    work = tmp_path_factory.mktemp("plugin")
-    # build from a copy: setuptools writes build/ and *.egg-info beside the sources
-    src = work / "src"
-    shutil.copytree(PLUGIN_SRC, src, ignore=shutil.ignore_patterns(
-        "__pycache__", "build", "*.egg-info", "tests"))
-    target = work / "site"
-    proc = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
-         "--no-index", "--disable-pip-version-check", "--quiet", "--target", str(target),
-         str(src)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert (target / "granflow_example_law").is_dir()
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(target)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-    # the example law's kernels are generated from granflow's skeleton beside the install
-    # (keyed by its path: a temporary install would leave one module per run in the user's
-    # kernel folder)
-    env["GRANFLOW_KERNEL_DIR"] = str(work / "kernels")
-    return env
-
-
-def granflow(env: dict, *args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "granflow.cli", *map(str, args)],
-                          capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
-
-
-def test_plugins_lists_the_third_party_law(plugin_env):
-    proc = granflow(plugin_env, "plugins")
+def test_plugins_lists_the_third_party_law(plugin_env, granflow_with_plugin):
+    proc = granflow_with_plugin("plugins")
     assert proc.returncode == 0, proc.stderr
     rows = {tuple(line.split()[:4]) for line in proc.stdout.splitlines()}  # then summary
     assert ("example_linear_elastic", "contact", "granflow-example-law", "0.2.0") in rows
@@ -104,10 +52,10 @@ output: {path: law.nc, every_steps: 10}
 """
 
 
-def test_run_with_the_third_party_law(plugin_env, tmp_path):
+def test_run_with_the_third_party_law(plugin_env, granflow_with_plugin, tmp_path):
     study = tmp_path / "study.yaml"
     study.write_text(STUDY)
-    proc = granflow(plugin_env, "run", study, "-q", cwd=tmp_path)
+    proc = granflow_with_plugin("run", study, "-q", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "done: 300 steps" in proc.stdout
     # its kernels are granflow's skeleton around the law's force function

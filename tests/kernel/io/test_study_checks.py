@@ -10,7 +10,6 @@ from typing import Literal
 
 import numpy as np
 import pytest
-import test_third_party_plugin as third_party
 import yaml
 from typer.testing import CliRunner
 
@@ -26,14 +25,9 @@ from granflow_boundaries.outlet import OutletPlaneWall
 from granflow_boundaries.sector import SectorWall
 from granflow_walls import BoxWall, ConeWall, CylinderWall, MeshWall, PlaneWall
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 STUDIES = ROOT / "studies"
 TWO_SPHERE = STUDIES / "two_sphere_impact.yaml"
-
-#: the example plugin installed into a temporary directory (a fixture of that module)
-example_plugin_env = third_party.plugin_env
-granflow_with = third_party.granflow
-
 
 def invoke(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
@@ -406,16 +400,17 @@ def test_schema_all_needs_a_file(tmp_path):
     assert out.read_text() == schema_text(all_plugins=True)
 
 
-def test_schema_stays_granflows_own_with_a_third_party_plugin(example_plugin_env, tmp_path):
+def test_schema_stays_granflows_own_with_a_third_party_plugin(granflow_with_plugin,
+                                                              tmp_path):
     """A user with the example law installed runs ``granflow schema`` in a checkout: the
     file it writes is the committed one; ``--all`` has the law."""
-    proc = granflow_with(example_plugin_env, "plugins", cwd=tmp_path)
+    proc = granflow_with_plugin("plugins", cwd=tmp_path)
     assert "example_linear_elastic" in proc.stdout  # installed and loaded
-    proc = granflow_with(example_plugin_env, "schema", cwd=tmp_path)
+    proc = granflow_with_plugin("schema", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     written = (tmp_path / "schemas" / "study.schema.json").read_text()
     assert written == (ROOT / "schemas" / "study.schema.json").read_text()
     assert "example_linear_elastic" not in written
-    proc = granflow_with(example_plugin_env, "schema", "--all", "-o", tmp_path / "all.json")
+    proc = granflow_with_plugin("schema", "--all", "-o", tmp_path / "all.json")
     assert proc.returncode == 0, proc.stderr
     assert '"const": "example_linear_elastic"' in (tmp_path / "all.json").read_text()
