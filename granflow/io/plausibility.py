@@ -22,7 +22,7 @@ Each returns ``warning: path: ...`` lines for ``Simulation.messages``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -137,30 +137,36 @@ def _line(study: Any, path: str, text: str) -> list[str]:
     return [f"warning: {path}: {text}; if it is meant, add {path} to accept_unusual"]
 
 
-def density_warning(study: Any, path: str, value: float) -> list[str]:
-    lo, hi = DENSITY_RANGE
+def _range_warning(study: Any, path: str, value: float, bounds: tuple[float, float],
+                   below: Callable[[float, float, float], str],
+                   above: Callable[[float, float, float], str]) -> list[str]:
+    """One line when ``value`` is outside ``bounds``: the text of ``below`` or ``above``
+    (called with the value and the bounds)."""
+    lo, hi = bounds
     if lo <= value <= hi:
         return []
-    if value < lo:
-        text = (f"{_g(value)} kg/m^3 is below any granular solid ({_g(lo)}-{hi:,.0f} "
-                f"kg/m^3); in g/cm^3 it would be {_g(1000.0 * value)} kg/m^3")
-    else:
-        text = (f"{_g(value)} kg/m^3 is above any solid (osmium, the densest, has 22,590 "
-                f"kg/m^3; range {_g(lo)}-{hi:,.0f}); a density scaled up on purpose?")
-    return _line(study, path, text)
+    return _line(study, path, (below if value < lo else above)(value, lo, hi))
+
+
+def density_warning(study: Any, path: str, value: float) -> list[str]:
+    return _range_warning(
+        study, path, value, DENSITY_RANGE,
+        lambda v, lo, hi: (f"{_g(v)} kg/m^3 is below any granular solid ({_g(lo)}-"
+                           f"{hi:,.0f} kg/m^3); in g/cm^3 it would be {_g(1000.0 * v)} "
+                           f"kg/m^3"),
+        lambda v, lo, hi: (f"{_g(v)} kg/m^3 is above any solid (osmium, the densest, has "
+                           f"22,590 kg/m^3; range {_g(lo)}-{hi:,.0f}); a density scaled up "
+                           f"on purpose?"))
 
 
 def modulus_warning(study: Any, path: str, value: float) -> list[str]:
-    lo, hi = YOUNGS_MODULUS_RANGE
-    if lo <= value <= hi:
-        return []
-    if value < lo:
-        text = (f"{_g(value)} Pa is softer than any granular material ({_g(lo)}-{_g(hi)} "
-                f"Pa); in GPa it would be {_g(1e9 * value)} Pa, in MPa {_g(1e6 * value)} Pa")
-    else:
-        text = (f"{_g(value)} Pa is stiffer than diamond (1.2e12 Pa; range "
-                f"{_g(lo)}-{_g(hi)} Pa)")
-    return _line(study, path, text)
+    return _range_warning(
+        study, path, value, YOUNGS_MODULUS_RANGE,
+        lambda v, lo, hi: (f"{_g(v)} Pa is softer than any granular material ({_g(lo)}-"
+                           f"{_g(hi)} Pa); in GPa it would be {_g(1e9 * v)} Pa, in MPa "
+                           f"{_g(1e6 * v)} Pa"),
+        lambda v, lo, hi: f"{_g(v)} Pa is stiffer than diamond (1.2e12 Pa; range "
+                          f"{_g(lo)}-{_g(hi)} Pa)")
 
 
 def radius_warning(study: Any, path: str, values: np.ndarray) -> list[str]:
