@@ -125,6 +125,17 @@ def _cap_volume(R: float, a: float, b: float) -> float:
 
 
 @numba.njit(cache=True)
+def _signed_sorted(breaks: np.ndarray, nb: int) -> np.ndarray:
+    """Both signs of the first ``nb`` breaks, sorted."""
+    bs = np.empty(2 * nb)
+    for k in range(nb):
+        bs[2 * k] = -breaks[k]
+        bs[2 * k + 1] = breaks[k]
+    bs.sort()
+    return bs
+
+
+@numba.njit(cache=True)
 def clipped_slab_volume(R: float, cx: float, cy: float, a: float, b: float, x0: float,
                         x1: float, y0: float, y1: float, breaks: np.ndarray, gt: np.ndarray,
                         gw: np.ndarray) -> float:
@@ -183,12 +194,7 @@ def slab_solid_volumes(position, radius, weight, group, n_groups, box_lo, box_hi
                 if abs(d) < R:
                     breaks[nb] = math.sqrt(R * R - d * d)
                     nb += 1
-        # both signs of each break, sorted
-        bs = np.empty(2 * nb)
-        for k in range(nb):
-            bs[2 * k] = -breaks[k]
-            bs[2 * k + 1] = breaks[k]
-        bs.sort()
+        bs = _signed_sorted(breaks, nb)
         j0 = max(np.searchsorted(edges, cz - R, side="right") - 1, 0)
         g = group[i]
         w = weight[i]
@@ -258,11 +264,7 @@ def cylinder_volumes(position, radius, ax, ay, r_out, r_in, z0, z1, gt, gw):
             if 0.0 < rb < R:
                 breaks[nb] = math.sqrt(R * R - rb * rb)
                 nb += 1
-        bs = np.empty(2 * nb)
-        for k in range(nb):
-            bs[2 * k] = -breaks[k]
-            bs[2 * k + 1] = breaks[k]
-        bs.sort()
+        bs = _signed_sorted(breaks, nb)
         total = 0.0
         lo = a
         for k in range(2 * nb + 1):
