@@ -17,6 +17,12 @@ ROOT = Path(__file__).resolve().parent.parent
 STUDIES = ROOT / "studies"
 
 
+def material(density: float, youngs_modulus: float, poissons_ratio: float) -> dict:
+    """A study's material entry (``materials.<name>``)."""
+    return {"density": density, "youngs_modulus": youngs_modulus,
+            "poissons_ratio": poissons_ratio}
+
+
 @pytest.fixture
 def two_sphere_data() -> dict:
     """The two-sphere impact study of studies/ as a dict (a fresh copy each time)."""

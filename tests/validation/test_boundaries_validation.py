@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import material
 
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
@@ -48,10 +49,8 @@ def silo(D: float) -> dict:
     d = D_PARTICLE
     return {
         "name": f"beverloo-{D}", "seed": 11,
-        "materials": {"beads": {"density": 2500.0, "youngs_modulus": 5e6,
-                                "poissons_ratio": 0.25},
-                      "steel": {"density": 7800.0, "youngs_modulus": 5e6,
-                                "poissons_ratio": 0.25}},
+        "materials": {"beads": material(2500.0, 5e6, 0.25),
+                      "steel": material(7800.0, 5e6, 0.25)},
         "interaction_defaults": {"restitution": 0.5, "friction": 0.5},
         "contact": {"type": "hertz_mindlin"},
         "particles": [{"type": "random_fill", "material": "beads",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import material
 
 from granflow.engine.state import ParticleState
 from granflow.interfaces import ParticleBatch
@@ -54,8 +55,7 @@ def _study(tmp_path, steps=40):
 
     data = {
         "name": "fields", "seed": 3,
-        "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e7,
-                                "poissons_ratio": 0.25}},
+        "materials": {"glass": material(2500.0, 1e7, 0.25)},
         "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
                           "friction": 0.3}],
         "contact": {"type": "hertz_mindlin"},

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import material
 
 from granflow.engine.simulation import InstabilityError, Simulation
 from granflow.io.study import StudyError, load_study
@@ -58,10 +59,8 @@ def ore_on_coke() -> dict:
     ore = [[a * (i + 1), a * (j + 1), z_touch + 2e-4] for i in range(2) for j in range(2)]
     return {
         "name": "ore-on-coke", "seed": 1,
-        "materials": {"coke": {"density": 1050.0, "youngs_modulus": 5.4e9,
-                               "poissons_ratio": 0.22},
-                      "ore": {"density": 3950.0, "youngs_modulus": 35.0e9,
-                              "poissons_ratio": 0.24}},
+        "materials": {"coke": material(1050.0, 5.4e9, 0.22),
+                      "ore": material(3950.0, 35.0e9, 0.24)},
         "interaction_defaults": {"restitution": 0.5, "friction": 0.43},
         "contact": {"type": "hertz_mindlin"},
         "particles": [
@@ -118,8 +117,7 @@ def fines_in_packing() -> dict:
              for k in range(2)]
     return {
         "name": "fines-percolate", "seed": 1,
-        "materials": {"beads": {"density": 2500.0, "youngs_modulus": 5.0e6,
-                                "poissons_ratio": 0.25}},
+        "materials": {"beads": material(2500.0, 5.0e6, 0.25)},
         "interactions": [{"materials": ["beads", "beads"], "restitution": 0.5,
                           "friction": 0.5}],
         "contact": {"type": "hertz_mindlin"},
@@ -171,12 +169,9 @@ def loaded_columns(plate: bool = False) -> dict:
              for i in range(3) for j in range(3)]
     data = {
         "name": "loaded-columns", "seed": 1,
-        "materials": {"beads": {"density": 2500.0, "youngs_modulus": 5.0e6,
-                                "poissons_ratio": 0.25},
-                      "heavy": {"density": 2500.0 * 40.0, "youngs_modulus": 5.0e6,
-                                "poissons_ratio": 0.25},
-                      "slick": {"density": 2500.0, "youngs_modulus": 5.0e6,
-                                "poissons_ratio": 0.25}},
+        "materials": {"beads": material(2500.0, 5.0e6, 0.25),
+                      "heavy": material(2500.0 * 40.0, 5.0e6, 0.25),
+                      "slick": material(2500.0, 5.0e6, 0.25)},
         "interaction_defaults": {"restitution": 0.5, "friction": 0.5},
         "interactions": [{"materials": ["beads", "slick"], "friction": 0.0},
                          {"materials": ["heavy", "slick"], "friction": 0.0}],
@@ -381,10 +376,8 @@ def oblique_on_steel(impact_speed_hint: float) -> dict:
     friction (mu = 10): the stiff tangential spring sets the stability bound."""
     return {
         "name": "oblique", "seed": 1,
-        "materials": {"glass": {"density": 2800.0, "youngs_modulus": 4.8e10,
-                                "poissons_ratio": 0.2},
-                      "steel": {"density": 7800.0, "youngs_modulus": 2.1e11,
-                                "poissons_ratio": 0.3}},
+        "materials": {"glass": material(2800.0, 4.8e10, 0.2),
+                      "steel": material(7800.0, 2.1e11, 0.3)},
         "interaction_defaults": {"restitution": 0.5, "friction": 10.0},
         "contact": {"type": "hertz_mindlin"},
         "particles": [{"type": "explicit", "material": "glass", "radius": 0.01,

@@ -16,6 +16,7 @@ from typing import Literal
 import numpy as np
 import pytest
 import yaml
+from conftest import material
 
 from granflow.engine.simulation import Simulation
 from granflow.interfaces import Operation, PluginConfig
@@ -56,8 +57,7 @@ def build(tmp_path: Path, data: dict) -> Simulation:
 def study(operations: list, steps: int = 2000) -> dict:
     return {
         "name": "push", "seed": 1,
-        "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e7,
-                                "poissons_ratio": 0.25}},
+        "materials": {"glass": material(2500.0, 1e7, 0.25)},
         "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
                           "friction": 0.3}],
         "contact": {"type": "hertz_mindlin"},

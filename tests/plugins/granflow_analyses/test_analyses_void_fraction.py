@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from conftest import material
 from scipy import integrate
 
 from granflow.engine.simulation import Simulation
@@ -179,10 +180,8 @@ def bodies_study(**profile) -> dict:
           "thickness": 0.01, **profile}
     return {
         "name": "void-fraction", "seed": 3,
-        "materials": {"coke": {"density": 1050.0, "youngs_modulus": 1e7,
-                               "poissons_ratio": 0.22},
-                      "beads": {"density": 2500.0, "youngs_modulus": 1e7,
-                                "poissons_ratio": 0.25}},
+        "materials": {"coke": material(1050.0, 1e7, 0.22),
+                      "beads": material(2500.0, 1e7, 0.25)},
         "interaction_defaults": {"restitution": 0.3, "friction": 0.4},
         "contact": {"type": "hertz_mindlin"},
         "particles": [
