@@ -65,11 +65,9 @@ from pydantic import Field, model_validator
 
 from granflow.engine.rigid_bodies import NewBodies, RigidBodies
 from granflow.geometry.mass_properties import BodyTemplate
-from granflow.geometry.regions import FillRegion
 from granflow.interfaces import Operation, OutputVariable, PlannedParticles, PluginConfig
 from granflow.io.study import StudyError
-from granflow.plugin.distributions import SizeDistribution
-from granflow.plugin.fields import Positive, PositiveInt, Vec3
+from granflow.plugin.fields import Positive, PositiveInt
 from granflow.plugin.operation_support import (
     LogSwitch,
     StreamName,
@@ -83,8 +81,18 @@ from granflow.plugin.operation_support import (
 )
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
-from .insertion import member_batch, place_bodies
-from .templates import StlTemplate, TemplateConfig, describe_template
+from .insertion import (
+    BodyMaterial,
+    BodyOrientation,
+    BodyRegion,
+    BodySize,
+    BodySpin,
+    BodyTemplateField,
+    BodyVelocity,
+    member_batch,
+    place_bodies,
+)
+from .templates import StlTemplate, describe_template
 
 #: a count rate's owed count is rounded up to the next body within this (the integral of
 #: a constant rate over n steps is a sum of n products that may fall short by round-off)
@@ -96,14 +104,10 @@ class InsertBodies(Operation):
 
     class Config(PluginConfig):
         type: Literal["insert_bodies"] = "insert_bodies"
-        material: str = Field(description="material name (a key of `materials`)")
-        template: TemplateConfig = Field(description="the body's shape: builtin, spheres, "
-                                         "stl or ellipsoid")
-        region: FillRegion = Field(description="where the bodies go (every member "
-                                   "inside): box, cylinder or sphere")
-        size: SizeDistribution | None = Field(
-            None, description="each body's volume-equivalent size [m] (of: radius or "
-            "diameter); the template is scaled to it (default: the template as given)")
+        material: BodyMaterial
+        template: BodyTemplateField
+        region: BodyRegion
+        size: BodySize = None
         when: TriggerSpec = Field(default_factory=lambda: {"kind": "every_steps",
                                                            "steps": 100},
                                   validate_default=True,
@@ -117,14 +121,9 @@ class InsertBodies(Operation):
         count_rate: ValueSpec | None = Field(None, description="count rate [bodies/s]")
         total: PositiveInt | None = Field(None, description="bodies in all, > 0 (default: "
                                           "no limit)")
-        orientation: Literal["random", "template"] = Field(
-            "random", description="random: uniformly random orientations; template: "
-            "every body as the template is given")
-        velocity: Vec3 | None = Field(None, description="initial velocity of every body "
-                                      "[m/s]")
-        angular_velocity: Vec3 | None = Field(
-            None, description="initial angular velocity of every body, world frame "
-            "[rad/s]")
+        orientation: BodyOrientation = "random"
+        velocity: BodyVelocity = None
+        angular_velocity: BodySpin = None
         max_attempts: PositiveInt = Field(
             2000, description="candidate placements per body and firing, > 0")
         seed: int = Field(0, description="seed of this operation's random numbers (with "

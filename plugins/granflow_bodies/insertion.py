@@ -48,7 +48,7 @@ inserted before, or a wall (``signed_distance(centre) >= radius``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import numba
 import numpy as np
@@ -234,31 +234,40 @@ def member_batch(template: BodyTemplate, scale: np.ndarray, placement: Placement
                          v.reshape(-1, 3), np.repeat(spin, k, axis=0))
 
 
+#: the fields of the body insertions (BodiesInsertion here, InsertBodies of insert_ops)
+BodyMaterial = Annotated[str, Field(description="material name (a key of `materials`)")]
+BodyTemplateField = Annotated[TemplateConfig, Field(
+    description="the body's shape: builtin, spheres, stl or ellipsoid")]
+BodyRegion = Annotated[FillRegion, Field(
+    description="where the bodies go (every member inside): box, cylinder or sphere")]
+BodySize = Annotated[SizeDistribution | None, Field(
+    description="each body's volume-equivalent size [m] (of: radius or diameter); the "
+    "template is scaled to it (default: the template as given)")]
+BodyOrientation = Annotated[Literal["random", "template"], Field(
+    description="random: uniformly random orientations; template: every body as the "
+    "template is given")]
+BodyVelocity = Annotated[Vec3 | None, Field(
+    description="initial velocity of every body [m/s]")]
+BodySpin = Annotated[Vec3 | None, Field(
+    description="initial angular velocity of every body, world frame [rad/s]")]
+
+
 class BodiesInsertion(Insertion):
     summary = "multi-sphere bodies at random positions and orientations (rigid or softening)"
 
     class Config(PluginConfig):
         type: Literal["bodies"] = "bodies"
-        material: str = Field(description="material name (a key of `materials`)")
-        template: TemplateConfig = Field(description="the body's shape: builtin, spheres, "
-                                         "stl or ellipsoid")
+        material: BodyMaterial
+        template: BodyTemplateField
         count: PositiveInt = Field(description="number of bodies, > 0")
-        region: FillRegion = Field(description="where the bodies go (every member "
-                                   "inside): box, cylinder or sphere")
-        size: SizeDistribution | None = Field(
-            None, description="each body's volume-equivalent size [m] (of: radius or "
-            "diameter); the template is scaled to it (default: the template as given)")
+        region: BodyRegion
+        size: BodySize = None
         rigid: bool = Field(True, description="true: rigid bodies (needs the rigid_bodies "
                             "operation); false: softening bodies of free sub-spheres "
                             "joined by joint_springs")
-        orientation: Literal["random", "template"] = Field(
-            "random", description="random: uniformly random orientations; template: "
-            "every body as the template is given")
-        velocity: Vec3 | None = Field(None, description="initial velocity of every body "
-                                      "[m/s]")
-        angular_velocity: Vec3 | None = Field(
-            None, description="initial angular velocity of every body, world frame "
-            "[rad/s]")
+        orientation: BodyOrientation = "random"
+        velocity: BodyVelocity = None
+        angular_velocity: BodySpin = None
         max_attempts: PositiveInt = Field(
             10_000, description="candidate placements per body before giving up, > 0")
 
