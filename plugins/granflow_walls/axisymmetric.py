@@ -325,12 +325,36 @@ class _AxisymmetricWall(KernelWall):
         self._u = u / np.linalg.norm(u)
 
 
+class _AxisConfig(PluginConfig):
+    """The checks of the axis fields (axis_point, axis) the axisymmetric walls' configs
+    share; each config declares the fields itself."""
+
+    @field_validator("axis_point", check_fields=False)
+    @classmethod
+    def _axis_point(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+        return check_vector(info.field_name, v)
+
+    @field_validator("axis", check_fields=False)
+    @classmethod
+    def _axis(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+        return check_direction(info.field_name, v)
+
+
+def _above_length_min(v: float, info: ValidationInfo) -> float:
+    """``v`` (length_max), when it is greater than length_min (where that is given)."""
+    lo = info.data.get("length_min")
+    if lo is not None and not v > lo:
+        raise ValueError(f"length_max is not greater than length_min: got "
+                         f"length_max {v!r}, length_min {lo!r}")
+    return v
+
+
 class CylinderWall(_AxisymmetricWall):
     """Inner surface of a cylinder, finite or infinite, with optional flat end caps."""
 
     summary = "inner surface of a (finite) cylinder, optional end caps"
 
-    class Config(PluginConfig):
+    class Config(_AxisConfig):
         type: Literal["cylinder"] = "cylinder"
         name: str = Field(description="wall name (unique; operations refer to it)")
         material: str = Field(description="material name (a key of `materials`)")
@@ -343,16 +367,6 @@ class CylinderWall(_AxisymmetricWall):
             None, description="end along the axis from axis_point [m]; none: infinite")
         bottom: bool = Field(False, description="flat cap at length_min")
         top: bool = Field(False, description="flat cap at length_max")
-
-        @field_validator("axis_point")
-        @classmethod
-        def _axis_point(cls, v: Vec3, info: ValidationInfo) -> Vec3:
-            return check_vector(info.field_name, v)
-
-        @field_validator("axis")
-        @classmethod
-        def _axis(cls, v: Vec3, info: ValidationInfo) -> Vec3:
-            return check_direction(info.field_name, v)
 
         @field_validator("radius")
         @classmethod
@@ -374,11 +388,7 @@ class CylinderWall(_AxisymmetricWall):
                 raise ValueError(f"length_max is not a number above -inf: got {v!r}; give "
                                  f"a finite value, or leave it out for an infinite end")
             v = None if v == math.inf else v
-            lo = info.data.get("length_min")
-            if v is not None and lo is not None and not v > lo:
-                raise ValueError(f"length_max is not greater than length_min: got "
-                                 f"length_max {v!r}, length_min {lo!r}")
-            return v
+            return v if v is None else _above_length_min(v, info)
 
         @field_validator("bottom")
         @classmethod
@@ -413,7 +423,7 @@ class ConeWall(_AxisymmetricWall):
 
     summary = "inner surface of a frustum (hopper, shaft), optional end caps"
 
-    class Config(PluginConfig):
+    class Config(_AxisConfig):
         type: Literal["cone"] = "cone"
         name: str = Field(description="wall name (unique; operations refer to it)")
         material: str = Field(description="material name (a key of `materials`)")
@@ -425,16 +435,6 @@ class ConeWall(_AxisymmetricWall):
         length_max: float = Field(description="end along the axis from axis_point [m]")
         bottom: bool = Field(False, description="flat cap at length_min")
         top: bool = Field(False, description="flat cap at length_max")
-
-        @field_validator("axis_point")
-        @classmethod
-        def _axis_point(cls, v: Vec3, info: ValidationInfo) -> Vec3:
-            return check_vector(info.field_name, v)
-
-        @field_validator("axis")
-        @classmethod
-        def _axis(cls, v: Vec3, info: ValidationInfo) -> Vec3:
-            return check_direction(info.field_name, v)
 
         @field_validator("radius_min")
         @classmethod
@@ -459,11 +459,7 @@ class ConeWall(_AxisymmetricWall):
         @classmethod
         def _length_max(cls, v: float, info: ValidationInfo) -> float:
             check_finite(info.field_name, v)
-            lo = info.data.get("length_min")
-            if lo is not None and not v > lo:
-                raise ValueError(f"length_max is not greater than length_min: got "
-                                 f"length_max {v!r}, length_min {lo!r}")
-            return v
+            return _above_length_min(v, info)
 
         @field_validator("bottom")
         @classmethod
