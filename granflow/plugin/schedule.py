@@ -248,31 +248,30 @@ class At(Trigger):
         return float(self._times().max())
 
 
-class After(Trigger):
+class _OneTime(Trigger):
+    """A trigger about one finite ``time`` (each subclass declares the field)."""
+
+    @field_validator("time", check_fields=False)
+    @classmethod
+    def _time(cls, v: float) -> float:
+        return _finite("time", v)
+
+
+class After(_OneTime):
     """On in every step that starts at or after ``time``."""
 
     kind: Literal["after"] = "after"
     time: float = Field(description="on in every step with t >= time [s]")
 
-    @field_validator("time")
-    @classmethod
-    def _time(cls, v: float) -> float:
-        return _finite("time", v)
-
     def count(self, step: int, time: float, dt: float) -> int:
         return int(time >= self.time - TIME_TOLERANCE * dt)
 
 
-class Before(Trigger):
+class Before(_OneTime):
     """On in every step that starts before ``time``."""
 
     kind: Literal["before"] = "before"
     time: float = Field(description="on in every step with t < time [s]")
-
-    @field_validator("time")
-    @classmethod
-    def _time(cls, v: float) -> float:
-        return _finite("time", v)
 
     def count(self, step: int, time: float, dt: float) -> int:
         return int(time < self.time - TIME_TOLERANCE * dt)
