@@ -35,6 +35,7 @@ study is read, with the valid shapes listed.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
@@ -61,33 +62,33 @@ class BaseRegion(BaseModel):
     #: whether :meth:`sample` can draw positions in the region
     samplable: ClassVar[bool] = True
 
+    @abstractmethod
     def contains_centre(self, points: np.ndarray) -> np.ndarray:
         """Mask (k,) of the points inside the region (on the boundary counts)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
                         jitter: float = 0.0) -> np.ndarray:
         """Mask (k,) of spheres (centre, radius) wholly inside the region, also after any
         displacement of up to ``jitter`` [m] along each axis."""
-        raise NotImplementedError
 
+    @abstractmethod
     def volume(self) -> float:
         """Volume [m^3] (``inf`` where unbounded)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Lower and upper corner of the axis-aligned bounding box [m]; None where the
         region is unbounded."""
-        raise NotImplementedError
 
+    @abstractmethod
     def fits(self, radius: float) -> bool:
         """Whether a sphere of ``radius`` [m] fits in the region at all."""
-        raise NotImplementedError
 
+    @abstractmethod
     def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
         """One uniformly random centre (k, 3) per radius (k,) such that the sphere is
         wholly inside the region."""
-        raise NotImplementedError
 
     def _slack(self) -> float:
         bounds = self.bounds()
