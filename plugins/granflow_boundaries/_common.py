@@ -1,6 +1,7 @@
-"""Pieces the boundary operations share: wall lookup, the per-simulation ledger of what was
-charged and consumed, random generators, frame cadence and record streams. Field types are
-:mod:`granflow.plugin.fields`, regions :mod:`granflow.geometry.regions`.
+"""Pieces the boundary operations share: wall lookup and ownership, the per-simulation
+ledger of what was charged and consumed, wall poses for checkpoints. Field types are
+:mod:`granflow.plugin.fields`, regions :mod:`granflow.geometry.regions`; section names,
+random generators, record streams and the live batch :mod:`granflow.plugin.operation_support`.
 
 The ledger
 ----------
@@ -18,7 +19,7 @@ its density. :class:`Ledger` keeps those for the operations of this package:
 
 so that ``charged = present + removed + consumed`` (mass) and ``charged = present +
 removed`` (count) hold to round-off at any time; :mod:`.balance` checks it at frames.
-One ledger per simulation, kept in a weak mapping (nothing is stored on ``sim``).
+One ledger per simulation, a shared resource of it (``sim.resource("mass_ledger")``).
 
 Checkpoints
 -----------
@@ -27,7 +28,8 @@ Every operation of this package saves what it keeps between steps in ``state_dic
 run, ``state_arrays``; a run resumed from a checkpoint continues bit for bit. Shared
 here: the ledger (each operation that holds it saves a copy; the copies are equal, so
 loading them in turn is harmless), :class:`WallPoses` (the geometry of the walls an
-operation moves) and :func:`rng_state` / :func:`set_rng_state`.
+operation moves) and, in :mod:`granflow.plugin.operation_support`, ``rng_state`` /
+``set_rng_state``.
 
 Record streams
 --------------
@@ -48,18 +50,7 @@ import numpy as np
 from granflow.interfaces import ParticleBatch
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
-from granflow.plugin.operation_support import (  # noqa: F401 - this package's modules use them
-    LogSwitch,
-    StreamName,
-    live_batch,
-    make_rng,
-    op_index,
-    open_stream,
-    plain_name,
-    rng_state,
-    set_rng_state,
-    where,
-)
+from granflow.plugin.operation_support import where
 
 REASONS = {"outlet": RemovalReason.OUTLET, "removed_by_plugin": RemovalReason.REMOVED_BY_PLUGIN,
            "left_domain": RemovalReason.LEFT_DOMAIN}
@@ -133,12 +124,6 @@ def set_motion(sim: Any, walls: list[Any], velocity: np.ndarray, omega: np.ndarr
     if was_moving and not moving:
         geometry_changed(sim)
     return moving
-
-
-def is_frame_step(sim: Any) -> bool:
-    """Whether the step just completed (call in ``after_step``) is an output frame step
-    (the kernel's one definition: every ``output.every`` and the last step)."""
-    return sim.is_frame_step()
 
 
 def up_axis(sim: Any, op: Any) -> None:

@@ -40,9 +40,10 @@ from pydantic import Field
 from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.io.output import RemovalReason
 from granflow.plugin.fields import Positive
+from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, where
 from granflow.plugin.schedule import TriggerSpec
 
-from ._common import LogSwitch, StreamName, is_frame_step, ledger, open_stream, where
+from ._common import ledger
 
 #: the stream's variables: (name, units, long name); counts are integers
 _RECORDED = [
@@ -113,7 +114,7 @@ class MassBalance(Operation):
                 f"no operation state)")
         self._last_step = int(sim.step_count)
         due = (c.when.fires(int(sim.step_count) - 1, float(sim.time) - float(sim.dt),
-                            float(sim.dt)) if c.when is not None else is_frame_step(sim))
+                            float(sim.dt)) if c.when is not None else sim.is_frame_step())
         if due or sim.step_count == sim.total_steps:  # the final state is always checked
             self.check(sim)
 

@@ -93,23 +93,20 @@ from granflow.interfaces import (
 )
 from granflow.plugin.distributions import SizeDistribution
 from granflow.plugin.fields import Finite, NonNegative, Positive, PositiveInt, Vec3
-from granflow.plugin.schedule import TriggerSpec, ValueSpec
-
-from ._common import (
+from granflow.plugin.operation_support import (
     LogSwitch,
     StreamName,
-    ledger,
     live_batch,
     make_rng,
-    material_flags,
-    material_indices,
     op_index,
     open_stream,
     rng_state,
     set_rng_state,
-    up_axis,
     where,
 )
+from granflow.plugin.schedule import TriggerSpec, ValueSpec
+
+from ._common import ledger, material_flags, material_indices, up_axis
 
 #: a layer's slab is doubled this many times at most when the fill jams
 SLAB_RETRIES = 3

@@ -56,12 +56,7 @@ from granflow.interfaces import Operation, PluginConfig
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 from granflow.plugin.schedule import ValueSpec
 
-from ._common import (
-    WallPoses,
-    claim_walls,
-    find_walls,
-    set_motion,
-)
+from ._common import WallPoses, claim_walls, find_walls, set_motion
 
 
 def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -83,19 +83,10 @@ from granflow.interfaces import Operation, OutputDimension, OutputVariable, Plug
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
+from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, plain_name, where
 from granflow.plugin.schedule import TriggerSpec
 
-from ._common import (
-    LogSwitch,
-    StreamName,
-    find_walls,
-    geometry_changed,
-    is_frame_step,
-    ledger,
-    open_stream,
-    plain_name,
-    where,
-)
+from ._common import find_walls, geometry_changed, ledger
 from ._walls import BufferWall, emit, move_point, rigid_motion, rotate_frame
 
 CIRCLE, RECTANGLE = 0, 1
@@ -527,7 +518,7 @@ class Outlet(Operation):
         return m / (t1 - t0)
 
     def after_step(self, sim: Any) -> None:
-        if is_frame_step(sim):
+        if sim.is_frame_step():
             t0, m0 = self._last_frame
             t = float(sim.time)
             rate = (self.mass - m0) / (t - t0) if t > t0 else 0.0

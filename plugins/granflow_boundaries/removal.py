@@ -36,18 +36,10 @@ from pydantic import Field, model_validator
 
 from granflow.geometry.regions import Region
 from granflow.interfaces import Operation, PluginConfig
+from granflow.plugin.operation_support import make_rng, rng_state, set_rng_state
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
 
-from ._common import (
-    REASONS,
-    ReasonName,
-    ledger,
-    make_rng,
-    material_indices,
-    material_mask,
-    rng_state,
-    set_rng_state,
-)
+from ._common import REASONS, ReasonName, ledger, material_indices, material_mask
 
 
 class RemoveZone(Operation):

@@ -66,19 +66,10 @@ from pydantic import Field, model_validator
 
 from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
+from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, plain_name
 from granflow.plugin.schedule import ValueSpec
 
-from ._common import (
-    LogSwitch,
-    StreamName,
-    WallPoses,
-    claim_walls,
-    find_walls,
-    is_frame_step,
-    open_stream,
-    plain_name,
-    set_motion,
-)
+from ._common import WallPoses, claim_walls, find_walls, set_motion
 
 
 class ServoWall(Operation):
@@ -174,7 +165,7 @@ class ServoWall(Operation):
         self.displacement += v * dt
 
     def after_step(self, sim: Any) -> None:
-        if is_frame_step(sim):
+        if sim.is_frame_step():
             sim.output.record(sim, self._stream, self.record_values(sim))
 
     def output_group(self) -> str:
