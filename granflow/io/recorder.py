@@ -175,9 +175,9 @@ class Recorder:
             self.writer.add_particles(st.live("ids"), st.live("radius"), st.live("mass"),
                                       st.live("material"), 0.0)
             self._open_streams(None)
-            self.write_frame(sim)
+            self.write_frame(sim, sync=False)
             self._record_analyses(sim, view)
-            self._write_pending()
+            self._write_pending()  # and flushes frame 0 with every record of t = 0
         else:
             self._pending = []  # the resumed file has them
             records = resume.get("records", {})
@@ -238,25 +238,26 @@ class Recorder:
     def after_step(self, sim: Any) -> None:
         if self.writer is None:
             return
-        step = sim.step_count
-        frame = self.is_frame_step(sim, step)
+        frame = self.is_frame_step(sim, sim.step_count)
         if frame:
-            self.write_frame(sim, sync=not self._analysis_triggers)
-        if self._analysis_triggers:
-            self._record_analyses(sim, None)
+            self.write_frame(sim, sync=False)
+        recorded = self._record_analyses(sim, None)
+        if frame or recorded:
+            self.writer.sync()  # the frame and the records of this step, flushed together
         if frame:
             self._checkpoint_if_due(sim)
 
-    def _record_analyses(self, sim: Any, view: ParticleView | None) -> None:
+    def _record_analyses(self, sim: Any, view: ParticleView | None) -> bool:
+        """Records of the analyses due at the state now (not synced); whether any."""
         due = [a for a, trig in self._analysis_triggers
                if self._analysis_due(sim, trig, sim.step_count, sim.time)]
         if not due:
-            return
+            return False
         view = view or particle_view(sim)
         for analysis in due:
             values = analysis.compute(view)
             self.streams[analysis.group].append(sim.time, sim.step_count, values)
-        self.writer.sync()
+        return True
 
     def write_frame(self, sim: Any, sync: bool = True) -> None:
         st = sim.state
