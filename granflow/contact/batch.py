@@ -321,7 +321,7 @@ def scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out, forc
 
 @numba.njit(inline="always", error_model="numpy")
 def clear_wall_contact(k, wc_hist, wc_fn, wc_kn):
-    """A listed wall contact that does not touch: no force, no history."""
+    """A listed wall contact (or pair) that does not touch: no force, no history."""
     for c in range(wc_hist.shape[1]):
         wc_hist[k, c] = 0.0
     wc_fn[k] = 0.0
@@ -346,6 +346,14 @@ def wall_geometry(k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega
 
 
 @numba.njit(inline="always", error_model="numpy")
+def add_vector(array, i, x, y, z):
+    """array[i] += (x, y, z)."""
+    array[i, 0] += x
+    array[i, 1] += y
+    array[i, 2] += z
+
+
+@numba.njit(inline="always", error_model="numpy")
 def add_wall_contact(k, i, w, delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, radius, wc_fn,
                      wc_kn, force, torque, wall_force, deepest):
     """Store fn and kn of wall contact k, add the force ``fn n + Ft`` and the torque
@@ -354,21 +362,67 @@ def add_wall_contact(k, i, w, delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, radi
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
-    force[i, 0] += fx
-    force[i, 1] += fy
-    force[i, 2] += fz
-    wall_force[w, 0] -= fx
-    wall_force[w, 1] -= fy
-    wall_force[w, 2] -= fz
-    torque[i, 0] -= ai * (ny * ftz - nz * fty)
-    torque[i, 1] -= ai * (nz * ftx - nx * ftz)
-    torque[i, 2] -= ai * (nx * fty - ny * ftx)
+    add_vector(force, i, fx, fy, fz)
+    add_vector(wall_force, w, -fx, -fy, -fz)
+    add_vector(torque, i, -ai * (ny * ftz - nz * fty), -ai * (nz * ftx - nx * ftz),
+               -ai * (nx * fty - ny * ftx))
     wc_fn[k] = fn
     wc_kn[k] = kn
-    ratio = delta / radius[i]
+    return deeper(deepest, delta / radius[i], i, -1 - w)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def deeper(deepest, ratio, i, j):
+    """The deeper of ``deepest`` = (overlap / radius, i, j) and this contact's."""
     if ratio > deepest[0]:
-        return ratio, np.int64(i), np.int64(-1 - w)
+        return ratio, np.int64(i), np.int64(j)
     return deepest
+
+
+# ---- scalar pair helpers, for a law that writes its own pair kernel (one whose history
+# does not fit the batch scratch): the same frame and force bookkeeping as the skeleton's.
+
+
+@numba.njit(inline="always", error_model="numpy")
+def pair_contact(i, j, pos, vel, omega, radius):
+    """Overlap, unit normal (j to i), lever arms (centres to the middle of the overlap)
+    and the velocity of i's surface relative to j's at the contact point, of particles i
+    and j; the overlap is 0 (and the rest undefined) when they do not touch."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    dz = pos[i, 2] - pos[j, 2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    delta = radius[i] + radius[j] - d
+    if delta <= 0.0 or d == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx = dx / d
+    ny = dy / d
+    nz = dz / d
+    ai = radius[i] - 0.5 * delta
+    aj = radius[j] - 0.5 * delta
+    wx = ai * omega[i, 0] + aj * omega[j, 0]
+    wy = ai * omega[i, 1] + aj * omega[j, 1]
+    wz = ai * omega[i, 2] + aj * omega[j, 2]
+    vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
+    vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
+    vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+    return delta, nx, ny, nz, ai, aj, vx, vy, vz
+
+
+@numba.njit(inline="always", error_model="numpy")
+def add_pair_contact(i, j, nx, ny, nz, ai, aj, fn, ftx, fty, ftz, force, torque):
+    """Add the force ``fn n + Ft`` on i (minus it on j) and the torques ``-a (n x Ft)``
+    on both."""
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    add_vector(force, i, fx, fy, fz)
+    add_vector(force, j, -fx, -fy, -fz)
+    cx = ny * ftz - nz * fty
+    cy = nz * ftx - nx * ftz
+    cz = nx * fty - ny * ftx
+    add_vector(torque, i, -ai * cx, -ai * cy, -ai * cz)
+    add_vector(torque, j, -aj * cx, -aj * cy, -aj * cz)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -295,31 +295,37 @@ def build_contact_search(sim: Any, radius: np.ndarray) -> None:
     sim.wc_kn = np.zeros(sim.wall_contacts.capacity)
 
 
+def _wall_problem(name: str, d: np.ndarray, pos: np.ndarray, r: np.ndarray,
+                  limit: float) -> str | None:
+    """What is wrong with the particles (signed distances ``d`` from wall ``name``):
+    some outside it, else some overlapping it by more than ``limit`` of their radius."""
+    outside = np.flatnonzero(d < 0.0)
+    if len(outside):
+        k = int(outside[0])
+        return (f"particles: {len(outside)} particle(s) lie outside wall {name!r}, e.g. "
+                f"particle {k} at {pos[k].tolist()} ({-d[k]:.3g} m beyond it)")
+    deep = np.flatnonzero(r - d > limit * r)
+    if len(deep):
+        k = int(deep[0])
+        return (f"particles: {len(deep)} particle(s) overlap wall {name!r} by more than "
+                f"guard.max_overlap_fraction of their radius, e.g. particle {k} "
+                f"(overlap {r[k] - d[k]:.3g} m, radius {r[k]:.3g} m)")
+    return None
+
+
 def check_inside_walls(sim: Any) -> None:
     st = sim.state
     pos, r = st.live("position"), st.live("radius")
     problems = []
     for wall in sim.walls:
         d = wall.signed_distance(pos)
-        if d is None:
-            continue
-        outside = np.flatnonzero(d < 0.0)
-        if len(outside):
-            k = int(outside[0])
-            problems.append(
-                f"particles: {len(outside)} particle(s) lie outside wall "
-                f"{wall.name!r}, e.g. particle {k} at {pos[k].tolist()} "
-                f"({-d[k]:.3g} m beyond it)")
-            continue
-        deep = np.flatnonzero(r - d > sim.study.guard.max_overlap_fraction * r)
-        if len(deep):
-            k = int(deep[0])
-            problems.append(
-                f"particles: {len(deep)} particle(s) overlap wall {wall.name!r} by more "
-                f"than guard.max_overlap_fraction of their radius, e.g. particle {k} "
-                f"(overlap {r[k] - d[k]:.3g} m, radius {r[k]:.3g} m)")
+        problem = None if d is None else _wall_problem(
+            wall.name, d, pos, r, sim.study.guard.max_overlap_fraction)
+        if problem:
+            problems.append(problem)
     if problems:
         raise StudyError(problems)
+
 
 def check_pairs(sim: Any) -> None:
     mats = set(np.unique(sim.state.live("material")).tolist())

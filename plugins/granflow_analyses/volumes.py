@@ -136,16 +136,28 @@ def _signed_sorted(breaks: np.ndarray, nb: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def clipped_slab_volume(R: float, cx: float, cy: float, a: float, b: float, x0: float,
-                        x1: float, y0: float, y1: float, breaks: np.ndarray, gt: np.ndarray,
-                        gw: np.ndarray) -> float:
-    """Volume of the sphere (radius R, centre (cx, cy, 0)) between heights a < b inside
-    the rectangle: the disc areas integrated piece by piece between ``breaks`` (sorted
-    heights where a disc reaches a side or a corner)."""
+def _section_area(shape: int, rho: float, p0: float, p1: float, p2: float, p3: float,
+                  p4: float, p5: float) -> float:
+    """Area of the horizontal disc of radius ``rho`` inside the region's cross-section:
+    ``shape`` 0 the rectangle (p0, p1) = disc centre, x0, x1, y0, y1 = p2..p5; ``shape`` 1
+    the annulus at distance d = p0 from the disc centre, r_out = p1, r_in = p2."""
+    if shape == 0:
+        return disc_rectangle_area(rho, p0, p1, p2, p3, p4, p5)
+    return _annulus_area(rho, p0, p1, p2)
+
+
+@numba.njit(cache=True)
+def _sectioned_volume(R: float, a: float, b: float, breaks: np.ndarray, n_breaks: int,
+                      shape: int, p0: float, p1: float, p2: float, p3: float, p4: float,
+                      p5: float, gt: np.ndarray, gw: np.ndarray) -> float:
+    """Volume of the sphere (radius R) between heights a < b inside the region's
+    cross-section (:func:`_section_area`): the section areas integrated piece by piece
+    between the first ``n_breaks`` of ``breaks`` (sorted heights where the area has a
+    kink: a disc reaching a side, a corner or the other circle)."""
     total = 0.0
     lo = a
-    for k in range(breaks.shape[0] + 1):
-        hi = b if k == breaks.shape[0] else min(max(breaks[k], a), b)
+    for k in range(n_breaks + 1):
+        hi = b if k == n_breaks else min(max(breaks[k], a), b)
         if hi > lo:
             # in the polar angle (u = R sin th, disc radius R cos th) the disc radius has
             # no square-root point at the poles, which may lie just beyond a piece
@@ -159,10 +171,22 @@ def clipped_slab_volume(R: float, cx: float, cy: float, a: float, b: float, x0: 
                 th = th0 + span * t * t * (3.0 - 2.0 * t)
                 rho = R * math.cos(th)
                 dth = span * 6.0 * t * (1.0 - t)
-                acc += gw[g] * dth * rho * disc_rectangle_area(rho, cx, cy, x0, x1, y0, y1)
+                acc += gw[g] * dth * rho * _section_area(shape, rho, p0, p1, p2, p3, p4,
+                                                         p5)
             total += acc
             lo = hi
     return total
+
+
+@numba.njit(cache=True)
+def clipped_slab_volume(R: float, cx: float, cy: float, a: float, b: float, x0: float,
+                        x1: float, y0: float, y1: float, breaks: np.ndarray, gt: np.ndarray,
+                        gw: np.ndarray) -> float:
+    """Volume of the sphere (radius R, centre (cx, cy, 0)) between heights a < b inside
+    the rectangle, integrated piece by piece between ``breaks`` (sorted heights where a
+    disc reaches a side or a corner)."""
+    return _sectioned_volume(R, a, b, breaks, breaks.shape[0], 0, cx, cy, x0, x1, y0, y1,
+                             gt, gw)
 
 
 @numba.njit(cache=True)
@@ -265,23 +289,8 @@ def cylinder_volumes(position, radius, ax, ay, r_out, r_in, z0, z1, gt, gw):
                 breaks[nb] = math.sqrt(R * R - rb * rb)
                 nb += 1
         bs = _signed_sorted(breaks, nb)
-        total = 0.0
-        lo = a
-        for k in range(2 * nb + 1):
-            hi = b if k == 2 * nb else min(max(bs[k], a), b)
-            if hi > lo:
-                th0 = math.asin(min(max(lo / R, -1.0), 1.0))
-                span = math.asin(min(max(hi / R, -1.0), 1.0)) - th0
-                acc = 0.0
-                for g in range(gt.shape[0]):
-                    t = gt[g]
-                    th = th0 + span * t * t * (3.0 - 2.0 * t)
-                    rho = R * math.cos(th)
-                    dth = span * 6.0 * t * (1.0 - t)
-                    acc += gw[g] * dth * rho * _annulus_area(rho, d, r_out, r_in)
-                total += acc
-                lo = hi
-        out[i] = total
+        out[i] = _sectioned_volume(R, a, b, bs, 2 * nb, 1, d, r_out, r_in, 0.0, 0.0,
+                                   0.0, gt, gw)
     return out
 
 

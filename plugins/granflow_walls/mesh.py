@@ -42,6 +42,12 @@ _CELLS_PER_TRIANGLE = 8
 _MAX_CELLS = 4_000_000
 
 
+@numba.njit(cache=True, inline="always")
+def _edge_dots(abx, aby, abz, acx, acy, acz, qx, qy, qz):
+    """(ab . q, ac . q): the two edge projections the Voronoi-region tests compare."""
+    return abx * qx + aby * qy + abz * qz, acx * qx + acy * qy + acz * qz
+
+
 @numba.njit(cache=True)
 def closest_on_triangle(tris, j, px, py, pz):
     """Closest point of triangle j to p, by the Voronoi regions of its vertices, edges
@@ -49,23 +55,19 @@ def closest_on_triangle(tris, j, px, py, pz):
     ax, ay, az = tris[j, 0, 0], tris[j, 0, 1], tris[j, 0, 2]
     abx, aby, abz = tris[j, 1, 0] - ax, tris[j, 1, 1] - ay, tris[j, 1, 2] - az
     acx, acy, acz = tris[j, 2, 0] - ax, tris[j, 2, 1] - ay, tris[j, 2, 2] - az
-    apx, apy, apz = px - ax, py - ay, pz - az
-    d1 = abx * apx + aby * apy + abz * apz
-    d2 = acx * apx + acy * apy + acz * apz
+    d1, d2 = _edge_dots(abx, aby, abz, acx, acy, acz, px - ax, py - ay, pz - az)
     if d1 <= 0.0 and d2 <= 0.0:
         return ax, ay, az                                   # vertex a
-    bpx, bpy, bpz = px - tris[j, 1, 0], py - tris[j, 1, 1], pz - tris[j, 1, 2]
-    d3 = abx * bpx + aby * bpy + abz * bpz
-    d4 = acx * bpx + acy * bpy + acz * bpz
+    d3, d4 = _edge_dots(abx, aby, abz, acx, acy, acz, px - tris[j, 1, 0],
+                        py - tris[j, 1, 1], pz - tris[j, 1, 2])
     if d3 >= 0.0 and d4 <= d3:
         return tris[j, 1, 0], tris[j, 1, 1], tris[j, 1, 2]  # vertex b
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         v = d1 / (d1 - d3)                                  # edge ab
         return ax + v * abx, ay + v * aby, az + v * abz
-    cpx, cpy, cpz = px - tris[j, 2, 0], py - tris[j, 2, 1], pz - tris[j, 2, 2]
-    d5 = abx * cpx + aby * cpy + abz * cpz
-    d6 = acx * cpx + acy * cpy + acz * cpz
+    d5, d6 = _edge_dots(abx, aby, abz, acx, acy, acz, px - tris[j, 2, 0],
+                        py - tris[j, 2, 1], pz - tris[j, 2, 2])
     if d6 >= 0.0 and d5 <= d6:
         return tris[j, 2, 0], tris[j, 2, 1], tris[j, 2, 2]  # vertex c
     vb = d5 * d2 - d1 * d6

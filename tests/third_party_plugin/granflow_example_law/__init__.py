@@ -29,9 +29,12 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from granflow.contact.batch import (
+    add_pair_contact,
     add_wall_contact,
     clear_wall_contact,
     contact_law_kernels,
+    deeper,
+    pair_contact,
     wall_geometry,
     write_stats,
 )
@@ -125,70 +128,27 @@ def _hysteretic_force(hist, k, delta, nx, ny, nz, vx, vy, vz, k1, k2, kt, mu, dt
 @numba.njit(cache=True, nogil=True)
 def _hysteretic_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
                             dt, hist, fn_out, kn_out, force, torque, stats):
+    # granflow.contact.batch's scalar pair helpers: the contact frame, and adding the force
+    # and torques to both particles
     touching = 0
-    worst = 0.0
-    wi = -1
-    wj = -1
+    deepest = (0.0, -1, -1)
     for i in range(row_start.shape[0] - 1):
         for k in range(row_start[i], row_start[i + 1]):
             j = col[k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            delta = radius[i] + radius[j] - d
-            if delta <= 0.0 or d == 0.0:
-                fn_out[k] = 0.0
-                kn_out[k] = 0.0
-                for c in range(hist.shape[1]):
-                    hist[k, c] = 0.0  # apart: the contact's history ends
+            delta, nx, ny, nz, ai, aj, vx, vy, vz = pair_contact(i, j, pos, vel, omega,
+                                                                 radius)
+            if delta <= 0.0:
+                clear_wall_contact(k, hist, fn_out, kn_out)  # apart: the history ends
                 continue
             touching += 1
-            ratio = delta / min(radius[i], radius[j])
-            if ratio > worst:
-                worst = ratio
-                wi = i
-                wj = j
-            nx = dx / d
-            ny = dy / d
-            nz = dz / d
-            # lever arms to the middle of the overlap; surface velocity of i relative to j
-            ai = radius[i] - 0.5 * delta
-            aj = radius[j] - 0.5 * delta
-            wx = ai * omega[i, 0] + aj * omega[j, 0]
-            wy = ai * omega[i, 1] + aj * omega[j, 1]
-            wz = ai * omega[i, 2] + aj * omega[j, 2]
-            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
-            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
-            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+            deepest = deeper(deepest, delta / min(radius[i], radius[j]), i, j)
             p = params[material[i], material[j]]
             fn, kn, ftx, fty, ftz = _hysteretic_force(hist, k, delta, nx, ny, nz, vx, vy,
                                                       vz, p[0], p[1], p[2], p[3], dt)
             fn_out[k] = fn
             kn_out[k] = kn
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
-            # n x Ft: both torques -a (n x Ft)
-            cx = ny * ftz - nz * fty
-            cy = nz * ftx - nx * ftz
-            cz = nx * fty - ny * ftx
-            torque[i, 0] -= ai * cx
-            torque[i, 1] -= ai * cy
-            torque[i, 2] -= ai * cz
-            torque[j, 0] -= aj * cx
-            torque[j, 1] -= aj * cy
-            torque[j, 2] -= aj * cz
-    stats[0] = touching
-    stats[1] = worst
-    stats[2] = wi
-    stats[3] = wj
+            add_pair_contact(i, j, nx, ny, nz, ai, aj, fn, ftx, fty, ftz, force, torque)
+    write_stats(stats, touching, deepest)
 
 
 @numba.njit(cache=True, nogil=True)
