@@ -23,6 +23,21 @@ def material(density: float, youngs_modulus: float, poissons_ratio: float) -> di
             "poissons_ratio": poissons_ratio}
 
 
+def glass_spheres_study(name: str, seed: int, positions: list, **keys) -> dict:
+    """A study of 1 mm glass spheres (soft: E = 10 MPa) at ``positions`` [m] under
+    Hertz-Mindlin (e = 0.5, mu = 0.3); ``keys`` adds or replaces study keys."""
+    return {
+        "name": name, "seed": seed,
+        "materials": {"glass": material(2500.0, 1e7, 0.25)},
+        "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
+                          "friction": 0.3}],
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "explicit", "material": "glass", "radius": 0.001,
+                       "positions": positions}],
+        **keys,
+    }
+
+
 @pytest.fixture
 def two_sphere_data() -> dict:
     """The two-sphere impact study of studies/ as a dict (a fresh copy each time)."""

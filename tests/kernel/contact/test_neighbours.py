@@ -47,6 +47,16 @@ def random_bed(n, radius, rng, fraction=0.3):
     return rng.random((n, 3)) * volume ** (1.0 / 3.0)
 
 
+def random_packing(seed, n, radius, fraction):
+    """(rng, positions, radii, state) of n random spheres: ``radius`` one value or a
+    (low, high) range drawn uniformly, at solid fraction ``fraction`` of their cube."""
+    rng = np.random.default_rng(seed)
+    radius = (np.full(n, radius) if np.isscalar(radius)
+              else rng.uniform(radius[0], radius[1], n))
+    pos = random_bed(n, radius, rng, fraction)
+    return rng, pos, radius, make_state(pos, radius)
+
+
 @pytest.mark.parametrize("case", ["mono", "ratio25", "clusters"])
 def test_pairs_match_brute_force(case):
     rng = np.random.default_rng(7)
@@ -69,11 +79,8 @@ def test_pairs_match_brute_force(case):
 
 
 def test_bodies_and_frozen_particles_are_excluded():
-    rng = np.random.default_rng(3)
     n = 300
-    radius = np.full(n, 0.002)
-    pos = random_bed(n, radius, rng, 0.4)
-    st = make_state(pos, radius)
+    rng, pos, radius, st = random_packing(3, n, 0.002, 0.4)
     st.body[:n] = np.where(rng.random(n) < 0.5, rng.integers(0, 20, n), -1)
     st.set_fixed(rng.random(n) < 0.3)
     nl = NeighbourList(0.0005)
@@ -84,11 +91,8 @@ def test_bodies_and_frozen_particles_are_excluded():
 
 
 def test_history_is_carried_over_a_rebuild_with_sign():
-    rng = np.random.default_rng(11)
     n = 300
-    radius = rng.uniform(0.001, 0.004, n)
-    pos = random_bed(n, radius, rng, 0.35)
-    st = make_state(pos, radius)
+    rng, pos, radius, st = random_packing(11, n, (0.001, 0.004), 0.35)
     nl = NeighbourList(0.001)
     nl.register_history("h", 3)
     nl.build(st)
@@ -127,11 +131,8 @@ def test_history_slots_transform_pairs_that_swap_sides():
     order keep every column, new pairs start from zero. Registered by slots, by a law,
     and by a width alone (all negated, the behaviour for laws that declare no slots).
     Exact equality: the carry-over is copies and sign changes."""
-    rng = np.random.default_rng(12)
     n = 300
-    radius = rng.uniform(0.001, 0.004, n)
-    pos = random_bed(n, radius, rng, 0.35)
-    st = make_state(pos, radius)
+    rng, pos, radius, st = random_packing(12, n, (0.001, 0.004), 0.35)
     nl = NeighbourList(0.001)
     layouts = {"slots": (HistorySlot("a", "keep"), HistorySlot("b", "negate"),
                          HistorySlot("c", "reset"), HistorySlot("d", "keep")),
@@ -186,11 +187,8 @@ def test_register_history_refuses_what_is_not_a_layout():
 
 
 def test_removal_reindexes_pairs_and_history():
-    rng = np.random.default_rng(5)
     n = 200
-    radius = np.full(n, 0.002)
-    pos = random_bed(n, radius, rng, 0.4)
-    st = make_state(pos, radius)
+    rng, pos, radius, st = random_packing(5, n, 0.002, 0.4)
     nl = NeighbourList(0.0005)
     nl.register_history("h", 1)
     nl.build(st)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import material
+from conftest import glass_spheres_study
 
 from granflow.engine.state import ParticleState
 from granflow.interfaces import ParticleBatch
@@ -53,20 +53,13 @@ def test_registering_twice_returns_the_field_and_a_clash_is_an_error():
 def _study(tmp_path, steps=40):
     import yaml
 
-    data = {
-        "name": "fields", "seed": 3,
-        "materials": {"glass": material(2500.0, 1e7, 0.25)},
-        "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
-                          "friction": 0.3}],
-        "contact": {"type": "hertz_mindlin"},
-        "particles": [{"type": "explicit", "material": "glass", "radius": 0.001,
-                       "positions": [[0.0, 0.0, 0.002 * k] for k in range(1, 6)]}],
-        "walls": [{"type": "plane", "name": "floor", "point": [0, 0, 0],
-                   "normal": [0, 0, 1], "material": "glass"}],
-        "run": {"dt": 1e-6, "steps": steps},
-        "output": {"path": str(tmp_path / "out.nc"), "every_steps": 10,
-                   "checkpoint_interval": 0.0},
-    }
+    data = glass_spheres_study(
+        "fields", 3, [[0.0, 0.0, 0.002 * k] for k in range(1, 6)],
+        walls=[{"type": "plane", "name": "floor", "point": [0, 0, 0],
+                "normal": [0, 0, 1], "material": "glass"}],
+        run={"dt": 1e-6, "steps": steps},
+        output={"path": str(tmp_path / "out.nc"), "every_steps": 10,
+                "checkpoint_interval": 0.0})
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

@@ -46,6 +46,22 @@ def total_energy(sim: Simulation) -> float:
     return ke - float((m * (st.live("position") @ np.asarray(sim.gravity))).sum())
 
 
+def box_study(name: str, materials: dict, interactions: dict, particles: list,
+              side: float, wall_material: str, run: dict) -> dict:
+    """Hertz-Mindlin ``particles`` in an open box ``side`` x ``side`` x 0.05 m under
+    gravity; ``interactions`` the study keys of the pair properties."""
+    return {
+        "name": name, "seed": 1, "materials": materials, **interactions,
+        "contact": {"type": "hertz_mindlin"},
+        "particles": particles,
+        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
+                   "upper": [side, side, 0.05], "open_top": True,
+                   "material": wall_material}],
+        "gravity": [0.0, 0.0, -G],
+        "run": run,
+    }
+
+
 # ----------------------------------------------------------------------------- stiffness
 
 def ore_on_coke() -> dict:
@@ -57,21 +73,14 @@ def ore_on_coke() -> dict:
     lateral = a / math.sqrt(2.0)
     z_touch = rc * 1.002 + math.sqrt((rc + ro) ** 2 - lateral**2)
     ore = [[a * (i + 1), a * (j + 1), z_touch + 2e-4] for i in range(2) for j in range(2)]
-    return {
-        "name": "ore-on-coke", "seed": 1,
-        "materials": {"coke": material(1050.0, 5.4e9, 0.22),
-                      "ore": material(3950.0, 35.0e9, 0.24)},
-        "interaction_defaults": {"restitution": 0.5, "friction": 0.43},
-        "contact": {"type": "hertz_mindlin"},
-        "particles": [
-            {"type": "explicit", "material": "coke", "radius": rc, "positions": coke},
-            {"type": "explicit", "material": "ore", "radius": ro, "positions": ore,
-             "velocities": [0.0, 0.0, -0.5]}],
-        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
-                   "upper": [3 * a, 3 * a, 0.05], "open_top": True, "material": "coke"}],
-        "gravity": [0.0, 0.0, -G],
-        "run": {"dt_rayleigh_fraction": 0.1, "duration": 0.003},
-    }
+    return box_study(
+        "ore-on-coke", {"coke": material(1050.0, 5.4e9, 0.22),
+                        "ore": material(3950.0, 35.0e9, 0.24)},
+        {"interaction_defaults": {"restitution": 0.5, "friction": 0.43}},
+        [{"type": "explicit", "material": "coke", "radius": rc, "positions": coke},
+         {"type": "explicit", "material": "ore", "radius": ro, "positions": ore,
+          "velocities": [0.0, 0.0, -0.5]}],
+        3 * a, "coke", {"dt_rayleigh_fraction": 0.1, "duration": 0.003})
 
 
 def test_ore_on_coke_stiffness_contrast(write_study):
@@ -115,21 +124,14 @@ def fines_in_packing() -> dict:
     fines = [[a * i + dx, a * j + dy, 2 * a + d + 0.001 * (1 + k)]
              for i in (1, 2) for j in (1, 2) for dx in spread for dy in spread
              for k in range(2)]
-    return {
-        "name": "fines-percolate", "seed": 1,
-        "materials": {"beads": material(2500.0, 5.0e6, 0.25)},
-        "interactions": [{"materials": ["beads", "beads"], "restitution": 0.5,
-                          "friction": 0.5}],
-        "contact": {"type": "hertz_mindlin"},
-        "particles": [
-            {"type": "explicit", "material": "beads", "radius": D / 2, "positions": coarse},
-            {"type": "explicit", "material": "beads", "radius": d / 2, "positions": fines,
-             "velocities": [0.0, 0.0, -1.0]}],
-        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
-                   "upper": [3 * a, 3 * a, 0.05], "open_top": True, "material": "beads"}],
-        "gravity": [0.0, 0.0, -G],
-        "run": {"dt_rayleigh_fraction": 0.1, "duration": 0.03},
-    }
+    return box_study(
+        "fines-percolate", {"beads": material(2500.0, 5.0e6, 0.25)},
+        {"interactions": [{"materials": ["beads", "beads"], "restitution": 0.5,
+                           "friction": 0.5}]},
+        [{"type": "explicit", "material": "beads", "radius": D / 2, "positions": coarse},
+         {"type": "explicit", "material": "beads", "radius": d / 2, "positions": fines,
+          "velocities": [0.0, 0.0, -1.0]}],
+        3 * a, "beads", {"dt_rayleigh_fraction": 0.1, "duration": 0.03})
 
 
 def test_fines_1_to_25_percolate_without_exploding(write_study):
@@ -167,22 +169,15 @@ def loaded_columns(plate: bool = False) -> dict:
             for i in range(3) for j in range(3) for k in range(4)]
     heavy = [[a / 2 + i * a, a / 2 + j * a, r + 1e-6 + 4 * (2 * r + 1e-6)]
              for i in range(3) for j in range(3)]
-    data = {
-        "name": "loaded-columns", "seed": 1,
-        "materials": {"beads": material(2500.0, 5.0e6, 0.25),
-                      "heavy": material(2500.0 * 40.0, 5.0e6, 0.25),
-                      "slick": material(2500.0, 5.0e6, 0.25)},
-        "interaction_defaults": {"restitution": 0.5, "friction": 0.5},
-        "interactions": [{"materials": ["beads", "slick"], "friction": 0.0},
-                         {"materials": ["heavy", "slick"], "friction": 0.0}],
-        "contact": {"type": "hertz_mindlin"},
-        "particles": [{"type": "explicit", "material": "beads", "radius": r,
-                       "positions": beds}],
-        "walls": [{"type": "box", "name": "box", "lower": [0.0, 0.0, 0.0],
-                   "upper": [3 * a, 3 * a, 0.05], "open_top": True, "material": "slick"}],
-        "gravity": [0.0, 0.0, -G],
-        "run": {"dt": 2.0e-5, "duration": 0.03},
-    }
+    data = box_study(
+        "loaded-columns", {"beads": material(2500.0, 5.0e6, 0.25),
+                           "heavy": material(2500.0 * 40.0, 5.0e6, 0.25),
+                           "slick": material(2500.0, 5.0e6, 0.25)},
+        {"interaction_defaults": {"restitution": 0.5, "friction": 0.5},
+         "interactions": [{"materials": ["beads", "slick"], "friction": 0.0},
+                          {"materials": ["heavy", "slick"], "friction": 0.0}]},
+        [{"type": "explicit", "material": "beads", "radius": r, "positions": beds}],
+        3 * a, "slick", {"dt": 2.0e-5, "duration": 0.03})
     if not plate:
         data["particles"].append({"type": "explicit", "material": "heavy", "radius": r,
                                   "positions": heavy})

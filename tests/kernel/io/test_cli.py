@@ -42,6 +42,18 @@ def run_cli(*args, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=timeout, **kw)
 
 
+def interrupt_at(sim: Simulation, step: int) -> None:
+    """Run ``sim``, press Ctrl-C after ``step`` and close it, as `granflow run` does."""
+
+    def interrupt(s):
+        if s.step_count == step:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(progress=interrupt, progress_every=0.0)
+    sim.close()
+
+
 def assert_clean_failure(result, code: int = 2) -> str:
     """Non-zero exit with an ``error:`` line and no traceback; returns stderr."""
     assert result.exit_code == code, (result.exit_code, result.stdout, result.stderr)
@@ -311,15 +323,7 @@ def test_resume_after_interrupt_is_bit_for_bit(resume_study, tmp_path):
         # the restart file at step 1100 must carry particle and wall contact history
         assert int(at["contact_count"]) > 0 and int(at["wall_contact_count"]) > 0
 
-    cut = Simulation.from_study(loaded, output_path=tmp_path / "cut.nc")
-
-    def interrupt(sim):
-        if sim.step_count == 1117:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        cut.run(progress=interrupt, progress_every=0.0)
-    cut.close()  # what `granflow run` does on Ctrl-C
+    interrupt_at(Simulation.from_study(loaded, output_path=tmp_path / "cut.nc"), 1117)
     restart = tmp_path / "cut.restart.npz"
     assert restart.is_file()
 
@@ -399,15 +403,7 @@ def test_resume_without_restart_file_starts_afresh(resume_study, tmp_path):
 
 def test_resume_refuses_a_changed_study(resume_study, tmp_path):
     loaded = load_study(resume_study, ["run.steps=300"])
-    sim = Simulation.from_study(loaded, output_path=tmp_path / "r.nc")
-
-    def interrupt(s):
-        if s.step_count == 150:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        sim.run(progress=interrupt, progress_every=0.0)
-    sim.close()
+    interrupt_at(Simulation.from_study(loaded, output_path=tmp_path / "r.nc"), 150)
     result = invoke("run", resume_study, "-o", tmp_path / "r.nc", "--resume", "-q",
                     "--set", "run.steps=320")
     text = assert_clean_failure(result)

@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 import pytest
 import yaml
-from conftest import material
+from conftest import glass_spheres_study
 
 from granflow.engine.simulation import Simulation
 from granflow.interfaces import Operation, PluginConfig
@@ -55,18 +55,9 @@ def build(tmp_path: Path, data: dict) -> Simulation:
 
 
 def study(operations: list, steps: int = 2000) -> dict:
-    return {
-        "name": "push", "seed": 1,
-        "materials": {"glass": material(2500.0, 1e7, 0.25)},
-        "interactions": [{"materials": ["glass", "glass"], "restitution": 0.5,
-                          "friction": 0.3}],
-        "contact": {"type": "hertz_mindlin"},
-        "particles": [{"type": "explicit", "material": "glass", "radius": 0.001,
-                       "positions": [[0.0, 0.0, 0.0], [0.0, 0.01, 0.0]]}],
-        "gravity": [0.0, 0.0, 0.0],
-        "operations": operations,
-        "run": {"dt": 1e-5, "steps": steps},
-    }
+    return glass_spheres_study(
+        "push", 1, [[0.0, 0.0, 0.0], [0.0, 0.01, 0.0]], gravity=[0.0, 0.0, 0.0],
+        operations=operations, run={"dt": 1e-5, "steps": steps})
 
 
 def test_an_operation_that_adds_a_force_runs_and_its_work_is_booked(tmp_path):
