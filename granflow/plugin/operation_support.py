@@ -67,6 +67,19 @@ LogSwitch = Annotated[bool, BeforeValidator(_log_switch)]
 StreamName = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")]
 
 
+def stream_name_field(default: str, of: str = "") -> Any:
+    """The ``name:`` field of an operation with a record stream (of ``of``, e.g. "the
+    firings"), named ``default`` when not given."""
+    return Field(None, description=f"name of its record stream {of + ' ' if of else ''}"
+                 f"(default: {default})")
+
+
+def log_field(stream: str = "the stream") -> Any:
+    """The ``log:`` field of an operation with a record stream."""
+    return Field(False, description=f"also write {stream} as CSV beside the output "
+                 "(OUT_<stream>.csv)")
+
+
 def plain_name(text: str) -> str:
     """``text`` usable in a group name (a wall's name, say)."""
     return "".join(c if c.isalnum() or c in "_-." else "_" for c in text)

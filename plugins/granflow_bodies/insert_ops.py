@@ -72,11 +72,13 @@ from granflow.plugin.operation_support import (
     LogSwitch,
     StreamName,
     live_batch,
+    log_field,
     make_rng,
     op_index,
     open_stream,
     rng_state,
     set_rng_state,
+    stream_name_field,
     where,
 )
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
@@ -128,11 +130,9 @@ class InsertBodies(Operation):
             2000, description="candidate placements per body and firing, > 0")
         seed: int = Field(0, description="seed of this operation's random numbers (with "
                           "the study seed)")
-        name: StreamName | None = Field(None, description="name of its record stream of "
-                                        "the firings (default: insert_bodies_<operation "
-                                        "index>)")
-        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
-                               "the output (OUT_<stream>.csv)")
+        name: StreamName | None = stream_name_field("insert_bodies_<operation index>",
+                                                    "of the firings")
+        log: LogSwitch = log_field()
 
         @model_validator(mode="after")
         def _one_amount(self) -> InsertBodies.Config:

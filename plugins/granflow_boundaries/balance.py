@@ -40,7 +40,14 @@ from pydantic import Field
 from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.io.output import RemovalReason
 from granflow.plugin.fields import Positive
-from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, where
+from granflow.plugin.operation_support import (
+    LogSwitch,
+    StreamName,
+    log_field,
+    open_stream,
+    stream_name_field,
+    where,
+)
 from granflow.plugin.schedule import TriggerSpec
 
 from ._common import ledger
@@ -75,10 +82,8 @@ class MassBalance(Operation):
                                     "> 0")
         on_failure: Literal["raise", "warn"] = Field(
             "raise", description="a failed check stops the run (raise) or warns (warn)")
-        name: StreamName | None = Field(None, description="name of its record stream "
-                                        "(default: mass_balance)")
-        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
-                               "the output (OUT_<stream>.csv)")
+        name: StreamName | None = stream_name_field("mass_balance")
+        log: LogSwitch = log_field()
 
     def attach(self, sim: Any) -> None:
         self.ledger = ledger(sim)

@@ -97,11 +97,13 @@ from granflow.plugin.operation_support import (
     LogSwitch,
     StreamName,
     live_batch,
+    log_field,
     make_rng,
     op_index,
     open_stream,
     rng_state,
     set_rng_state,
+    stream_name_field,
     where,
 )
 from granflow.plugin.schedule import TriggerSpec, ValueSpec
@@ -346,11 +348,9 @@ class ChargeLayers(Operation):
                                   "before the slab is doubled, > 0")
         seed: int = Field(0, description="seed of this operation's random numbers (with "
                           "the study seed)")
-        name: StreamName | None = Field(None, description="name of its record stream of "
-                                        "the layers charged (default: layers_<operation "
-                                        "index>)")
-        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
-                               "the output (OUT_<stream>.csv)")
+        name: StreamName | None = stream_name_field("layers_<operation index>",
+                                                    "of the layers charged")
+        log: LogSwitch = log_field()
 
         @model_validator(mode="after")
         def _check(self) -> ChargeLayers.Config:

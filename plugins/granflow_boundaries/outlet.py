@@ -83,7 +83,15 @@ from granflow.interfaces import Operation, OutputDimension, OutputVariable, Plug
 from granflow.io.output import RemovalReason
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
-from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, plain_name, where
+from granflow.plugin.operation_support import (
+    LogSwitch,
+    StreamName,
+    log_field,
+    open_stream,
+    plain_name,
+    stream_name_field,
+    where,
+)
 from granflow.plugin.schedule import TriggerSpec
 
 from ._common import find_walls, geometry_changed, ledger
@@ -373,10 +381,8 @@ class Outlet(Operation):
                                          "default: keep the wall's initial states")
         drop: NonNegative = Field(0.0, description="remove a particle once its surface is "
                                   "this far below the plate [m]")
-        name: StreamName | None = Field(None, description="name of its record stream of "
-                                        "the outflow (default: outflow_<wall>)")
-        log: LogSwitch = Field(False, description="also write the outflow stream as CSV "
-                               "beside the output (OUT_<stream>.csv)")
+        name: StreamName | None = stream_name_field("outflow_<wall>", "of the outflow")
+        log: LogSwitch = log_field("the outflow stream")
 
     def attach(self, sim: Any) -> None:
         c = self.config

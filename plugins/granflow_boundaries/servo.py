@@ -66,7 +66,14 @@ from pydantic import Field, model_validator
 
 from granflow.interfaces import Operation, OutputVariable, PluginConfig
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
-from granflow.plugin.operation_support import LogSwitch, StreamName, open_stream, plain_name
+from granflow.plugin.operation_support import (
+    LogSwitch,
+    StreamName,
+    log_field,
+    open_stream,
+    plain_name,
+    stream_name_field,
+)
 from granflow.plugin.schedule import ValueSpec
 
 from ._common import WallPoses, claim_walls, find_walls, set_motion
@@ -86,10 +93,8 @@ class ServoWall(Operation):
         max_speed: Positive = Field(description="[m/s]")
         integral_gain: NonNegative = Field(0.0, description="[m/s^2 per N]")
         start: Finite = Field(0.0, description="time control starts [s]")
-        name: StreamName | None = Field(None, description="name of its record stream "
-                                        "(default: servo_<walls>)")
-        log: LogSwitch = Field(False, description="also write the stream as CSV beside "
-                               "the output (OUT_<stream>.csv)")
+        name: StreamName | None = stream_name_field("servo_<walls>")
+        log: LogSwitch = log_field()
 
         @model_validator(mode="after")
         def _target(self) -> ServoWall.Config:
