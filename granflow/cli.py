@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import sys
@@ -118,7 +119,9 @@ class _StopBetweenSteps:
 
 
 class _Progress:
-    """Simulated time, speed, ETA and what the bed is doing, on one refreshed line.
+    """Simulated time, speed, ETA and what the bed is doing: on a terminal a rich
+    progress bar refreshed in place, in a log (stderr not a terminal) one plain line per
+    update, every ``LOG_EVERY`` seconds.
 
     The speed is measured over the last few seconds, not since the start: the first
     steps include compilation, and feeds and outlets change the cost of a step. No ETA
@@ -126,15 +129,32 @@ class _Progress:
 
     ETA_AFTER = 2.0
     WINDOW = 10.0
+    LOG_EVERY = 10.0
 
-    def __init__(self, sim) -> None:
+    def __init__(self, sim, stream=None) -> None:
         self.sim = sim
+        self.stream = stream if stream is not None else sys.stderr
         self.t0 = time.perf_counter()
         self.step0 = sim.step_count
-        self.tty = sys.stderr.isatty()
+        self.tty = self.stream.isatty()
         self._marks: list[tuple[float, int]] = [(self.t0, sim.step_count)]
+        self._logged = -math.inf
+        self._bar = None
+        if self.tty:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn
 
-    def __call__(self, sim) -> None:
+            # no refresh thread: the bar is redrawn by the time loop's calls only
+            self._bar = Progress(BarColumn(bar_width=20), TaskProgressColumn(),
+                                 TextColumn("{task.description}"), auto_refresh=False,
+                                 console=Console(file=self.stream, force_terminal=True))
+            self._task = self._bar.add_task("", total=max(sim.total_steps, 1),
+                                            completed=sim.step_count)
+            self._bar.start()
+
+    def status(self, sim) -> str:
+        """The text of one update (simulated time, speed, ETA, particles, contacts,
+        kinetic energy)."""
         now = time.perf_counter()
         self._marks.append((now, sim.step_count))
         while len(self._marks) > 2 and now - self._marks[1][0] > self.WINDOW:
@@ -145,21 +165,28 @@ class _Progress:
         left = sim.total_steps - sim.step_count
         eta = (f"ETA {left / rate:,.0f} s" if rate > 0 and now - self.t0 >= self.ETA_AFTER
                else "ETA --")
-        frac = sim.step_count / sim.total_steps
-        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
         ke = sum(sim.kinetic_energy)
-        line = (f"[{bar}] {100 * frac:5.1f} %  t = {sim.time:.4g} s  {rate:,.0f} steps/s  "
-                f"{eta}  {sim.state.n} particles  {sim.contact_count} contacts  "
-                f"KE {ke:.3g} J")
-        if self.tty:
-            sys.stderr.write("\r" + line + "\033[K")
-        else:
-            sys.stderr.write(line + "\n")
-        sys.stderr.flush()
+        return (f"t = {sim.time:.4g} s  {rate:,.0f} steps/s  {eta}  {sim.state.n} particles"
+                f"  {sim.contact_count} contacts  KE {ke:.3g} J")
+
+    def __call__(self, sim) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, completed=sim.step_count,
+                             description=self.status(sim), refresh=True)
+            return
+        now = time.perf_counter()
+        if now - self._logged < self.LOG_EVERY:
+            return
+        self._logged = now
+        frac = sim.step_count / max(sim.total_steps, 1)
+        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
+        self.stream.write(f"[{bar}] {100 * frac:5.1f} %  {self.status(sim)}\n")
+        self.stream.flush()
 
     def finish(self) -> None:
-        if self.tty:
-            sys.stderr.write("\n")
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
 
 
 @app.command()
@@ -442,6 +469,107 @@ def accuracy(
     typer.echo(f"wrote {csv_path}")
     note = acc.plot(report, png_path)
     typer.echo(note if note else f"wrote {png_path}")
+
+
+def _notes(lines: list[str]) -> None:
+    for line in lines:
+        typer.secho(f"note: {line}", fg=typer.colors.YELLOW, err=True)
+
+
+@app.command()
+def plot(
+    trajectory: Path = typer.Argument(..., help="a granflow netCDF output"),
+    series: list[str] = typer.Option(
+        [], "--series", help="a variable along time: kinetic_energy, wall_force, "
+        "GROUP/NAME of an analysis (repeatable)"),
+    section: list[str] = typer.Option(
+        [], "--section", help="a vertical section coloured by a per-particle quantity: "
+        "material, layer, speed, velocity_z, body, a field (repeatable)"),
+    profile: list[str] = typer.Option(
+        [], "--profile", help="against height: an analysis variable per slab "
+        "(void_fraction/void_fraction) or a per-particle quantity (repeatable)"),
+    at_time: float | None = typer.Option(None, "--time", help="frame nearest to this "
+                                         "time [s] (default: the last)"),
+    axis: str = typer.Option("y", "--axis", help="the section plane is normal to x or y"),
+    at: float | None = typer.Option(None, "--at", help="where the section plane lies along "
+                                    "--axis [m] (default: the middle of the bed)"),
+    bins: int = typer.Option(20, "--bins", help="height bins of a per-particle profile"),
+    out_dir: Path | None = typer.Option(None, "-o", "--out-dir",
+                                        help="folder of the PNG files (default: beside "
+                                        "the output)"),
+) -> None:
+    """PNG pictures of a run: time series, vertical sections, profiles. Without
+    --series/--section/--profile: the kinetic energy, a section by material and a
+    profile."""
+    from granflow.viz.plot import PlotRequest, make_plots
+    from granflow.viz.trajectory import VizError
+
+    try:
+        request = PlotRequest(series=list(series), sections=list(section),
+                              profiles=list(profile), time=at_time, axis=axis, at=at,
+                              bins=bins)
+        written, notes = make_plots(trajectory, request, out_dir)
+    except VizError as exc:
+        _fail(str(exc))
+    _notes(notes)
+    for path in written:
+        typer.echo(f"wrote {path}")
+
+
+export_app = typer.Typer(no_args_is_help=True, help="Write a run in other formats.")
+app.add_typer(export_app, name="export")
+
+
+@export_app.command("vtk")
+def export_vtk(
+    source: Path = typer.Argument(..., help="a granflow output (.nc), or a study file "
+                                  "(.yaml): its walls and initial particles"),
+    out_dir: Path | None = typer.Option(None, "-o", "--out-dir",
+                                        help="folder to write (default: SOURCE_vtk "
+                                        "beside it)"),
+    every: int = typer.Option(1, "--every", help="every N-th frame (and the last)"),
+    set_: list[str] = typer.Option([], "--set", help="with a study: override a field, "
+                                   "dotted.path=value"),
+) -> None:
+    """A ParaView time series (.pvd + .vtu): particles with every per-particle variable,
+    and the walls."""
+    from granflow.io.study import StudyError
+    from granflow.viz.trajectory import VizError
+    from granflow.viz.vtk_export import STUDY_SUFFIXES, export_study, export_trajectory
+
+    try:
+        if source.suffix.lower() in STUDY_SUFFIXES:
+            result = export_study(source, out_dir, set_)
+        else:
+            result = export_trajectory(source, out_dir, every)
+    except StudyError as exc:
+        _fail(str(exc) if str(source) in str(exc) else f"{source}: {exc}")
+    except VizError as exc:
+        _fail(str(exc))
+    _notes(result.notes)
+    typer.echo(f"wrote {result.pvd} ({result.frames} frames"
+               + (f", walls in {result.wall_file.name}" if result.wall_file else "") + ")")
+
+
+@app.command()
+def view(
+    trajectory: Path = typer.Argument(..., help="a granflow netCDF output"),
+    output: Path | None = typer.Option(None, "-o", "--output",
+                                       help="HTML file (default: OUT.html beside it)"),
+    every: int = typer.Option(1, "--every", help="every N-th frame (and the last)"),
+    colour: str = typer.Option("material", "--colour", help="the quantity coloured at "
+                               "first (the page's menu has them all)"),
+) -> None:
+    """A self-contained HTML page that plays the frames in 3-D, offline."""
+    from granflow.viz.trajectory import VizError
+    from granflow.viz.viewer import write_viewer
+
+    try:
+        page, notes = write_viewer(trajectory, output, every, colour)
+    except VizError as exc:
+        _fail(str(exc))
+    _notes(notes)
+    typer.echo(f"wrote {page}")
 
 
 @app.command()

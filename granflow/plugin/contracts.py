@@ -441,6 +441,18 @@ class Wall(Plugin):
         """Axis-aligned bounds of a finite wall, or None for an infinite one."""
         return None
 
+    def surface_mesh(self, domain: tuple[np.ndarray, np.ndarray] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The wall's surface where it is now, as triangles for pictures and export
+        (``granflow export vtk``, ``granflow view``): vertices (v, 3) [m] and triangles
+        (t, 3) of vertex indices, each wound counter-clockwise seen from the side the
+        particles belong on (two-sided walls: as given). Curved surfaces are faceted.
+        An unbounded wall (a plane, an infinite cylinder) draws the part of itself
+        inside ``domain`` (lower, upper corners of a box, e.g. around the particles),
+        and returns None without one. Default: None (a wall type that cannot draw
+        itself is left out of pictures)."""
+        return None
+
     def describe(self) -> str:
         """One line for ``granflow validate``: what the wall is, how far it extends and
         which side the particles belong on, e.g. ``wall 'hopper' (cone, material steel):

@@ -44,6 +44,7 @@ from ._common import (
     rigid_motion,
     rotate_unit,
 )
+from .surfaces import Domain, Mesh, axial_range, revolution
 
 # geo array layout (axial coordinates of the generator)
 _L0, _L1, _R0, _R1, _SLOPE, _TREF, _RREF = range(7)
@@ -279,6 +280,20 @@ class _AxisymmetricWall(KernelWall):
         lower = np.minimum(ends[0][0] - ends[0][1], ends[1][0] - ends[1][1])
         upper = np.maximum(ends[0][0] + ends[0][1], ends[1][0] + ends[1][1])
         return lower, upper
+
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """The lateral surface and the caps, faceted (see
+        :mod:`granflow_walls.surfaces`); an infinite end is cut at ``domain``."""
+        l0, l1 = (float(x) for x in self._geo[:2])
+        span = axial_range(self._a, self._e, l0, l1, domain)
+        if span is None:
+            return None
+        t0, t1 = span
+        # the radius along the generator (constant for a cylinder, whose ends may be cut)
+        r_ref, slope, t_ref = (float(self._geo[k]) for k in (_RREF, _SLOPE, _TREF))
+        r0, r1 = r_ref + slope * (t0 - t_ref), r_ref + slope * (t1 - t_ref)
+        return revolution(self._a, self._e, self._u, t0, t1, max(r0, 0.0), max(r1, 0.0),
+                          bool(self._caps[0] >= 0), bool(self._caps[1] >= 0))
 
     def describe(self) -> str:
         l0, l1, r0, r1 = (float(x) for x in self._geo[:4])

@@ -36,6 +36,7 @@ from ._common import (
     emit,
     rigid_motion,
 )
+from .surfaces import Domain, Mesh, triangle_soup
 
 #: most grid cells per valid triangle (and in all): bounds the memory of the grid
 _CELLS_PER_TRIANGLE = 8
@@ -467,6 +468,11 @@ class MeshWall(KernelWall):
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         world = self.triangles.reshape(-1, 3)
         return world.min(axis=0), world.max(axis=0)
+
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """The triangles of the STL file where the mesh is now, wound as in the file
+        (the mesh is two-sided)."""
+        return triangle_soup(self.triangles)
 
     def describe(self) -> str:
         lo, hi = self.bounds()

@@ -17,9 +17,11 @@ from ._common import (
     check_direction,
     check_vector,
     move_points,
+    perpendicular,
     rigid_motion,
     rotate_unit,
 )
+from .surfaces import Domain, Mesh, box_faces, plane_patch
 
 
 @numba.njit(cache=True)
@@ -127,6 +129,12 @@ class PlaneWall(_PlanesWall):
         self._points = np.array([config.point], dtype=np.float64)
         self._normals = np.array([config.normal], dtype=np.float64)
 
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """A square patch of the plane spanning ``domain`` (see
+        :func:`granflow_walls.surfaces.plane_patch`); None without a domain."""
+        normal = self._normals[0]
+        return plane_patch(self._points[0], normal, perpendicular(normal), domain)
+
     def describe(self) -> str:
         p, nrm = self._points[0], self._normals[0]
         text = (f"{self.describe_head()}: infinite plane through {self.vector_text(p)} m, "
@@ -193,6 +201,10 @@ class BoxWall(_PlanesWall):
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self._corners.min(axis=0), self._corners.max(axis=0)
+
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """The box's faces (five with ``open_top``), two triangles each."""
+        return box_faces(self._corners, self.config.open_top)
 
     def describe(self) -> str:
         lo, hi = self.bounds()
