@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import re
+import textwrap
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -65,8 +66,10 @@ def _pyplot() -> Any:
     return plt
 
 
-def _label(long_name: str, units: str) -> str:
-    return f"{long_name} [{units}]" if units and units != "1" else long_name
+def _label(long_name: str, units: str, width: int = 48) -> str:
+    """``long name [units]``, wrapped to lines of ``width`` characters."""
+    text = f"{long_name} [{units}]" if units and units != "1" else long_name
+    return textwrap.fill(text, width)
 
 
 def _safe(name: str) -> str:
@@ -293,9 +296,12 @@ def profile_figure(traj: Trajectory, name: str, request: PlotRequest) -> Any:
         if lines.shape[1] > MAX_LINES:
             raise VizError(f"{name!r} has {lines.shape[1]} values per slab: more than the "
                            f"{MAX_LINES} lines one picture draws")
-        for k in range(lines.shape[1]):
+        shown = range(lines.shape[1])
+        if len(dims) > 2 and dims[2] == "material":  # not the walls' materials
+            shown = [k for k in shown if k in traj.particle_materials()]
+        for k in shown:
             ax.plot(lines[:, k], z, "o-", ms=3, label=labels[k] if k < len(labels) else None)
-        if lines.shape[1] > 1:
+        if len(shown) > 1:
             ax.legend(fontsize="small")
         ax.set_xlabel(_label(str(getattr(var, "long_name", name)),
                              str(getattr(var, "units", ""))))
@@ -350,5 +356,5 @@ def make_plots(path: str | Path, request: PlotRequest | None = None,
         moved = traj.moved_walls() if request.sections else []
         if moved:
             notes.append(f"walls {', '.join(moved)} are moved during the run; the trajectory "
-                         f"records no wall geometry, so sections draw them where they start")
+                         f"records no pose for them, so sections draw them where they start")
     return written, notes

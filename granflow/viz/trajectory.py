@@ -13,9 +13,10 @@ static (``radius``, ``material``, ``particle_body``, ...) or per frame (``positi
 * ``body``: the rigid body of the particle (``particle_body``, -1 for a free sphere).
 
 The walls are rebuilt from the study text the file holds (its ``study`` attribute,
-with the ``--set`` overrides it records) at their configured place: the trajectory
-records no wall geometry, so a wall a ``move_walls`` or ``servo`` operation moved is
-drawn where the study put it at the start (see :meth:`Trajectory.walls`).
+with the ``--set`` overrides it records) at their configured place; a wall an operation
+moves (``move_walls``, ``vibrate_walls``, ``servo``) has its rigid pose recorded at every
+frame (group ``wall_motion``, written by the built-in walls), and is drawn where that
+puts it (see :meth:`Trajectory.walls`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import numpy as np
 from granflow.io.study import StudyError, apply_overrides, parse_yaml
 
 _OVERRIDES = "# overrides: "
+#: the group the wall plugins record the poses of moved walls in (granflow_walls)
+POSE_GROUP = "wall_motion"
 #: per-frame variables of the writer that are not per-particle data to show
 _NOT_SHOWN = frozenset({"particle_id", "removal_reason"})
 #: derived names and what they are (units, long name)
@@ -286,6 +289,11 @@ class Trajectory:
             return np.linalg.norm(values, axis=1)
         return values[:, "xyz".index(component)]
 
+    def particle_materials(self) -> set[int]:
+        """Indices of the materials some particle of the file has (not only a wall's)."""
+        material = np.asarray(self.ds["material"][:])
+        return {int(m) for m in np.unique(material) if m >= 0}
+
     def categories(self, name: str) -> list[str] | None:
         """Labels of a categorical quantity's values (material names), or None."""
         return self.material_names if name == "material" else None
@@ -329,25 +337,56 @@ class Trajectory:
             self.notes += notes
         return self._wall_objects
 
+    def wall_pose(self, k: int, t: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(R, translation) of wall ``k`` at frame ``t`` as the run recorded it (a point
+        x0 of the configured wall is at R x0 + translation), or None when the file holds
+        no pose for it (nothing moved it)."""
+        group = self.ds.groups.get(POSE_GROUP)
+        if group is None or f"translation_{k}" not in group.variables:
+            return None
+        rotation = np.asarray(group.variables[f"rotation_{k}"][t], dtype=np.float64)
+        translation = np.asarray(group.variables[f"translation_{k}"][t], dtype=np.float64)
+        if not (np.isfinite(rotation).all() and np.isfinite(translation).all()):
+            return None
+        return rotation, translation
+
+    def walls_move(self) -> bool:
+        """Whether the file records a pose for some wall (then each frame has its own
+        wall geometry)."""
+        group = self.ds.groups.get(POSE_GROUP)
+        return group is not None and any(n.startswith("translation_") for n in group.variables)
+
     def walls(self, t: int | None = None) -> list[WallSurface]:
-        """The wall surfaces, unbounded walls cut at :meth:`domain`. The trajectory holds
-        no wall geometry, so they are those of the study at the start, whatever frame
-        ``t`` is (a moved wall is drawn at its configured place)."""
-        return surfaces_of(self._walls(), self.domain())
+        """The wall surfaces at frame ``t`` (None: the start), unbounded walls cut at
+        :meth:`domain`: the study's walls at their configured place, each moved wall
+        put where the run recorded it at that frame (see :meth:`wall_pose`)."""
+        surfaces = surfaces_of(self._walls(), self.domain())
+        if t is None:
+            return surfaces
+        for s in surfaces:
+            pose = self.wall_pose(s.index, t)
+            if pose is not None:
+                rotation, translation = pose
+                s.vertices = s.vertices @ rotation.T + translation
+        return surfaces
 
     def moved_walls(self) -> list[str]:
-        """Walls an operation of the study moves (drawn at their start place)."""
+        """Walls an operation of the study moves that the file records no pose for (a
+        wall type that does not record one, a file from before poses were recorded):
+        they are drawn at their start place."""
         try:
             data = study_data(str(getattr(self.ds, "study", "")))
         except StudyError:
             return []
+        names = [str(w.get("name")) for w in data.get("walls") or [] if isinstance(w, dict)]
         moved = []
         for op in data.get("operations") or []:
             if isinstance(op, dict) and op.get("type") in ("move_walls", "vibrate_walls",
                                                            "servo"):
-                walls = op.get("walls") or ([op["wall"]] if "wall" in op else [])
-                moved += [str(w) for w in walls]
-        return moved
+                moved += [str(w) for w in op.get("walls") or []]
+        first = int(self.frames[0]) if self.frames.size else 0
+        return [w for w in dict.fromkeys(moved)
+                if w not in names or self.wall_pose(names.index(w), first) is None]
 
     # ------------------------------------------------------------------ series
     def series_names(self) -> list[str]:

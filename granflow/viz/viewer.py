@@ -70,6 +70,7 @@ def viewer_data(traj: Trajectory, every: int = 1, colour: str = "material") -> d
     if chosen[-1] != traj.frames[-1]:
         chosen.append(traj.frames[-1])
     frames, lo, hi = [], dict.fromkeys(names, np.inf), dict.fromkeys(names, -np.inf)
+    moving = traj.walls_move()
     for t in chosen:
         f = traj.frame(int(t), names)
         values = {}
@@ -80,13 +81,17 @@ def viewer_data(traj: Trajectory, every: int = 1, colour: str = "material") -> d
                 lo[name] = min(lo[name], float(finite.min()))
                 hi[name] = max(hi[name], float(finite.max()))
             values[name] = _b64(v)
-        frames.append({"t": f.time, "step": f.step, "n": f.n, "id": _b64(f.ids),
-                       "x": _b64(f.position[:, 0]), "y": _b64(f.position[:, 1]),
-                       "z": _b64(f.position[:, 2]), "r": _b64(f.radius), "values": values})
+        entry = {"t": f.time, "step": f.step, "n": f.n, "id": _b64(f.ids),
+                 "x": _b64(f.position[:, 0]), "y": _b64(f.position[:, 1]),
+                 "z": _b64(f.position[:, 2]), "r": _b64(f.radius), "values": values}
+        if moving:  # the walls' vertices of this frame (the triangles do not change)
+            entry["walls"] = [{"x": _b64(s.vertices[:, 0]), "y": _b64(s.vertices[:, 1]),
+                               "z": _b64(s.vertices[:, 2])} for s in traj.walls(int(t))]
+        frames.append(entry)
     walls = [{"name": s.name, "x": _b64(s.vertices[:, 0]), "y": _b64(s.vertices[:, 1]),
               "z": _b64(s.vertices[:, 2]), "i": s.triangles[:, 0].tolist(),
               "j": s.triangles[:, 1].tolist(), "k": s.triangles[:, 2].tolist()}
-             for s in traj.walls()]
+             for s in traj.walls(int(chosen[0]))]
     dlo, dhi = traj.domain()
     quantities = {n: _quantity_style(traj, n, lo[n] if np.isfinite(lo[n]) else 0.0,
                                      hi[n] if np.isfinite(hi[n]) else 1.0) for n in names}
@@ -128,6 +133,7 @@ function f32(text) {{
 for (const f of D.frames) {{
   for (const c of ["id", "x", "y", "z", "r"]) f[c] = f32(f[c]);
   for (const q of D.order) f.values[q] = f32(f.values[q]);
+  for (const w of f.walls || []) for (const c of ["x", "y", "z"]) w[c] = f32(w[c]);
 }}
 for (const w of D.walls) for (const c of ["x", "y", "z"]) w[c] = f32(w[c]);
 const plot = document.getElementById("plot");
@@ -157,11 +163,14 @@ function draw() {{
       line: {{width: 0}}, showscale: true,
       colorbar: {{title: {{text: q.label}}, tickvals: q.tickvals, ticktext: q.ticktext}}}}}};
   const layout = {{title: {{text: D.title, font: {{size: 14}}}}, uirevision: "keep",
+    height: plot.clientHeight,
     margin: {{l: 0, r: 0, t: 32, b: 0}}, showlegend: false,
-    scene: {{aspectmode: "data", camera: {{eye: {{x: 1.7, y: 1.7, z: 0.9}}}},
+    scene: {{aspectmode: "data", camera: {{eye: {{x: 1.9, y: 1.9, z: 1.0}}}},
       xaxis: {{title: {{text: "x [m]"}}}},
       yaxis: {{title: {{text: "y [m]"}}}}, zaxis: {{title: {{text: "z [m]"}}}}}}}};
-  Plotly.react(plot, walls.concat([particles]), layout, {{responsive: true}});
+  // moved walls: this frame's vertices on the same triangles
+  const shown = f.walls ? walls.map((w, n) => Object.assign({{}}, w, f.walls[n])) : walls;
+  Plotly.react(plot, shown.concat([particles]), layout, {{responsive: true}});
   label.textContent = "t = " + f.t.toPrecision(4) + " s (frame " + (current + 1) + " of " +
     D.frames.length + ", " + f.n + " particles)";
 }}
@@ -196,7 +205,7 @@ def write_viewer(path: str | Path, output: str | Path | None = None, every: int 
         moved = traj.moved_walls()
         if moved:
             notes.append(f"walls {', '.join(moved)} are moved during the run; the trajectory "
-                         f"records no wall geometry, so the page draws them where they start")
+                         f"records no pose for them, so the page draws them where they start")
     # "</" would end the script element early; JSON allows the escaped form
     text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     target.parent.mkdir(parents=True, exist_ok=True)

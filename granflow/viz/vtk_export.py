@@ -11,7 +11,8 @@ Written with meshio (the VTK XML files: ``.vtu``, zlib-compressed binary):
   2) or *Point Gaussian* (radius array ``radius``).
 * ``<stem>_walls.vtu``: every wall's triangles (see
   :meth:`granflow.interfaces.Wall.surface_mesh`; planes as a patch over the particles),
-  cell data ``wall`` (index in the study's ``walls``) and ``material``.
+  cell data ``wall`` (index in the study's ``walls``) and ``material``; when the run moved
+  a wall (its pose is in the file), one ``<stem>_walls_<k>.vtu`` per frame instead.
 * ``<stem>.pvd``: the collection ParaView opens; each frame's time step holds the
   particle file (part 0) and the walls (part 1). The ``.pvd`` is a ten-line index of
   file names and times, written with the standard library's XML writer.
@@ -40,7 +41,7 @@ STUDY_SUFFIXES = (".yaml", ".yml")
 class ExportResult:
     pvd: Path
     particle_files: list[Path]
-    wall_file: Path | None
+    wall_file: Path | None   # the walls of the first frame (of every frame: static)
     frames: int
     notes: list[str] = field(default_factory=list)
 
@@ -128,9 +129,10 @@ def export_trajectory(path: str | Path, out_dir: str | Path | None = None, every
         chosen = list(traj.frames[::every])
         if chosen[-1] != traj.frames[-1]:
             chosen.append(traj.frames[-1])
-        surfaces = traj.walls()
+        moving = traj.walls_move()  # then each frame has its own walls file
+        surfaces = traj.walls(int(chosen[0]))
         wall_file = out / f"{stem}_walls.vtu" if surfaces else None
-        if wall_file is not None:
+        if wall_file is not None and not moving:
             write_walls(wall_file, surfaces, traj.material_names)
         files, steps = [], []
         for k, t in enumerate(chosen):
@@ -138,7 +140,11 @@ def export_trajectory(path: str | Path, out_dir: str | Path | None = None, every
             target = out / f"{stem}_particles_{k:05d}.vtu"
             write_particles(target, traj, frame)
             files.append(target)
-            steps.append((frame.time, [target] + ([wall_file] if wall_file else [])))
+            walls_now = wall_file
+            if wall_file is not None and moving:
+                walls_now = out / f"{stem}_walls_{k:05d}.vtu"
+                write_walls(walls_now, traj.walls(int(t)), traj.material_names)
+            steps.append((frame.time, [target] + ([walls_now] if walls_now else [])))
         materials = ", ".join(f"{i}={m}" for i, m in enumerate(traj.material_names))
         pvd = out / f"{stem}.pvd"
         write_pvd(pvd, steps, f"granflow {stem}: material {materials}")
@@ -146,7 +152,7 @@ def export_trajectory(path: str | Path, out_dir: str | Path | None = None, every
         moved = traj.moved_walls()
         if moved:
             notes.append(f"walls {', '.join(moved)} are moved during the run; the trajectory "
-                         f"records no wall geometry, so they are written where they start")
+                         f"records no pose for them, so they are written where they start")
     return ExportResult(pvd, files, wall_file, len(chosen), notes)
 
 

@@ -11,6 +11,7 @@ from granflow.contact.wall_support import (  # noqa: F401 - re-exported to the w
     move_points,
     rigid_motion,
 )
+from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable
 from granflow.plugin import fields
 
 #: checked by the check_* validators below, which name the field
@@ -57,3 +58,59 @@ def perpendicular(e: np.ndarray) -> np.ndarray:
     helper[int(np.argmin(np.abs(e)))] = 1.0
     u = np.cross(e, helper)
     return u / np.linalg.norm(u)
+
+
+# ----------------------------------------------------------------------------- recorded pose
+
+#: the output group the poses of moved walls go to
+POSE_GROUP = "wall_motion"
+
+
+class RecordedPose:
+    """The wall's rigid pose relative to its configured place, ``x = R x0 + t`` for a
+    point ``x0`` of the configured wall (kept by every :meth:`move`), and written to the
+    trajectory at every frame when an operation moves the wall (it is then in the
+    simulation's ``wall_owners``: ``move_walls``, ``vibrate_walls``, ``servo``), so that
+    pictures show the wall where it was: group ``wall_motion``, variables
+    ``translation_<k>`` (time, spatial) [m] and ``rotation_<k>`` (time, spatial, column)
+    for the wall of index k. A wall nothing moves writes nothing.
+
+    Mixed in before the wall's base class; a subclass's :meth:`move` calls
+    :meth:`track_pose` with the checked motion once per move."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # numpy arrays, so that a mover's checkpoint (WallPoses) keeps them as well
+        self.pose_rotation = np.eye(3)
+        self.pose_translation = np.zeros(3)
+
+    def track_pose(self, rot: np.ndarray, origin: np.ndarray, d: np.ndarray) -> None:
+        """Compose the move x -> rot (x - origin) + origin + d into the pose."""
+        self.pose_rotation = rot @ self.pose_rotation
+        self.pose_translation = rot @ (self.pose_translation - origin) + origin + d
+
+    def _pose_names(self) -> tuple[str, str]:
+        return (f"{POSE_GROUP}/translation_{self.index}", f"{POSE_GROUP}/rotation_{self.index}")
+
+    def output_variables(self, sim) -> OutputDeclaration | None:
+        owners = sim.resource("wall_owners") or {}
+        if self.name not in owners:
+            return None
+        translation, rotation = self._pose_names()
+        attrs = {"wall_name": self.name, "wall_index": self.index}
+        return OutputDeclaration(
+            dimensions=[OutputDimension(f"{POSE_GROUP}/column", 3)],
+            variables=[
+                OutputVariable(translation, ("time", "spatial"), "m",
+                               f"translation t of wall {self.name!r}: a point x0 of the "
+                               f"configured wall is at R x0 + t", attrs=attrs),
+                OutputVariable(rotation, ("time", "spatial", "column"), "1",
+                               f"rotation matrix R of wall {self.name!r} (see translation_"
+                               f"{self.index})", attrs=attrs)],
+            group_attrs={POSE_GROUP: {"description": "rigid pose of each moved wall "
+                                      "relative to its configured place, per frame"}})
+
+    def frame_output(self, sim) -> dict:
+        translation, rotation = self._pose_names()
+        return {translation: self.pose_translation.copy(),
+                rotation: self.pose_rotation.copy()}

@@ -32,6 +32,7 @@ from granflow.interfaces import PluginConfig
 
 from ._common import (
     KernelWall,
+    RecordedPose,
     Vec3,
     check_direction,
     check_finite,
@@ -230,7 +231,7 @@ def axisym_signed_distance(points, a, e, u, geo, caps, out):
         out[i] = dmin if inside else -dmin
 
 
-class _AxisymmetricWall(KernelWall):
+class _AxisymmetricWall(RecordedPose, KernelWall):
     """Shared state and methods of the cylinder and the cone."""
 
     def _setup(self, axis_point: Vec3, axis: Vec3, l0: float, l1: float, r0: float,
@@ -332,6 +333,7 @@ class _AxisymmetricWall(KernelWall):
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
+        self.track_pose(rot, o, d)
         self._a = move_points(self._a[None, :], rot, o, d)[0]
         self._e = rotate_unit(self._e[None, :], rot)[0]
         # keep u exactly perpendicular to e after the rotation

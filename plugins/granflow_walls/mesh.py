@@ -30,6 +30,7 @@ from granflow.interfaces import PluginConfig
 
 from ._common import (
     KernelWall,
+    RecordedPose,
     Vec3,
     check_positive,
     check_vector,
@@ -346,7 +347,7 @@ def mesh_distance(points, tris, origin, h, dims, cell_start, cell_tris, out):
         out[i] = math.sqrt(best2)
 
 
-class MeshWall(KernelWall):
+class MeshWall(RecordedPose, KernelWall):
     """A rigid triangle mesh from an STL file (ASCII or binary), two-sided.
 
     Primitive ids are the triangle indices in file order. ``signed_distance`` returns the
@@ -484,6 +485,7 @@ class MeshWall(KernelWall):
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
+        self.track_pose(rot, o, d)
         # world' = rot (world - o) + o + d with world = R local + t
         new_rot = rot @ self._rot
         # re-orthonormalise so that many small rotations do not drift

@@ -13,6 +13,7 @@ from granflow.interfaces import PluginConfig
 
 from ._common import (
     KernelWall,
+    RecordedPose,
     Vec3,
     check_direction,
     check_vector,
@@ -76,7 +77,7 @@ def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion
     return k
 
 
-class _PlanesWall(KernelWall):
+class _PlanesWall(RecordedPose, KernelWall):
     """Shared state: plane points (m, 3) and inward unit normals (m, 3)."""
 
     _points: np.ndarray
@@ -98,6 +99,7 @@ class _PlanesWall(KernelWall):
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
+        self.track_pose(rot, o, d)
         self._points = np.ascontiguousarray(move_points(self._points, rot, o, d))
         self._normals = np.ascontiguousarray(rotate_unit(self._normals, rot))
 
