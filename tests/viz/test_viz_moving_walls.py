@@ -12,6 +12,7 @@ is O(0.01) off).
 
 from __future__ import annotations
 
+import base64
 import math
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import yaml
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 from granflow.viz.trajectory import Trajectory
+from granflow.viz.viewer import viewer_data
 from granflow.viz.vtk_export import export_trajectory
 
 OMEGA, V, ORIGIN = 2.0, [0.0, 0.05, 0.0], [0.3, 0.0, 0.0]
@@ -95,3 +97,10 @@ def test_a_moved_wall_is_drawn_where_the_run_put_it(tmp_path: Path) -> None:
     floor = first.cells_dict["triangle"][first.cell_data["wall"][0] == 0]
     np.testing.assert_array_equal(first.points[np.unique(floor)],
                                   final.points[np.unique(floor)])
+    # the viewer page: each frame carries the walls' vertices of that frame (float32)
+    with Trajectory(out) as traj:
+        data = viewer_data(traj)
+    paddle_now = data["frames"][-1]["walls"][1]
+    xyz = np.column_stack([np.frombuffer(base64.b64decode(paddle_now[c]), dtype="<f4")
+                           for c in "xyz"])
+    assert np.abs(paddle.signed_distance(xyz.astype(np.float64))).max() < 1e-6
