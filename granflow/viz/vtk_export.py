@@ -77,7 +77,9 @@ def write_particles(path: Path, traj: Trajectory, frame: Frame) -> None:
     mesh = meshio.Mesh(np.ascontiguousarray(frame.position, dtype=np.float64),
                        [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))],
                        point_data=particle_arrays(traj, frame))
-    mesh.write(path, file_format="vtu")
+    # a frame without particles (all gone through an outlet): an empty grid, written
+    # uncompressed because meshio's compressed writer leaves no block for empty arrays
+    mesh.write(path, file_format="vtu", **({} if n else {"compression": None}))
 
 
 def write_walls(path: Path, surfaces: list[WallSurface], material_names: list[str]) -> None:

@@ -101,3 +101,16 @@ def test_a_study_gives_its_walls_and_initial_particles(tmp_path: Path) -> None:
     study.write_text(yaml.safe_dump(data))
     out = cli("export", "vtk", study, "-o", tmp_path / "bad")
     assert out.exit_code == 2 and "density" in out.output
+
+
+def test_a_frame_without_particles_is_an_empty_grid(tmp_path: Path) -> None:
+    """meshio 5.3 cannot read an empty grid back, so the file is checked as XML: one
+    piece of 0 points and 0 cells, which ParaView shows as nothing at that time."""
+    from viz_helpers import write_trajectory
+
+    particles = {0: (0, 0.01, [(0.05, 0.05, 0.05), None], (0.0, 0.0, 0.0))}
+    traj = write_trajectory(tmp_path / "gone.nc", particles, [0.0, 0.1])
+    result = export_trajectory(traj, tmp_path / "vtk")
+    assert meshio.read(result.particle_files[0]).points.shape == (1, 3)
+    pieces = [p.attrib for p in ET.parse(result.particle_files[1]).getroot().iter("Piece")]
+    assert pieces == [{"NumberOfPoints": "0", "NumberOfCells": "0"}]
