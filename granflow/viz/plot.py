@@ -100,10 +100,9 @@ def series_figure(traj: Trajectory, name: str) -> Any:
                        f"dimension); series: {', '.join(traj.series_names())}")
     time = np.asarray(group.variables["time"][:], dtype=np.float64)
     values = np.asarray(var[:], dtype=np.float64)
-    if values.dtype.kind == "f" or np.issubdtype(values.dtype, np.floating):
-        fill = getattr(var, "_FillValue", None)
-        if fill is not None:
-            values = np.where(values == fill, np.nan, values)
+    fill = getattr(var, "_FillValue", None)  # the file is read unmasked
+    if fill is not None and np.isfinite(fill):
+        values = np.where(values == fill, np.nan, values)
     done = np.isfinite(time)
     time, values = time[done], values[done]
     lines = values.reshape(len(time), -1)

@@ -171,6 +171,7 @@ class Trajectory:
         self._domain: tuple[np.ndarray, np.ndarray] | None = None
         #: why a wall is not drawn (found when the walls are built)
         self.notes: list[str] = []
+        self._wall_objects: list[Any] | None = None  # built when first asked for
 
     def __enter__(self) -> Trajectory:
         return self
@@ -255,16 +256,18 @@ class Trajectory:
         ds = self.ds
         position = np.asarray(ds["position"][t], dtype=np.float64)
         ids = np.flatnonzero(np.isfinite(position[:, 0]))
-        radius = (self._read("radius_per_frame", t, ids) if "radius_per_frame" in self.variables
-                  else self._read("radius", t, ids))
+        radius = (self.read_rows("radius_per_frame", t, ids) if "radius_per_frame" in self.variables
+                  else self.read_rows("radius", t, ids))
         frame = Frame(index=int(t), time=float(self.times[t]), step=int(self.steps[t]),
                       ids=ids, position=position[ids], radius=radius,
-                      material=self._read("material", t, ids).astype(np.int64))
+                      material=self.read_rows("material", t, ids).astype(np.int64))
         for name in quantities:
             frame.values[name] = self.quantity(frame, name)
         return frame
 
-    def _read(self, name: str, t: int, ids: np.ndarray) -> np.ndarray:
+    def read_rows(self, name: str, t: int, ids: np.ndarray) -> np.ndarray:
+        """Rows ``ids`` of the per-particle variable ``name`` at frame ``t`` (its one
+        value for a static variable)."""
         var = self.ds[name]
         values = var[t] if self.variables[name].per_frame else var[:]
         values = np.asarray(values)
@@ -280,9 +283,9 @@ class Trajectory:
             batches = np.unique(self._inserted[np.isfinite(self._inserted)])
             return np.searchsorted(batches, self._inserted[ids]).astype(np.int64)
         if name == "body":
-            return self._read("particle_body", t, ids).astype(np.int64)
+            return self.read_rows("particle_body", t, ids).astype(np.int64)
         base, component = _split(name, self.variables)
-        values = np.asarray(self._read(base, t, ids), dtype=np.float64)
+        values = np.asarray(self.read_rows(base, t, ids), dtype=np.float64)
         if component is None:
             return values
         if component == "magnitude":
@@ -325,7 +328,7 @@ class Trajectory:
         return self._domain
 
     def _walls(self) -> list[Any]:
-        if not hasattr(self, "_wall_objects"):
+        if self._wall_objects is None:
             try:
                 data = study_data(str(getattr(self.ds, "study", "")))
             except StudyError as exc:

@@ -66,7 +66,7 @@ def particle_arrays(traj: Trajectory, frame: Frame) -> dict[str, np.ndarray]:
     for name in traj.variables:
         if name in ("position", "material", "radius", "particle_body"):
             continue
-        values = np.asarray(traj._read(name, frame.index, frame.ids))
+        values = np.asarray(traj.read_rows(name, frame.index, frame.ids))
         data[name] = values.astype(np.float64 if values.dtype.kind == "f" else np.int64)
     return data
 
