@@ -143,11 +143,16 @@ class _Progress:
         if self.tty:
             from rich.console import Console
             from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn
+            from rich.table import Column
 
-            # no refresh thread: the bar is redrawn by the time loop's calls only
-            self._bar = Progress(BarColumn(bar_width=20), TaskProgressColumn(),
-                                 TextColumn("{task.description}"), auto_refresh=False,
-                                 console=Console(file=self.stream, force_terminal=True))
+            # no refresh thread: the bar is redrawn by the time loop's calls only; on a
+            # narrow terminal the text goes on below instead of squeezing the bar
+            self._bar = Progress(
+                BarColumn(bar_width=20, table_column=Column(width=20, no_wrap=True)),
+                TaskProgressColumn(),
+                TextColumn("{task.description}", table_column=Column(ratio=1,
+                                                                      overflow="fold")),
+                auto_refresh=False, console=Console(file=self.stream, force_terminal=True))
             self._task = self._bar.add_task("", total=max(sim.total_steps, 1),
                                             completed=sim.step_count)
             self._bar.start()

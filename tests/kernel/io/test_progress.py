@@ -49,10 +49,12 @@ def test_a_log_is_not_flooded() -> None:
 def test_a_terminal_gets_a_rich_bar_redrawn_in_place() -> None:
     tty = FakeTerminal()
     progress = _Progress(fake_sim(0), stream=tty)
-    for step in (300, 600):
+    for step in (300, 600, 1000):
         progress(fake_sim(step))
     progress.finish()
     out = tty.getvalue()
     assert "\x1b[" in out  # terminal control codes: the line is redrawn, not appended
     assert "60%" in out and "1350 particles" in out and "steps/s" in out
-    assert "━" in out  # rich's bar
+    # the bar keeps its 20 cells on a terminal narrower than bar and text (80 columns
+    # here): the text goes on below
+    assert "━" * 20 in out
