@@ -114,3 +114,28 @@ def test_a_frame_without_particles_is_an_empty_grid(tmp_path: Path) -> None:
     assert meshio.read(result.particle_files[0]).points.shape == (1, 3)
     pieces = [p.attrib for p in ET.parse(result.particle_files[1]).getroot().iter("Piece")]
     assert pieces == [{"NumberOfPoints": "0", "NumberOfCells": "0"}]
+
+
+def test_fields_and_bodies_of_the_file_are_exported(tmp_path: Path,
+                                                    small_trajectory: Path) -> None:
+    """A plugin's per-particle variables (a per-frame field, each particle's body) reach
+    the .vtu and the colour menu without the exporter knowing them."""
+    import netCDF4
+
+    from granflow.viz.trajectory import Trajectory
+
+    n = len(SMALL)
+    temperature = np.arange(3 * n, dtype=float).reshape(3, n) + 300.0
+    body = np.array([-1, 0, 0, 1, -1])
+    with netCDF4.Dataset(small_trajectory, "a") as ds:
+        var = ds.createVariable("temperature", "f8", ("time", "particle"), fill_value=np.nan)
+        var.setncatts({"units": "K", "long_name": "particle temperature"})
+        var[:] = temperature
+        ds.createVariable("particle_body", "i8", ("particle",))[:] = body
+    with Trajectory(small_trajectory) as traj:
+        assert {"temperature", "body"} <= set(traj.colour_names())
+        assert traj.describe_quantity("temperature") == ("K", "particle temperature")
+    export_trajectory(small_trajectory, tmp_path / "vtk")
+    mesh = meshio.read(tmp_path / "vtk" / "small_particles_00002.vtu")  # ids 1..4
+    np.testing.assert_array_equal(mesh.point_data["temperature"], temperature[2, 1:])
+    np.testing.assert_array_equal(mesh.point_data["body"], body[1:])
