@@ -30,12 +30,14 @@ from granflow.interfaces import PluginConfig
 
 from ._common import (
     KernelWall,
+    RecordedPose,
     Vec3,
     check_positive,
     check_vector,
     emit,
     rigid_motion,
 )
+from .surfaces import Domain, Mesh, triangle_soup
 
 #: most grid cells per valid triangle (and in all): bounds the memory of the grid
 _CELLS_PER_TRIANGLE = 8
@@ -347,7 +349,7 @@ def mesh_distance(points, tris, origin, h, dims, cell_start, cell_tris, out):
         out[i] = math.sqrt(best2)
 
 
-class MeshWall(KernelWall):
+class MeshWall(RecordedPose, KernelWall):
     """A rigid triangle mesh from an STL file (ASCII or binary), two-sided.
 
     Primitive ids are the triangle indices in file order. ``signed_distance`` returns the
@@ -470,6 +472,11 @@ class MeshWall(KernelWall):
         world = self.triangles.reshape(-1, 3)
         return world.min(axis=0), world.max(axis=0)
 
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """The triangles of the STL file where the mesh is now, wound as in the file
+        (the mesh is two-sided)."""
+        return triangle_soup(self.triangles)
+
     def describe(self) -> str:
         lo, hi = self.bounds()
         size = " x ".join(self.number_text(s) for s in hi - lo)
@@ -480,6 +487,7 @@ class MeshWall(KernelWall):
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
+        self.track_pose(rot, o, d)
         # world' = rot (world - o) + o + d with world = R local + t
         new_rot = rot @ self._rot
         # re-orthonormalise so that many small rotations do not drift

@@ -13,13 +13,16 @@ from granflow.interfaces import PluginConfig
 
 from ._common import (
     KernelWall,
+    RecordedPose,
     Vec3,
     check_direction,
     check_vector,
     move_points,
+    perpendicular,
     rigid_motion,
     rotate_unit,
 )
+from .surfaces import Domain, Mesh, box_faces, plane_patch
 
 
 @numba.njit(cache=True)
@@ -74,7 +77,7 @@ def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion
     return k
 
 
-class _PlanesWall(KernelWall):
+class _PlanesWall(RecordedPose, KernelWall):
     """Shared state: plane points (m, 3) and inward unit normals (m, 3)."""
 
     _points: np.ndarray
@@ -96,6 +99,7 @@ class _PlanesWall(KernelWall):
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
+        self.track_pose(rot, o, d)
         self._points = np.ascontiguousarray(move_points(self._points, rot, o, d))
         self._normals = np.ascontiguousarray(rotate_unit(self._normals, rot))
 
@@ -126,6 +130,12 @@ class PlaneWall(_PlanesWall):
         super().__init__(config, study_dir)
         self._points = np.array([config.point], dtype=np.float64)
         self._normals = np.array([config.normal], dtype=np.float64)
+
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """A square patch of the plane spanning ``domain`` (see
+        :func:`granflow_walls.surfaces.plane_patch`); None without a domain."""
+        normal = self._normals[0]
+        return plane_patch(self._points[0], normal, perpendicular(normal), domain)
 
     def describe(self) -> str:
         p, nrm = self._points[0], self._normals[0]
@@ -193,6 +203,10 @@ class BoxWall(_PlanesWall):
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self._corners.min(axis=0), self._corners.max(axis=0)
+
+    def surface_mesh(self, domain: Domain | None = None) -> Mesh | None:
+        """The box's faces (five with ``open_top``), two triangles each."""
+        return box_faces(self._corners, self.config.open_top)
 
     def describe(self) -> str:
         lo, hi = self.bounds()
