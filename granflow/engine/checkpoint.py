@@ -74,9 +74,10 @@ def save_checkpoint(sim: Any, path: Path) -> None:
 
 
 def _stateful(sim: Any):
-    """Extensions (rigid bodies), bonds and operations that keep arrays of their own."""
+    """Extensions (rigid bodies), bonds, operations and analyses that keep arrays of their
+    own (an analysis that compares a state with the one it saw before: entering, leaving)."""
     for prefix, objects in (("ext", sim.extensions), ("bond", sim.bonds),
-                            ("op", sim.operations)):
+                            ("op", sim.operations), ("an", sim.analyses)):
         for i, obj in enumerate(objects):
             if hasattr(obj, "state_arrays"):
                 yield f"{prefix}{i}", obj

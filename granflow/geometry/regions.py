@@ -8,10 +8,13 @@
              z_min: 0, z_max: 0.1}                                   # an annulus
     region: {shape: sphere, center: [0.1, 0, 0.2], radius: 0.05}
     region: {shape: half_space, point: [0, 0, 0.5], normal: [0, 0, 1]}   # z >= 0.5
+    region: {shape: slab, point: [0, 0, 0], normal: [0, 1, 0], thickness: 0.01}
+                                                          # |y| <= 0.005: a vertical section
 
 The cylinder's axis is vertical (z); ``center`` is its (x, y); ``inner_radius`` (default
 0) makes it an annulus. A half space is every point on the side ``normal`` points to of
-the plane through ``point``.
+the plane through ``point``; a slab every point within ``thickness / 2`` of the plane
+through ``point`` with that ``normal`` (unbounded along the plane, like a half space).
 
 Every region answers two membership questions, used by different plugins:
 
@@ -44,7 +47,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 
 __all__ = ["BaseRegion", "BoxRegion", "CylinderRegion", "FillRegion", "HalfSpaceRegion",
-           "Region", "SphereRegion"]
+           "Region", "SlabRegion", "SphereRegion"]
 
 #: relative slack so that a sphere exactly touching the boundary counts as inside
 _EPS = 1e-12
@@ -278,8 +281,49 @@ class HalfSpaceRegion(BaseRegion):
                          "in it; use a box, cylinder or sphere")
 
 
+class SlabRegion(BaseRegion):
+    """Every point within ``thickness / 2`` of the plane through ``point`` with
+    ``normal``: a layer of space, unbounded along the plane (a vertical section, a height
+    band)."""
+
+    shape: Literal["slab"] = Field("slab", description="the space between two parallel "
+                                   "planes")
+    point: Vec3 = Field(description="a point on the slab's mid-plane [m]")
+    normal: Direction = Field(description="normal of the planes (normalised on input)")
+    thickness: Positive = Field(description="distance between the two planes [m], > 0")
+
+    samplable: ClassVar[bool] = False
+
+    def bounds(self) -> None:
+        return None
+
+    def volume(self) -> float:
+        return math.inf
+
+    def _distance(self, points: np.ndarray) -> np.ndarray:
+        return (points - np.asarray(self.point)) @ np.asarray(self.normal)
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        return np.abs(self._distance(points)) <= 0.5 * self.thickness
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        n = np.asarray(self.normal)
+        slack = _EPS * (float(np.max(np.abs(self.point))) + self.thickness + 1.0)
+        # a displacement of up to `jitter` per axis moves the distance by |n|_1 * jitter
+        reach = _radii(points, radius) + float(np.abs(n).sum()) * jitter
+        return np.abs(self._distance(points)) + reach <= 0.5 * self.thickness + slack
+
+    def fits(self, radius: float) -> bool:
+        return self.thickness >= 2.0 * radius
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        raise ValueError("a slab region is unbounded, so particles cannot be placed in it; "
+                         "use a box, cylinder or sphere")
+
+
 #: every shape: for fields that select particles (by centre or by whole sphere)
-Region = Annotated[BoxRegion | CylinderRegion | SphereRegion | HalfSpaceRegion,
+Region = Annotated[BoxRegion | CylinderRegion | SphereRegion | HalfSpaceRegion | SlabRegion,
                    Field(discriminator="shape")]
 
 #: the shapes particles can be placed in: for fields of insertions

@@ -11,7 +11,24 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
 * ``coordination`` (:class:`Coordination`): mean number of contacts per particle
   (overlap > 0, from positions and radii) [1];
 * ``wall_force`` (:class:`WallForce`): the particles' force on walls [N] and its
-  component along gravity (on a floor: the floor force).
+  component along gravity (on a floor: the floor force);
+* ``region_count`` (:class:`RegionCount`): count and mass by material inside regions
+  (virtual boxes), entering and leaving them between records [1, kg];
+* ``plane_crossing`` (:class:`PlaneCrossing`): particles crossing a plane per material,
+  and the breakthrough curve (distinct particles crossed since the start) [1, kg];
+* ``residence_time`` (:class:`ResidenceTime`): time from a particle's first record to its
+  exit through a plane or by removal [s] (all three in :mod:`granflow_analyses.flow`);
+* ``size_fraction`` (:class:`SizeFraction`): mass fraction per size class in regions and in
+  the outflow per time window [1] (:mod:`granflow_analyses.sizes`);
+* ``band_velocity`` (:class:`BandVelocity`): mean axial velocity per height band and
+  annulus [m/s], the Wilcox-Swailes coefficient U_ws [1] and the plug / convergence flow
+  boundary height [m];
+* ``percolation_velocity`` (:class:`PercolationVelocity`): mean velocity of selected
+  particles in a region [m/s] (both in :mod:`granflow_analyses.velocity`);
+* ``layer_heights`` (:class:`LayerHeights`): interface heights h_max, h_min of a
+  material's layer [m];
+* ``tracer_timeline`` (:class:`TracerTimeline`): mean height of tracer layers per lateral
+  bin of a vertical section [m] (both in :mod:`granflow_analyses.layers`).
 
 Definitions with equations and units are in :mod:`granflow_analyses.bed` and
 :mod:`granflow_analyses.void_fraction`; the exact sphere-region volumes they use in
@@ -22,9 +39,15 @@ Definitions with equations and units are in :mod:`granflow_analyses.bed` and
 from granflow.hooks import hookimpl
 
 from .bed import BedHeight, Coordination, SolidFraction, WallForce
+from .flow import PlaneCrossing, RegionCount, ResidenceTime
+from .layers import LayerHeights, TracerTimeline
+from .sizes import SizeFraction
+from .velocity import BandVelocity, PercolationVelocity
 from .void_fraction import VoidFractionProfile
 
-__all__ = ["BedHeight", "Coordination", "SolidFraction", "VoidFractionProfile", "WallForce"]
+__all__ = ["BandVelocity", "BedHeight", "Coordination", "LayerHeights", "PercolationVelocity",
+           "PlaneCrossing", "RegionCount", "ResidenceTime", "SizeFraction", "SolidFraction",
+           "TracerTimeline", "VoidFractionProfile", "WallForce"]
 
 
 @hookimpl
@@ -34,3 +57,11 @@ def granflow_register(registry):
     registry.add("analysis", SolidFraction)
     registry.add("analysis", Coordination)
     registry.add("analysis", WallForce)
+    registry.add("analysis", RegionCount)
+    registry.add("analysis", PlaneCrossing)
+    registry.add("analysis", ResidenceTime)
+    registry.add("analysis", SizeFraction)
+    registry.add("analysis", BandVelocity)
+    registry.add("analysis", PercolationVelocity)
+    registry.add("analysis", LayerHeights)
+    registry.add("analysis", TracerTimeline)

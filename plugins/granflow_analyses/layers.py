@@ -1,0 +1,214 @@
+"""Layers of a burden: the interface heights of a material's layer, and the timelines
+traced by tracer layers in a vertical section::
+
+    analyses:
+      - {type: layer_heights, materials: [ore]}
+      - type: tracer_timeline
+        layers: [0.0, 0.05, 0.10, 0.15]     # tracer k: centres in [layers[k], layers[k+1])
+                                            # at the first record
+        section: {shape: slab, point: [0, 0, 0], normal: [0, 1, 0], thickness: 0.02}
+        axis: [1, 0, 0]                     # lateral coordinate s = x . axis [m]
+        bins: [-0.2, -0.1, 0.0, 0.1, 0.2]   # its edges
+
+Heights are along z (gravity along -z). The particles are those the selection takes
+(:mod:`.tracking`: material, size class, ids), inside ``region`` when one is given.
+
+* ``layer_heights`` -- the layer's maximum and minimum height (``h_max``, ``h_min``, and
+  its thickness ``h_max - h_min``: the ore-layer characteristics of the softening study,
+  Natsui et al. 2019, Fig. 8): ``h_max = max_i (z_i + r_i)`` [m], the highest sphere top,
+  and ``h_min = min_i (z_i - r_i)`` [m], the lowest sphere bottom. Beside these extremes,
+  the layer's upper and lower surfaces averaged over lateral square columns of side
+  ``column`` (default 2 mean diameters, as ``bed_height``): ``top_mean`` the mean over the
+  non-empty columns of the highest sphere top in each, ``bottom_mean`` of the lowest sphere
+  bottom [m]; a flat layer has ``top_mean = h_max`` and ``bottom_mean = h_min``, a layer
+  with one deep finger has ``h_min`` at the finger and ``bottom_mean`` near the rest.
+* ``tracer_timeline`` -- tracer layers are tagged at the first record: tracer ``k`` is
+  every selected particle whose centre height lies in ``[layers[k], layers[k+1])`` then
+  (the horizontal layers of coloured burden charged at intervals); without ``layers``
+  each selected material is one tracer. A later record places the tracers' particles whose
+  centre lies in ``section`` (a vertical slab: the cut plane of the experiment) in bins of
+  the lateral coordinate ``s = x . axis``; ``height`` [m] (tracer, bin) is the mean centre
+  height of a tracer's particles in the bin -- the timeline the layer traces in the
+  section -- and ``count`` [1] how many (NaN height where none). Particles inserted after
+  the first record belong to no height tracer. The tags are the analysis' memory
+  (:mod:`.tracking`): saved by a checkpoint, the same in ``granflow analyse``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from granflow.geometry.regions import Region
+from granflow.interfaces import (
+    Analysis,
+    OutputDeclaration,
+    OutputDimension,
+    OutputVariable,
+    ParticleView,
+)
+from granflow.plugin.fields import Direction, Finite, Positive
+
+from .tracking import Memory, Remembering, SelectionConfig, material_indices, selected
+from .velocity import _increasing
+
+
+def column_surfaces(position: np.ndarray, radius: np.ndarray,
+                    column: float) -> tuple[float, float]:
+    """Mean over lateral square columns of side ``column`` [m] (a grid from the lowest
+    centre x, y) of the highest sphere top and of the lowest sphere bottom in each
+    non-empty column [m]."""
+    xy = position[:, :2]
+    lo = xy.min(axis=0)
+    cell = np.floor((xy - lo) / column).astype(np.int64)
+    width = int(cell[:, 1].max()) + 1
+    flat = cell[:, 0] * width + cell[:, 1]
+    used, index = np.unique(flat, return_inverse=True)
+    top = np.full(len(used), -np.inf)
+    bottom = np.full(len(used), np.inf)
+    np.maximum.at(top, index, position[:, 2] + radius)
+    np.minimum.at(bottom, index, position[:, 2] - radius)
+    return float(top.mean()), float(bottom.mean())
+
+
+class LayerHeights(Analysis):
+    summary = "interface heights h_max, h_min of a material's layer, and its thickness"
+
+    class Config(SelectionConfig):
+        type: Literal["layer_heights"] = "layer_heights"
+        region: Region | None = Field(None, description="only the particles whose centre "
+                                      "lies in this region (default: all)")
+        column: Positive | None = Field(None, description="side of the lateral columns "
+                                        "of top_mean and bottom_mean [m], > 0 (default: 2 "
+                                        "mean diameters)")
+
+    def attach(self, sim: Any) -> None:
+        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
+
+    def declare(self, view: ParticleView) -> OutputDeclaration:
+        t = ("time",)
+        return OutputDeclaration(variables=[
+            OutputVariable("h_max", t, "m", "highest sphere top of the layer"),
+            OutputVariable("h_min", t, "m", "lowest sphere bottom of the layer"),
+            OutputVariable("thickness", t, "m", "h_max - h_min"),
+            OutputVariable("top_mean", t, "m", "mean over lateral columns of the highest "
+                           "sphere top"),
+            OutputVariable("bottom_mean", t, "m", "mean over lateral columns of the lowest "
+                           "sphere bottom"),
+            OutputVariable("count", t, "1", "particles of the layer", "i8")])
+
+    def compute(self, view: ParticleView) -> dict[str, Any]:
+        c = self.config
+        sel = selected(c, view, f"analyses: {self.type_name()}")
+        if c.region is not None:
+            sel &= c.region.contains_centre(view.position)
+        pos, rad = view.position[sel], view.radius[sel]
+        if len(rad) == 0:
+            return {k: math.nan for k in ("h_max", "h_min", "thickness", "top_mean",
+                                          "bottom_mean")} | {"count": 0}
+        h_max = float((pos[:, 2] + rad).max())
+        h_min = float((pos[:, 2] - rad).min())
+        column = c.column if c.column is not None else 4.0 * float(rad.mean())
+        top, bottom = column_surfaces(pos, rad, column)
+        return {"h_max": h_max, "h_min": h_min, "thickness": h_max - h_min,
+                "top_mean": top, "bottom_mean": bottom, "count": len(rad)}
+
+
+class TracerTimeline(Remembering, Analysis):
+    summary = "height of tracer layers per lateral bin in a vertical section (timelines)"
+
+    class Config(SelectionConfig):
+        type: Literal["tracer_timeline"] = "tracer_timeline"
+        layers: list[Finite] | None = Field(None, min_length=2, description="height edges "
+                                            "of the tracer layers at the first record [m], "
+                                            "increasing (default: one tracer per material)")
+        section: Region = Field(description="the section the timelines are seen in "
+                                "(a slab: the vertical cut plane) [m]")
+        axis: Direction = Field((1.0, 0.0, 0.0), description="lateral direction in the "
+                                "section (normalised)")
+        bins: list[Finite] = Field(min_length=2, description="edges of the lateral "
+                                   "coordinate x . axis [m], increasing")
+
+        @field_validator("layers")
+        @classmethod
+        def _layers(cls, edges: list[float] | None) -> list[float] | None:
+            return None if edges is None else _increasing(edges, "layers")
+
+        @field_validator("bins")
+        @classmethod
+        def _bins(cls, edges: list[float]) -> list[float]:
+            return _increasing(edges, "bins")
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        self.memory = Memory(("tracer",))
+
+    def attach(self, sim: Any) -> None:
+        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
+
+    def _tracer_names(self, view: ParticleView) -> list[str]:
+        c = self.config
+        if c.layers is not None:
+            return [f"z {lo:g} to {hi:g} m" for lo, hi in zip(c.layers[:-1], c.layers[1:],
+                                                              strict=True)]
+        return list(c.materials) if c.materials is not None else list(view.material_names)
+
+    def declare(self, view: ParticleView) -> OutputDeclaration:
+        names = self._tracer_names(view)
+        bins = np.asarray(self.config.bins, dtype=np.float64)
+        ttb = ("time", "tracer", "bin")
+        return OutputDeclaration(
+            variables=[
+                OutputVariable("tracer_name", ("tracer",), "1", "tracer", "str"),
+                OutputVariable("bin_lower", ("bin",), "m", "lower edge of the lateral bin"),
+                OutputVariable("bin_upper", ("bin",), "m", "upper edge of the lateral bin"),
+                OutputVariable("height", ttb, "m", "mean centre height of the tracer's "
+                               "particles in the section and lateral bin"),
+                OutputVariable("count", ttb, "1", "particles of the tracer in the section "
+                               "and lateral bin", "i8")],
+            dimensions=[OutputDimension("tracer", len(names)),
+                        OutputDimension("bin", len(bins) - 1)],
+            static={"tracer_name": names, "bin_lower": bins[:-1], "bin_upper": bins[1:]})
+
+    def _tracers(self, view: ParticleView, sel: np.ndarray) -> np.ndarray:
+        """Tracer index per selected particle (-1: none)."""
+        c = self.config
+        if c.layers is None:
+            mats = material_indices(c, view.material_names, f"analyses: {self.type_name()}")
+            mats = np.arange(len(view.material_names)) if mats is None else mats
+            lookup = np.full(len(view.material_names), -1, dtype=np.int64)
+            lookup[mats] = np.arange(len(mats))
+            return lookup[view.material[sel]]
+        mem = self.memory
+        ids = view.ids[sel]
+        if not mem.seen:  # the first record tags the layers
+            edges = np.asarray(c.layers, dtype=np.float64)
+            k = np.searchsorted(edges, view.position[sel, 2], side="right") - 1
+            tracer = np.where((k >= 0) & (k < len(edges) - 1), k, -1)
+            mem.store(view.time, ids, tracer=tracer)
+            return tracer
+        known, row = mem.lookup(ids)
+        tracer = np.where(known, mem.values["tracer"][row] if len(mem.ids) else -1.0, -1.0)
+        return tracer.astype(np.int64)
+
+    def compute(self, view: ParticleView) -> dict[str, Any]:
+        c = self.config
+        sel = selected(c, view, f"analyses: {self.type_name()}")
+        tracer = self._tracers(view, sel)
+        pos = view.position[sel]
+        n_tracers = len(self._tracer_names(view))
+        bins = np.asarray(c.bins, dtype=np.float64)
+        n_bins = len(bins) - 1
+        lateral = pos @ np.asarray(c.axis, dtype=np.float64)
+        k = np.searchsorted(bins, lateral, side="right") - 1
+        keep = (tracer >= 0) & (k >= 0) & (k < n_bins) & c.section.contains_centre(pos)
+        cell = tracer[keep] * n_bins + k[keep]
+        count = np.bincount(cell, minlength=n_tracers * n_bins).reshape(n_tracers, n_bins)
+        height = np.bincount(cell, weights=pos[keep, 2],
+                             minlength=n_tracers * n_bins).reshape(n_tracers, n_bins)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            height = np.where(count > 0, height / count, math.nan)
+        return {"height": height, "count": count.astype(np.int64)}
