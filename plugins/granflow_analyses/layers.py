@@ -18,7 +18,8 @@ Heights are along z (gravity along -z). The particles are those the selection ta
   Natsui et al. 2019, Fig. 8): ``h_max = max_i (z_i + r_i)`` [m], the highest sphere top,
   and ``h_min = min_i (z_i - r_i)`` [m], the lowest sphere bottom. Beside these extremes,
   the layer's upper and lower surfaces averaged over lateral square columns of side
-  ``column`` (default 2 mean diameters, as ``bed_height``): ``top_mean`` the mean over the
+  ``column`` (default 2 mean diameters, as ``bed_height``; the first centred on the lowest
+  centre x, y): ``top_mean`` the mean over the
   non-empty columns of the highest sphere top in each, ``bottom_mean`` of the lowest sphere
   bottom [m]; a flat layer has ``top_mean = h_max`` and ``bottom_mean = h_min``, a layer
   with one deep finger has ``h_min`` at the finger and ``bottom_mean`` near the rest.
@@ -58,12 +59,13 @@ from .velocity import _increasing
 
 def column_surfaces(position: np.ndarray, radius: np.ndarray,
                     column: float) -> tuple[float, float]:
-    """Mean over lateral square columns of side ``column`` [m] (a grid from the lowest
-    centre x, y) of the highest sphere top and of the lowest sphere bottom in each
-    non-empty column [m]."""
+    """Mean over lateral square columns of side ``column`` [m] of the highest sphere top
+    and of the lowest sphere bottom in each non-empty column [m]. The grid's first column
+    is centred on the lowest centre x, y, so that a lattice of that spacing puts one
+    lattice column in each, away from the column edges."""
     xy = position[:, :2]
     lo = xy.min(axis=0)
-    cell = np.floor((xy - lo) / column).astype(np.int64)
+    cell = np.floor((xy - lo) / column + 0.5).astype(np.int64)
     width = int(cell[:, 1].max()) + 1
     flat = cell[:, 0] * width + cell[:, 1]
     used, index = np.unique(flat, return_inverse=True)

@@ -1,0 +1,213 @@
+"""Velocity statistics (``granflow_analyses.velocity``) and layers
+(``granflow_analyses.layers``) on states with a known answer: prescribed velocity fields
+(a plug flow, a converging flow ``v = V (1 - (rho / R)^2)``), the Wilcox-Swailes
+coefficient in closed form, and lattices of known layer heights and timelines."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from granflow.interfaces import ParticleView
+from granflow_analyses.layers import LayerHeights, TracerTimeline
+from granflow_analyses.velocity import (
+    BandVelocity,
+    PercolationVelocity,
+    crossing_height,
+    wilcox_swailes,
+)
+
+# sums of O(100) floats of order 1
+ROUNDOFF = 1e-12
+NAMES = ("fine", "coarse")
+DENSITY = np.array([2500.0, 3000.0])
+
+
+def view(time: float, ids, pos, radius=None, material=None, velocity=None) -> ParticleView:
+    ids = np.asarray(ids, dtype=np.int64)
+    n = len(ids)
+    pos = np.asarray(pos, dtype=np.float64).reshape(n, 3)
+    radius = np.full(n, 0.001) if radius is None else np.asarray(radius, np.float64)
+    material = (np.zeros(n, np.int32) if material is None
+                else np.asarray(material, np.int32))
+    return ParticleView(
+        time=time, step=0, ids=ids, position=pos,
+        velocity=np.zeros((n, 3)) if velocity is None else np.asarray(velocity, np.float64),
+        angular_velocity=np.zeros((n, 3)), radius=radius,
+        mass=DENSITY[material] * 4.0 / 3.0 * math.pi * radius**3, material=material,
+        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]))
+
+
+def rings(n_per_ring: int, radii: list[float], heights: list[float]) -> np.ndarray:
+    """Points on circles of ``radii`` about the z axis, ``n_per_ring`` each, at each of
+    ``heights``."""
+    phi = 2.0 * np.pi * (np.arange(n_per_ring) + 0.5) / n_per_ring
+    pts = [(r * math.cos(p), r * math.sin(p), z) for z in heights for r in radii for p in phi]
+    return np.array(pts)
+
+
+def band_velocity(**kw) -> BandVelocity:
+    return BandVelocity(BandVelocity.Config(type="band_velocity", **kw))
+
+
+def test_wilcox_swailes_in_closed_form():
+    # two values V(1 +- a): mean V, population std a V, so U_ws = 1 - a
+    assert wilcox_swailes([1.5, 0.5]) == pytest.approx(0.5, rel=ROUNDOFF)
+    assert wilcox_swailes([2.0, 2.0, 2.0]) == 1.0                 # plug flow
+    assert math.isnan(wilcox_swailes([1.0]))
+    assert math.isnan(wilcox_swailes([1.0, -1.0]))                # no net flow
+    # uniform on [0, 2V]: std = 2V / sqrt(12), U_ws = 1 - 1/sqrt(3)
+    v = np.linspace(0.0, 2.0, 200001)
+    assert wilcox_swailes(v) == pytest.approx(1.0 - 1.0 / math.sqrt(3.0), rel=1e-5)
+
+
+def test_crossing_height_interpolates_between_band_centres():
+    centres = np.array([0.05, 0.15, 0.25, 0.35])
+    # U_ws 0.3, 0.55, 0.75, 0.9: crosses 0.65 between 0.15 and 0.25, at half way
+    assert crossing_height(centres, np.array([0.3, 0.55, 0.75, 0.9]), 0.65) == \
+        pytest.approx(0.20, rel=ROUNDOFF)
+    assert math.isnan(crossing_height(centres, np.full(4, 0.9), 0.65))
+    assert math.isnan(crossing_height(centres, np.array([0.3, np.nan, 0.75, 0.9]), 0.65))
+
+
+def test_band_velocity_of_a_converging_flow():
+    """Descent speed ``v = V (1 - (rho / R)^2)`` below z = 0.1 (converging) and ``V``
+    above (plug): in annulus a at radius rho_a every particle moves at v(rho_a), so the
+    annulus mean is v(rho_a); U_ws over the particles of a band with equal numbers per
+    ring is 1 - std(v(rho_a)) / mean(v(rho_a)) over the rings; in the plug bands 1."""
+    V, R = 0.02, 0.1
+    radii = [0.01, 0.03, 0.05, 0.07, 0.09]
+    heights = [0.025, 0.075, 0.125, 0.175]
+    pos = rings(8, radii, heights)
+    rho = np.hypot(pos[:, 0], pos[:, 1])
+    speed = np.where(pos[:, 2] < 0.1, V * (1.0 - (rho / R) ** 2), V)
+    vel = np.column_stack([np.zeros(len(pos)), np.zeros(len(pos)), -speed])
+    a = band_velocity(radius=R, annuli=5, heights=[0.0, 0.05, 0.1, 0.15, 0.2])
+    rec = a.compute(view(0.0, np.arange(len(pos)), pos, velocity=vel))
+    ring_speed = V * (1.0 - (np.array(radii) / R) ** 2)
+    np.testing.assert_allclose(rec["mean_velocity"][:2], [ring_speed, ring_speed],
+                               rtol=ROUNDOFF)
+    np.testing.assert_allclose(rec["mean_velocity"][2:], V, rtol=ROUNDOFF)
+    assert (rec["count"] == 8).all()
+    expected = 1.0 - ring_speed.std() / ring_speed.mean()
+    np.testing.assert_allclose(rec["u_ws"], [expected, expected, 1.0, 1.0], rtol=ROUNDOFF)
+    # U_ws of the converging bands: 1 - 0.5548 = 0.445 < 0.65; the boundary lies between
+    # the centres 0.075 and 0.125 where the linear interpolation reaches 0.65
+    z = 0.075 + (0.65 - expected) / (1.0 - expected) * 0.05
+    assert rec["boundary_height"] == pytest.approx(z, rel=ROUNDOFF)
+    # over regions: the same here (equal counts per ring)
+    b = band_velocity(radius=R, annuli=5, heights=[0.0, 0.05, 0.1, 0.15, 0.2],
+                      over="regions")
+    np.testing.assert_allclose(b.compute(view(0.0, np.arange(len(pos)), pos,
+                                              velocity=vel))["u_ws"], rec["u_ws"],
+                               rtol=ROUNDOFF)
+    # unequal counts per ring: the particle form weights by particles, the regional does not
+    keep = ~((rho < 0.02) & (np.arange(len(pos)) % 8 != 0))   # one particle in ring 0
+    r_p = a.compute(view(0.0, np.arange(keep.sum()), pos[keep], velocity=vel[keep]))
+    r_r = b.compute(view(0.0, np.arange(keep.sum()), pos[keep], velocity=vel[keep]))
+    v0 = np.repeat(ring_speed, [1, 8, 8, 8, 8])
+    assert r_p["u_ws"][0] == pytest.approx(1.0 - v0.std() / v0.mean(), rel=ROUNDOFF)
+    assert r_r["u_ws"][0] == pytest.approx(expected, rel=ROUNDOFF)
+
+
+def test_band_velocity_refuses_bad_bands():
+    with pytest.raises(ValidationError, match=r"heights\[1\] = 0.0 m is not > "
+                                              r"heights\[0\] = 0.1 m"):
+        band_velocity(radius=0.1, annuli=2, heights=[0.1, 0.0])
+    with pytest.raises(ValidationError, match="give radii .annulus edges. or radius and "
+                                              "annuli"):
+        band_velocity(heights=[0.0, 0.1])
+    with pytest.raises(ValidationError, match="not both"):
+        band_velocity(radii=[0.0, 0.1], radius=0.1, annuli=2, heights=[0.0, 0.1])
+
+
+def test_percolation_velocity_of_the_fines_inside_the_bed():
+    """Fines falling at 0.03 m/s and coarse at rest: the fines' mean vertical velocity in
+    the bed region is -0.03 m/s; the ones outside do not count."""
+    pos = rings(6, [0.02, 0.04], [0.01, 0.03, 0.2])
+    n = len(pos)
+    fine = np.arange(n) % 2 == 0
+    vel = np.zeros((n, 3))
+    vel[fine, 2] = -0.03
+    vel[fine & (pos[:, 2] > 0.1), 2] = -1.0            # above the bed: not counted
+    cfg = PercolationVelocity.Config(type="percolation_velocity", materials=["fine"],
+                                     region={"shape": "cylinder", "center": [0, 0],
+                                             "radius": 0.05, "z_min": 0.0, "z_max": 0.1})
+    rec = PercolationVelocity(cfg).compute(view(0.0, np.arange(n), pos,
+                                                material=(~fine).astype(np.int32),
+                                                velocity=vel))
+    assert rec["vertical_velocity"] == pytest.approx(-0.03, rel=ROUNDOFF)
+    assert rec["count"] == 12 and rec["mean_height"] == pytest.approx(0.02, rel=ROUNDOFF)
+
+
+def lattice_layers(a: float = 0.01, n: int = 4):
+    """Simple cubic lattice of spacing ``a``, n x n x 6 layers: coke (material 1) in
+    layers 0-1 and 4-5, ore (material 0) in layers 2-3; centres at z = (k + 0.5) a."""
+    g = (np.arange(n) + 0.5) * a
+    z = (np.arange(6) + 0.5) * a
+    pos = np.stack(np.meshgrid(g, g, z, indexing="ij"), axis=-1).reshape(-1, 3)
+    layer = np.round(pos[:, 2] / a - 0.5).astype(int)
+    material = np.where((layer == 2) | (layer == 3), 0, 1).astype(np.int32)
+    return pos, material
+
+
+def test_layer_heights_of_a_lattice():
+    """The ore layers 2-3 of spheres of radius a/2: h_max = 4 a, h_min = 2 a; with one
+    ore sphere pushed down by a/2 in one column h_min drops by a/2 while the column
+    mean bottom drops by (a/2) / 16 (one column of 16)."""
+    a = 0.01
+    pos, material = lattice_layers(a)
+    radius = np.full(len(pos), a / 2)
+    cfg = LayerHeights.Config(type="layer_heights", materials=["fine"], column=a)
+    lh = LayerHeights(cfg)
+    rec = lh.compute(view(0.0, np.arange(len(pos)), pos, radius=radius, material=material))
+    assert rec["h_max"] == pytest.approx(4 * a, rel=ROUNDOFF)
+    assert rec["h_min"] == pytest.approx(2 * a, rel=ROUNDOFF)
+    assert rec["thickness"] == pytest.approx(2 * a, rel=ROUNDOFF)
+    assert rec["top_mean"] == pytest.approx(4 * a, rel=ROUNDOFF)
+    assert rec["bottom_mean"] == pytest.approx(2 * a, rel=ROUNDOFF)
+    assert rec["count"] == 32
+    low = np.flatnonzero((material == 0) & (pos[:, 2] < 0.03))[0]
+    pos[low, 2] -= a / 2
+    rec = lh.compute(view(0.0, np.arange(len(pos)), pos, radius=radius, material=material))
+    assert rec["h_min"] == pytest.approx(1.5 * a, rel=ROUNDOFF)
+    assert rec["bottom_mean"] == pytest.approx(2 * a - a / 2 / 16, rel=ROUNDOFF)
+    empty = LayerHeights(LayerHeights.Config(type="layer_heights", id_min=10**6))
+    assert math.isnan(empty.compute(view(0.0, [0], [[0, 0, 0]]))["h_max"])
+
+
+def test_tracer_timeline_of_layers_moving_in_a_known_field():
+    """A lattice descending at ``v(x) = V (1 + x / L)``: the layers tagged at t = 0 by
+    their height trace z_k(x, t) = z_k - v(x) t in the section y ~ 0.015; each bin holds
+    one lattice column so the mean height is that column's."""
+    a, V, L = 0.01, 0.1, 0.04
+    pos0, _ = lattice_layers(a)
+    ids = np.arange(len(pos0))
+    cfg = TracerTimeline.Config(type="tracer_timeline", layers=[0.0, 0.02, 0.04, 0.06],
+                                section={"shape": "slab", "point": [0, 0.015, 0],
+                                         "normal": [0, 1, 0], "thickness": 0.004},
+                                bins=[0.0, 0.01, 0.02, 0.03, 0.04])
+    tt = TracerTimeline(cfg)
+    assert tt.declare(view(0.0, ids, pos0)).static["tracer_name"] == [
+        "z 0 to 0.02 m", "z 0.02 to 0.04 m", "z 0.04 to 0.06 m"]
+    for t in (0.0, 0.05, 0.1):
+        pos = pos0.copy()
+        pos[:, 2] -= V * (1.0 + pos0[:, 0] / L) * t
+        rec = tt.compute(view(t, ids, pos))
+        x = (np.arange(4) + 0.5) * a
+        layer_mean = np.array([0.01, 0.03, 0.05])   # two lattice layers per tracer
+        expected = layer_mean[:, None] - V * (1.0 + x[None, :] / L) * t
+        np.testing.assert_allclose(rec["height"], expected, rtol=ROUNDOFF, atol=1e-15)
+        assert (rec["count"] == 2).all()
+    # the tags survive a restore; without layers each material is a tracer
+    again = TracerTimeline(cfg)
+    again.load_state_arrays(tt.state_arrays())
+    np.testing.assert_array_equal(again.compute(view(0.1, ids, pos))["height"],
+                                  rec["height"])
+    by_material = TracerTimeline(TracerTimeline.Config(
+        type="tracer_timeline", section=cfg.section, bins=[0.0, 0.04]))
+    rec = by_material.compute(view(0.0, ids, pos0, material=(ids % 2).astype(np.int32)))
+    assert rec["count"].tolist() == [[12], [12]]
