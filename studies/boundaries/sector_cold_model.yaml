@@ -75,6 +75,19 @@ operations:
     when: {kind: after, time: 1.5}
     reason: outlet
   - {type: mass_balance, log: true}
+# mean descent speed in 10 equidistant annuli per 5 cm band, the Wilcox-Swailes
+# coefficient U_ws per band (Eq. 4) and the plug / convergence flow boundary where U_ws
+# drops below 0.65 (group band_velocity of the output, at every frame); the annuli reach
+# the belly radius, so near the throat and in the bosh the outer ones stay empty
+analyses:
+  - type: band_velocity
+    materials: [burden, tracer]
+    center: [0.0, 0.0]
+    radius: 0.1335
+    annuli: 10
+    heights: [0.213, 0.263, 0.313, 0.363, 0.413, 0.463, 0.513, 0.563, 0.613, 0.663, 0.713,
+              0.763]
+    critical: 0.65
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.5e-5          # 14 % of the grains' Rayleigh time (1.8e-4 s)

@@ -85,6 +85,15 @@ operations:
     open: {kind: any, of: [{kind: between, start: 1.2, end: 2}, {kind: between, start: 2.8, end: 3.6}]}
     log: true
   - {type: mass_balance, log: true}
+# the fines fraction in the silo, at its bottom and in the outflow (thesis section 6.2.3):
+# group size_fraction of the output, at every frame; diameter classes around the three
+# sizes: fine 7.5, medium 10, coarse 12.5 mm
+analyses:
+  - type: size_fraction
+    classes: [0.007, 0.009, 0.011, 0.013]
+    regions:
+      silo: {shape: cylinder, center: [0.0, 0.0], radius: 0.1, z_min: 0.0, z_max: 0.5}
+      bottom: {shape: cylinder, center: [0.0, 0.0], radius: 0.1, z_min: 0.0, z_max: 0.05}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 4.0e-5          # 15 % of the fine pellets' Rayleigh time (2.7e-4 s)
