@@ -398,4 +398,4 @@ def particle_view(sim: Any) -> ParticleView:
         mass=st.live("mass"), material=st.live("material"),
         material_names=tuple(sim.materials.names), density=sim.materials.density,
         wall_names=tuple(w.name for w in sim.walls), wall_force=sim.wall_force,
-        gravity=sim.gravity, sim=sim)
+        gravity=sim.gravity, inserted_at=st.live("inserted_at"), sim=sim)

@@ -676,6 +676,9 @@ class ParticleView:
     wall_names: tuple[str, ...] = ()
     wall_force: np.ndarray | None = None   # (n_walls, 3) [N]
     gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    #: (n,) [s] time each particle was inserted (0 for the initial ones); None where the
+    #: maker of the view does not know it
+    inserted_at: np.ndarray | None = None
     #: the running simulation (None after the fact); an analysis that needs it declares
     #: ``needs = {"simulation"}`` and then cannot run on a written trajectory
     sim: Any = None

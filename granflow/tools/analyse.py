@@ -9,14 +9,14 @@
 
 Each frame of the trajectory becomes a :class:`granflow.interfaces.ParticleView`: the
 particles present in it (finite ``position``; rows in id order), their ``velocity`` and
-``angular_velocity``, ``radius``, ``mass`` and ``material``, the frame's ``wall_force``,
-``time`` and ``step``; material names from ``material.attrs["material_names"]``, the
-densities and gravity from the study text in the file's ``study`` attribute (with the
-``--set`` overrides it records). An analysis runs on the frames its ``when`` selects,
-evaluated as during a run (the state after step ``step`` at ``time``, with the run's
-``dt``): by default every frame, and ``{kind: every_steps, steps: N}`` the frames a run
-would have measured with it; states between frames are not in the file, so an analysis
-never sees them.
+``angular_velocity``, ``radius``, ``mass``, ``material`` and ``inserted_at``, the frame's
+``wall_force``, ``time`` and ``step``; material names from
+``material.attrs["material_names"]``, the densities and gravity from the study text in
+the file's ``study`` attribute (with the ``--set`` overrides it records). An analysis
+runs on the frames its ``when`` selects, evaluated as during a run (the state after step
+``step`` at ``time``, with the run's ``dt``): by default every frame, and ``{kind:
+every_steps, steps: N}`` the frames a run would have measured with it; states between
+frames are not in the file, so an analysis never sees them.
 
 The result is a copy of the trajectory with one group per analysis, written with
 :class:`granflow.io.streams.RecordStream`, so it reads as if the analysis had run during
@@ -159,6 +159,8 @@ class Trajectory:
             material=np.ascontiguousarray(self._per_particle("material", t)[ids], np.int32),
             material_names=self.material_names, density=self.density,
             wall_names=self.wall_names, wall_force=wall_force, gravity=self.gravity,
+            inserted_at=np.ascontiguousarray(self._per_particle("inserted_at", t)[ids],
+                                             np.float64),
             sim=None)
 
     def close(self) -> None:

@@ -32,15 +32,16 @@ crossing.
   once since the first record -- the **breakthrough curve** (count passing the plane
   against time). A particle that appears on the positive side (inserted there) has not
   crossed.
-* ``residence_time`` -- the time a particle spends from its first record (the first
-  record of the analysis it is present in: ``t_in``) to its exit (the record at which it
-  is first seen past ``plane``, crossed as in ``plane_crossing``; without ``plane``: the
-  first record it is absent from, i.e. removed -- through an outlet, or by any removal,
-  optionally only those last seen inside ``removed_from``): ``tau = t_exit - t_in`` [s],
-  resolved to the interval between records. Per material: ``count`` (exits since the
-  previous record), ``mean`` / ``min`` / ``max`` of their ``tau`` (NaN without exits);
-  ``count_total`` and ``mean_total`` over every exit since the first record. A particle
-  exits once.
+* ``residence_time`` -- the time a particle spends from its insertion ``t_in`` (its
+  ``inserted_at``, 0 for the initial particles; where a view does not carry it, the first
+  record of the analysis the particle is present in) to its exit ``t_exit``: the record
+  at which it is first seen past ``plane`` (crossed as in ``plane_crossing``), or without
+  ``plane`` the first record it is absent from, i.e. removed -- through an outlet or by
+  any removal, optionally only those last seen inside ``removed_from``. ``tau = t_exit -
+  t_in`` [s], the exit resolved to the interval between records. Per material: ``count``
+  (exits since the previous record), ``mean`` / ``min`` / ``max`` of their ``tau`` (NaN
+  without exits); ``count_total`` and ``mean_total`` over every exit since the first
+  record. A particle exits once.
 """
 
 from __future__ import annotations
@@ -61,7 +62,14 @@ from granflow.interfaces import (
 )
 from granflow.plugin.fields import Direction, Vec3
 
-from .tracking import Memory, Remembering, SelectionConfig, per_material, selected
+from .tracking import (
+    Memory,
+    Remembering,
+    SelectionConfig,
+    material_indices,
+    per_material,
+    selected,
+)
 
 #: at most this many regions per analysis: which regions hold a particle is a bit mask
 MAX_REGIONS = 52
@@ -96,11 +104,10 @@ class RegionCount(Remembering, Analysis):
         self.memory = Memory(("material", "mass", "inside"))
 
     def attach(self, sim: Any) -> None:
-        from .tracking import material_indices
-
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         trm = ("time", "region", "material")
         names = list(self.config.regions)
         return OutputDeclaration(
@@ -191,11 +198,10 @@ class PlaneCrossing(Remembering, Analysis):
         self.plane = Plane(point=config.point, normal=config.normal)
 
     def attach(self, sim: Any) -> None:
-        from .tracking import material_indices
-
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         tm = ("time", "material")
         return OutputDeclaration(
             variables=[
@@ -232,7 +238,7 @@ class PlaneCrossing(Remembering, Analysis):
 
 
 class ResidenceTime(Remembering, Analysis):
-    summary = "time from a particle's first record to its exit (a plane, or removal)"
+    summary = "time from a particle's insertion to its exit (a plane, or removal)"
 
     class Config(SelectionConfig):
         type: Literal["residence_time"] = "residence_time"
@@ -247,11 +253,10 @@ class ResidenceTime(Remembering, Analysis):
         self.memory = Memory(("material", "first_seen", "side", "exited", "inside"))
 
     def attach(self, sim: Any) -> None:
-        from .tracking import material_indices
-
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         tm = ("time", "material")
         return OutputDeclaration(
             variables=[
@@ -279,7 +284,9 @@ class ResidenceTime(Remembering, Analysis):
             return np.where(known, mem.values[column][row] if remembered else default,
                             default)
 
-        first_seen = before("first_seen", view.time)
+        inserted = (np.full(len(ids), view.time) if view.inserted_at is None
+                    else np.asarray(view.inserted_at, dtype=np.float64)[sel])
+        first_seen = np.where(known, before("first_seen", 0.0), inserted)
         side = c.plane.side(pos) if c.plane is not None else np.zeros(len(ids))
         inside = (c.removed_from.contains_centre(pos).astype(np.float64)
                   if c.removed_from is not None else np.ones(len(ids)))

@@ -18,21 +18,23 @@ Heights are along z (gravity along -z). The particles are those the selection ta
   Natsui et al. 2019, Fig. 8): ``h_max = max_i (z_i + r_i)`` [m], the highest sphere top,
   and ``h_min = min_i (z_i - r_i)`` [m], the lowest sphere bottom. Beside these extremes,
   the layer's upper and lower surfaces averaged over lateral square columns of side
-  ``column`` (default 2 mean diameters, as ``bed_height``; the first centred on the lowest
-  centre x, y): ``top_mean`` the mean over the
-  non-empty columns of the highest sphere top in each, ``bottom_mean`` of the lowest sphere
-  bottom [m]; a flat layer has ``top_mean = h_max`` and ``bottom_mean = h_min``, a layer
-  with one deep finger has ``h_min`` at the finger and ``bottom_mean`` near the rest.
-* ``tracer_timeline`` -- tracer layers are tagged at the first record: tracer ``k`` is
-  every selected particle whose centre height lies in ``[layers[k], layers[k+1])`` then
-  (the horizontal layers of coloured burden charged at intervals); without ``layers``
-  each selected material is one tracer. A later record places the tracers' particles whose
-  centre lies in ``section`` (a vertical slab: the cut plane of the experiment) in bins of
-  the lateral coordinate ``s = x . axis``; ``height`` [m] (tracer, bin) is the mean centre
-  height of a tracer's particles in the bin -- the timeline the layer traces in the
-  section -- and ``count`` [1] how many (NaN height where none). Particles inserted after
-  the first record belong to no height tracer. The tags are the analysis' memory
-  (:mod:`.tracking`): saved by a checkpoint, the same in ``granflow analyse``.
+  ``column`` (default 2 mean diameters, as ``bed_height``; the first column centred on the
+  lowest centre x, y): ``top_mean``, the mean over the non-empty columns of the highest
+  sphere top in each, and ``bottom_mean``, of the lowest sphere bottom [m]; a flat layer
+  has ``top_mean = h_max`` and ``bottom_mean = h_min``, a layer with one deep finger has
+  ``h_min`` at the finger and ``bottom_mean`` near the rest.
+* ``tracer_timeline`` -- tracer ``k`` is, with ``layers``, every selected particle whose
+  centre height lies in ``[layers[k], layers[k+1])`` at the first record (tagged then:
+  horizontal layers of coloured burden; particles inserted later belong to none); with
+  ``inserted``, every selected particle inserted at a time in ``[inserted[k],
+  inserted[k+1])`` (the tracer layers a charging operation charged in that window, no
+  tagging needed); without either, each selected material. A record places the tracers'
+  particles whose centre lies in ``section`` (a vertical slab: the experiment's cut
+  plane) in bins of the lateral coordinate ``s = x . axis``; ``height`` [m] (tracer, bin)
+  is the mean centre height of a tracer's particles in the bin -- the timeline the layer
+  traces in the section -- and ``count`` [1] how many (NaN height where none). The height
+  tags are the analysis' memory (:mod:`.tracking`): saved by a checkpoint, the same in
+  ``granflow analyse``.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from granflow.geometry.regions import Region
 from granflow.interfaces import (
@@ -51,7 +53,7 @@ from granflow.interfaces import (
     OutputVariable,
     ParticleView,
 )
-from granflow.plugin.fields import Direction, Finite, Positive
+from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
 from .tracking import Memory, Remembering, SelectionConfig, material_indices, selected
 from .velocity import _increasing
@@ -91,6 +93,7 @@ class LayerHeights(Analysis):
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         t = ("time",)
         return OutputDeclaration(variables=[
             OutputVariable("h_max", t, "m", "highest sphere top of the layer"),
@@ -127,6 +130,9 @@ class TracerTimeline(Remembering, Analysis):
         layers: list[Finite] | None = Field(None, min_length=2, description="height edges "
                                             "of the tracer layers at the first record [m], "
                                             "increasing (default: one tracer per material)")
+        inserted: list[NonNegative] | None = Field(
+            None, min_length=2, description="insertion-time edges of the tracer layers "
+            "[s], increasing (instead of layers)")
         section: Region = Field(description="the section the timelines are seen in "
                                 "(a slab: the vertical cut plane) [m]")
         axis: Direction = Field((1.0, 0.0, 0.0), description="lateral direction in the "
@@ -139,10 +145,22 @@ class TracerTimeline(Remembering, Analysis):
         def _layers(cls, edges: list[float] | None) -> list[float] | None:
             return None if edges is None else _increasing(edges, "layers")
 
+        @field_validator("inserted")
+        @classmethod
+        def _inserted(cls, edges: list[float] | None) -> list[float] | None:
+            return None if edges is None else _increasing(edges, "inserted", "s")
+
+        @model_validator(mode="after")
+        def _one_kind_of_tracer(self) -> TracerTimeline.Config:
+            if self.layers is not None and self.inserted is not None:
+                raise ValueError("give layers (tracers by height at the first record) or "
+                                 "inserted (by insertion time), not both")
+            return self
+
         @field_validator("bins")
         @classmethod
         def _bins(cls, edges: list[float]) -> list[float]:
-            return _increasing(edges, "bins")
+            return _increasing(edges, "bins", "m")
 
     def __init__(self, config: Config) -> None:
         super().__init__(config)
@@ -156,9 +174,13 @@ class TracerTimeline(Remembering, Analysis):
         if c.layers is not None:
             return [f"z {lo:g} to {hi:g} m" for lo, hi in zip(c.layers[:-1], c.layers[1:],
                                                               strict=True)]
+        if c.inserted is not None:
+            return [f"inserted {lo:g} to {hi:g} s"
+                    for lo, hi in zip(c.inserted[:-1], c.inserted[1:], strict=True)]
         return list(c.materials) if c.materials is not None else list(view.material_names)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         names = self._tracer_names(view)
         bins = np.asarray(self.config.bins, dtype=np.float64)
         ttb = ("time", "tracer", "bin")
@@ -178,6 +200,13 @@ class TracerTimeline(Remembering, Analysis):
     def _tracers(self, view: ParticleView, sel: np.ndarray) -> np.ndarray:
         """Tracer index per selected particle (-1: none)."""
         c = self.config
+        if c.inserted is not None:
+            if view.inserted_at is None:
+                raise ValueError("tracer_timeline.inserted: the state analysed carries no "
+                                 "insertion times; use layers or materials")
+            edges = np.asarray(c.inserted, dtype=np.float64)
+            k = np.searchsorted(edges, np.asarray(view.inserted_at)[sel], side="right") - 1
+            return np.where((k >= 0) & (k < len(edges) - 1), k, -1)
         if c.layers is None:
             mats = material_indices(c, view.material_names, f"analyses: {self.type_name()}")
             mats = np.arange(len(view.material_names)) if mats is None else mats

@@ -89,6 +89,7 @@ class SizeFraction(Remembering, Analysis):
         return np.where((k >= 0) & (k < len(edges) - 1), k, -1)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         c = self.config
         n_classes = len(c.classes) - 1
         dims = [OutputDimension("size_class", n_classes)]

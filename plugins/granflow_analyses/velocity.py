@@ -66,11 +66,11 @@ from .bed import up_direction
 from .tracking import SelectionConfig, material_indices, selected
 
 
-def _increasing(edges: list[float], field: str) -> list[float]:
+def _increasing(edges: list[float], field: str, unit: str = "m") -> list[float]:
     for k in range(1, len(edges)):
         if not edges[k] > edges[k - 1]:
-            raise ValueError(f"{field}[{k}] = {edges[k]} m is not > {field}[{k - 1}] = "
-                             f"{edges[k - 1]} m; give increasing edges")
+            raise ValueError(f"{field}[{k}] = {edges[k]} {unit} is not > {field}[{k - 1}] = "
+                             f"{edges[k - 1]} {unit}; give increasing edges")
     return edges
 
 
@@ -150,6 +150,7 @@ class BandVelocity(Analysis):
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         tba = ("time", "band", "annulus")
         return OutputDeclaration(
             variables=[
@@ -209,6 +210,7 @@ class PercolationVelocity(Analysis):
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
+        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
         return OutputDeclaration(variables=[
             OutputVariable("velocity", ("time", "spatial"), "m s-1",
                            "mean velocity of the selected particles in the region"),

@@ -88,6 +88,17 @@ analyses:
     heights: [0.213, 0.263, 0.313, 0.363, 0.413, 0.463, 0.513, 0.563, 0.613, 0.663, 0.713,
               0.763]
     critical: 0.65
+  # timelines: the mean height of the tracer grains charged in each 0.25 s window, per
+  # 1 cm of radius in the vertical section through the middle of the sector (22.5 deg,
+  # 2 cm thick), at every frame (group tracer_timeline)
+  - type: tracer_timeline
+    materials: [tracer]
+    inserted: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0]
+    section: {shape: slab, point: [0.0, 0.0, 0.0], normal: [-0.382683, 0.92388, 0.0],
+              thickness: 0.02}
+    axis: [0.92388, 0.382683, 0.0]
+    bins: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13,
+           0.14]
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.5e-5          # 14 % of the grains' Rayleigh time (1.8e-4 s)

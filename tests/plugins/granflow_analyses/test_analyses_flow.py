@@ -22,7 +22,8 @@ NAMES = ("fine", "coarse")
 DENSITY = np.array([2500.0, 3000.0])
 
 
-def view(time: float, ids, pos, radius=None, material=None, velocity=None) -> ParticleView:
+def view(time: float, ids, pos, radius=None, material=None, velocity=None,
+         inserted_at=None) -> ParticleView:
     ids = np.asarray(ids, dtype=np.int64)
     n = len(ids)
     pos = np.asarray(pos, dtype=np.float64).reshape(n, 3)
@@ -34,7 +35,8 @@ def view(time: float, ids, pos, radius=None, material=None, velocity=None) -> Pa
         time=time, step=int(round(time * 1000)), ids=ids, position=pos,
         velocity=np.zeros((n, 3)) if velocity is None else np.asarray(velocity, np.float64),
         angular_velocity=np.zeros((n, 3)), radius=radius, mass=mass, material=material,
-        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]))
+        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]),
+        inserted_at=None if inserted_at is None else np.asarray(inserted_at, np.float64))
 
 
 def column(time: float, n: int = 10, speed: float = 1.0, spacing: float = 0.01):
@@ -174,6 +176,12 @@ def test_residence_time_through_a_plane_and_by_removal():
     assert rec["min"][0] == pytest.approx(0.03) and rec["max"][0] == pytest.approx(0.05)
     assert rec["mean_total"][0] == pytest.approx((0.03 + 0.03 + 0.05) / 3)
     assert math.isnan(rec["mean"][1])
+    # with insertion times the residence starts at insertion, not at the first record:
+    # id 5 inserted at 0.015 s, first seen at 0.02 s, removed by 0.04 s: tau = 0.025 s
+    c = ResidenceTime(ResidenceTime.Config(type="residence_time"))
+    c.compute(view(0.02, [5], p[:1], inserted_at=[0.015]))
+    rec = c.compute(view(0.04, [], np.zeros((0, 3)), inserted_at=[]))
+    assert rec["mean"][0] == pytest.approx(0.025, rel=1e-12)
 
 
 def test_size_fraction_in_regions_and_in_the_outflow():

@@ -225,3 +225,22 @@ def test_resume_ends_with_the_records_of_an_uninterrupted_run(tmp_path):
         xr.testing.assert_identical(cut[g], whole[g])
     assert ((tmp_path / "cut" / "out_residence_time.csv").read_text()
             == (tmp_path / "whole" / "out_residence_time.csv").read_text())
+
+
+@pytest.mark.parametrize(("analysis", "message"), [
+    ({"type": "region_count", "name": "rc", "materials": ["ore"], "regions": {"all": WHOLE}},
+     "region_count.materials: no material named 'ore'; the materials are ['fine', "
+     "'coarse']"),
+    ({"type": "band_velocity", "radius": 0.1, "annuli": 2, "heights": [0.1, 0.0]},
+     "heights[1] = 0.0 m is not > heights[0] = 0.1 m"),
+    ({"type": "region_count", "regions": {"a": {"shape": "slab", "point": [0, 0, 0],
+                                                "normal": [0, 0, 1], "thickness": -1}}},
+     "thickness"),
+])
+def test_granflow_analyse_names_bad_input(written, tmp_path, analysis, message):
+    spec = tmp_path / "a.yaml"
+    spec.write_text(yaml.safe_dump({"analyses": [analysis]}, sort_keys=False))
+    res = CliRunner().invoke(app, ["analyse", str(written), str(spec), "-o",
+                                   str(tmp_path / "x.nc")])
+    assert res.exit_code == 2, res.output
+    assert message in " ".join(res.output.split()), res.output

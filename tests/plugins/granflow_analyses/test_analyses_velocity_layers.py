@@ -26,7 +26,8 @@ NAMES = ("fine", "coarse")
 DENSITY = np.array([2500.0, 3000.0])
 
 
-def view(time: float, ids, pos, radius=None, material=None, velocity=None) -> ParticleView:
+def view(time: float, ids, pos, radius=None, material=None, velocity=None,
+         inserted_at=None) -> ParticleView:
     ids = np.asarray(ids, dtype=np.int64)
     n = len(ids)
     pos = np.asarray(pos, dtype=np.float64).reshape(n, 3)
@@ -38,7 +39,8 @@ def view(time: float, ids, pos, radius=None, material=None, velocity=None) -> Pa
         velocity=np.zeros((n, 3)) if velocity is None else np.asarray(velocity, np.float64),
         angular_velocity=np.zeros((n, 3)), radius=radius,
         mass=DENSITY[material] * 4.0 / 3.0 * math.pi * radius**3, material=material,
-        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]))
+        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]),
+        inserted_at=None if inserted_at is None else np.asarray(inserted_at, np.float64))
 
 
 def rings(n_per_ring: int, radii: list[float], heights: list[float]) -> np.ndarray:
@@ -211,3 +213,33 @@ def test_tracer_timeline_of_layers_moving_in_a_known_field():
         type="tracer_timeline", section=cfg.section, bins=[0.0, 0.04]))
     rec = by_material.compute(view(0.0, ids, pos0, material=(ids % 2).astype(np.int32)))
     assert rec["count"].tolist() == [[12], [12]]
+
+
+def test_tracer_timeline_by_insertion_time():
+    """Tracers by insertion window: the lattice's layers 0-1 inserted at 0.1 s, 2-3 at
+    0.3 s, 4-5 at 0.5 s; windows [0, 0.2), [0.2, 0.4) take the first two pairs, the third
+    pair belongs to none. Without insertion times the analysis says what it needs."""
+    a = 0.01
+    pos, _ = lattice_layers(a)
+    ids = np.arange(len(pos))
+    layer = np.round(pos[:, 2] / a - 0.5).astype(int)
+    inserted = np.array([0.1, 0.3, 0.5])[layer // 2]
+    cfg = TracerTimeline.Config(type="tracer_timeline", inserted=[0.0, 0.2, 0.4],
+                                section={"shape": "slab", "point": [0, 0.015, 0],
+                                         "normal": [0, 1, 0], "thickness": 0.004},
+                                bins=[0.0, 0.04])
+    tt = TracerTimeline(cfg)
+    assert tt.declare(view(0.0, ids, pos)).static["tracer_name"] == [
+        "inserted 0 to 0.2 s", "inserted 0.2 to 0.4 s"]
+    rec = tt.compute(view(0.6, ids, pos, inserted_at=inserted))
+    np.testing.assert_allclose(rec["height"][:, 0], [0.01, 0.03], rtol=ROUNDOFF)
+    assert rec["count"][:, 0].tolist() == [8, 8]
+    with pytest.raises(ValueError, match="carries no insertion times"):
+        tt.compute(view(0.6, ids, pos))
+    with pytest.raises(ValidationError, match="not both"):
+        TracerTimeline.Config(type="tracer_timeline", inserted=[0.0, 0.2],
+                              layers=[0.0, 0.1], section=cfg.section, bins=[0.0, 0.04])
+    with pytest.raises(ValidationError, match=r"inserted\[1\] = 0.1 s is not > "
+                                              r"inserted\[0\] = 0.2 s"):
+        TracerTimeline.Config(type="tracer_timeline", inserted=[0.2, 0.1],
+                              section=cfg.section, bins=[0.0, 0.04])
