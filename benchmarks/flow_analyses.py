@@ -96,12 +96,12 @@ def main() -> None:
             t0 = time.perf_counter()
             a.compute(second)
             rows.setdefault(name, []).append(time.perf_counter() - t0)
-    head = "".join(f"{n:>22,d}" for n in sizes)
+    head = "".join(f"{n:>26,d}" for n in sizes)
     print(f"{'analysis':28s}{head}")
-    print(f"{'':28s}" + "".join(f"{'ms/record  ns/particle':>22s}" for _ in sizes))
+    print(f"{'':28s}" + "".join(f"{'ms/record  ns/particle':>26s}" for _ in sizes))
     for name, secs in rows.items():
-        cells = "".join(f"{1e3 * s:>10.2f} {1e9 * s / n:>11.0f}" for s, n in zip(secs, sizes,
-                                                                                   strict=True))
+        cells = "".join(f"{1e3 * s:>14.2f} {1e9 * s / n:>11.0f}"
+                        for s, n in zip(secs, sizes, strict=True))
         print(f"{name:28s}{cells}")
 
 

@@ -10,11 +10,15 @@
     region: {shape: half_space, point: [0, 0, 0.5], normal: [0, 0, 1]}   # z >= 0.5
     region: {shape: slab, point: [0, 0, 0], normal: [0, 1, 0], thickness: 0.01}
                                                           # |y| <= 0.005: a vertical section
+    region: {shape: sector, center: [0, 0], radius: 0.1, inner_radius: 0.05,
+             start_angle: 0, angle: 45, z_min: 0, z_max: 0.2}    # part of an annulus
 
 The cylinder's axis is vertical (z); ``center`` is its (x, y); ``inner_radius`` (default
 0) makes it an annulus. A half space is every point on the side ``normal`` points to of
 the plane through ``point``; a slab every point within ``thickness / 2`` of the plane
-through ``point`` with that ``normal`` (unbounded along the plane, like a half space).
+through ``point`` with that ``normal`` (unbounded along the plane, like a half space); a
+sector the part of a cylinder or annulus between the angles ``start_angle`` and
+``start_angle + angle`` [degrees, from +x towards +y], ``angle`` at most 180.
 
 Every region answers two membership questions, used by different plugins:
 
@@ -47,7 +51,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 
 __all__ = ["BaseRegion", "BoxRegion", "CylinderRegion", "FillRegion", "HalfSpaceRegion",
-           "Region", "SlabRegion", "SphereRegion"]
+           "Region", "SectorRegion", "SlabRegion", "SphereRegion"]
 
 #: relative slack so that a sphere exactly touching the boundary counts as inside
 _EPS = 1e-12
@@ -322,9 +326,100 @@ class SlabRegion(BaseRegion):
                          "use a box, cylinder or sphere")
 
 
+class SectorRegion(BaseRegion):
+    """The part of the vertical cylinder (annulus with ``inner_radius``) about (x, y) =
+    ``center`` between the angles ``start_angle`` and ``start_angle + angle`` (degrees,
+    from +x towards +y), from ``z_min`` to ``z_max``: a wedge of a sector model, an
+    annular region of one."""
+
+    shape: Literal["sector"] = Field("sector", description="a vertical cylinder or "
+                                     "annulus cut to an angular range")
+    center: tuple[Finite, Finite] = Field(description="(x, y) of the axis [m]")
+    radius: Positive = Field(description="outer radius [m], > 0")
+    inner_radius: NonNegative = Field(0.0, description="inner radius [m], >= 0 and < "
+                                      "radius")
+    start_angle: Finite = Field(description="angle where the sector starts [degrees], "
+                                "from +x towards +y")
+    angle: Positive = Field(description="opening angle [degrees], in (0, 180]")
+    z_min: Finite = Field(description="bottom height [m]")
+    z_max: Finite = Field(description="top height [m], > z_min")
+
+    samplable: ClassVar[bool] = False
+
+    @model_validator(mode="after")
+    def _ordered(self) -> SectorRegion:
+        if not self.z_max > self.z_min:
+            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
+        if not self.inner_radius < self.radius:
+            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
+        if not self.angle <= 180.0:
+            raise ValueError(f"angle = {self.angle} degrees is above 180 (a sector is "
+                             f"convex in angle); use two sectors")
+        return self
+
+    def _edge_normals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit normals into the sector of its start and end half-planes."""
+        s = math.radians(self.start_angle)
+        e = math.radians(self.start_angle + self.angle)
+        return np.array([-math.sin(s), math.cos(s)]), np.array([math.sin(e), -math.cos(e)])
+
+    def _polar(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets (k, 2) from the axis and whether their angle is in the range."""
+        d = points[:, :2] - np.asarray(self.center, dtype=np.float64)
+        turn = np.mod(np.degrees(np.arctan2(d[:, 1], d[:, 0])) - self.start_angle, 360.0)
+        return d, turn <= self.angle
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # the corners, and the outer arc where it passes an axis direction
+        angles = [self.start_angle, self.start_angle + self.angle]
+        angles += [a for a in (0.0, 90.0, 180.0, 270.0, 360.0, 450.0)
+                   if 0.0 <= a - self.start_angle % 360.0 <= self.angle]
+        xy = [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a)))
+              for a in angles for r in (self.inner_radius, self.radius)]
+        xy = np.asarray(xy) + np.asarray(self.center, dtype=np.float64)
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        return np.array([lo[0], lo[1], self.z_min]), np.array([hi[0], hi[1], self.z_max])
+
+    def volume(self) -> float:
+        return float(self.angle / 360.0 * np.pi * (self.radius**2 - self.inner_radius**2)
+                     * (self.z_max - self.z_min))
+
+    def contains_centre(self, points: np.ndarray) -> np.ndarray:
+        d, in_angle = self._polar(points)
+        rho2 = (d**2).sum(axis=1)
+        return (in_angle & (rho2 <= self.radius**2) & (rho2 >= self.inner_radius**2)
+                & (points[:, 2] >= self.z_min) & (points[:, 2] <= self.z_max))
+
+    def contains_sphere(self, points: np.ndarray, radius: np.ndarray | float,
+                        jitter: float = 0.0) -> np.ndarray:
+        r = _radii(points, radius) - self._slack()
+        d, in_angle = self._polar(points)
+        rho = np.hypot(d[:, 0], d[:, 1])
+        side = np.sqrt(2.0) * jitter  # the most a per-axis jitter moves a point sideways
+        n_start, n_end = self._edge_normals()
+        inside = (in_angle & (rho + r + side <= self.radius)
+                  & (d @ n_start - r - side >= 0.0) & (d @ n_end - r - side >= 0.0)
+                  & (points[:, 2] - r - jitter >= self.z_min)
+                  & (points[:, 2] + r + jitter <= self.z_max))
+        if self.inner_radius > 0.0:
+            inside &= rho - r - side >= self.inner_radius
+        return inside
+
+    def fits(self, radius: float) -> bool:
+        # the roomiest place is on the bisector against the outer wall (rho = R - r): the
+        # distance to the edges, rho sin(angle / 2), grows outwards
+        rho = self.radius - radius
+        return (self.z_max - self.z_min >= 2.0 * radius and rho >= self.inner_radius + radius
+                and rho * math.sin(math.radians(self.angle / 2.0)) >= radius)
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        raise ValueError("particles are not placed in a sector region; use a box, cylinder "
+                         "or sphere (charge_layers has a sector footprint)")
+
+
 #: every shape: for fields that select particles (by centre or by whole sphere)
-Region = Annotated[BoxRegion | CylinderRegion | SphereRegion | HalfSpaceRegion | SlabRegion,
-                   Field(discriminator="shape")]
+Region = Annotated[BoxRegion | CylinderRegion | SphereRegion | HalfSpaceRegion | SlabRegion
+                   | SectorRegion, Field(discriminator="shape")]
 
 #: the shapes particles can be placed in: for fields of insertions
 FillRegion = Annotated[BoxRegion | CylinderRegion | SphereRegion, Field(discriminator="shape")]
