@@ -18,6 +18,8 @@ from granflow.geometry.regions import (
     FillRegion,
     HalfSpaceRegion,
     Region,
+    SectorRegion,
+    SlabRegion,
     SphereRegion,
 )
 from granflow.plugin.fields import Direction, NonNegative, Positive, PositiveInt, Vec3
@@ -153,3 +155,62 @@ def test_field_types_messages():
         with pytest.raises(ValidationError, match=text):
             M(**data)
     assert M(normal=(3, 0, 4)).normal == (0.6, 0.0, 0.8)
+
+
+def test_slab_region():
+    slab = SlabRegion(point=[0, 0, 1], normal=[0, 0, 2], thickness=0.2)
+    pts = np.array([[5, 5, 0.901], [0, 0, 1.099], [0, 0, 1.101], [0, 0, 0.8]])
+    assert slab.contains_centre(pts).tolist() == [True, True, False, False]
+    assert slab.contains_sphere(pts, 0.05).tolist() == [False, False, False, False]
+    assert slab.contains_sphere(np.array([[3, 4, 1.05]]), 0.05).tolist() == [True]
+    assert slab.volume() == math.inf and slab.bounds() is None
+    with pytest.raises(ValueError, match="a slab region is unbounded"):
+        slab.sample(np.random.default_rng(0), np.array([0.01]))
+    with pytest.raises(ValidationError, match="thickness"):
+        SlabRegion(point=[0, 0, 0], normal=[0, 0, 1], thickness=0.0)
+
+
+def test_sector_region():
+    """A 45-degree sector of the annulus 0.05 <= rho <= 0.1 starting at 30 degrees, about
+    (1, 2): membership by centre in polar coordinates; a whole sphere must clear both
+    edge half-planes (distance rho sin(phi - edge)), the arcs and the ends."""
+    sec = SectorRegion(center=[1, 2], radius=0.1, inner_radius=0.05, start_angle=30,
+                       angle=45, z_min=0, z_max=0.2)
+
+    def at(rho, deg, z=0.1):
+        a = math.radians(deg)
+        return [1 + rho * math.cos(a), 2 + rho * math.sin(a), z]
+
+    pts = np.array([at(0.07, 50), at(0.07, 29), at(0.07, 76), at(0.04, 50), at(0.11, 50),
+                    at(0.07, 50, 0.21), at(0.07, 50 + 360)])
+    assert sec.contains_centre(pts).tolist() == [True, False, False, False, False, False,
+                                                 True]
+    # 5 degrees inside the start edge at rho 0.08: edge distance 0.08 sin 5 deg = 6.97 mm
+    edge = 0.08 * math.sin(math.radians(5))
+    p = np.array([at(0.08, 35)])
+    assert sec.contains_sphere(p, edge * 0.999).tolist() == [True]
+    assert sec.contains_sphere(p, edge * 1.001).tolist() == [False]
+    assert sec.volume() == pytest.approx(45 / 360 * math.pi * (0.1**2 - 0.05**2) * 0.2,
+                                         rel=1e-14)
+    lo, hi = sec.bounds()
+    # corners at 30 and 75 degrees, no axis direction in between
+    xs = [1 + r * math.cos(math.radians(a)) for a in (30, 75) for r in (0.05, 0.1)]
+    ys = [2 + r * math.sin(math.radians(a)) for a in (30, 75) for r in (0.05, 0.1)]
+    np.testing.assert_allclose(lo, [min(xs), min(ys), 0.0], rtol=1e-14)
+    np.testing.assert_allclose(hi, [max(xs), max(ys), 0.2], rtol=1e-14)
+    wide = SectorRegion(center=[0, 0], radius=1, start_angle=60, angle=60, z_min=0, z_max=1)
+    np.testing.assert_allclose(wide.bounds()[1][:2], [math.cos(math.radians(60)), 1.0])
+    # fits: on the bisector against the wall, (R - r) sin(angle / 2) >= r
+    r_max = 0.1 * math.sin(math.radians(22.5)) / (1 + math.sin(math.radians(22.5)))
+    assert sec.fits(0.025 * 0.999) and not sec.fits(0.0251)   # the annulus is 50 mm wide
+    narrow = SectorRegion(center=[0, 0], radius=0.1, start_angle=0, angle=45, z_min=0,
+                          z_max=1)
+    assert narrow.fits(r_max * 0.999) and not narrow.fits(r_max * 1.001)
+    bisector = math.radians(22.5)
+    c = np.array([[(0.1 - r_max) * math.cos(bisector), (0.1 - r_max) * math.sin(bisector),
+                   0.5]])
+    assert narrow.contains_sphere(c, r_max * 0.999).tolist() == [True]
+    with pytest.raises(ValidationError, match="angle = 200.0 degrees is above 180"):
+        SectorRegion(center=[0, 0], radius=1, start_angle=0, angle=200, z_min=0, z_max=1)
+    with pytest.raises(ValueError, match="not placed in a sector region"):
+        sec.sample(np.random.default_rng(0), np.array([0.01]))
