@@ -24,7 +24,8 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
   annulus [m/s], the Wilcox-Swailes coefficient U_ws [1] and the plug / convergence flow
   boundary height [m];
 * ``percolation_velocity`` (:class:`PercolationVelocity`): mean velocity of selected
-  particles in a region [m/s] (both in :mod:`granflow_analyses.velocity`);
+  particles in a region or inside a bed of other materials [m/s] (both in
+  :mod:`granflow_analyses.velocity`);
 * ``layer_heights`` (:class:`LayerHeights`): interface heights h_max, h_min of a
   material's layer [m];
 * ``tracer_timeline`` (:class:`TracerTimeline`): mean height of tracer layers per lateral

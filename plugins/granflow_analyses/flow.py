@@ -89,7 +89,7 @@ class RegionCount(Remembering, Analysis):
         type: Literal["region_count"] = "region_count"
         regions: dict[str, Region] = Field(
             min_length=1, max_length=MAX_REGIONS, description="the regions counted, by "
-            "name (box, cylinder / annulus, sphere, half_space, slab) [m]")
+            "name (box, cylinder / annulus, sphere, half_space, slab, sector) [m]")
 
         @field_validator("regions")
         @classmethod

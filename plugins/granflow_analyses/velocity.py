@@ -39,7 +39,10 @@ H_{b+1}``; annulus ``a``: ``R_a <= rho < R_{a+1}`` (``radii`` are the edges ``R_
   interpolated, ``z_b + (critical - U_b) / (U_{b+1} - U_b) (z_{b+1} - z_b)``; NaN when
   no band pair crosses (plug or convergence flow all through, or bands without a value).
 * ``percolation_velocity``: ``velocity`` (3,) [m/s], the mean velocity of the selected
-  particles whose centre lies in ``region`` (default: anywhere), its component along up
+  particles whose centre lies in ``region`` (default: anywhere) and, with ``bed``, inside
+  the bed of those materials (centre height between the bed's lowest sphere bottom and
+  highest sphere top, ``h_min <= z <= h_max`` of ``layer_heights``, at the record: the
+  pellets that have entered the coke layer), its component along up
   ``vertical_velocity`` [m/s] (``-g / |g|``, z without gravity: negative while the fines
   percolate down), their ``count`` and mean centre height ``mean_height`` [m].
 """
@@ -60,6 +63,7 @@ from granflow.interfaces import (
     OutputVariable,
     ParticleView,
 )
+from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
 from .bed import up_direction
@@ -205,12 +209,27 @@ class PercolationVelocity(Analysis):
         type: Literal["percolation_velocity"] = "percolation_velocity"
         region: Region | None = Field(None, description="only the particles whose centre "
                                       "lies in this region (default: all)")
+        bed: list[str] | None = Field(None, min_length=1, description="materials of the "
+                                      "bed: only the particles between its lowest sphere "
+                                      "bottom and highest sphere top (default: no bound)")
+
+    def _bed_materials(self, names: tuple[str, ...] | list[str]) -> np.ndarray | None:
+        bed = self.config.bed
+        if bed is None:
+            return None
+        unknown = [m for m in bed if m not in names]
+        if unknown:
+            raise StudyError(f"analyses: {self.type_name()}.bed: no material named "
+                             f"{unknown[0]!r}; the materials are {list(names)}")
+        return np.array([list(names).index(m) for m in bed], dtype=np.int32)
 
     def attach(self, sim: Any) -> None:
         material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
+        self._bed_materials(sim.materials.names)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
         material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self._bed_materials(view.material_names)
         return OutputDeclaration(variables=[
             OutputVariable("velocity", ("time", "spatial"), "m s-1",
                            "mean velocity of the selected particles in the region"),
@@ -224,6 +243,15 @@ class PercolationVelocity(Analysis):
         sel = selected(c, view, f"analyses: {self.type_name()}")
         if c.region is not None:
             sel &= c.region.contains_centre(view.position)
+        bed = self._bed_materials(view.material_names)
+        if bed is not None:
+            in_bed = np.isin(view.material, bed)
+            if not in_bed.any():
+                sel[:] = False
+            else:
+                z, r = view.position[in_bed, 2], view.radius[in_bed]
+                sel &= ((view.position[:, 2] >= (z - r).min())
+                        & (view.position[:, 2] <= (z + r).max()))
         k = int(sel.sum())
         if k == 0:
             return {"velocity": np.full(3, math.nan), "vertical_velocity": math.nan,

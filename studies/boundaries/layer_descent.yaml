@@ -56,6 +56,11 @@ operations:
     walls: [bottom]
     velocity: [0.0, 0.0, {kind: ramp, start: 1.0, end: 1.05, from: 0.0, to: -0.06}]
   - {type: mass_balance, log: true}
+# the pellets inside the coke layer (centres between its lowest sphere bottom and highest
+# sphere top: percolated) and their mean velocity, at every frame (group
+# percolation_velocity of the output)
+analyses:
+  - {type: percolation_velocity, materials: [pellet], bed: [coke]}
 gravity: [0.0, 0.0, -9.81]
 run:
   dt: 2.0e-5          # ~11 % of the pellets' Rayleigh time (1.8e-4 s)

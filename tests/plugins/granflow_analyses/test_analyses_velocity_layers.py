@@ -12,6 +12,7 @@ import pytest
 from pydantic import ValidationError
 
 from granflow.interfaces import ParticleView
+from granflow.io.study import StudyError
 from granflow_analyses.layers import LayerHeights, TracerTimeline
 from granflow_analyses.velocity import (
     BandVelocity,
@@ -143,6 +144,22 @@ def test_percolation_velocity_of_the_fines_inside_the_bed():
                                                 velocity=vel))
     assert rec["vertical_velocity"] == pytest.approx(-0.03, rel=ROUNDOFF)
     assert rec["count"] == 12 and rec["mean_height"] == pytest.approx(0.02, rel=ROUNDOFF)
+    # inside the bed of the coarse particles (radius 1 mm, centres at 0.01 ... 0.2 m): all
+    # fines; with the coarse above 0.1 m removed the bed spans 0.009 ... 0.031 m
+    mat = (~fine).astype(np.int32)
+    bed = PercolationVelocity(PercolationVelocity.Config(
+        type="percolation_velocity", materials=["fine"], bed=["coarse"]))
+    rec = bed.compute(view(0.0, np.arange(n), pos, material=mat, velocity=vel))
+    assert rec["count"] == fine.sum()
+    low = ~(~fine & (pos[:, 2] > 0.1))
+    rec = bed.compute(view(0.0, np.arange(low.sum()), pos[low], material=mat[low],
+                           velocity=vel[low]))
+    assert rec["count"] == 12
+    assert rec["vertical_velocity"] == pytest.approx(-0.03, rel=ROUNDOFF)
+    with pytest.raises(StudyError, match=r"percolation_velocity.bed: no material named "
+                                         r"'coke'"):
+        PercolationVelocity(PercolationVelocity.Config(
+            type="percolation_velocity", bed=["coke"])).declare(view(0.0, [0], [[0, 0, 0]]))
 
 
 def lattice_layers(a: float = 0.01, n: int = 4):
