@@ -244,3 +244,64 @@ def test_granflow_analyse_names_bad_input(written, tmp_path, analysis, message):
                                    str(tmp_path / "x.nc")])
     assert res.exit_code == 2, res.output
     assert message in " ".join(res.output.split()), res.output
+
+
+def test_insertion_times_are_the_same_during_the_run_and_after_it(tmp_path):
+    """Particles fed during the run (zero gravity, falling at 1 m/s out of a feed region,
+    removed below z = 0): residence times from insertion and tracers by insertion window
+    use ``inserted_at``, from the state during the run and from the file afterwards; the
+    records agree bit for bit, and every residence time is at least the fall time from
+    the feed region's lowest centre and at most the run's duration."""
+    feed_region = {"shape": "box", "lower": [-0.02, -0.02, 0.03], "upper": [0.02, 0.02, 0.05]}
+    analyses = [
+        {"type": "residence_time"},
+        {"type": "tracer_timeline", "inserted": [0.0, 0.004, 0.008],
+         "section": {"shape": "slab", "point": [0, 0, 0], "normal": [0, 1, 0],
+                     "thickness": 0.04}, "bins": [-0.02, 0.0, 0.02]},
+    ]
+    data = {
+        "name": "fed", "seed": 3,
+        "materials": {"fine": dict(BEADS)},
+        "interaction_defaults": {"restitution": 0.5, "friction": 0.4},
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "explicit", "material": "fine", "radius": 0.002,
+                       "positions": [[0.1, 0.1, 0.01]]}],       # at rest, out of the way
+        "operations": [
+            {"type": "feed", "material": "fine", "size": {"kind": "constant",
+                                                          "diameter": 0.004},
+             "rate": 0.05, "region": feed_region, "velocity": [0.0, 0.0, -1.0],
+             "when": {"kind": "every_steps", "steps": 50}},
+            {"type": "remove_zone", "region": {"shape": "half_space", "point": [0, 0, 0],
+                                               "normal": [0, 0, -1]}}],
+        "gravity": [0.0, 0.0, 0.0],
+        "analyses": copy.deepcopy(analyses),
+        "run": {"dt": DT, "steps": 3000, "impact_speed": 1.0},
+        "output": {"path": "out.nc", "every_steps": EVERY},
+    }
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc").run()
+    for a in analyses:
+        a["name"] = "post_" + a["type"]
+    spec = tmp_path / "a.yaml"
+    spec.write_text(yaml.safe_dump({"analyses": analyses}, sort_keys=False))
+    res = CliRunner().invoke(app, ["analyse", str(tmp_path / "out.nc"), str(spec), "-o",
+                                   str(tmp_path / "new.nc")])
+    assert res.exit_code == 0, res.output
+    with xr.open_dataset(tmp_path / "out.nc") as root:
+        inserted = root["inserted_at"].values
+    assert len(np.unique(inserted)) > 3                   # fed at several times
+    for g in ("residence_time", "tracer_timeline"):
+        with xr.open_dataset(tmp_path / "out.nc", group=g) as run, \
+                xr.open_dataset(tmp_path / "new.nc", group="post_" + g) as after:
+            for var in run.data_vars:
+                np.testing.assert_array_equal(after[var].values, run[var].values,
+                                              err_msg=f"{g}/{var}")
+    with xr.open_dataset(tmp_path / "out.nc", group="residence_time") as rt:
+        assert int(rt["count_total"].values[-1, 0]) > 5
+        # a fed sphere starts at z >= 0.032 and falls at 1 m/s; its exit is seen at the
+        # record after its removal
+        assert np.nanmin(rt["min"].values) >= 0.032
+        assert np.nanmax(rt["max"].values) <= 3000 * DT
+    with xr.open_dataset(tmp_path / "out.nc", group="tracer_timeline") as tt:
+        assert tt["count"].values.sum() > 0
