@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from granflow.contact.contact_list import live_contacts
 from granflow.interfaces import OutputDeclaration, OutputVariable, ParticleView
 from granflow.io.streams import RecordStream, stream_csv_path
 from granflow.plugin.schedule import as_trigger
@@ -213,9 +214,10 @@ class Recorder:
 
     def output_sources(self, sim: Any) -> list[Any]:
         """Every object that may add variables to the frames (the output hook of
-        :mod:`granflow.interfaces`): laws, walls, extensions, bonds, operations."""
+        :mod:`granflow.interfaces`): laws, walls, extensions, bonds, operations,
+        analyses."""
         objects = [sim.contact_law, sim.rolling_law, *sim.walls, *sim.extensions,
-                   *sim.bonds, *sim.operations]
+                   *sim.bonds, *sim.operations, *sim.analyses]
         return [o for o in objects if o is not None and hasattr(o, "output_variables")]
 
     def _field_declaration(self, sim: Any) -> OutputDeclaration | None:
@@ -254,6 +256,8 @@ class Recorder:
         if not due:
             return False
         view = view or particle_view(sim)
+        if view.contacts is None and any("contacts" in a.needs for a in due):
+            view.contacts = live_contacts(sim)
         for analysis in due:
             values = analysis.compute(view)
             self.streams[analysis.group].append(sim.time, sim.step_count, values)

@@ -656,6 +656,29 @@ class AnalysisConfig(PluginConfig):
 
 
 @dataclass
+class ContactList:
+    """The contacts of one state, for an analysis that declares ``needs = {"contacts"}``
+    (``view.contacts``; None otherwise). Particles are rows of the view. A particle pair
+    is in the list when it overlaps (``r_i + r_j - |x_i - x_j| > 0``, as
+    ``coordination`` counts them), once, its two rows in no particular order; across a
+    periodic face the contact point is next to ``first``. A particle-wall contact is one
+    per wall primitive touched (a sphere in the corner of a box touches two faces of one
+    wall). Normal forces [N] are the contact law's, from the force pass of this very
+    state, >= 0 (the law clamps them at zero)."""
+
+    pair_first: np.ndarray          # (k,) row of the view
+    pair_second: np.ndarray         # (k,) row of the view
+    pair_overlap: np.ndarray        # (k,) [m]
+    pair_point: np.ndarray          # (k, 3) contact point: mid-overlap on the centre line [m]
+    pair_normal_force: np.ndarray   # (k,) [N]
+    wall_particle: np.ndarray       # (kw,) row of the view
+    wall_index: np.ndarray          # (kw,) index of the wall (view.wall_names)
+    wall_overlap: np.ndarray        # (kw,) [m]
+    wall_point: np.ndarray          # (kw, 3) contact point: mid-overlap [m]
+    wall_normal_force: np.ndarray   # (kw,) [N]
+
+
+@dataclass
 class ParticleView:
     """What an analysis sees of one state: the live particles (rows in id order), walls
     and time. Built from the running simulation or from a frame of a written trajectory
@@ -679,6 +702,8 @@ class ParticleView:
     #: the running simulation (None after the fact); an analysis that needs it declares
     #: ``needs = {"simulation"}`` and then cannot run on a written trajectory
     sim: Any = None
+    #: the contacts and their normal forces (``needs = {"contacts"}``, during a run only)
+    contacts: ContactList | None = None
 
     @property
     def n(self) -> int:
@@ -697,9 +722,12 @@ class Analysis(Plugin):
     on a written trajectory (``granflow analyse OUT.nc ANALYSES.yaml``).
 
     ``needs``: what the kernel must compute on the steps the analysis runs:
-    ``"wall_torque"`` (each wall's torque, see ``sim.wall_torque``), ``"simulation"`` (the
-    live simulation in ``view.sim``: contact lists, forces; the analysis then runs only
-    during a run).
+    ``"wall_torque"`` (each wall's torque, see ``sim.wall_torque``), ``"contacts"`` (the
+    contacts with the contact law's normal forces in ``view.contacts``, a
+    :class:`ContactList`), ``"simulation"`` (the live simulation in ``view.sim``). With
+    ``"contacts"`` or ``"simulation"`` the analysis runs only during a run: a written
+    trajectory holds neither the walls' geometry at each frame nor the contact law's
+    history, so neither its wall contacts nor its forces can be had from it.
     """
 
     kind: ClassVar[str] = "analysis"

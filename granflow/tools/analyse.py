@@ -21,7 +21,8 @@ never sees them.
 The result is a copy of the trajectory with one group per analysis, written with
 :class:`granflow.io.streams.RecordStream`, so it reads as if the analysis had run during
 the run (``xarray.open_dataset(NEW, group=name)``). An analysis that needs the live
-simulation (``needs = {"simulation"}``: contact lists, forces) is refused, naming it.
+simulation (``needs = {"simulation"}``) or the contacts with their forces (``needs =
+{"contacts"}``) is refused, naming it and why.
 """
 
 from __future__ import annotations
@@ -78,6 +79,14 @@ def load_analyses(path: str | Path, registry: Registry | None = None) -> list[An
             problems.append(f"analyses[{i}]: {cfg.type!r} needs the live simulation, so it "
                             f"cannot run on a written trajectory; add it to the study's "
                             f"analyses: and run the study")
+            continue
+        if "contacts" in cls.needs:
+            problems.append(f"analyses[{i}]: {cfg.type!r} needs the contact law's forces "
+                            f"and the wall contacts, which a trajectory does not hold (nor "
+                            f"the walls' geometry at each frame or the law's history to "
+                            f"recompute them), so it runs only during a run; add it to the "
+                            f"study's analyses: and run the study (coordination counts "
+                            f"particle contacts from positions, also afterwards)")
             continue
         try:
             analysis = cls(cfg)

@@ -11,20 +11,40 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
 * ``coordination`` (:class:`Coordination`): mean number of contacts per particle
   (overlap > 0, from positions and radii) [1];
 * ``wall_force`` (:class:`WallForce`): the particles' force on walls [N] and its
-  component along gravity (on a floor: the floor force).
+  component along gravity (on a floor: the floor force);
+* ``solid_fraction_profile`` (:class:`SolidFractionProfile`): solid fraction [1] in slabs
+  along z (box or cylinder) or in annuli across a cylinder's radius, by material, from
+  exact sphere volumes (:mod:`granflow_analyses.profiles`);
+* ``radial_occupancy`` (:class:`RadialOccupancy`): chosen particles per annulus of a
+  column by wall distance, the radial occupancy of Yang et al. 2008 [1]
+  (:mod:`granflow_analyses.profiles`);
+* ``voxel_phase_map`` (:class:`VoxelPhaseMap`): a 3D voxel grid of a box, per voxel the
+  solid fraction [1], per material, and the material filling it
+  (:mod:`granflow_analyses.voxels`);
+* ``contact_statistics`` (:class:`ContactStatistics`, during a run only): contacts by
+  material pair and with each wall, mean and largest normal force [N], per particle the
+  compressive force [N] (:mod:`granflow_analyses.contacts`);
+* ``kinetic_energy`` (:class:`KineticEnergy`): translational and rotational kinetic
+  energy [J] and mean speed [m/s] by material (:mod:`granflow_analyses.contacts`).
 
 Definitions with equations and units are in :mod:`granflow_analyses.bed` and
 :mod:`granflow_analyses.void_fraction`; the exact sphere-region volumes they use in
 :mod:`granflow_analyses.volumes`. Every analysis here reads only the
-:class:`granflow.interfaces.ParticleView`, so each runs after the fact too.
+:class:`granflow.interfaces.ParticleView`, so each runs after the fact too, but
+``contact_statistics``, which needs the contact law's forces of the running simulation.
 """
 
 from granflow.hooks import hookimpl
 
 from .bed import BedHeight, Coordination, SolidFraction, WallForce
+from .contacts import ContactStatistics, KineticEnergy
+from .profiles import RadialOccupancy, SolidFractionProfile
 from .void_fraction import VoidFractionProfile
+from .voxels import VoxelPhaseMap
 
-__all__ = ["BedHeight", "Coordination", "SolidFraction", "VoidFractionProfile", "WallForce"]
+__all__ = ["BedHeight", "ContactStatistics", "Coordination", "KineticEnergy",
+           "RadialOccupancy", "SolidFraction", "SolidFractionProfile", "VoidFractionProfile",
+           "VoxelPhaseMap", "WallForce"]
 
 
 @hookimpl
@@ -34,3 +54,8 @@ def granflow_register(registry):
     registry.add("analysis", SolidFraction)
     registry.add("analysis", Coordination)
     registry.add("analysis", WallForce)
+    registry.add("analysis", SolidFractionProfile)
+    registry.add("analysis", RadialOccupancy)
+    registry.add("analysis", VoxelPhaseMap)
+    registry.add("analysis", ContactStatistics)
+    registry.add("analysis", KineticEnergy)
