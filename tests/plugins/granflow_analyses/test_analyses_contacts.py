@@ -193,3 +193,40 @@ def test_statistics_of_a_hand_made_contact_list():
     inside = contact_statistics(c, material, 2, 2, box)
     assert inside["particle_contacts"] == 2 and inside["wall_contacts"] == 1
     assert inside["mean_wall_normal_force"] == 8.0
+
+
+def test_live_contacts_across_a_periodic_face(write_study):
+    # two spheres closing head-on across the face x = 0 of a periodic x: the one contact
+    # is between the two originals (not a ghost), its point next to the first at the
+    # face, its normal force the force each sphere feels (nothing else acts)
+    from granflow.contact.contact_list import live_contacts
+
+    r = 0.005
+    data = {
+        "name": "periodic-contact",
+        "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e7,
+                                "poissons_ratio": 0.25}},
+        "interaction_defaults": {"restitution": 0.6, "friction": 0.5},
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "explicit", "material": "glass", "radius": r,
+                       "positions": [[0.0052, 0.03, 0.03], [0.0548, 0.03, 0.03]],
+                       "velocities": [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]}],
+        "gravity": [0.0, 0.0, 0.0],
+        "periodic": {"x": [0.0, 0.06]},
+        "run": {"dt": 2e-6, "steps": 400, "skin": 0.001},
+    }
+    sim = Simulation.from_study(load_study(write_study(data)))
+    for _ in range(150):   # they touch after 100 steps
+        sim.step()
+    c = live_contacts(sim)
+    assert len(c.pair_first) == 1 and len(c.wall_particle) == 0
+    assert {int(c.pair_first[0]), int(c.pair_second[0])} == {0, 1}
+    st = sim.state
+    gap = 2 * r - (st.position[0, 0] + 0.06 - st.position[1, 0])
+    assert c.pair_overlap[0] == pytest.approx(gap, rel=1e-9)
+    x = float(c.pair_point[0, 0]) % 0.06
+    assert min(x, 0.06 - x) < 1e-9   # symmetric: on the face itself
+    assert c.pair_normal_force[0] > 0
+    for row in (0, 1):
+        assert c.pair_normal_force[0] == pytest.approx(
+            float(np.linalg.norm(st.force[row])), rel=1e-12)
