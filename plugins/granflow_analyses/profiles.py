@@ -126,15 +126,24 @@ def cylinder_bin_volumes(position: np.ndarray, radius: np.ndarray, weight: np.nd
     pos, rad = np.ascontiguousarray(position[near]), np.ascontiguousarray(radius[near])
     w, g = weight[near], np.asarray(group)[near]
     if r_edges is not None:
-        bins = [(float(r_edges[k + 1]), float(r_edges[k]), region.z_min, region.z_max)
-                for k in range(len(r_edges) - 1)]
-    else:
-        assert z_edges is not None
-        bins = [(region.radius, region.inner_radius, float(z_edges[k]),
-                 float(z_edges[k + 1])) for k in range(len(z_edges) - 1)]
-    out = np.zeros((len(bins), n_groups))
-    for k, (r_out, r_in, z0, z1) in enumerate(bins):
-        v = cylinder_volumes(pos, rad, cx, cy, r_out, r_in, z0, z1, GAUSS_T, GAUSS_W)
+        # each annulus as the difference of the cylinders of its two radii: a sphere is
+        # integrated once per boundary it crosses, not once per annulus it reaches
+        below = np.zeros(len(rad))
+        out = np.zeros((len(r_edges) - 1, n_groups))
+        for k, r in enumerate(r_edges):
+            inside = (cylinder_volumes(pos, rad, cx, cy, float(r), 0.0, region.z_min,
+                                       region.z_max, GAUSS_T, GAUSS_W) if r > 0.0
+                      else np.zeros(len(rad)))
+            if k:
+                shell = np.maximum(inside - below, 0.0)   # per sphere: no cancellation
+                out[k - 1] = np.bincount(g, weights=w * shell, minlength=n_groups)
+            below = inside
+        return out
+    assert z_edges is not None
+    out = np.zeros((len(z_edges) - 1, n_groups))
+    for k in range(len(z_edges) - 1):
+        v = cylinder_volumes(pos, rad, cx, cy, region.radius, region.inner_radius,
+                             float(z_edges[k]), float(z_edges[k + 1]), GAUSS_T, GAUSS_W)
         out[k] = np.bincount(g, weights=w * v, minlength=n_groups)
     return out
 
