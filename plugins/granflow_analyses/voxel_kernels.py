@@ -1,12 +1,23 @@
 """Numba kernel of the voxel phase map: the exact volume of each sphere in each voxel of a
-regular grid (:mod:`granflow_analyses.voxels` is the analysis; the sphere-slab volumes are
-those of :mod:`granflow_analyses.volumes`).
+regular grid (:mod:`granflow_analyses.voxels` is the analysis; the disc areas are those of
+:mod:`granflow_analyses.volumes`).
 
-A voxel ``[x_a, x_a+1) x [y_b, y_b+1) x [z_c, z_c+1)`` is a slab of the column of voxels
-above the rectangle ``[x_a, x_a+1) x [y_b, y_b+1)``, so a sphere's volume in it is the
-sphere-slab volume of :func:`granflow_analyses.volumes.clipped_slab_volume` with that
-rectangle (exact ``V(a, b)`` when the sphere's horizontal extent lies inside the
-rectangle). Each sphere visits only the voxels its bounding box reaches.
+A sphere's volume in a voxel follows from its **corner volumes** by inclusion-exclusion:
+with ``F(X, Y, Z)`` the volume of the sphere where ``x <= X, y <= Y, z <= Z``,
+
+    V([x0, x1) x [y0, y1) x [z0, z1)) = sum over the 8 corners of +-F (the sign: minus for
+                                         each lower bound taken)
+
+so each sphere needs ``F`` only at the grid nodes its bounding box reaches, not a
+separate integral per voxel. ``F(X, Y, Z)`` is the integral over height ``u`` (relative to
+the centre) up to ``Z`` of the exact area of the disc of radius ``rho(u) = sqrt(R^2 -
+u^2)`` in the quadrant ``x <= X, y <= Y`` (:func:`granflow_analyses.volumes.quadrant_area`),
+by Gauss-Legendre quadrature on the pieces between the heights where the disc reaches the
+lines ``x = X``, ``y = Y`` or their corner (``rho = |X - c_x|``, ``|Y - c_y|``, their
+hypotenuse), in the polar angle with the smoothstep change of variable of
+:func:`granflow_analyses.volumes.clipped_slab_volume`; one pass over the heights gives
+``F`` at every ``Z`` of a node column. A node beyond the sphere on x or y makes the
+quadrant a half plane or the whole disc (exact when both are: the cap ``V(a, b)``).
 """
 
 from __future__ import annotations
@@ -16,7 +27,56 @@ import math
 import numba
 import numpy as np
 
-from .volumes import _cap_volume, _signed_sorted, clipped_slab_volume
+from .volumes import _cap_volume, quadrant_area
+
+
+@numba.njit(cache=True)
+def _column_corner_volumes(R, dx, dy, heights, gt, gw, out):
+    """``out[k]`` = volume of the sphere of radius ``R`` about 0 with ``x <= dx``, ``y <=
+    dy`` and height ``u <= heights[k]`` (ascending, within [-R, R])."""
+    nh = heights.shape[0]
+    if dx <= -R or dy <= -R:
+        for k in range(nh):
+            out[k] = 0.0
+        return
+    if dx >= R and dy >= R:
+        for k in range(nh):
+            out[k] = _cap_volume(R, -R, heights[k])
+        return
+    # kinks of the quadrant area over height: the disc reaching x = dx, y = dy, or the
+    # corner; both signs (below and above the equator)
+    kinks = np.empty(6)
+    nk = 0
+    for d in (abs(dx), abs(dy), math.hypot(dx, dy)):
+        if d < R:
+            b = math.sqrt(R * R - d * d)
+            kinks[nk] = -b
+            kinks[nk + 1] = b
+            nk += 2
+    kinks = np.sort(kinks[:nk])
+    acc = 0.0
+    lo = -R
+    j = 0
+    for k in range(nh):
+        target = heights[k]
+        while lo < target:
+            hi = target
+            while j < nk and kinks[j] <= lo:
+                j += 1
+            if j < nk and kinks[j] < hi:
+                hi = kinks[j]
+            th0 = math.asin(min(max(lo / R, -1.0), 1.0))
+            span = math.asin(min(max(hi / R, -1.0), 1.0)) - th0
+            piece = 0.0
+            for g in range(gt.shape[0]):
+                t = gt[g]
+                th = th0 + span * t * t * (3.0 - 2.0 * t)
+                rho = R * math.cos(th)
+                dth = span * 6.0 * t * (1.0 - t)
+                piece += gw[g] * dth * rho * quadrant_area(rho, dx, dy)
+            acc += piece
+            lo = hi
+        out[k] = acc
 
 
 @numba.njit(cache=True)
@@ -29,7 +89,6 @@ def voxel_solid_volumes(position, radius, weight, group, n_groups, lower, size, 
     group ``group[i]``."""
     nx, ny, nz = shape[0], shape[1], shape[2]
     out = np.zeros((nx, ny, nz, n_groups))
-    breaks = np.empty(8)
     for i in range(position.shape[0]):
         R = radius[i]
         cx, cy, cz = position[i, 0], position[i, 1], position[i, 2]
@@ -42,37 +101,25 @@ def voxel_solid_volumes(position, radius, weight, group, n_groups, lower, size, 
         ic1 = min(int(math.floor((cz + R - lower[2]) / size[2])), nz - 1)
         if ia0 > ia1 or ib0 > ib1 or ic0 > ic1:
             continue
+        na, nb, nc = ia1 - ia0 + 2, ib1 - ib0 + 2, ic1 - ic0 + 2   # nodes
+        heights = np.empty(nc)
+        for c in range(nc):
+            heights[c] = min(max(lower[2] + (ic0 + c) * size[2] - cz, -R), R)
+        corner = np.empty((na, nb, nc))
+        for a in range(na):
+            dx = lower[0] + (ia0 + a) * size[0] - cx
+            for b in range(nb):
+                dy = lower[1] + (ib0 + b) * size[1] - cy
+                _column_corner_volumes(R, dx, dy, heights, gt, gw, corner[a, b])
         g = group[i]
         w = weight[i]
-        for a in range(ia0, ia1 + 1):
-            x0 = lower[0] + a * size[0]
-            x1 = lower[0] + (a + 1) * size[0]
-            for b in range(ib0, ib1 + 1):
-                y0 = lower[1] + b * size[1]
-                y1 = lower[1] + (b + 1) * size[1]
-                inside = cx - R >= x0 and cx + R <= x1 and cy - R >= y0 and cy + R <= y1
-                nb = 0
-                if not inside:
-                    # heights (relative to the centre) where the disc reaches a side or a
-                    # corner of the rectangle: kinks of the disc's area inside it
-                    for d in (cx - x0, x1 - cx, cy - y0, y1 - cy,
-                              math.hypot(cx - x0, cy - y0), math.hypot(cx - x0, cy - y1),
-                              math.hypot(cx - x1, cy - y0), math.hypot(cx - x1, cy - y1)):
-                        if abs(d) < R:
-                            breaks[nb] = math.sqrt(R * R - d * d)
-                            nb += 1
-                bs = _signed_sorted(breaks, nb)
-                for c in range(ic0, ic1 + 1):
-                    z0 = lower[2] + c * size[2]
-                    z1 = lower[2] + (c + 1) * size[2]
-                    lo = max(z0, cz - R) - cz
-                    hi = min(z1, cz + R) - cz
-                    if hi <= lo:
-                        continue
-                    if inside:
-                        v = _cap_volume(R, lo, hi)
-                    else:
-                        v = clipped_slab_volume(R, cx, cy, lo, hi, x0, x1, y0, y1, bs, gt,
-                                                gw)
-                    out[a, b, c, g] += w * v
+        for a in range(na - 1):
+            for b in range(nb - 1):
+                for c in range(nc - 1):
+                    v = (corner[a + 1, b + 1, c + 1] - corner[a, b + 1, c + 1]
+                         - corner[a + 1, b, c + 1] + corner[a, b, c + 1]
+                         - corner[a + 1, b + 1, c] + corner[a, b + 1, c]
+                         + corner[a + 1, b, c] - corner[a, b, c])
+                    if v > 0.0:
+                        out[ia0 + a, ib0 + b, ic0 + c, g] += w * v
     return out
