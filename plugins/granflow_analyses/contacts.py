@@ -22,8 +22,8 @@ record:
 * ``pair_count`` (time, material, partner) [1]: particle-particle contacts between
   materials a and b, symmetric (a contact between a and b counts in both entries; one of
   a with a once on the diagonal), so the upper triangle sums to ``particle_contacts``;
-* ``wall_count`` (time, material, wall) [1]: contacts of particles of material a with
-  wall w; ``wall_contacts`` their sum (the seed of Yang et al. 2008, Figs. 9-10:
+* ``wall_count`` (time, material, wall) [1] (a study with walls): contacts of particles
+  of material a with wall w; ``wall_contacts`` their sum (the seed of Yang et al. 2008, Figs. 9-10:
   contacts among the injected particles, between injected and packed, with the wall);
 * ``mean_pair_normal_force`` / ``max_pair_normal_force``, ``mean_wall_normal_force`` /
   ``max_wall_normal_force``, ``mean_normal_force`` / ``max_normal_force`` (all contacts)
@@ -114,20 +114,23 @@ def contact_statistics(contacts: ContactList, material: np.ndarray, n_materials:
     counts = np.zeros((n_materials, n_materials), np.int64)
     np.add.at(counts, (a, b), 1)
     np.add.at(counts, (b[a != b], a[a != b]), 1)  # symmetric; same material once
-    wm = material[contacts.wall_particle[wall]]
-    wall_counts = np.zeros((n_materials, max(n_walls, 1)), np.int64)
-    np.add.at(wall_counts, (wm, contacts.wall_index[wall]), 1)
     fp = contacts.pair_normal_force[pair]
     fw = contacts.wall_normal_force[wall]
     mean_p, max_p = _mean_max(fp)
     mean_w, max_w = _mean_max(fw)
     mean_a, max_a = _mean_max(np.concatenate([fp, fw]))
-    return {"pair_count": counts, "wall_count": wall_counts[:, :n_walls] if n_walls
-            else wall_counts, "particle_contacts": int(pair.sum()),
-            "wall_contacts": int(wall.sum()), "mean_pair_normal_force": mean_p,
-            "max_pair_normal_force": max_p, "mean_wall_normal_force": mean_w,
-            "max_wall_normal_force": max_w, "mean_normal_force": mean_a,
-            "max_normal_force": max_a}
+    out: dict[str, Any] = {
+        "pair_count": counts, "particle_contacts": int(pair.sum()),
+        "wall_contacts": int(wall.sum()), "mean_pair_normal_force": mean_p,
+        "max_pair_normal_force": max_p, "mean_wall_normal_force": mean_w,
+        "max_wall_normal_force": max_w, "mean_normal_force": mean_a,
+        "max_normal_force": max_a}
+    if n_walls:
+        wall_counts = np.zeros((n_materials, n_walls), np.int64)
+        np.add.at(wall_counts, (material[contacts.wall_particle[wall]],
+                                contacts.wall_index[wall]), 1)
+        out["wall_count"] = wall_counts
+    return out
 
 
 def kinetic_energies(velocity: np.ndarray, angular_velocity: np.ndarray, mass: np.ndarray,
@@ -214,12 +217,11 @@ class ContactStatistics(Analysis):
             static={"material_name": names})
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
-        assert view.contacts is not None, "contact_statistics needs the live contacts"
-        out = contact_statistics(view.contacts, view.material, len(view.material_names),
-                                 len(view.wall_names), self.config.region)
-        if not view.wall_names:
-            del out["wall_count"]
-        return out
+        if view.contacts is None:
+            raise RuntimeError("contact_statistics measures the contacts of a running "
+                               "simulation: its view must carry them (needs contacts)")
+        return contact_statistics(view.contacts, view.material, len(view.material_names),
+                                  len(view.wall_names), self.config.region)
 
 
 class KineticEnergy(Analysis):
