@@ -108,3 +108,67 @@ def test_granflow_analyse_gives_the_same_records(written):
             for name in during.data_vars:
                 np.testing.assert_array_equal(after[name].values, during[name].values,
                                               err_msg=f"{group}/{name}")
+
+
+# ----------------------------------------------------------------------------- crossings
+
+#: wall distances [m] of the falling fines in a column of radius 0.01 about (0, 0)
+FALLING = [0.0005, 0.0012, 0.0033, 0.0051, 0.0077, 0.0095]
+CROSSINGS = {"type": "radial_crossings", "height": 0.015, "bin_width": 0.002,
+             "materials": ["fines"],
+             "region": {"center": [0.0, 0.0], "radius": 0.01, "z_min": 0.0, "z_max": 0.03}}
+
+
+def falling_study() -> dict:
+    """Fines falling at 1 m/s without gravity or contacts through the plane z = 0.015,
+    each at its own wall distance and start height, beside a packed sphere that rests."""
+    soft = {"youngs_modulus": 5e6, "poissons_ratio": 0.25}
+    angles = np.arange(len(FALLING)) * 2 * np.pi / len(FALLING)
+    fines = [[(0.01 - s) * np.cos(a), (0.01 - s) * np.sin(a), 0.0165 + 0.0007 * k]
+             for k, (s, a) in enumerate(zip(FALLING, angles, strict=True))]
+    return {
+        "name": "falling-fines", "seed": 1,
+        "materials": {"fines": {"density": 2500.0, **soft},
+                      "packed": {"density": 2500.0, **soft}},
+        "interaction_defaults": {"restitution": 0.5, "friction": 0.3},
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [
+            {"type": "explicit", "material": "fines", "radius": 2e-4,
+             "positions": [[float(c) for c in p] for p in fines],
+             "velocities": [[0.0, 0.0, -1.0]]},
+            {"type": "explicit", "material": "packed", "radius": 0.001,
+             "positions": [[0.0, 0.0, 0.0155]], "velocities": [[0.0, 0.0, -1.0]]}],
+        "gravity": [0.0, 0.0, 0.0],
+        "analyses": [CROSSINGS],
+        "run": {"dt": 1e-5, "steps": 1000},
+        "output": {"path": "out.nc", "every_steps": 50, "checkpoint_interval": 0.0},
+    }
+
+
+def test_radial_crossings_of_falling_fines_during_and_after_the_run(tmp_path):
+    # records every 0.5 mm of fall: each fine crosses once, in the annulus of its wall
+    # distance; the packed sphere is not followed. A run interrupted and resumed gives the
+    # same records (the previous positions ride in the restart file), and granflow
+    # analyse on the frames too.
+    from granflow.testing import run_straight_and_resumed
+
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(falling_study(), sort_keys=False))
+    run_straight_and_resumed(load_study(path), tmp_path, cut=420, resumed_at=400)
+    whole, cut = tmp_path / "whole" / "out.nc", tmp_path / "cut" / "out.nc"
+    with xr.open_dataset(whole, group="radial_crossings") as ds, \
+            xr.open_dataset(cut, group="radial_crossings") as resumed:
+        total = ds["count"].sum("time").values
+        per_record = ds["crossings"].values
+        xr.testing.assert_identical(ds.load(), resumed.load())
+    np.testing.assert_array_equal(total, np.bincount(np.floor(np.array(FALLING) / 0.002)
+                                                     .astype(int), minlength=5))
+    assert per_record.max() == 1   # started 0.7 mm apart in height: one per record
+    spec = tmp_path / "after.yaml"
+    spec.write_text(yaml.safe_dump({"analyses": [dict(CROSSINGS, name="after")]}))
+    res = CliRunner().invoke(app, ["analyse", str(whole), str(spec), "-o",
+                                   str(tmp_path / "after.nc")])
+    assert res.exit_code == 0, res.output
+    with xr.open_dataset(tmp_path / "after.nc", group="after") as after, \
+            xr.open_dataset(whole, group="radial_crossings") as during:
+        np.testing.assert_array_equal(after["count"].values, during["count"].values)
