@@ -18,9 +18,6 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
 * ``radial_occupancy`` (:class:`RadialOccupancy`): chosen particles per annulus of a
   column by wall distance, the radial occupancy of Yang et al. 2008 [1]
   (:mod:`granflow_analyses.profiles`);
-* ``radial_crossings`` (:class:`RadialCrossings`): chosen particles crossing a horizontal
-  plane of a column since the last record, per annulus by wall distance [1]
-  (:mod:`granflow_analyses.profiles`);
 * ``voxel_phase_map`` (:class:`VoxelPhaseMap`): a 3D voxel grid of a box, per voxel the
   solid fraction [1], per material, and the material filling it
   (:mod:`granflow_analyses.voxels`);
@@ -41,13 +38,13 @@ from granflow.hooks import hookimpl
 
 from .bed import BedHeight, Coordination, SolidFraction, WallForce
 from .contacts import ContactStatistics, KineticEnergy
-from .profiles import RadialCrossings, RadialOccupancy, SolidFractionProfile
+from .profiles import RadialOccupancy, SolidFractionProfile
 from .void_fraction import VoidFractionProfile
 from .voxels import VoxelPhaseMap
 
 __all__ = ["BedHeight", "ContactStatistics", "Coordination", "KineticEnergy",
-           "RadialCrossings", "RadialOccupancy", "SolidFraction", "SolidFractionProfile",
-           "VoidFractionProfile", "VoxelPhaseMap", "WallForce"]
+           "RadialOccupancy", "SolidFraction", "SolidFractionProfile", "VoidFractionProfile",
+           "VoxelPhaseMap", "WallForce"]
 
 
 @hookimpl
@@ -59,7 +56,6 @@ def granflow_register(registry):
     registry.add("analysis", WallForce)
     registry.add("analysis", SolidFractionProfile)
     registry.add("analysis", RadialOccupancy)
-    registry.add("analysis", RadialCrossings)
     registry.add("analysis", VoxelPhaseMap)
     registry.add("analysis", ContactStatistics)
     registry.add("analysis", KineticEnergy)

@@ -1,7 +1,6 @@
 """Profiles across a bed or a column: solid fraction along the axis and across the radius
-(``solid_fraction_profile``), where across a column's radius chosen particles spend their
-time (``radial_occupancy``) and where those that pass a plane cross it
-(``radial_crossings``)::
+(``solid_fraction_profile``), and where across a column's radius chosen particles spend
+their time (``radial_occupancy``)::
 
     analyses:
       - type: solid_fraction_profile        # axial: horizontal slabs of a box or cylinder
@@ -17,9 +16,6 @@ time (``radial_occupancy``) and where those that pass a plane cross it
         region: {center: [0, 0], radius: 0.00475, z_min: 0, z_max: 0.02}   # the column
         bin_width: 1.0e-4                   # [m], from the wall inward
         materials: [fines]
-      - {type: radial_crossings, region: {center: [0, 0], radius: 0.00475, z_min: 0,
-         z_max: 0.02}, height: 0.01, bin_width: 1.0e-4, materials: [fines],
-         when: {kind: every, interval: 1.0e-4}}
 
 Heights are along z and radii about the cylinder's vertical axis (regions:
 :mod:`granflow.geometry.regions`).
@@ -60,20 +56,7 @@ counts rather than a running sum so that a resumed run and ``granflow analyse`` 
 same records as an uninterrupted run. The horizontal axis of the seed's figure is
 ``wall_distance / d_p`` with ``d_p`` the packed particles' diameter.
 
-**Radial crossings** [1] (``radial_crossings``: where across the column's radius the
-particles that pass a plane go). Each record counts the chosen particles whose centre
-crossed the horizontal plane ``z = height`` inside the column since the analysis' previous
-record (``direction``: ``down``, from ``z > height`` to ``z <= height``; ``up``; or
-``both``), binned like the occupancy by the wall distance ``R_c - r`` of the crossing
-point, which is interpolated linearly between the two records' positions. A particle that
-crosses and comes back between two records is not seen, and the first record (or a
-particle's first, after it is inserted) has nothing to compare with: schedule it often
-enough that a particle moves less than its own size between records. During a run the
-previous positions are kept in a per-particle field carried by the restart files (a
-resumed run gives the same records); after the fact (``granflow analyse``) they are the
-previous selected frame's, so a ``when`` that selects only frames gives the run's records.
-
-All three read only positions, radii, masses and materials, so they also run on a written
+Both read only positions, radii, masses and materials, so they also run on a written
 trajectory (``granflow analyse``).
 """
 
@@ -95,7 +78,7 @@ from granflow.interfaces import (
     ParticleView,
 )
 from granflow.io.study import StudyError
-from granflow.plugin.fields import Finite, Positive
+from granflow.plugin.fields import Positive
 
 from .void_fraction import slab_edges, solid_volumes
 from .volumes import GAUSS_T, GAUSS_W, cylinder_volumes
@@ -356,120 +339,3 @@ class RadialOccupancy(Analysis):
         count, total = self.counts(view)
         fraction = count / total if total else np.full(len(count), math.nan)
         return {"count": count, "particles": total, "fraction": fraction}
-
-
-class RadialCrossings(Analysis):
-    summary = ("chosen particles crossing a horizontal plane of a column since the last "
-               "record, per annulus by wall distance")
-
-    class Config(AnalysisConfig):
-        type: Literal["radial_crossings"] = "radial_crossings"
-        region: CylinderRegion = Field(description="the column: a vertical cylinder [m] "
-                                       "(shape: cylinder may be left out)")
-        height: Finite = Field(description="height of the plane [m], within the column's "
-                               "z_min .. z_max")
-        direction: Literal["down", "up", "both"] = Field(
-            "down", description="crossings counted: down (from above to at or below the "
-            "plane), up, or both")
-        bin_width: Positive = Field(description="annulus width [m], > 0, from the wall "
-                                    "inward; the innermost may be thinner")
-        materials: list[str] | None = Field(None, min_length=1, description="the materials "
-                                            "followed (default: every material)")
-        name: str = Field("radial_crossings", pattern=_NAME,
-                          description="output group (several need several names)")
-
-        @model_validator(mode="after")
-        def _plane_in_column(self) -> RadialCrossings.Config:
-            lo, hi = self.region.z_min, self.region.z_max
-            if not lo <= self.height <= hi:
-                raise ValueError(f"height {self.height} is not within the column's z_min "
-                                 f"{lo} .. z_max {hi}")
-            return self
-
-    def __init__(self, config: Config) -> None:
-        super().__init__(config)
-        region = config.region
-        self.edges = annulus_edges(region.radius, region.inner_radius, config.bin_width)
-        self.selected: np.ndarray | None = None
-        #: during a run: the name of the per-particle field of previous positions
-        self.field: str | None = None
-        #: after the fact: the previous record's ids and positions
-        self._ids = np.zeros(0, np.int64)
-        self._positions = np.zeros((0, 3))
-
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config.materials, list(sim.materials.names),
-                         "analyses: radial_crossings")
-        self.field = "previous_position_" + "".join(
-            c if c.isalnum() else "_" for c in self.group)
-        sim.register_field(self.field, width=3, default=math.nan, checkpoint=True)
-
-    def _previous(self, view: ParticleView) -> np.ndarray:
-        """Each particle's position at the previous record (NaN where it had none), and
-        the current ones kept for the next."""
-        pos = np.asarray(view.position, dtype=np.float64).reshape(-1, 3)
-        if view.sim is not None and self.field is not None:
-            kept = getattr(view.sim.state, self.field)[: len(pos)]
-            previous = kept.copy()
-            kept[:] = pos
-            return previous
-        previous = np.full_like(pos, math.nan)
-        ids = np.asarray(view.ids, dtype=np.int64)
-        if len(self._ids):
-            k = np.minimum(np.searchsorted(self._ids, ids), len(self._ids) - 1)
-            known = self._ids[k] == ids
-            previous[known] = self._positions[k[known]]
-        self._ids, self._positions = ids.copy(), pos.copy()
-        return previous
-
-    def crossings(self, view: ParticleView) -> np.ndarray:
-        """Followed particles that crossed the plane inside the column since the previous
-        record, per annulus (from the wall inward)."""
-        cfg = self.config
-        region = cfg.region
-        before = self._previous(view)
-        now = np.asarray(view.position, dtype=np.float64).reshape(-1, 3)
-        h = cfg.height
-        z0, z1 = before[:, 2], now[:, 2]
-        with np.errstate(invalid="ignore"):    # NaN: no previous position, no crossing
-            down = (z0 > h) & (z1 <= h)
-            up = (z0 < h) & (z1 >= h)
-        crossed = {"down": down, "up": up, "both": down | up}[cfg.direction]
-        if self.selected is not None:
-            crossed &= np.isin(np.asarray(view.material), self.selected)
-        a, b = before[crossed], now[crossed]
-        t = (a[:, 2] - h) / (a[:, 2] - b[:, 2])
-        point = a + t[:, None] * (b - a)
-        rho = np.hypot(point[:, 0] - region.center[0], point[:, 1] - region.center[1])
-        inside = (rho <= region.radius) & (rho >= region.inner_radius)
-        s = region.radius - rho[inside]
-        k = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, len(self.edges) - 2)
-        return np.bincount(k, minlength=len(self.edges) - 1)
-
-    def declare(self, view: ParticleView) -> OutputDeclaration:
-        self.selected = material_indices(self.config.materials, view.material_names,
-                                         "analyses: radial_crossings")
-        s = self.edges
-        r = self.config.region.radius - s
-        a = ("annulus",)
-        return OutputDeclaration(
-            variables=[
-                OutputVariable("wall_distance_lower", a, "m",
-                               "distance of the annulus' outer boundary from the wall"),
-                OutputVariable("wall_distance_upper", a, "m",
-                               "distance of the annulus' inner boundary from the wall"),
-                OutputVariable("r_lower", a, "m", "inner radius of the annulus"),
-                OutputVariable("r_upper", a, "m", "outer radius of the annulus"),
-                OutputVariable("count", ("time", "annulus"), "1", "followed particles that "
-                               "crossed the plane in the annulus since the previous record",
-                               "i8"),
-                OutputVariable("crossings", ("time",), "1", "followed particles that "
-                               "crossed the plane in the column since the previous record",
-                               "i8")],
-            dimensions=[OutputDimension("annulus", len(s) - 1)],
-            static={"wall_distance_lower": s[:-1], "wall_distance_upper": s[1:],
-                    "r_lower": r[1:], "r_upper": r[:-1]})
-
-    def compute(self, view: ParticleView) -> dict[str, Any]:
-        count = self.crossings(view)
-        return {"count": count, "crossings": int(count.sum())}

@@ -17,7 +17,6 @@ from granflow.interfaces import ParticleView
 from granflow.io.study import StudyError
 from granflow.tools.analyse import load_analyses
 from granflow_analyses.profiles import (
-    RadialCrossings,
     RadialOccupancy,
     SolidFractionProfile,
     cylinder_bin_volumes,
@@ -286,49 +285,3 @@ def test_bin_regions_are_the_shared_regions():
     p = profile({"type": "solid_fraction_profile", "bin_width": 0.1,
                  "region": {"shape": "box", "lower": [0, 0, 0], "upper": [1, 1, 1]}})
     assert isinstance(p.config.region, BoxRegion)
-
-
-# ----------------------------------------------------------------------------- crossings
-
-
-def crossings(**extra) -> RadialCrossings:
-    cfg = {"type": "radial_crossings", "bin_width": 0.002, "height": 0.01,
-           "region": {"center": [0.01, 0.0], "radius": 0.01, "z_min": 0.0, "z_max": 0.02},
-           **extra}
-    return RadialCrossings(RadialCrossings.Config.model_validate(cfg))
-
-
-def test_radial_crossings_bin_the_crossing_points_by_wall_distance():
-    # six followed particles and one other; between the two records: four cross the
-    # plane downward (at wall distances 0.5, 1.5, 3.1 and 9.9 mm, the last one slanting:
-    # its crossing point is interpolated), one upward, one stays above; the other
-    # material crosses too; a particle new in the second record has no previous position
-    s_cross = [0.0005, 0.0015, 0.0031]
-    before = [at_wall_distance(s, 1.0, 0.012) for s in s_cross]
-    after = [at_wall_distance(s, 1.0, 0.009) for s in s_cross]
-    before.append(at_wall_distance(0.0099 - 0.001, 0.0, 0.011))   # slanting, x moves
-    after.append(at_wall_distance(0.0099 + 0.001, 0.0, 0.009))    # crosses at 9.9 mm
-    before += [at_wall_distance(0.004, 2.0, 0.008), at_wall_distance(0.004, 3.0, 0.015),
-               at_wall_distance(0.004, 4.0, 0.012)]
-    after += [at_wall_distance(0.004, 2.0, 0.011), at_wall_distance(0.004, 3.0, 0.014),
-              at_wall_distance(0.004, 4.0, 0.008)]
-    mat = [1, 1, 1, 1, 1, 1, 0]
-    first = view(before, 1e-4, material=mat)
-    second = view(after + [at_wall_distance(0.001, 0.0, 0.005)], 1e-4, material=mat + [1])
-    for direction, expect in (("down", [2, 1, 0, 0, 1]), ("up", [0, 0, 1, 0, 0]),
-                              ("both", [2, 1, 1, 0, 1])):
-        a = crossings(materials=["steel"], direction=direction)
-        a.declare(first)
-        assert a.compute(first)["crossings"] == 0          # nothing to compare with yet
-        out = a.compute(second)
-        np.testing.assert_array_equal(out["count"], expect, err_msg=direction)
-        assert out["crossings"] == sum(expect)
-    every = crossings()
-    every.declare(first)
-    every.compute(first)
-    assert every.compute(second)["crossings"] == 5         # the other material too
-
-
-def test_radial_crossings_need_the_plane_in_the_column():
-    with pytest.raises(ValueError, match="height 0.03 is not within the column's z_min 0.0"):
-        crossings(height=0.03)
