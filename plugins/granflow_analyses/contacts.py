@@ -25,6 +25,8 @@ record:
 * ``wall_count`` (time, material, wall) [1] (a study with walls): contacts of particles
   of material a with wall w; ``wall_contacts`` their sum (the seed of Yang et al. 2008, Figs. 9-10:
   contacts among the injected particles, between injected and packed, with the wall);
+* ``particles`` (time, material) [1]: the particles of each material (with ``region``:
+  those whose centre lies in it), to normalise the counts by, as the seed's Fig. 9 does;
 * ``mean_pair_normal_force`` / ``max_pair_normal_force``, ``mean_wall_normal_force`` /
   ``max_wall_normal_force``, ``mean_normal_force`` / ``max_normal_force`` (all contacts)
   [N]: mean and largest ``F_n`` (NaN where there are no such contacts).
@@ -99,16 +101,20 @@ def _mean_max(values: np.ndarray) -> tuple[float, float]:
 
 
 def contact_statistics(contacts: ContactList, material: np.ndarray, n_materials: int,
-                       n_walls: int, region: Any = None) -> dict[str, Any]:
+                       n_walls: int, region: Any = None,
+                       position: np.ndarray | None = None) -> dict[str, Any]:
     """The record of ``contact_statistics`` (see the module docstring) from a contact
     list, the view's materials (rows) and, optionally, the region the contact points
-    must lie in."""
+    must lie in (and the particles counted: ``position``, their centres)."""
     material = np.asarray(material, dtype=np.int64)
     pair = np.ones(len(contacts.pair_first), bool)
     wall = np.ones(len(contacts.wall_particle), bool)
+    counted = material
     if region is not None:
         pair = region.contains_centre(contacts.pair_point.reshape(-1, 3))
         wall = region.contains_centre(contacts.wall_point.reshape(-1, 3))
+        if position is not None:
+            counted = material[region.contains_centre(np.asarray(position).reshape(-1, 3))]
     a = material[contacts.pair_first[pair]]
     b = material[contacts.pair_second[pair]]
     counts = np.zeros((n_materials, n_materials), np.int64)
@@ -120,7 +126,8 @@ def contact_statistics(contacts: ContactList, material: np.ndarray, n_materials:
     mean_w, max_w = _mean_max(fw)
     mean_a, max_a = _mean_max(np.concatenate([fp, fw]))
     out: dict[str, Any] = {
-        "pair_count": counts, "particle_contacts": int(pair.sum()),
+        "pair_count": counts, "particles": np.bincount(counted, minlength=n_materials),
+        "particle_contacts": int(pair.sum()),
         "wall_contacts": int(wall.sum()), "mean_pair_normal_force": mean_p,
         "max_pair_normal_force": max_p, "mean_wall_normal_force": mean_w,
         "max_wall_normal_force": max_w, "mean_normal_force": mean_a,
@@ -193,6 +200,8 @@ class ContactStatistics(Analysis):
             OutputVariable("material_name", ("material",), "1", "material name", "str"),
             OutputVariable("pair_count", mp, "1", "particle-particle contacts between the "
                            "two materials", "i8"),
+            OutputVariable("particles", ("time", "material"), "1", "particles of the "
+                           "material (with a region: their centres in it)", "i8"),
             OutputVariable("particle_contacts", t, "1", "particle-particle contacts", "i8"),
             OutputVariable("wall_contacts", t, "1", "particle-wall contacts", "i8"),
             OutputVariable("mean_pair_normal_force", t, "N",
@@ -221,7 +230,7 @@ class ContactStatistics(Analysis):
             raise RuntimeError("contact_statistics measures the contacts of a running "
                                "simulation: its view must carry them (needs contacts)")
         return contact_statistics(view.contacts, view.material, len(view.material_names),
-                                  len(view.wall_names), self.config.region)
+                                  len(view.wall_names), self.config.region, view.position)
 
 
 class KineticEnergy(Analysis):

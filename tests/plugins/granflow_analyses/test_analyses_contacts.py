@@ -81,6 +81,8 @@ def test_contact_counts_of_the_stacks_by_pair_and_kind(settled):
     np.testing.assert_array_equal(last["wall_count"].values[:, 0],
                                   [4 if m == "base" else 0 for m in names])
     assert int(last["wall_contacts"]) == 4
+    np.testing.assert_array_equal(last["particles"].values,
+                                  [4 if m == "base" else 8 for m in names])
 
 
 def test_normal_forces_of_the_stacks_are_the_weights_above(settled):
@@ -190,8 +192,11 @@ def test_statistics_of_a_hand_made_contact_list():
     np.testing.assert_allclose(compressive_forces(c, 3), [1 + 4 + 8 + 16, 1 + 2, 2 + 4])
     # a region keeps the contacts whose point lies in it
     box = BoxRegion(lower=[-0.5, -1, -1], upper=[1.5, 1, 1])
-    inside = contact_statistics(c, material, 2, 2, box)
+    np.testing.assert_array_equal(out["particles"], [1, 2])
+    centres = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
+    inside = contact_statistics(c, material, 2, 2, box, centres)
     assert inside["particle_contacts"] == 2 and inside["wall_contacts"] == 1
+    np.testing.assert_array_equal(inside["particles"], [1, 1])
     assert inside["mean_wall_normal_force"] == 8.0
 
 
