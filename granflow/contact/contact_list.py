@@ -27,14 +27,15 @@ def live_contacts(sim: Any) -> ContactList:
     n_rows = len(nl.row_start) - 1
     first = np.repeat(np.arange(n_rows, dtype=np.int64), np.diff(nl.row_start))
     second = np.asarray(nl.col, dtype=np.int64)
-    # forces belong to the pairs of the last force pass; particles inserted or removed
-    # since (by an operation after the step) leave a list to be rebuilt, whose pairs
-    # those forces no longer match
-    if sim.pair_fn.shape[0] != len(second) or nl.needs_build:
+    # the forces belong to the pair list of the last force pass; particles removed since
+    # (by an operation after the step) re-index the list, whose pairs those forces and
+    # the wall contacts then no longer match. Particles inserted since only add rows
+    # without pairs: they are in no contact until the next force pass.
+    if getattr(sim, "pair_fn_version", None) != nl.version:
         raise RuntimeError(
-            f"contacts at step {sim.step_count}: particles were inserted or removed after "
-            "the force pass of this step, so its contact forces no longer match the "
-            "particles; an operation that inserts or removes should do it in before_step")
+            f"contacts at step {sim.step_count}: particles were removed after the force "
+            "pass of this step, so its contact forces no longer match the particles; an "
+            "operation that removes particles should do it in before_step")
     delta = st.position[first] - st.position[second]
     dist = np.sqrt((delta * delta).sum(axis=1))
     overlap = st.radius[first] + st.radius[second] - dist

@@ -93,6 +93,8 @@ def contacts(sim: Any, reset_done: bool) -> None:
     if sim.pair_fn.shape[0] != m:
         sim.pair_fn = np.zeros(m)
         sim.pair_kn = np.zeros(m)
+    # the pair list the normal forces in pair_fn belong to (an analysis' contact list)
+    sim.pair_fn_version = nl.version
     law = sim.contact_law
     params = pair_parameters(sim)
     # wall contacts: after the law's threaded kernel, or on this thread beside the

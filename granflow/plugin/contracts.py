@@ -664,7 +664,8 @@ class ContactList:
     periodic face the contact point is next to ``first``. A particle-wall contact is one
     per wall primitive touched (a sphere in the corner of a box touches two faces of one
     wall). Normal forces [N] are the contact law's, from the force pass of this very
-    state, >= 0 (the law clamps them at zero)."""
+    state, >= 0 (the law clamps them at zero); particles an operation inserts after that
+    pass are in no contact yet."""
 
     pair_first: np.ndarray          # (k,) row of the view
     pair_second: np.ndarray         # (k,) row of the view

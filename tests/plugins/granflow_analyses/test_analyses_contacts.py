@@ -235,3 +235,27 @@ def test_live_contacts_across_a_periodic_face(write_study):
     for row in (0, 1):
         assert c.pair_normal_force[0] == pytest.approx(
             float(np.linalg.norm(st.force[row])), rel=1e-12)
+
+
+def test_live_contacts_after_an_operation_changed_things_after_the_step(write_study):
+    # a list marked for rebuild after the step (a release, a wall changed) keeps the
+    # force pass' pairs: the contacts are still those of the state; particles removed
+    # after it re-index the list, and the contacts say so instead of mismatching
+    from granflow.contact.contact_list import live_contacts
+
+    data = stack_study()
+    del data["analyses"], data["output"]
+    sim = Simulation.from_study(load_study(write_study(data)))
+    for _ in range(400):
+        sim.step()
+    before = live_contacts(sim)
+    assert len(before.pair_first) == 8 and len(before.wall_particle) == 4
+    sim.neighbours.needs_build = True
+    again = live_contacts(sim)
+    np.testing.assert_array_equal(again.pair_normal_force, before.pair_normal_force)
+    top = sim.state.position[: sim.state.n, 2] > 4 * R
+    sim.remove(top, 0)
+    with pytest.raises(RuntimeError, match="particles were removed after the force pass"):
+        live_contacts(sim)
+    sim.step()
+    assert len(live_contacts(sim).pair_first) == 4   # the next pass: base-top only
