@@ -259,3 +259,24 @@ def test_live_contacts_after_an_operation_changed_things_after_the_step(write_st
         live_contacts(sim)
     sim.step()
     assert len(live_contacts(sim).pair_first) == 4   # the next pass: base-top only
+
+
+def test_a_resumed_run_records_the_same_contacts(tmp_path):
+    # the contact statistics and the force network of a run interrupted and resumed from
+    # its restart file are those of an uninterrupted run, bit for bit
+    from granflow.testing import run_straight_and_resumed
+
+    data = stack_study()
+    data["run"]["duration"] = 0.02            # 1000 steps, frames every 400
+    data["output"]["checkpoint_interval"] = 0.0
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    run_straight_and_resumed(load_study(path), tmp_path, cut=500, resumed_at=400)
+    whole, cut = tmp_path / "whole" / "out.nc", tmp_path / "cut" / "out.nc"
+    with xr.open_dataset(whole, group="contact_statistics") as a, \
+            xr.open_dataset(cut, group="contact_statistics") as b:
+        xr.testing.assert_identical(a.load(), b.load())
+    with xr.open_dataset(whole) as a, xr.open_dataset(cut) as b:
+        xr.testing.assert_identical(a["compressive_force"].load(),
+                                    b["compressive_force"].load())
+        assert np.isfinite(a["compressive_force"].values).all()
