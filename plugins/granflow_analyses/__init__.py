@@ -29,7 +29,7 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
 * ``layer_heights`` (:class:`LayerHeights`): interface heights h_max, h_min of a
   material's layer [m];
 * ``tracer_timeline`` (:class:`TracerTimeline`): mean height of tracer layers per lateral
-  bin of a vertical section [m] (both in :mod:`granflow_analyses.layers`).
+  bin of a vertical section [m] (both in :mod:`granflow_analyses.layers`);
 * ``solid_fraction_profile`` (:class:`SolidFractionProfile`): solid fraction [1] in slabs
   along z (box or cylinder) or in annuli across a cylinder's radius, by material, from
   exact sphere volumes (:mod:`granflow_analyses.profiles`);
