@@ -1,0 +1,220 @@
+"""The ``pore_flow`` analysis: steady gas flow on voxels through the pores of a frozen
+bed, its effective and ineffective voids, and the MDCT estimate beside the solved
+pressure drop (Natsui et al., Chem. Eng. J. 2019)::
+
+    analyses:
+      - type: pore_flow
+        region: {lower: [0.0, 0.0, 0.0], upper: [0.1, 0.1, 0.3]}   # the bed [m]
+        voxel_size: 0.001          # cube side [m]; divides every side of the region
+        axis: z                    # flow along +z: inlet at the region's low face
+        superficial_velocity: 0.1  # at the inlet [m/s]
+        gas: {density: 1.204, viscosity: 1.81e-5}
+        navier_stokes: false       # true: with the convective term (Picard iteration)
+        buffer: [2, 2]             # gas layers added before the inlet and after the outlet
+        solid: cell_centre         # or sphere_centre (see below)
+
+On every state its ``when`` selects (default: the output frames) the region is cut into
+voxels; a voxel is solid when its centre lies inside a sphere (``cell_centre``) or, with
+``sphere_centre``, when it holds a sphere's centre (Natsui et al.'s rule for bodies filled
+with sub-spheres on a lattice of the voxel size). ``buffer`` gas layers are added before
+and after the region along the flow axis (the paper's buffer zone below the bed). The
+steady flow is solved on the voxels (:mod:`granflow_gas.pore_stokes`: no-slip on the
+solids and the side walls, the superficial velocity at the inlet, ``p = 0`` at the outlet);
+the voids are classified and the MDCT estimate made (:mod:`granflow_gas.pore_voids`). The
+same bed (the same voxels) is not solved twice: the last record stands (``recomputed`` 0).
+
+The record (group ``name``, default ``pore_flow``): ``pressure_drop`` [Pa] (solved,
+inlet minus outlet), ``mdct_pressure_drop`` [Pa] (Eq. 38 summed over the layers, with the
+voids of ``mdct_voids``), ``superficial_velocity`` [m/s] (the solved outflow over the
+cross-section), void fractions of the region [1]: ``void_fraction`` (gas voxels),
+``effective_void_fraction`` and ``ineffective_void_fraction`` (connected components:
+gas that links inlet and outlet, and the rest), ``sweep_effective_void_fraction`` and
+``sweep_ineffective_void_fraction`` (Eqs. 27-28); the solve's ``residual``,
+``mass_error``, ``linear_iterations``, ``picard_iterations``, ``unknowns``; and per layer
+of the solved domain (dimension ``layer``, ``layer_center`` [m]) ``layer_pressure`` [Pa],
+``layer_void_fraction``, ``layer_effective_void_fraction`` (of ``mdct_voids``),
+``layer_hydraulic_diameter`` [m] and ``layer_mdct_pressure_drop`` [Pa].
+
+It reads positions and radii only, so it runs on a written trajectory too
+(``granflow analyse``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from granflow.geometry.regions import BoxRegion
+from granflow.interfaces import (
+    Analysis,
+    AnalysisConfig,
+    OutputDeclaration,
+    OutputDimension,
+    OutputVariable,
+    ParticleView,
+)
+from granflow.plugin.fields import Positive
+
+from .pore_kernels import voxelise_centres_inside, voxelise_sphere_centres
+from .pore_stokes import MacSystem
+from .pore_voids import connected_effective, mdct, sweep_effective
+from .porous_grid import AXES, Gas, grid_shape
+
+
+def voxelise(position: np.ndarray, radius: np.ndarray, lower: np.ndarray, h: float,
+             shape: tuple[int, int, int], rule: str = "cell_centre") -> np.ndarray:
+    """Solid mask of the voxel grid (x, y, z order)."""
+    position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
+    lower = np.asarray(lower, dtype=np.float64)
+    dims = np.asarray(shape, dtype=np.int64)
+    if rule == "sphere_centre":
+        return voxelise_sphere_centres(position, lower, float(h), dims)
+    radius = np.ascontiguousarray(radius, dtype=np.float64).reshape(-1)
+    return voxelise_centres_inside(position, radius, lower, float(h), dims)
+
+
+class PoreFlow(Analysis):
+    summary = ("steady gas flow on voxels through the pores of the bed; effective voids "
+               "and the MDCT pressure-drop estimate")
+
+    class Config(AnalysisConfig):
+        type: Literal["pore_flow"] = "pore_flow"
+        region: BoxRegion = Field(description="the bed, a box: lower, upper [m] (shape: "
+                                  "box may be left out)")
+        voxel_size: Positive = Field(description="voxel side [m], > 0; it divides every "
+                                     "side of the region")
+        axis: Literal["x", "y", "z"] = Field("z", description="flow axis: the gas enters "
+                                             "at the region's low face along it")
+        superficial_velocity: Positive = Field(description="gas flow per bed area at the "
+                                               "inlet [m/s], > 0")
+        gas: Gas = Field(default_factory=Gas, description="gas density [kg/m^3] and "
+                         "viscosity [Pa s]")
+        navier_stokes: bool = Field(False, description="with the convective term (Picard "
+                                    "iteration); false: Stokes flow")
+        buffer: tuple[int, int] = Field((2, 2), description="gas layers added before the "
+                                        "inlet and after the outlet [voxels], each >= 0")
+        solid: Literal["cell_centre", "sphere_centre"] = Field(
+            "cell_centre", description="a voxel is solid when its centre lies in a sphere "
+            "(cell_centre) or when it holds a sphere's centre (sphere_centre)")
+        mdct_voids: Literal["sweep", "connected"] = Field(
+            "sweep", description="effective voids of the MDCT estimate: Natsui's upward "
+            "sweep (Eqs. 27-28) or connected components")
+        picard_tolerance: Positive = Field(1e-6, description="relative velocity change "
+                                           "the Navier-Stokes iteration stops at [1]")
+
+        @field_validator("buffer")
+        @classmethod
+        def _buffer(cls, value: tuple[int, int]) -> tuple[int, int]:
+            for v in value:
+                if v < 0:
+                    raise ValueError(f"{list(value)} is not two voxel counts >= 0")
+            return value
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        lo, hi = config.region.bounds()
+        self.lower = lo
+        self.h = float(config.voxel_size)
+        self.shape = grid_shape(lo, hi, self.h, "analyses: pore_flow")
+        self.axis = AXES[config.axis]
+        self.order = [a for a in range(3) if a != self.axis] + [self.axis]
+        self._last_solid: np.ndarray | None = None
+        self._last_record: dict[str, Any] | None = None
+
+    @property
+    def n_layers(self) -> int:
+        return self.shape[self.axis] + sum(self.config.buffer)
+
+    def declare(self, view: ParticleView) -> OutputDeclaration:
+        before = self.config.buffer[0]
+        centers = self.lower[self.axis] + self.h * (np.arange(self.n_layers) - before + 0.5)
+        t, tl = ("time",), ("time", "layer")
+        scalars = [
+            ("pressure_drop", "Pa", "solved inlet minus outlet pressure", "f8"),
+            ("mdct_pressure_drop", "Pa", "multi-diameter circular tube estimate of the "
+             "pressure drop (Natsui et al. Eq. 38 summed over the layers)", "f8"),
+            ("superficial_velocity", "m s-1", "solved outflow over the cross-section",
+             "f8"),
+            ("void_fraction", "1", "gas voxels of the region over its voxels", "f8"),
+            ("effective_void_fraction", "1", "gas voxels linking inlet and outlet "
+             "(connected components) over the region's voxels", "f8"),
+            ("ineffective_void_fraction", "1", "gas voxels not linking inlet and outlet "
+             "over the region's voxels", "f8"),
+            ("sweep_effective_void_fraction", "1", "effective gas voxels by the upward "
+             "sweep (Natsui et al. Eqs. 27-28) over the region's voxels", "f8"),
+            ("sweep_ineffective_void_fraction", "1", "gas voxels the upward sweep does not "
+             "reach over the region's voxels", "f8"),
+            ("residual", "1", "relative residual of the discrete flow equations", "f8"),
+            ("mass_error", "1", "largest net outflow of a voxel over the inlet flow", "f8"),
+            ("linear_iterations", "1", "linear solver iterations (0: direct)", "i8"),
+            ("picard_iterations", "1", "Picard iterations (1: Stokes)", "i8"),
+            ("unknowns", "1", "unknowns of the discrete flow equations", "i8"),
+            ("recomputed", "1", "1: solved on this state; 0: the same voxels as the last "
+             "record", "i1"),
+        ]
+        layers = [
+            ("layer_pressure", "Pa", "mean pressure of the layer's flowing gas voxels"),
+            ("layer_void_fraction", "1", "gas voxels of the layer over its voxels"),
+            ("layer_effective_void_fraction", "1", "effective gas voxels of the layer "
+             "(the MDCT's) over its voxels"),
+            ("layer_hydraulic_diameter", "m", "MDCT hydraulic diameter 4 A / L"),
+            ("layer_mdct_pressure_drop", "Pa", "MDCT pressure drop of the layer (Eq. 38)"),
+        ]
+        variables = [OutputVariable("layer_center", ("layer",), "m",
+                                    f"{self.config.axis} of the layer's centre")]
+        variables += [OutputVariable(n, t, u, ln, dt) for n, u, ln, dt in scalars]
+        variables += [OutputVariable(n, tl, u, ln) for n, u, ln in layers]
+        return OutputDeclaration(variables=variables,
+                                 dimensions=[OutputDimension("layer", self.n_layers)],
+                                 static={"layer_center": centers})
+
+    def fluid(self, view: ParticleView) -> np.ndarray:
+        """Gas voxels of the region, flow axis last."""
+        solid = voxelise(view.position, view.radius, self.lower, self.h, self.shape,
+                         self.config.solid)
+        return ~np.transpose(solid, self.order)
+
+    def compute(self, view: ParticleView) -> dict[str, Any]:
+        cfg = self.config
+        bed = self.fluid(view)
+        if self._last_solid is not None and np.array_equal(bed, self._last_solid):
+            return dict(self._last_record, recomputed=0)
+        before, after = cfg.buffer
+        fluid = np.concatenate([np.ones(bed.shape[:2] + (before,), bool), bed,
+                                np.ones(bed.shape[:2] + (after,), bool)], axis=2)
+        system = MacSystem(fluid, self.h, cfg.gas.viscosity,
+                           inlet_velocity=cfg.superficial_velocity)
+        res = system.solve(density=cfg.gas.density if cfg.navier_stokes else None,
+                           picard_tolerance=cfg.picard_tolerance)
+        connected = connected_effective(fluid)
+        swept = sweep_effective(fluid)
+        chosen = swept if cfg.mdct_voids == "sweep" else connected
+        est = mdct(fluid, chosen, self.h, cfg.superficial_velocity, cfg.gas.viscosity)
+        region = slice(before, before + bed.shape[2])
+        n_bed = bed.size
+        n_layer = fluid.shape[0] * fluid.shape[1]
+        record = {
+            "pressure_drop": res.pressure_drop,
+            "mdct_pressure_drop": float(est["pressure_drop"].sum()),
+            "superficial_velocity": res.superficial_velocity,
+            "void_fraction": float(bed.sum()) / n_bed,
+            "effective_void_fraction": float(connected[:, :, region].sum()) / n_bed,
+            "ineffective_void_fraction": float((bed & ~connected[:, :, region]).sum())
+            / n_bed,
+            "sweep_effective_void_fraction": float(swept[:, :, region].sum()) / n_bed,
+            "sweep_ineffective_void_fraction": float((bed & ~swept[:, :, region]).sum())
+            / n_bed,
+            "residual": res.residual, "mass_error": res.mass_error,
+            "linear_iterations": res.iterations, "picard_iterations": res.picard_iterations,
+            "unknowns": res.unknowns, "recomputed": 1,
+            "layer_pressure": res.layer_pressure(),
+            "layer_void_fraction": fluid.sum(axis=(0, 1)) / n_layer,
+            "layer_effective_void_fraction": chosen.sum(axis=(0, 1)) / n_layer,
+            "layer_hydraulic_diameter": est["hydraulic_diameter"],
+            "layer_mdct_pressure_drop": est["pressure_drop"],
+        }
+        self._last_solid = bed
+        self._last_record = record
+        return record

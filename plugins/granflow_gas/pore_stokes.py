@@ -1,0 +1,457 @@
+"""Steady incompressible gas flow on voxels through a frozen bed: a staggered-grid (MAC)
+discretisation solved for the steady state directly.
+
+**Equations.** In the gas voxels, with ``mu`` the viscosity [Pa s] and ``rho`` the
+density [kg/m^3],
+
+    -mu lap u + grad p = 0            (Stokes)
+    rho (u . grad) u - mu lap u + grad p = 0     (Navier-Stokes, see ``density``)
+    div u = 0
+
+**Grid.** Cubic voxels of side ``h``; arrays ``(n0, n1, n2)`` with the flow along the last
+axis (to +). Pressure at voxel centres, each velocity component at the centres of the
+voxel faces normal to it (Harlow & Welch 1965). A face velocity is an unknown when both
+voxels beside it are gas; on a face touching a solid voxel it is zero (no flow through a
+solid, as in Natsui et al.). Only gas voxels linked to the outlet through gas take part
+(others hold gas at rest).
+
+**Viscous term.** The 7-point Laplacian of each component over its neighbouring faces.
+A neighbour face that touches a solid voxel lies on the solid's surface: its value 0 at
+distance ``h``. A neighbour face inside the solid (both its voxels solid), or beyond a
+side wall, is a mirror point of a wall half a voxel away (ghost value ``-u``).
+
+**Boundaries.** Side walls (lateral faces of the domain): no-slip, or free slip where
+``side_walls`` says so (a symmetry plane; used for flow between plates). Along the flow
+axis: the outlet face has ``p = 0`` (half a voxel from the last centres) and no normal
+gradient of the velocity; the inlet has either a given velocity (``u0`` over the whole
+inlet, through its gas faces: ``u0 n0 n1 / n_gas`` on each, no tangential velocity) or a
+given pressure (``p_in``, no normal gradient of the velocity).
+
+**Navier-Stokes** by Picard (Oseen) iteration: the convective term is linearised about
+the last iterate's velocity, conservatively with first-order upwind face fluxes, until
+the relative change of the velocity is below ``picard_tolerance``.
+
+**Solution.** The coupled system ``[[A, G], [D, 0]]`` (scaled: momentum by ``h^2/mu``,
+pressure as ``p h / mu``) is solved directly (SuperLU) up to ``DIRECT_LIMIT`` unknowns
+(its fill-in grows fast on this indefinite system: 11,000 unknowns took 7 s) and otherwise
+by GMRES with a block upper-triangular preconditioner: one pyamg V-cycle on
+``A`` and one on the Schur approximation ``-D diag(A)^-1 G`` (an SPD pressure Laplacian
+weighted by the pores' local viscous resistance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy import ndimage
+from threadpoolctl import threadpool_limits
+
+#: up to this many unknowns the coupled system is solved directly
+DIRECT_LIMIT = 6_000
+#: relative residual the GMRES solve stops at
+GMRES_TOLERANCE = 1e-9
+GMRES_RESTART = 200
+GMRES_MAX_ITERATIONS = 2000
+
+_FACE = ndimage.generate_binary_structure(3, 1)
+
+
+@dataclass
+class PoreFlowResult:
+    """The steady solution (flow axis last)."""
+
+    velocity: tuple[np.ndarray, np.ndarray, np.ndarray]   # face velocities [m/s]
+    pressure: np.ndarray          # voxel pressure [Pa], NaN outside the flowing gas
+    active: np.ndarray            # gas voxels that take part
+    flow_rate: float              # through the outlet [m^3/s]
+    superficial_velocity: float   # flow rate over the domain's cross-section [m/s]
+    pressure_drop: float          # inlet minus outlet pressure [Pa]
+    residual: float               # relative residual of the discrete equations
+    mass_error: float             # largest |net outflow| of a voxel over the inlet flow
+    iterations: int               # linear iterations (0: direct), summed over Picard
+    picard_iterations: int
+    unknowns: int
+
+    def layer_pressure(self) -> np.ndarray:
+        """Mean pressure of each layer's flowing voxels [Pa]."""
+        return layer_mean_pressure(self.pressure, self.active)
+
+
+def layer_mean_pressure(pressure: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Mean pressure of each layer's (last axis) voxels of ``active`` [Pa]; NaN where a
+    layer has none."""
+    total = np.where(active, pressure, 0.0).sum(axis=(0, 1))
+    count = active.sum(axis=(0, 1))
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+class MacSystem:
+    """The discrete equations on one voxel geometry (see the module docstring)."""
+
+    def __init__(self, fluid: np.ndarray, h: float, viscosity: float,
+                 inlet_velocity: float | None = None, inlet_pressure: float | None = None,
+                 side_walls: tuple[bool, bool] = (True, True)) -> None:
+        if (inlet_velocity is None) == (inlet_pressure is None):
+            raise ValueError("give either inlet_velocity or inlet_pressure")
+        fluid = np.asarray(fluid, dtype=bool)
+        self.shape = fluid.shape
+        self.h = float(h)
+        self.mu = float(viscosity)
+        self.side_walls = side_walls
+        self.velocity_inlet = inlet_velocity is not None
+        labels, _ = ndimage.label(fluid, structure=_FACE)
+        at_outlet = np.unique(labels[:, :, -1])
+        cell = np.isin(labels, at_outlet[at_outlet > 0])
+        if not cell[:, :, 0].any():
+            raise ValueError("no gas path links the inlet to the outlet: the bed is closed")
+        self.cell = cell
+        n0, n1, n2 = self.shape
+        if self.velocity_inlet:
+            self.u_in_face = float(inlet_velocity) * n0 * n1 / int(cell[:, :, 0].sum())
+            self.p_in_scaled = 0.0
+        else:
+            self.u_in_face = 0.0
+            self.p_in_scaled = float(inlet_pressure) * self.h / self.mu
+        self._number()
+
+    # ------------------------------------------------------------------ numbering
+
+    def _number(self) -> None:
+        cell = self.cell
+        n0, n1, n2 = self.shape
+        self.face_shape = [(n0 + 1, n1, n2), (n0, n1 + 1, n2), (n0, n1, n2 + 1)]
+        act = [np.zeros(s, dtype=bool) for s in self.face_shape]
+        act[0][1:-1] = cell[:-1] & cell[1:]
+        act[1][:, 1:-1] = cell[:, :-1] & cell[:, 1:]
+        act[2][:, :, 1:-1] = cell[:, :, :-1] & cell[:, :, 1:]
+        act[2][:, :, -1] = cell[:, :, -1]
+        if not self.velocity_inlet:
+            act[2][:, :, 0] = cell[:, :, 0]
+        self.known_inlet = np.where(cell[:, :, 0], self.u_in_face, 0.0) \
+            if self.velocity_inlet else np.zeros((n0, n1))
+        self.act = act
+        offset = 0
+        self.num = []
+        for a in act:
+            num = np.full(a.shape, -1, dtype=np.int64)
+            num[a] = offset + np.arange(int(a.sum()))
+            offset += int(a.sum())
+            self.num.append(num)
+        self.n_velocity = offset
+        self.pnum = np.full(self.shape, -1, dtype=np.int64)
+        self.pnum[cell] = offset + np.arange(int(cell.sum()))
+        self.n_unknowns = offset + int(cell.sum())
+
+    # ------------------------------------------------------------------ assembly
+
+    def _solid_face(self, c: int, idx: tuple[np.ndarray, ...]) -> np.ndarray:
+        """For faces of component ``c`` interior along c: both voxels beside them solid."""
+        lo = list(idx)
+        lo[c] = idx[c] - 1
+        return ~self.cell[tuple(lo)] & ~self.cell[idx]
+
+    def viscous_blocks(self):
+        """The scaled viscous operator ``A`` (-h^2 lap) and its right-hand side."""
+        rows, cols, vals = [], [], []
+        rhs = np.zeros(self.n_velocity)
+        diag = np.zeros(self.n_velocity)
+        n2 = self.shape[2]
+        for c in range(3):
+            F = np.nonzero(self.act[c])
+            row = self.num[c][F]
+            for d in range(3):
+                for s in (-1, 1):
+                    N = list(F)
+                    N[d] = F[d] + s
+                    inr = (N[d] >= 0) & (N[d] < self.face_shape[c][d])
+                    Nin = tuple(n[inr] for n in N)
+                    r_in = row[inr]
+                    nb_act = self.act[c][Nin]
+                    np.add.at(diag, r_in[nb_act], 1.0)
+                    rows.append(r_in[nb_act])
+                    cols.append(self.num[c][Nin][nb_act])
+                    vals.append(-np.ones(int(nb_act.sum())))
+                    rest = ~nb_act
+                    if c == 2 and d == 2 and self.velocity_inlet:
+                        at_inlet = rest & (Nin[2] == 0)
+                        np.add.at(diag, r_in[at_inlet], 1.0)
+                        np.add.at(rhs, r_in[at_inlet],
+                                  self.known_inlet[Nin[0][at_inlet], Nin[1][at_inlet]])
+                        rest &= ~at_inlet
+                    if d == c:
+                        np.add.at(diag, r_in[rest], 1.0)       # zero at h
+                    else:
+                        Nr = tuple(n[rest] for n in Nin)
+                        if c == 2:
+                            boundary = (Nr[2] == 0) | (Nr[2] == n2)
+                            mirror = boundary.copy()
+                            inner = ~boundary
+                            mirror[inner] = self._solid_face(
+                                2, tuple(n[inner] for n in Nr))
+                        else:
+                            mirror = self._solid_face(c, Nr)
+                        np.add.at(diag, r_in[rest], np.where(mirror, 2.0, 1.0))
+                    out = ~inr
+                    r_out = row[out]
+                    if d < 2:
+                        if self.side_walls[d]:
+                            np.add.at(diag, r_out, 2.0)        # no-slip wall at h/2
+                    elif c != 2 and s == -1 and self.velocity_inlet:
+                        np.add.at(diag, r_out, 2.0)            # no tangential inflow
+        rows.append(np.arange(self.n_velocity))
+        cols.append(np.arange(self.n_velocity))
+        vals.append(diag)
+        A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                   np.concatenate(cols))),
+                          shape=(self.n_velocity, self.n_velocity))
+        return A, rhs
+
+    def pressure_blocks(self):
+        """The scaled gradient ``G`` (velocity rows x pressure columns), divergence ``D``
+        and their right-hand sides (momentum, continuity)."""
+        n0, n1, n2 = self.shape
+        g_rows, g_cols, g_vals = [], [], []
+        rhs_m = np.zeros(self.n_velocity)
+        for c in range(3):
+            F = np.nonzero(self.act[c])
+            row = self.num[c][F]
+            lo = list(F)
+            lo[c] = F[c] - 1
+            has_lo = lo[c] >= 0
+            has_hi = F[c] < self.shape[c]
+            both = has_lo & has_hi
+            g_rows += [row[both], row[both]]
+            g_cols += [self.pnum[tuple(x[both] for x in F)],
+                       self.pnum[tuple(x[both] for x in lo)]]
+            g_vals += [np.ones(int(both.sum())), -np.ones(int(both.sum()))]
+            inlet = ~has_lo            # pressure inlet faces: p_in half a voxel below
+            g_rows.append(row[inlet])
+            g_cols.append(self.pnum[tuple(x[inlet] for x in F)])
+            g_vals.append(np.full(int(inlet.sum()), 2.0))
+            rhs_m[row[inlet]] += 2.0 * self.p_in_scaled
+            outlet = ~has_hi           # outlet faces: p = 0 half a voxel above
+            lo_out = tuple(x[outlet] for x in lo)
+            g_rows.append(row[outlet])
+            g_cols.append(self.pnum[lo_out])
+            g_vals.append(np.full(int(outlet.sum()), -2.0))
+        G = sp.csr_matrix((np.concatenate(g_vals), (np.concatenate(g_rows),
+                                                     np.concatenate(g_cols) - self.n_velocity)),
+                          shape=(self.n_velocity, self.n_unknowns - self.n_velocity))
+        # divergence: per voxel, high face minus low face of each component
+        d_rows, d_cols, d_vals = [], [], []
+        C = np.nonzero(self.cell)
+        prow = self.pnum[C] - self.n_velocity
+        rhs_c = np.zeros(len(prow))
+        for c in range(3):
+            hi = list(C)
+            hi[c] = C[c] + 1
+            for face, sign in ((tuple(C), -1.0), (tuple(hi), 1.0)):
+                num = self.num[c][face]
+                ok = num >= 0
+                d_rows.append(prow[ok])
+                d_cols.append(num[ok])
+                d_vals.append(np.full(int(ok.sum()), sign))
+            if c == 2 and self.velocity_inlet:
+                first = C[2] == 0
+                rhs_c[first] += self.known_inlet[C[0][first], C[1][first]]
+        D = sp.csr_matrix((np.concatenate(d_vals), (np.concatenate(d_rows),
+                                                     np.concatenate(d_cols))),
+                          shape=(len(prow), self.n_velocity))
+        return G, D, rhs_m, rhs_c
+
+    def convection_block(self, faces: tuple[np.ndarray, np.ndarray, np.ndarray],
+                         density: float):
+        """The scaled convective operator ``rho h^2 / mu (u* . grad) u`` about the face
+        velocities ``faces``: per face unknown, a control volume centred on the face, the
+        fluxes through its six sides carried by ``u*`` interpolated there, the transported
+        velocity taken upwind (a side outside the flowing gas carries nothing)."""
+        scale = density * self.h / self.mu   # (rho h^2/mu) * (1/h) from the flux divergence
+        rows, cols, vals = [], [], []
+        diag = np.zeros(self.n_velocity)
+        rhs = np.zeros(self.n_velocity)
+        for c in range(3):
+            F = np.nonzero(self.act[c])
+            row = self.num[c][F]
+            for d in range(3):
+                for s in (-1, 1):
+                    out = self._side_flux(faces, c, d, s, F) * s   # > 0: leaves
+                    N = list(F)
+                    N[d] = F[d] + s
+                    inr = (N[d] >= 0) & (N[d] < self.face_shape[c][d])
+                    nb = np.full(len(row), -1, dtype=np.int64)
+                    Nin = tuple(n[inr] for n in N)
+                    nb[inr] = self.num[c][Nin]
+                    leaving = out > 0
+                    np.add.at(diag, row[leaving], scale * out[leaving])
+                    entering = ~leaving
+                    known = entering & (nb >= 0)
+                    rows.append(row[known])
+                    cols.append(nb[known])
+                    vals.append(scale * out[known])
+                    if c == 2 and d == 2:
+                        if s < 0 and self.velocity_inlet:
+                            # the inlet face below carries the given inflow
+                            at_in = entering & (N[2] == 0)
+                            u_in = self.known_inlet[F[0][at_in], F[1][at_in]]
+                            np.add.at(rhs, row[at_in], -scale * out[at_in] * u_in)
+                        # beyond the outlet (or a pressure inlet): the same velocity
+                        beyond = entering & ~inr
+                        np.add.at(diag, row[beyond], scale * out[beyond])
+        rows.append(np.arange(self.n_velocity))
+        cols.append(np.arange(self.n_velocity))
+        vals.append(diag)
+        C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                   np.concatenate(cols))),
+                          shape=(self.n_velocity, self.n_velocity))
+        return C, rhs
+
+    def _side_flux(self, faces, c, d, s, F):
+        """Advecting velocity (component d) through side ``s`` (along d) of the control
+        volume around faces F of component c [m/s]."""
+        n = [np.asarray(x) for x in F]
+        if d == c:
+            # sides at voxel centres: mean of the two faces of component c
+            b = list(n)
+            b[c] = n[c] + s
+            fa = faces[c][tuple(n)]
+            inb = (b[c] >= 0) & (b[c] < self.face_shape[c][c])
+            fb = np.zeros(len(fa))
+            fb[inb] = faces[c][tuple(x[inb] for x in b)]
+            if c == 2:      # beyond the outlet / pressure inlet: the same velocity
+                fb[~inb] = fa[~inb]
+            return 0.5 * (fa + fb)
+        # sides at edges: mean of the two d-faces beside, on both sides along c
+        total = np.zeros(len(n[0]))
+        for shift in (-1, 0):
+            e = list(n)
+            e[c] = n[c] + shift
+            if s > 0:
+                e[d] = n[d] + 1
+            ok = np.ones(len(total), dtype=bool)
+            for ax in range(3):
+                ok &= (e[ax] >= 0) & (e[ax] < self.face_shape[d][ax])
+            val = np.zeros(len(total))
+            val[ok] = faces[d][tuple(x[ok] for x in e)]
+            total += 0.5 * val
+        return total
+
+    # ------------------------------------------------------------------ solve
+
+    def solve(self, density: float | None = None, picard_tolerance: float = 1e-6,
+              max_picard: int = 40) -> PoreFlowResult:
+        """The steady state (Stokes, or Navier-Stokes with ``density``)."""
+        A, rhs_u = self.viscous_blocks()
+        G, D, rhs_m, rhs_c = self.pressure_blocks()
+        x = None
+        iterations = 0
+        picard = 0
+        faces = None
+        solver = _CoupledSolver()
+        while True:
+            picard += 1
+            Am, rhs_conv = A, 0.0
+            if density and faces is not None:
+                C, rhs_conv = self.convection_block(faces, density)
+                Am = A + C
+            K = sp.bmat([[Am, G], [D, None]], format="csr")
+            b = np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c])
+            x, its = solver.solve(K, b, Am, G, D, x)
+            iterations += its
+            new_faces = self.face_velocities(x)
+            if not density:
+                break
+            if faces is not None:
+                change = max(float(np.abs(nf - f).max()) for nf, f in
+                             zip(new_faces, faces, strict=True))
+                scale = max(float(np.abs(nf).max()) for nf in new_faces)
+                if change <= picard_tolerance * scale or picard >= max_picard:
+                    faces = new_faces
+                    break
+            faces = new_faces
+        residual = float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+        return self._result(x, residual, iterations, picard)
+
+    def face_velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = []
+        for c in range(3):
+            f = np.zeros(self.face_shape[c])
+            f[self.act[c]] = x[self.num[c][self.act[c]]]
+            out.append(f)
+        if self.velocity_inlet:
+            out[2][:, :, 0] = self.known_inlet
+        return tuple(out)
+
+    def _result(self, x, residual, iterations, picard) -> PoreFlowResult:
+        h, mu = self.h, self.mu
+        ux, uy, uz = self.face_velocities(x)
+        p = np.full(self.shape, np.nan)
+        p[self.cell] = x[self.pnum[self.cell]] * mu / h
+        div = (np.diff(ux, axis=0) + np.diff(uy, axis=1) + np.diff(uz, axis=2)) * h * h
+        q_in = float(uz[:, :, 0].sum()) * h * h
+        q_out = float(uz[:, :, -1].sum()) * h * h
+        mass_error = float(np.abs(div[self.cell]).max() / abs(q_in)) if q_in else math.nan
+        n0, n1, _ = self.shape
+        if self.velocity_inlet:
+            layer = layer_mean_pressure(p, self.cell)
+            # extrapolate the first layers' mean pressure to the inlet face
+            p_in = 1.5 * layer[0] - 0.5 * layer[1] if len(layer) > 1 else layer[0]
+        else:
+            p_in = self.p_in_scaled * mu / h
+        return PoreFlowResult(
+            velocity=(ux, uy, uz), pressure=p, active=self.cell, flow_rate=q_out,
+            superficial_velocity=q_out / (n0 * n1 * h * h), pressure_drop=float(p_in),
+            residual=residual, mass_error=mass_error, iterations=iterations,
+            picard_iterations=picard, unknowns=self.n_unknowns)
+
+
+class _CoupledSolver:
+    """Direct below DIRECT_LIMIT unknowns, else GMRES with the block preconditioner;
+    the AMG hierarchy of the Schur approximation is kept between Picard steps."""
+
+    def __init__(self) -> None:
+        self._schur = None
+
+    def solve(self, K, b, A, G, D, guess):
+        if K.shape[0] <= DIRECT_LIMIT:
+            return spla.spsolve(K.tocsc(), b), 0
+        with threadpool_limits(limits=1):
+            return self._iterative(K, b, A, G, D, guess)
+
+    def _iterative(self, K, b, A, G, D, guess):
+        import pyamg
+
+        nu = A.shape[0]
+        sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
+        a_amg = (pyamg.smoothed_aggregation_solver(A, symmetry="symmetric") if sym
+                 else pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric"))
+        if self._schur is None:
+            inv_diag = sp.diags(1.0 / A.diagonal())
+            S = (-(D @ inv_diag @ G)).tocsr()
+            S = 0.5 * (S + S.T)
+            self._schur = pyamg.smoothed_aggregation_solver(S, symmetry="symmetric")
+        s_amg = self._schur
+        a_pre = a_amg.aspreconditioner()
+        s_pre = s_amg.aspreconditioner()
+
+        def apply(r):
+            xp = s_pre @ r[nu:]
+            xu = a_pre @ (r[:nu] - G @ xp)
+            return np.concatenate([xu, xp])
+
+        M = spla.LinearOperator(K.shape, matvec=apply)
+        count = [0]
+
+        def _count(_):
+            count[0] += 1
+
+        x, info = spla.gmres(K, b, x0=guess, rtol=GMRES_TOLERANCE, restart=GMRES_RESTART,
+                             maxiter=GMRES_MAX_ITERATIONS // GMRES_RESTART + 1, M=M,
+                             callback=_count, callback_type="pr_norm")
+        if info != 0:
+            raise RuntimeError(f"the pore-flow solve did not converge ({count[0]} GMRES "
+                               "iterations)")
+        return x, count[0]

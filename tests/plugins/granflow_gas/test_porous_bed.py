@@ -1,0 +1,194 @@
+"""The porous-bed gas model: the cell solid volumes (kernel against a sampling oracle and
+exact cases), the Darcy-Forchheimer / Ergun solve against Ergun's equation (exact for
+uniform and layered beds), its mass conservation, and the ``porous_bed_flow`` analysis on
+a frozen random bed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+import granflow_gas.porous_solver as porous_solver
+from granflow.interfaces import ParticleView
+from granflow_gas import PorousBedFlow
+from granflow_gas.porous_grid import cell_fields
+from granflow_gas.porous_solver import PorousSolver, ergun_pressure_drop
+
+AIR = {"density": 1.204, "viscosity": 1.81e-5}
+
+
+def view_of(position: np.ndarray, radius: np.ndarray, density: float = 2500.0
+            ) -> ParticleView:
+    n = len(radius)
+    mass = density * 4.0 / 3.0 * np.pi * radius**3
+    zeros = np.zeros((n, 3))
+    return ParticleView(time=0.0, step=0, ids=np.arange(n), position=position,
+                        velocity=zeros, angular_velocity=zeros, radius=radius, mass=mass,
+                        material=np.zeros(n, np.int32), material_names=("glass",),
+                        density=np.array([density]))
+
+
+def random_bed(n: int, radius: float, lower, upper, seed: int = 3) -> np.ndarray:
+    """Centres of ``n`` spheres placed at random without overlap inside the box."""
+    rng = np.random.default_rng(seed)
+    lo = np.asarray(lower) + radius
+    hi = np.asarray(upper) - radius
+    centres: list[np.ndarray] = []
+    while len(centres) < n:
+        p = lo + rng.random(3) * (hi - lo)
+        if not centres or np.min(np.linalg.norm(np.array(centres) - p, axis=1)) >= 2 * radius:
+            centres.append(p)
+    return np.array(centres)
+
+
+# ----------------------------------------------------------------------------- volumes
+
+
+def sampled_cell_volumes(position, radius, lower, spacing, shape, per_axis=60):
+    """Oracle: solid volume per cell by counting sample points on a fine lattice."""
+    out = np.zeros(shape)
+    for idx in np.ndindex(*shape):
+        lo = np.asarray(lower) + np.asarray(idx) * spacing
+        t = (np.arange(per_axis) + 0.5) / per_axis
+        pts = np.stack(np.meshgrid(*[lo[a] + spacing[a] * t for a in range(3)],
+                                   indexing="ij"), axis=-1).reshape(-1, 3)
+        inside = np.zeros(len(pts), bool)
+        for p, r in zip(position, radius, strict=True):
+            inside |= np.sum((pts - p) ** 2, axis=1) <= r * r
+        out[idx] = inside.mean() * np.prod(spacing)
+    return out
+
+
+def test_cell_volumes_against_sampling_oracle():
+    """Two spheres cut by several cells: the kernel against point sampling (60^3 points a
+    cell: the sampling error is a few 1e-3 of a cell's solid, so 1 % of the sphere
+    volume bounds it) and, summed, against the exact sphere volumes (1e-12)."""
+    position = np.array([[0.013, 0.011, 0.017], [0.031, 0.027, 0.012]])
+    radius = np.array([0.008, 0.006])
+    lower, spacing, shape = np.zeros(3), np.full(3, 0.01), (4, 4, 3)
+    void, _ = cell_fields(position, radius, lower, spacing, shape)
+    kernel = (1.0 - void) * np.prod(spacing)
+    oracle = sampled_cell_volumes(position, radius, lower, spacing, shape)
+    assert np.abs(kernel - oracle).max() < 0.01 * 4 / 3 * np.pi * radius.max() ** 3
+    assert kernel.sum() == pytest.approx((4 / 3 * np.pi * radius**3).sum(), rel=1e-12)
+
+
+def test_cell_volumes_exact_cases():
+    """A sphere centred on a corner shared by eight cells leaves an eighth in each; the
+    Sauter diameter of a cell with one size is that diameter."""
+    r = 0.004
+    void, diameter = cell_fields(np.array([[0.01, 0.01, 0.01]]), np.array([r]),
+                                 np.zeros(3), np.full(3, 0.01), (2, 2, 2))
+    eighth = 4 / 3 * np.pi * r**3 / 8 / 1e-6
+    np.testing.assert_allclose(1.0 - void, eighth, rtol=1e-12)
+    np.testing.assert_allclose(diameter, 2 * r, rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- solver
+
+
+@pytest.mark.parametrize("velocity", [1e-3, 2.0])   # particle Re 0.13 and 270
+def test_uniform_bed_gives_ergun_exactly(velocity):
+    """A uniform bed: the solve is Ergun's equation, viscous and inertial (1e-10)."""
+    shape, h = (3, 4, 10), 0.01
+    eps, d = 0.4, 0.005
+    res = PorousSolver((h, h, h)).solve(np.full(shape, eps), np.full(shape, d), velocity,
+                                        **AIR)
+    expected = ergun_pressure_drop(10 * h, eps, d, velocity, **AIR)
+    assert res.converged and res.picard_iterations <= 3
+    assert res.pressure_drop == pytest.approx(expected, rel=1e-10)
+    np.testing.assert_allclose(res.velocity[..., 2], velocity, rtol=1e-10)
+    np.testing.assert_allclose(res.velocity[..., :2], 0.0, atol=1e-12 * velocity)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_layered_bed_adds_its_layers(axis):
+    """Layers across the flow in series: the pressure drop is the sum of Ergun's over the
+    layers (1e-10), along any axis."""
+    n = 8
+    eps_layers = np.linspace(0.35, 0.6, n)
+    d_layers = np.linspace(0.003, 0.006, n)
+    shape = [2, 3, 4]
+    shape[axis] = n
+    bshape = [1, 1, 1]
+    bshape[axis] = n
+    eps = np.broadcast_to(eps_layers.reshape(bshape), shape).copy()
+    d = np.broadcast_to(d_layers.reshape(bshape), shape).copy()
+    h = np.array([0.01, 0.012, 0.009])
+    u = 0.8
+    res = PorousSolver(h, axis=axis).solve(eps, d, u, **AIR)
+    expected = sum(ergun_pressure_drop(h[axis], e, dd, u, **AIR)
+                   for e, dd in zip(eps_layers, d_layers, strict=True))
+    assert res.pressure_drop == pytest.approx(expected, rel=1e-10)
+
+
+def test_nonuniform_bed_conserves_mass_and_amg_matches_direct(monkeypatch):
+    """A bed whose void fraction varies at random: every cell's net flow is zero (1e-9 of
+    the inlet flow) and the residual is below the tolerance; the AMG-preconditioned path
+    gives the direct path's answer (1e-7), and a second solve on the same solver reuses
+    the first hierarchy."""
+    rng = np.random.default_rng(7)
+    shape = (6, 5, 12)
+    eps = 0.35 + 0.3 * rng.random(shape)
+    d = np.full(shape, 0.004)
+    direct = PorousSolver((0.01, 0.01, 0.01), tolerance=1e-10).solve(eps, d, 1.5, **AIR)
+    assert direct.converged and direct.residual < 1e-10
+    assert direct.mass_error < 1e-9
+    monkeypatch.setattr(porous_solver, "DIRECT_LIMIT", 0)
+    solver = PorousSolver((0.01, 0.01, 0.01), tolerance=1e-10)
+    amg = solver.solve(eps, d, 1.5, **AIR)
+    assert amg.pressure_drop == pytest.approx(direct.pressure_drop, rel=1e-7)
+    assert amg.mass_error < 1e-7
+    solver.solve(eps * (1 + 1e-3), d, 1.5, **AIR)
+    assert solver.hierarchy_builds == 1
+
+
+def test_closed_bed_is_refused():
+    eps = np.full((2, 2, 4), 0.4)
+    eps[:, :, 2] = 0.0
+    with pytest.raises(ValueError, match="impermeable"):
+        PorousSolver((0.01,) * 3).solve(eps, np.full(eps.shape, 0.004), 1.0, **AIR)
+
+
+# ----------------------------------------------------------------------------- analysis
+
+
+def analysis(**over) -> PorousBedFlow:
+    cfg = {"type": "porous_bed_flow", "region": {"lower": [0, 0, 0],
+                                                 "upper": [0.03, 0.03, 0.06]},
+           "cells": [3, 3, 6], "superficial_velocity": 0.005, "gas": AIR} | over
+    return PorousBedFlow(PorousBedFlow.Config(**cfg))
+
+
+def test_random_bed_against_ergun_in_the_viscous_regime():
+    """A frozen random bed (300 spheres of 4 mm, void fraction ~0.77, cells 2.5
+    diameters): the solved pressure drop against Ergun's with the void fraction and the
+    Sauter diameter measured on the same bed, at particle Reynolds number ~1. The cells'
+    void fractions scatter about the mean, and Ergun's (1 - eps)^2 / eps^3 is convex, so
+    the solve gives a little more than the mean bed: within 15 %."""
+    pos = random_bed(300, 0.002, [0, 0, 0], [0.03, 0.03, 0.06])
+    a = analysis()
+    view = view_of(pos, np.full(300, 0.002))
+    a.declare(view)
+    rec = a.compute(view)
+    assert 0.7 < rec["mean_void_fraction"] < 0.85
+    assert rec["sauter_diameter"] == pytest.approx(0.004, rel=1e-9)
+    assert rec["pressure_drop"] == pytest.approx(rec["ergun_pressure_drop"], rel=0.15)
+    assert rec["mass_error"] < 1e-9 and rec["recomputed"] == 1
+    # the same bed again: not solved again
+    again = a.compute(view)
+    assert again["recomputed"] == 0 and again["pressure_drop"] == rec["pressure_drop"]
+    # the profile falls from inlet to outlet
+    assert np.all(np.diff(rec["layer_pressure"]) < 0)
+
+
+@pytest.mark.parametrize(("over", "message"), [
+    ({"cells": [3, 0, 6]}, "cells.1"),
+    ({"superficial_velocity": -1.0}, "superficial_velocity"),
+    ({"gas": {"density": 1.2, "viscosity": 0.0}}, "gas.viscosity"),
+    ({"axis": "w"}, "axis"),
+])
+def test_bad_input_names_the_field(over, message):
+    with pytest.raises(ValidationError, match=message):
+        analysis(**over)
