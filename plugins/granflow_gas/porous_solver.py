@@ -58,7 +58,7 @@ from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
 #: below this many cells the linear systems are solved directly
-DIRECT_LIMIT = 40_000
+DIRECT_LIMIT = 4_000
 #: rebuild the AMG hierarchy when CG needs more than this many times its first count
 REBUILD_FACTOR = 3.0
 #: relative tolerance of each conjugate-gradient solve
@@ -208,8 +208,7 @@ class PorousSolver:
                                      outlet_cells)
         net = np.zeros(n)
         for ax, (lo, hi) in enumerate(pairs):
-            np.add.at(net, lo, fluxes[ax])
-            np.subtract.at(net, hi, fluxes[ax])
+            net += np.bincount(lo, fluxes[ax], n) - np.bincount(hi, fluxes[ax], n)
         net[outlet_cells] += out_flux
         net[inlet_cells] -= inlet_face_velocity * area[2]
         q_in = velocity * inlet_open.size * area[2]
@@ -264,8 +263,7 @@ class PorousSolver:
             rows += [lo, hi]
             cols += [hi, lo]
             vals += [-gf, -gf]
-            np.add.at(diag, lo, gf)
-            np.add.at(diag, hi, gf)
+            diag += np.bincount(lo, gf, n) + np.bincount(hi, gf, n)
         diag[outlet_cells] += self._outlet_conductance(area, alpha, beta, speed, density,
                                                        viscosity, outlet_cells)
         # cells taking no part: p = 0 there (decoupled), reported as NaN
@@ -296,8 +294,7 @@ class PorousSolver:
         u = np.zeros((n, 3))
         for ax, (lo, hi) in enumerate(pairs):
             vel = fluxes[ax] / area[ax]
-            np.add.at(u[:, ax], lo, 0.5 * vel)
-            np.add.at(u[:, ax], hi, 0.5 * vel)
+            u[:, ax] += 0.5 * (np.bincount(lo, vel, n) + np.bincount(hi, vel, n))
         u[outlet_cells, 2] += 0.5 * self._outlet_flux(
             p, area, alpha, beta, speed, density, viscosity, outlet_cells) / area[2]
         u[inlet_cells, 2] += 0.5 * inlet_face_velocity
