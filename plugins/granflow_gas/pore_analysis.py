@@ -22,6 +22,8 @@ steady flow is solved on the voxels (:mod:`granflow_gas.pore_stokes`: no-slip on
 solids and the side walls, the superficial velocity at the inlet, ``p = 0`` at the outlet);
 the voids are classified and the MDCT estimate made (:mod:`granflow_gas.pore_voids`). The
 same bed (the same voxels) is not solved twice: the last record stands (``recomputed`` 0).
+A bed with no gas path from inlet to outlet is clogged: its record has an infinite
+``pressure_drop``, no flow, and NaN for the solve's residual and mass error.
 
 The record (group ``name``, default ``pore_flow``): ``pressure_drop`` [Pa] (solved,
 inlet minus outlet), ``mdct_pressure_drop`` [Pa] (Eq. 38 summed over the layers, with the
@@ -58,7 +60,7 @@ from granflow.interfaces import (
 from granflow.plugin.fields import Positive
 
 from .pore_kernels import voxelise_centres_inside, voxelise_sphere_centres
-from .pore_stokes import MacSystem
+from .pore_stokes import ClosedBedError, MacSystem
 from .pore_voids import connected_effective, mdct, sweep_effective
 from .porous_grid import AXES, Gas, grid_shape
 
@@ -184,10 +186,14 @@ class PoreFlow(Analysis):
         before, after = cfg.buffer
         fluid = np.concatenate([np.ones(bed.shape[:2] + (before,), bool), bed,
                                 np.ones(bed.shape[:2] + (after,), bool)], axis=2)
-        system = MacSystem(fluid, self.h, cfg.gas.viscosity,
-                           inlet_velocity=cfg.superficial_velocity)
-        res = system.solve(density=cfg.gas.density if cfg.navier_stokes else None,
-                           picard_tolerance=cfg.picard_tolerance)
+        try:
+            system = MacSystem(fluid, self.h, cfg.gas.viscosity,
+                               inlet_velocity=cfg.superficial_velocity)
+        except ClosedBedError:
+            system = None       # a clogged bed: no flow, an infinite pressure drop
+        res = None if system is None else system.solve(
+            density=cfg.gas.density if cfg.navier_stokes else None,
+            picard_tolerance=cfg.picard_tolerance)
         connected = connected_effective(fluid)
         swept = sweep_effective(fluid)
         chosen = swept if cfg.mdct_voids == "sweep" else connected
@@ -195,10 +201,20 @@ class PoreFlow(Analysis):
         region = slice(before, before + bed.shape[2])
         n_bed = bed.size
         n_layer = fluid.shape[0] * fluid.shape[1]
-        record = {
+        solved = {
+            "pressure_drop": np.inf, "superficial_velocity": 0.0, "residual": np.nan,
+            "mass_error": np.nan, "linear_iterations": 0, "picard_iterations": 0,
+            "unknowns": 0, "layer_pressure": np.full(fluid.shape[2], np.nan),
+        } if res is None else {
             "pressure_drop": res.pressure_drop,
-            "mdct_pressure_drop": float(est["pressure_drop"].sum()),
             "superficial_velocity": res.superficial_velocity,
+            "residual": res.residual, "mass_error": res.mass_error,
+            "linear_iterations": res.iterations, "picard_iterations": res.picard_iterations,
+            "unknowns": res.unknowns, "layer_pressure": res.layer_pressure(),
+        }
+        record = {
+            **solved,
+            "mdct_pressure_drop": float(est["pressure_drop"].sum()),
             "void_fraction": float(bed.sum()) / n_bed,
             "effective_void_fraction": float(connected[:, :, region].sum()) / n_bed,
             "ineffective_void_fraction": float((bed & ~connected[:, :, region]).sum())
@@ -206,10 +222,7 @@ class PoreFlow(Analysis):
             "sweep_effective_void_fraction": float(swept[:, :, region].sum()) / n_bed,
             "sweep_ineffective_void_fraction": float((bed & ~swept[:, :, region]).sum())
             / n_bed,
-            "residual": res.residual, "mass_error": res.mass_error,
-            "linear_iterations": res.iterations, "picard_iterations": res.picard_iterations,
-            "unknowns": res.unknowns, "recomputed": 1,
-            "layer_pressure": res.layer_pressure(),
+            "recomputed": 1,
             "layer_void_fraction": fluid.sum(axis=(0, 1)) / n_layer,
             "layer_effective_void_fraction": chosen.sum(axis=(0, 1)) / n_layer,
             "layer_hydraulic_diameter": est["hydraulic_diameter"],

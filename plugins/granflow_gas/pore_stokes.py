@@ -60,6 +60,10 @@ GMRES_MAX_ITERATIONS = 2000
 _FACE = ndimage.generate_binary_structure(3, 1)
 
 
+class ClosedBedError(ValueError):
+    """No gas path links the inlet to the outlet."""
+
+
 @dataclass
 class PoreFlowResult:
     """The steady solution (flow axis last)."""
@@ -70,7 +74,8 @@ class PoreFlowResult:
     flow_rate: float              # through the outlet [m^3/s]
     superficial_velocity: float   # flow rate over the domain's cross-section [m/s]
     pressure_drop: float          # inlet minus outlet pressure [Pa]
-    residual: float               # relative residual of the discrete equations
+    residual: float               # relative residual of the (last, for Navier-Stokes:
+    #                               Oseen) linear system
     mass_error: float             # largest |net outflow| of a voxel over the inlet flow
     iterations: int               # linear iterations (0: direct), summed over Picard
     picard_iterations: int
@@ -107,7 +112,8 @@ class MacSystem:
         at_outlet = np.unique(labels[:, :, -1])
         cell = np.isin(labels, at_outlet[at_outlet > 0])
         if not cell[:, :, 0].any():
-            raise ValueError("no gas path links the inlet to the outlet: the bed is closed")
+            raise ClosedBedError("no gas path links the inlet to the outlet: the bed is "
+                                 "closed")
         self.cell = cell
         n0, n1, n2 = self.shape
         if self.velocity_inlet:

@@ -27,7 +27,9 @@ there). The record (group ``name``, default ``porous_bed_flow``):
 * per layer along the flow axis (dimension ``layer``, heights ``layer_center``): the mean
   ``layer_pressure`` [Pa] and ``layer_void_fraction`` [1].
 
-The gas sees the spheres inside the region only. It reads positions, radii, masses and
+A bed with no open path from inlet to outlet (cells of void fraction 0 across it) records
+an infinite ``pressure_drop`` and NaN residual and mass error. The gas sees the spheres
+inside the region only. It reads positions, radii, masses and
 materials, so it runs on a written trajectory too (``granflow analyse``).
 """
 
@@ -49,8 +51,9 @@ from granflow.interfaces import (
 )
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 
+from .pore_stokes import layer_mean_pressure
 from .porous_grid import AXES, Gas, cell_fields, particle_solid_volume
-from .porous_solver import PorousSolver, ergun_pressure_drop
+from .porous_solver import ImpermeableBedError, PorousSolver, ergun_pressure_drop
 
 
 class PorousBedFlow(Analysis):
@@ -140,8 +143,12 @@ class PorousBedFlow(Analysis):
                      or np.array_equal(void, self._last_void))):
             return dict(self._last_record, recomputed=0)
         cfg = self.config
-        res = self.solver.solve(void, diameter, cfg.superficial_velocity, cfg.gas.density,
-                                cfg.gas.viscosity, cfg.ergun_viscous, cfg.ergun_inertial)
+        try:
+            res = self.solver.solve(void, diameter, cfg.superficial_velocity,
+                                    cfg.gas.density, cfg.gas.viscosity, cfg.ergun_viscous,
+                                    cfg.ergun_inertial)
+        except ImpermeableBedError:
+            res = None      # no open path: no flow, an infinite pressure drop
         other = tuple(a for a in range(3) if a != self.axis)
         mean_void = float(void.mean())
         solid = 1.0 - void
@@ -152,13 +159,22 @@ class PorousBedFlow(Analysis):
         ergun = (ergun_pressure_drop(length, mean_void, d32, cfg.superficial_velocity,
                                      cfg.gas.density, cfg.gas.viscosity, cfg.ergun_viscous,
                                      cfg.ergun_inertial) if solid.sum() > 0 else 0.0)
+        if res is None:
+            solved = {"pressure_drop": np.inf, "picard_iterations": 0, "residual": np.nan,
+                      "mass_error": np.nan,
+                      "layer_pressure": np.full(self.shape[self.axis], np.nan)}
+        else:
+            pressure = np.transpose(res.pressure, self.solver.order)   # flow axis last
+            solved = {"pressure_drop": res.pressure_drop,
+                      "picard_iterations": res.picard_iterations,
+                      "residual": res.residual, "mass_error": res.mass_error,
+                      "layer_pressure": layer_mean_pressure(np.nan_to_num(pressure),
+                                                            np.isfinite(pressure))}
         record = {
-            "pressure_drop": res.pressure_drop, "ergun_pressure_drop": ergun,
+            **solved, "ergun_pressure_drop": ergun,
             "superficial_velocity": cfg.superficial_velocity,
             "mean_void_fraction": mean_void, "sauter_diameter": d32,
-            "picard_iterations": res.picard_iterations, "residual": res.residual,
-            "mass_error": res.mass_error, "recomputed": 1,
-            "layer_pressure": np.nanmean(res.pressure, axis=other),
+            "recomputed": 1,
             "layer_void_fraction": void.mean(axis=other),
         }
         self._last_void = void

@@ -71,6 +71,10 @@ ERGUN_VISCOUS = 150.0
 ERGUN_INERTIAL = 1.75
 
 
+class ImpermeableBedError(ValueError):
+    """No open cells link the inlet to the outlet."""
+
+
 def ergun_coefficients(void_fraction: np.ndarray, diameter: np.ndarray,
                        k_viscous: float = ERGUN_VISCOUS,
                        k_inertial: float = ERGUN_INERTIAL) -> tuple[np.ndarray, np.ndarray]:
@@ -161,8 +165,8 @@ class PorousSolver:
         active = np.isin(labels, outlet_labels) & open_cells
         inlet_open = active[:, :, 0]
         if not inlet_open.any():
-            raise ValueError("the bed is impermeable: no open cells link the inlet to the "
-                             "outlet")
+            raise ImpermeableBedError("the bed is impermeable: no open cells link the inlet "
+                                      "to the outlet")
         n = eps.size
         idx, pairs = self._faces(shape)
         h = self.h

@@ -231,6 +231,23 @@ def test_pore_flow_analysis_record():
     assert a.compute(view)["recomputed"] == 0
 
 
+def test_clogged_bed_records_an_infinite_pressure_drop():
+    """A slab of spheres closing the whole cross-section: no gas path, so the record says
+    the bed is clogged (infinite pressure drop, no flow) rather than failing the run."""
+    x = (np.arange(10) + 0.5) * 0.001
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    pos = np.column_stack([X.ravel(), Y.ravel(), np.full(100, 0.005)])
+    cfg = PoreFlow.Config(type="pore_flow", region={"lower": [0, 0, 0],
+                                                    "upper": [0.01] * 3},
+                          voxel_size=0.001, superficial_velocity=0.01)
+    a = PoreFlow(cfg)
+    view = view_of(pos, np.full(100, 0.0008))
+    a.declare(view)
+    rec = a.compute(view)
+    assert rec["pressure_drop"] == np.inf and rec["mdct_pressure_drop"] == np.inf
+    assert rec["superficial_velocity"] == 0.0 and rec["effective_void_fraction"] == 0.0
+
+
 @pytest.mark.parametrize(("over", "message"), [
     ({"voxel_size": 0.003}, "not a whole number of cells"),
     ({"buffer": [-1, 2]}, "buffer"),

@@ -183,6 +183,18 @@ def test_random_bed_against_ergun_in_the_viscous_regime():
     assert np.all(np.diff(rec["layer_pressure"]) < 0)
 
 
+def test_impermeable_bed_records_an_infinite_pressure_drop():
+    """A column of three cells whose middle one lies wholly inside a sphere (radius
+    beyond the cell's half-diagonal): void fraction 0 there closes the only path, and the
+    record says so (infinite pressure drop) rather than failing the run."""
+    a = analysis(cells=[1, 1, 3], region={"lower": [0, 0, 0], "upper": [0.01, 0.01, 0.03]})
+    view = view_of(np.array([[0.005, 0.005, 0.015]]), np.array([0.0088]))
+    a.declare(view)
+    rec = a.compute(view)
+    assert rec["mean_void_fraction"] < 1
+    assert rec["pressure_drop"] == np.inf and np.isnan(rec["residual"])
+
+
 @pytest.mark.parametrize(("over", "message"), [
     ({"cells": [3, 0, 6]}, "cells.1"),
     ({"superficial_velocity": -1.0}, "superficial_velocity"),
