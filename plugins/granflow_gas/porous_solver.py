@@ -41,8 +41,9 @@ exact.
 Dirichlet outlet): directly (SuperLU) below ``DIRECT_LIMIT`` cells, otherwise by conjugate
 gradients preconditioned with a pyamg smoothed-aggregation hierarchy. The hierarchy of the
 first matrix preconditions the later ones (they differ only by the lagged ``|u|``), and a
-:class:`PorousSolver` keeps it for the next solve while the bed is the same, so a frozen
-bed pays the set-up once. It is rebuilt when CG needs more than ``REBUILD_FACTOR`` times
+:class:`PorousSolver` keeps it, and its last solution as the next start (speed and
+pressure), for the next solve, so a frozen or slowly moving bed pays the set-up once and
+few Picard steps. It is rebuilt when CG needs more than ``REBUILD_FACTOR`` times
 the iterations it took with a fresh one.
 """
 
@@ -134,6 +135,7 @@ class PorousSolver:
         self._hierarchy = None
         self._fresh_iterations: int | None = None
         self.hierarchy_builds = 0
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ set-up
 
@@ -183,6 +185,9 @@ class PorousSolver:
 
         speed = np.full(n, float(velocity))     # |u| per cell, lagged: first the inlet's
         p = np.zeros(n)
+        if self._last is not None and self._last[0].shape == (n,):
+            # the last solution of this solver (a bed that moved a little) starts the next
+            speed, p = self._last[0].copy(), self._last[1].copy()
         result_iters: list[int] = []
         converged = False
         residual = math.inf
@@ -204,6 +209,7 @@ class PorousSolver:
             if residual < self.tolerance:
                 converged = True
                 break
+        self._last = (speed.copy(), p.copy())
         # the final state: fluxes with the |u| the last pressure was solved with would not
         # match the speed update; recompute them with the converged speed
         fluxes = self._fluxes(p, pairs, area, act, alpha_f, beta_f, speed, density,

@@ -127,7 +127,7 @@ def test_nonuniform_bed_conserves_mass_and_amg_matches_direct(monkeypatch):
     """A bed whose void fraction varies at random: every cell's net flow is zero (1e-9 of
     the inlet flow) and the residual is below the tolerance; the AMG-preconditioned path
     gives the direct path's answer (1e-7), and a second solve on the same solver reuses
-    the first hierarchy."""
+    the first hierarchy and starts from the first solution."""
     rng = np.random.default_rng(7)
     shape = (6, 5, 12)
     eps = 0.35 + 0.3 * rng.random(shape)
@@ -140,8 +140,10 @@ def test_nonuniform_bed_conserves_mass_and_amg_matches_direct(monkeypatch):
     amg = solver.solve(eps, d, 1.5, **AIR)
     assert amg.pressure_drop == pytest.approx(direct.pressure_drop, rel=1e-7)
     assert amg.mass_error < 1e-7
-    solver.solve(eps * (1 + 1e-3), d, 1.5, **AIR)
+    moved = solver.solve(eps * (1 + 1e-3), d, 1.5, **AIR)
     assert solver.hierarchy_builds == 1
+    # started from the last solution: fewer Picard steps
+    assert moved.converged and moved.picard_iterations < amg.picard_iterations
 
 
 def test_closed_bed_is_refused():
