@@ -47,7 +47,7 @@ def random_spheres(radius: float, upper: np.ndarray, spacing_factor: float = 1.2
     rng = np.random.default_rng(seed)
     d = 2 * radius
     s = spacing_factor * d
-    counts = np.floor(upper / s).astype(int)
+    counts = np.floor(upper / s + 1e-9).astype(int)
     grid = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"),
                     axis=-1).reshape(-1, 3)
     return (grid + 0.5) * s + (rng.random(grid.shape) - 0.5) * (s - d)
