@@ -217,6 +217,7 @@ def run(
             progress.finish()
         saved = sim.checkpoint() if stop.between_steps else None
         sim.close()
+        _accuracy_lines(sim, err=True)
         if saved is not None:
             _fail(f"interrupted at step {sim.step_count} (t = {sim.time:.6g} s) by "
                   f"{stop.signal_name}; restart file {saved} written: continue with --resume "
@@ -232,8 +233,16 @@ def run(
         f"{summary['particle_steps_per_second']:,.0f} particle-steps/s; "
         f"{summary['contacts']} particle contacts, {summary['wall_contacts']} wall "
         f"contacts at the end; {summary['neighbour_builds']} neighbour builds")
+    _accuracy_lines(sim)
     if summary["output"]:
         typer.echo(f"wrote {summary['output']}")
+
+
+def _accuracy_lines(sim, err: bool = False) -> None:
+    """Overlap, Coulomb share, dt fractions and the energy balance of the run so far
+    (granflow.engine.accuracy)."""
+    for line in sim.accuracy.summary_lines(sim):
+        typer.echo(line, err=err)
 
 
 @app.command()

@@ -55,6 +55,7 @@ def save_checkpoint(sim: Any, path: Path) -> None:
     data["operations"] = np.array(json.dumps(
         [op.state_dict() for op in sim.operations], default=_jsonable))
     data["removed"] = np.array(sim.removed, dtype=np.float64).reshape(-1, 5)
+    data["accuracy"] = sim.accuracy.state_vector()
     for prefix, obj in _stateful(sim):
         for key, value in obj.state_arrays().items():
             data[f"{prefix}_{key}"] = value
@@ -143,6 +144,8 @@ def load_checkpoint(sim: Any, path: Path) -> None:
                                    if k.startswith(head)})
         sim.removed = [(float(t), int(i), int(m), float(mass), int(r))
                        for t, i, m, mass, r in z["removed"]]
+        if "accuracy" in z.files:
+            sim.accuracy.load_state_vector(z["accuracy"])
         if sim.periodic is not None:
             p = sim.periodic
             p.origin = z["pbc_origin"].copy()

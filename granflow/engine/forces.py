@@ -122,6 +122,8 @@ def rolling(sim: Any, reset_done: bool) -> None:
         (st.position, st.angular_velocity, st.radius, st.mass, st.inertia,
          st.material, rparams, sim.dt, sim.pair_fn, sim.pair_kn,
          nl.history["rolling"]), (), st.force, st.torque, None, torque_only=True)
+    ledger = sim.accuracy.ledger
+    before = st.torque[:n].copy() if ledger else None  # for the rolling torques' power
     rhist = sim.wall_rolling_history.begin(wc, st.ids, sim.n_primitives)
     if wc.count:
         if wall_torque_due(sim):
@@ -131,6 +133,12 @@ def rolling(sim: Any, reset_done: bool) -> None:
                              st.mass, st.inertia, st.material, rparams, sim.dt,
                              sim.wc_fn, sim.wc_kn, rhist, st.torque)
     sim.wall_rolling_history.end(wc.count, sim.wc_fn)
+    if ledger:
+        sim.accuracy.keep_rolling_torque(st.torque[:n] - before)
+
+
+def energy_ledger(sim: Any, reset_done: bool) -> None:
+    sim.accuracy.force_stage(sim)  # nothing unless a study asked for the ledger
 
 
 def periodic_fold(sim: Any, reset_done: bool) -> None:
@@ -174,6 +182,8 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
     ForceStage("contacts", contacts,
                "particle-particle contacts, and particle-wall contacts beside them"),
     ForceStage("rolling", rolling, "rolling resistance (if the study chose a law)"),
+    ForceStage("energy_ledger", energy_ledger,
+               "dissipation by mechanism (if an analysis asked for it)"),
     ForceStage("periodic_fold", periodic_fold, "periodic ghosts' forces to their originals"),
     ForceStage("bonds", plugin_forces("bonds"), "bond plugins' add_forces"),
     ForceStage("operations", operation_forces,
@@ -278,7 +288,8 @@ def wall_work(sim: Any) -> None:
     for wall in sim.walls:
         v = wall.motion[:3]
         if v.any():
-            sim.energy_injected -= float(sim.wall_force[wall.index] @ v) * sim.dt
+            sim.book_energy(-float(sim.wall_force[wall.index] @ v) * sim.dt,
+                            f"walls[{wall.index}] ({wall.name})")
 
 
 def pair_parameters(sim: Any) -> np.ndarray:

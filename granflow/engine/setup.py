@@ -166,6 +166,7 @@ def build(sim: Any, loaded: LoadedStudy, registry: Registry | None = None,
         guarded(where, lambda plugin=plugin: plugin.check_setup(sim))
     sim.output.prepare_first_forces(sim)
     sim.compute_forces()  # forces at t = 0 so that the first kick is right
+    sim.accuracy.start(sim)  # the reference of the run's energy balance
     return sim
 
 

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from granflow.engine import forces, guard
+from granflow.engine.accuracy import RunAccuracy
 from granflow.engine.guard import InstabilityError
 from granflow.engine.integrate_kernels import kick, kick_drift, kick_drift_reset
 from granflow.engine.setup import build, build_materials, plugin_error
@@ -93,6 +94,8 @@ class Simulation:
         self.rolling_params: np.ndarray | None = None
         #: output: trajectory frames, analyses and operations' records, restart files
         self.output = Recorder()
+        #: overlap, Coulomb share, dt fractions and the energy balance of the run
+        self.accuracy = RunAccuracy()
 
     # ------------------------------------------------------------------ setup
     @classmethod
@@ -165,9 +168,12 @@ class Simulation:
              self.gravity, self.last_stats)
         for ext in self.extensions:
             ext.kick(self)
+        if self.accuracy.ledger:
+            self.accuracy.after_kick(self)
         self.time += self.dt
         self.step_count += 1
         guard.check(self)
+        self.accuracy.after_step(self)
         for op in self.operations:
             op.after_step(self)
 
@@ -190,6 +196,7 @@ class Simulation:
         # their weight acts from the first half kick on (the step's force pass comes later)
         st.force[sl] = m[:, None] * self.gravity
         self.energy_injected += self.particle_energy(sl)
+        self.accuracy.particles_inserted(self, sl)
         self.neighbours.particles_added(st.n)
         self.output.particles_added(self, ids, sl)
         return ids
@@ -202,6 +209,7 @@ class Simulation:
         if len(idx) == 0:
             return 0
         self.energy_injected -= self.particle_energy(idx)  # it leaves with them
+        self.accuracy.particles_removed(self, idx)
         for k in idx:
             self.removed.append((self.time, int(st.ids[k]), int(st.material[k]),
                                  float(st.mass[k]), int(reason)))

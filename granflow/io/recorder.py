@@ -361,6 +361,9 @@ class Recorder:
 
     def close(self, sim: Any) -> None:
         if self.writer is not None:
+            accuracy = getattr(sim, "accuracy", None)
+            if accuracy is not None:  # what is known of the run, also when interrupted
+                self.writer.dataset.setncatts(accuracy.attributes(sim))
             self.writer.close()
             self.writer = None
         path = self.checkpoint_path

@@ -113,6 +113,22 @@ class HertzMindlin(ContactLaw):
         p[:, :, 4] = p[:, :, 3] if self.config.tangential_damping else 0.0
         return p
 
+    def spring_dashpot_form(self) -> np.ndarray:
+        """The law in the form of :mod:`granflow.engine.contact_energy_kernels`, per
+        material pair: Kn = 4/3 E* R*^(1/2), q = 3/2, kt = 8 G* R*^(1/2) d^(1/2), damping
+        2 sqrt(5/6) beta sqrt(S m*)."""
+        p = self.pair_parameters()
+        form = np.empty(p.shape[:2] + (8,))
+        form[:, :, 0] = 4.0 / 3.0 * p[:, :, 0]
+        form[:, :, 1] = 0.5
+        form[:, :, 2] = 1.5
+        form[:, :, 3] = 8.0 * p[:, :, 1]
+        form[:, :, 4] = 0.5
+        form[:, :, 5] = _DAMP * p[:, :, 3]
+        form[:, :, 6] = _DAMP * p[:, :, 4]
+        form[:, :, 7] = p[:, :, 2]
+        return form
+
     def _normal_stiffness(self, mat_i: int, mat_j: int, radius_eff: float) -> float:
         """kn of Fn = kn d^{3/2}."""
         return 4.0 / 3.0 * self.materials.effective_youngs_modulus(mat_i, mat_j) * math.sqrt(

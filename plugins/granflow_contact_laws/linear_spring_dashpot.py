@@ -108,6 +108,21 @@ class LinearSpringDashpot(ContactLaw):
         p[:, :, 4] = p[:, :, 3]
         return p
 
+    def spring_dashpot_form(self) -> np.ndarray:
+        """The law in the form of :mod:`granflow.engine.contact_energy_kernels`, per
+        material pair: Kn = kn, q = 1, kt constant, damping 2 zeta sqrt(k m*)."""
+        p = self.pair_parameters()
+        form = np.empty(p.shape[:2] + (8,))
+        form[:, :, 0] = p[:, :, 0]
+        form[:, :, 1] = 0.0
+        form[:, :, 2] = 1.0
+        form[:, :, 3] = p[:, :, 1]
+        form[:, :, 4] = 0.0
+        form[:, :, 5] = 2.0 * p[:, :, 3]
+        form[:, :, 6] = 2.0 * p[:, :, 4]
+        form[:, :, 7] = p[:, :, 2]
+        return form
+
     def contact_time(self, mat_i: int, mat_j: int, radius_eff: float, mass_eff: float,
                      speed: float) -> float:
         """Duration with a nonzero normal force: ``pi sqrt(m*/kn)`` undamped, else from

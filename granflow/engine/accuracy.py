@@ -1,0 +1,382 @@
+"""Accuracy beside speed: the figures every run reports on how well it was resolved.
+
+A faster setting (a larger dt, a softer or stiffer contact) may cost accuracy; these
+figures, printed in the closing summary of ``granflow run`` and written into the
+output's global attributes (``accuracy_*``) at the end of a run, interrupted or not, show
+it:
+
+* **Overlap** relative to the radius (a pair: to the smaller radius): the largest over
+  every step (from the deepest-contact figure the contact kernels return each step) and
+  the mean over the touching contacts of the sampled states.
+* **Coulomb limit**: the share of loaded contacts (normal force > 0) whose tangential
+  force is at the Coulomb limit, ``|Ft| = mu Fn`` (the law truncated the spring; see
+  :data:`granflow.engine.contact_energy_kernels.COULOMB_TOLERANCE`), over the sampled
+  states and at the last one.
+* **Time step** as fractions of the Rayleigh time and of the Hertz contact time the run
+  checked at its start (:mod:`granflow.engine.timestep`).
+* **Energy balance**: what was put in = what is stored + what was dissipated + residual::
+
+      initial (kinetic, rotational, elastic, bonds at the start)
+        + work of gravity (minus the change of gravitational energy, counting what
+          inserted particles brought and removed ones took)
+        + kinetic energy of particles inserted later - of particles removed (outlets)
+        + work of moving walls + of operations + other (bodies, bonds)
+      = kinetic + elastic (contacts' springs and bonds) + dissipated + residual
+
+  with the residual relative to the input. Dissipation is accumulated step by step by
+  mechanism (normal damping, tangential damping and Coulomb sliding at particle and at
+  wall contacts, rolling resistance) when the study asks for it with the analysis
+  ``frictional_work`` (``granflow_analyses``): that costs one more pass over the contacts
+  per step, which a study that does not ask never pays. Without it the summary gives
+  "dissipated + residual" as one figure.
+
+Sampled states are the output frames (the state after the frame's step); with the
+dissipation ledger on, every step. Elastic energy and dissipation need the contact law's
+spring-dashpot form (``spring_dashpot_form()``, the built-in ``hertz_mindlin`` and
+``linear_spring_dashpot`` give it; see :mod:`granflow.engine.contact_energy_kernels`);
+another law gets the overlap, time step and energy-input figures only.
+
+Everything accumulated is in :meth:`RunAccuracy.state_vector`, kept in restart files, so
+a resumed run reports what an uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from granflow.engine import contact_energy_kernels as cek
+
+#: dissipation by mechanism, the order of RunAccuracy.dissipated [J]
+MECHANISMS = ("normal_damping", "tangential_damping", "sliding", "wall_normal_damping",
+              "wall_tangential_damping", "wall_sliding", "rolling")
+_POWER_TERMS = (cek.POWER_NORMAL_DAMPING, cek.POWER_TANGENTIAL_DAMPING, cek.POWER_SLIDING)
+
+#: the scalars of the state vector kept in restart files, in order
+_SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic",
+            "inserted_kinetic", "inserted_potential", "removed_kinetic", "removed_potential",
+            "wall_input", "max_overlap", "overlap_sum", "touching_sampled", "loaded_sampled",
+            "at_limit_sampled", "samples")
+
+
+def kinetic_and_potential(sim: Any, which: slice | np.ndarray) -> tuple[float, float]:
+    """Kinetic (translational + rotational) and gravitational energy of the particles
+    ``which`` [J] (gravitational: -m g . x, zero at the origin)."""
+    st = sim.state
+    m = st.mass[which]
+    kinetic = 0.5 * float((m[:, None] * st.velocity[which] ** 2).sum()
+                          + (st.inertia[which, None] * st.angular_velocity[which] ** 2).sum())
+    return kinetic, -float((m[:, None] * st.position[which] * sim.gravity).sum())
+
+
+class RunAccuracy:
+    """The accuracy figures of one run (see the module notes). ``sim.accuracy``."""
+
+    def __init__(self) -> None:
+        #: accumulate dissipation step by step (an analysis asked for it)
+        self.ledger = False
+        self.started = False
+        #: the step from which dissipation was accumulated (0: from the start)
+        self.ledger_from_step = 0
+        self.initial_potential = 0.0
+        self.initial_elastic = 0.0
+        self.inserted_kinetic = 0.0
+        self.inserted_potential = 0.0
+        self.removed_kinetic = 0.0
+        self.removed_potential = 0.0
+        #: work of moving walls on the particles, from the contacts (ledger only) [J]
+        self.wall_input = 0.0
+        self.max_overlap = 0.0
+        self.overlap_sum = 0.0
+        self.touching_sampled = 0.0
+        self.loaded_sampled = 0.0
+        self.at_limit_sampled = 0.0
+        self.samples = 0.0
+        #: dissipated energy by mechanism (MECHANISMS) [J]
+        self.dissipated = np.zeros(len(MECHANISMS))
+        #: the terms of the pair and wall contacts at the last evaluation
+        self.pair_terms = cek.empty_terms()
+        self.wall_terms = cek.empty_terms()
+        self._form: np.ndarray | None = None
+        self._has_form = False
+        #: the half-step velocities the force pass saw, and the rolling torques it added
+        #: (rows of the particles and periodic ghosts), kept for after the kick
+        self._vel_half = np.zeros((0, 3))
+        self._omega_half = np.zeros((0, 3))
+        self._rolling_torque: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ setup
+    def enable_ledger(self, sim: Any, who: str) -> None:
+        """Accumulate dissipation by mechanism every step (``who`` asks; the error names
+        it). Call before the run starts (an analysis' ``attach``)."""
+        if not self.form_of(sim)[0]:
+            raise ValueError(
+                f"{who}: the contact law {sim.contact_law.type_name()!r} does not give its "
+                "spring-dashpot form (spring_dashpot_form()), so its dissipation cannot be "
+                "split by mechanism; hertz_mindlin and linear_spring_dashpot give it")
+        self.ledger = True
+
+    def form_of(self, sim: Any) -> tuple[bool, np.ndarray]:
+        """(whether the law gives it, the law's spring-dashpot form per material pair)."""
+        if self._form is None:
+            law = sim.contact_law
+            form = law.spring_dashpot_form() if hasattr(law, "spring_dashpot_form") else None
+            self._has_form = form is not None
+            n = sim.materials.count
+            self._form = (np.ascontiguousarray(form, dtype=np.float64) if form is not None
+                          else np.zeros((n, n, cek.N_FORM)))
+        return self._has_form, self._form
+
+    def start(self, sim: Any) -> None:
+        """The reference state (after the first force pass, before the first step)."""
+        self.evaluate(sim)
+        self.initial_potential = float(sim.last_stats[2])
+        self.initial_elastic = self.elastic_energy
+        self.ledger_from_step = sim.step_count
+        self.started = True
+        self._note_deepest(sim)
+        self._sample()
+
+    # ------------------------------------------------------------------ during the run
+    def evaluate(self, sim: Any, vel_half: np.ndarray | None = None,
+                 omega_half: np.ndarray | None = None) -> None:
+        """The terms of every touching contact now (pairs and walls); the power terms
+        need the half-step velocities of the force pass (see the kernels' notes)."""
+        st = sim.state
+        nl = sim.neighbours
+        has_form, form = self.form_of(sim)
+        vel, omega = self._full_step_velocities(sim)
+        vel_half = vel if vel_half is None else vel_half
+        omega_half = omega if omega_half is None else omega_half
+        hist = nl.history.get("contact")
+        if hist is None or hist.shape[1] < 3 or not has_form:
+            hist = np.zeros((len(nl.col), 3))
+        cek.pair_contact_terms(nl.row_start, nl.col, st.position, vel_half, omega_half, vel,
+                               omega, st.radius, st.contact_mass, st.material, has_form,
+                               form, hist, sim.pair_fn, self.pair_terms)
+        wc = sim.wall_contacts
+        wc_hist = sim.wall_history.hist
+        if wc_hist.shape[0] < wc.count or wc_hist.shape[1] < 3:
+            wc_hist = np.zeros((wc.count, 3))
+        cek.wall_contact_terms(wc.count, wc.particle, wc.material, wc.normal, wc.overlap,
+                               wc.wall_vel, vel_half, omega_half, vel, omega, st.radius,
+                               st.contact_mass, st.material, has_form, form, wc_hist,
+                               sim.wc_fn, self.wall_terms)
+
+    @staticmethod
+    def _full_step_velocities(sim: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Velocities now of the particles and of their periodic ghosts (a ghost's are
+        its original's; the state refreshes them only at the next force pass)."""
+        st = sim.state
+        pbc = sim.periodic
+        if pbc is None or not pbc.n_ghosts:
+            return st.velocity, st.angular_velocity
+        n, rows = st.n, st.n + pbc.n_ghosts
+        vel = st.velocity[:rows].copy()
+        omega = st.angular_velocity[:rows].copy()
+        vel[n:] = vel[pbc.origin]
+        omega[n:] = omega[pbc.origin]
+        return vel, omega
+
+    def force_stage(self, sim: Any) -> None:
+        """In the force pass, after the contacts and rolling: keep the half-step
+        velocities the law saw, for :meth:`after_kick` (ledger on only)."""
+        if not self.ledger:
+            return
+        st = sim.state
+        rows = st.n + (sim.periodic.n_ghosts if sim.periodic is not None else 0)
+        self._vel_half = st.velocity[:rows].copy()
+        self._omega_half = st.angular_velocity[:rows].copy()
+
+    def keep_rolling_torque(self, torque: np.ndarray) -> None:
+        """The torques the rolling stage of this force pass added (rows of the particles
+        and ghosts), for :meth:`after_kick`."""
+        self._rolling_torque = torque
+
+    def after_kick(self, sim: Any) -> None:
+        """After the kick of a step (full-step velocities): add the step's dissipation
+        by mechanism and the moving walls' work (ledger on only)."""
+        if not self.ledger or sim.step_count + 1 <= self.ledger_from_step:
+            return
+        self.evaluate(sim, self._vel_half, self._omega_half)
+        dt = sim.dt
+        p, w = self.pair_terms, self.wall_terms
+        for m, term in enumerate(_POWER_TERMS):
+            self.dissipated[m] += p[term] * dt
+            self.dissipated[3 + m] += w[term] * dt
+        self.wall_input += w[cek.POWER_WALL_INPUT] * dt
+        if self._rolling_torque is not None:
+            _, omega = self._full_step_velocities(sim)
+            power = cek.torque_power(self._rolling_torque, omega)
+            self.dissipated[6] -= power * dt
+            self._rolling_torque = None
+        self._sample()
+
+    def after_step(self, sim: Any) -> None:
+        """After each step: the deepest contact; without the ledger, the frames' sample."""
+        self._note_deepest(sim)
+        if not self.ledger and sim.is_frame_step():
+            self.evaluate(sim)
+            self._sample()
+
+    def _note_deepest(self, sim: Any) -> None:
+        deepest = max(float(sim.pair_stats[1]), float(sim.wall_stats[1]))
+        if deepest > self.max_overlap:
+            self.max_overlap = deepest
+
+    def _sample(self) -> None:
+        p, w = self.pair_terms, self.wall_terms
+        self.overlap_sum += p[cek.OVERLAP_SUM] + w[cek.OVERLAP_SUM]
+        self.touching_sampled += p[cek.TOUCHING] + w[cek.TOUCHING]
+        self.loaded_sampled += p[cek.LOADED] + w[cek.LOADED]
+        self.at_limit_sampled += p[cek.AT_LIMIT] + w[cek.AT_LIMIT]
+        self.samples += 1
+
+    def particles_inserted(self, sim: Any, rows: slice) -> None:
+        kinetic, potential = kinetic_and_potential(sim, rows)
+        self.inserted_kinetic += kinetic
+        self.inserted_potential += potential
+
+    def particles_removed(self, sim: Any, rows: np.ndarray) -> None:
+        kinetic, potential = kinetic_and_potential(sim, rows)
+        self.removed_kinetic += kinetic
+        self.removed_potential += potential
+
+    # ------------------------------------------------------------------ figures
+    @property
+    def elastic_energy(self) -> float:
+        """Energy stored in the contacts' springs at the last evaluation [J]."""
+        p, w = self.pair_terms, self.wall_terms
+        return float(p[cek.ELASTIC_NORMAL] + p[cek.ELASTIC_TANGENTIAL]
+                     + w[cek.ELASTIC_NORMAL] + w[cek.ELASTIC_TANGENTIAL])
+
+    def coulomb_share_now(self) -> float:
+        loaded = self.pair_terms[cek.LOADED] + self.wall_terms[cek.LOADED]
+        at_limit = self.pair_terms[cek.AT_LIMIT] + self.wall_terms[cek.AT_LIMIT]
+        return float(at_limit / loaded) if loaded else math.nan
+
+    def energy_balance(self, sim: Any) -> dict[str, float]:
+        """The energy balance now (see the module notes) [J]; the elastic energy from a
+        fresh evaluation of the contacts."""
+        self.evaluate(sim)
+        s = sim.last_stats
+        kinetic = float(s[0] + s[1])
+        potential = float(s[2])
+        bonds = sim.bond_energy()
+        books = sim.energy_by_source
+        operations = sum(v for k, v in books.items() if k.startswith("operations["))
+        walls_booked = sum(v for k, v in books.items() if k.startswith("walls["))
+        inserted = self.inserted_kinetic + self.inserted_potential
+        removed = self.removed_kinetic + self.removed_potential
+        walls = self.wall_input if self.ledger else walls_booked
+        other = sim.energy_injected - inserted + removed - walls_booked - operations
+        # energy_reference: kinetic + gravitational + bonds at the start
+        initial = sim.energy_reference - self.initial_potential + self.initial_elastic
+        gravity = (self.initial_potential - potential + self.inserted_potential
+                   - self.removed_potential)
+        put_in = (initial + gravity + self.inserted_kinetic - self.removed_kinetic + walls
+                  + operations + other)
+        elastic = self.elastic_energy + bonds
+        out = {"initial": initial, "gravity": gravity, "insertion": self.inserted_kinetic,
+               "removal": -self.removed_kinetic, "walls": walls, "operations": operations,
+               "other": other, "input": put_in, "kinetic": kinetic, "elastic": elastic}
+        lost = put_in - kinetic - elastic
+        if self.ledger:
+            dissipated = float(self.dissipated.sum())
+            out.update({f"dissipated_{m}": float(v)
+                        for m, v in zip(MECHANISMS, self.dissipated, strict=True)})
+            out["dissipated"] = dissipated
+            out["residual"] = lost - dissipated
+            out["residual_relative"] = (out["residual"] / abs(put_in) if put_in
+                                        else math.nan)
+        else:
+            out["dissipated_and_residual"] = lost
+        return out
+
+    def figures(self, sim: Any) -> dict[str, float | str]:
+        """Every figure, by attribute name (without the ``accuracy_`` prefix)."""
+        has_form, _ = self.form_of(sim)
+        balance = self.energy_balance(sim)
+        rep = sim.dt_report
+        out: dict[str, float | str] = {
+            "max_overlap_fraction": self.max_overlap,
+            "mean_overlap_fraction": (self.overlap_sum / self.touching_sampled
+                                      if self.touching_sampled else math.nan),
+            "sampled_states": self.samples,
+            "sampling": "every step" if self.ledger else "output frames",
+            "dt_rayleigh_fraction": sim.dt / rep.rayleigh_time,
+            "dt_contact_time_fraction": sim.dt / rep.contact_time,
+        }
+        if has_form:
+            out["coulomb_share"] = (self.at_limit_sampled / self.loaded_sampled
+                                    if self.loaded_sampled else math.nan)
+            out["coulomb_share_last"] = self.coulomb_share_now()
+            out.update({f"energy_{k}": v for k, v in balance.items()})
+        else:
+            out.update({f"energy_{k}": v for k, v in balance.items()
+                        if k not in ("elastic", "dissipated_and_residual")})
+        return out
+
+    def attributes(self, sim: Any) -> dict[str, float | str]:
+        """The figures as global attributes of the output (``accuracy_*``; a figure not
+        known, e.g. a share without loaded contacts, is left out)."""
+        return {f"accuracy_{k}": v for k, v in self.figures(sim).items()
+                if isinstance(v, str) or math.isfinite(v)}
+
+    def summary_lines(self, sim: Any) -> list[str]:
+        """The closing summary's accuracy lines."""
+        f = self.figures(sim)
+        has_form, _ = self.form_of(sim)
+        lines = [f"overlap / radius: largest {f['max_overlap_fraction']:.3g} (any step), "
+                 f"mean {f['mean_overlap_fraction']:.3g} (contacts at {f['sampling']}); "
+                 f"dt = {f['dt_rayleigh_fraction']:.3g} Rayleigh time, "
+                 f"{f['dt_contact_time_fraction']:.3g} contact time"]
+        if has_form:
+            lines.append(f"contacts at the Coulomb limit: {_percent(f['coulomb_share'])} of "
+                         f"the loaded contacts ({f['sampling']}), "
+                         f"{_percent(f['coulomb_share_last'])} at the end")
+        e = {k[len("energy_"):]: v for k, v in f.items() if k.startswith("energy_")}
+        parts = [f"{name} {e[name]:.4g}" for name in
+                 ("initial", "gravity", "insertion", "removal", "walls", "operations",
+                  "other") if e[name] != 0.0]
+        lines.append(f"energy put in {e['input']:.4g} J ({', '.join(parts) or 'none'})")
+        stored = f"kinetic {e['kinetic']:.4g} J"
+        if "elastic" in e:
+            stored += f" + elastic {e['elastic']:.4g} J"
+        if "dissipated" in e:
+            split = ", ".join(f"{m.replace('_', ' ')} {e['dissipated_' + m]:.3g}"
+                              for m in MECHANISMS if e["dissipated_" + m] != 0.0)
+            lines.append(f"  = {stored} + dissipated {e['dissipated']:.4g} J "
+                         f"({split or 'none'}) + residual {e['residual']:.3g} J "
+                         f"({_signed_relative(e['residual_relative'])} of the input)")
+        elif "dissipated_and_residual" in e:
+            lines.append(f"  = {stored} + dissipated and residual "
+                         f"{e['dissipated_and_residual']:.4g} J (dissipation by mechanism "
+                         "and the residual: add the analysis frictional_work)")
+        else:
+            lines.append(f"  = {stored} + the rest {e['input'] - e['kinetic']:.4g} J (the "
+                         "contact law gives no spring-dashpot form: elastic and dissipated "
+                         "energy unknown)")
+        return lines
+
+    # ------------------------------------------------------------------ restart files
+    def state_vector(self) -> np.ndarray:
+        scalars = [float(getattr(self, name)) for name in _SCALARS]
+        return np.concatenate([scalars, self.dissipated])
+
+    def load_state_vector(self, values: np.ndarray) -> None:
+        for name, value in zip(_SCALARS, values[: len(_SCALARS)], strict=True):
+            setattr(self, name, float(value))
+        self.started = bool(self.started)
+        self.ledger_from_step = int(self.ledger_from_step)
+        self.dissipated[:] = values[len(_SCALARS):]
+
+
+def _percent(share: float) -> str:
+    return "n/a (no loaded contacts)" if not math.isfinite(share) else f"{100 * share:.3g} %"
+
+
+def _signed_relative(value: float) -> str:
+    return "n/a" if not math.isfinite(value) else f"{value:+.2e}"
