@@ -1,0 +1,254 @@
+"""The accuracy figures of a run (granflow.engine.accuracy) against known answers.
+
+* Two-sphere impact (studies/two_sphere_impact.yaml, Hertz-Mindlin, e = 0.5): the energy
+  balance closes. The ledger takes each force's power with the full-step velocities,
+  which is the work velocity Verlet does, so what is left is the quadrature error of the
+  elastic and damping work: second order in dt / t_c. At dt / t_c = 0.003 that is of order
+  (dt / t_c)^2 ~ 1e-5 of the input; the test allows 1e-4 and checks the order (doubling
+  dt multiplies the residual by 4 +- 1).
+* Elastic impact (e = 1): the largest overlap against the Hertz closed form
+  (15 m* v^2 / (16 E* sqrt(R*)))^(2/5), to 1e-4 (the peak falls between two steps: an
+  error of order (dt / t_c)^2), and the mean overlap over the contact against its
+  quadrature over the Hertz collision, to 5e-3 (a time average over ~330 contact steps
+  whose first and last sample may each be a step off: of order dt / t_c = 0.003).
+* A sphere launched sliding on a floor (mu = 0.3): the Coulomb share is 1 while it slides;
+  the friction work until it rolls is m v0^2 / 7 (Coulomb sliding, the rigid-body
+  solution), to 2e-3 (the step at which sliding ends, dt / t_slide = 3e-4, and the
+  normal settling, both far below).
+* A resting pyramid of five spheres: its contacts stick, the share is below 1.
+* A resumed run reports the same figures as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy.integrate import quad
+from typer.testing import CliRunner
+
+from granflow.cli import app
+from granflow.engine.accuracy import MECHANISMS, RunAccuracy
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
+from granflow.testing import run_straight_and_resumed
+
+GRAIN = {"density": 2500.0, "youngs_modulus": 1.0e8, "poissons_ratio": 0.25}
+WALL = {"density": 7800.0, "youngs_modulus": 2.0e8, "poissons_ratio": 0.3}
+LEDGER = [{"type": "frictional_work"}]
+
+
+def run_study(write_study, data: dict) -> Simulation:
+    sim = Simulation.from_study(load_study(write_study(data)))
+    sim.run()
+    return sim
+
+
+def impact(two_sphere_data: dict, dt: float = 1e-7, restitution: float = 0.5) -> dict:
+    data = copy.deepcopy(two_sphere_data)
+    data.pop("output")
+    data["analyses"] = LEDGER
+    data["run"] = {"dt": dt, "duration": 1e-4}
+    for pair in data["interactions"]:
+        pair["restitution"] = restitution
+    return data
+
+
+def e_star(a: dict, b: dict) -> float:
+    """Effective Young's modulus (values as the study's YAML gives them: 4.8e10 is a
+    string to PyYAML)."""
+    return 1.0 / ((1 - float(a["poissons_ratio"]) ** 2) / float(a["youngs_modulus"])
+                  + (1 - float(b["poissons_ratio"]) ** 2) / float(b["youngs_modulus"]))
+
+
+# ----------------------------------------------------------------------- energy balance
+
+
+def test_impact_energy_balance_closes_to_second_order(write_study, two_sphere_data):
+    residuals = []
+    for dt in (1e-7, 2e-7):
+        sim = run_study(write_study, impact(two_sphere_data, dt))
+        balance = sim.accuracy.energy_balance(sim)
+        # nothing but the initial kinetic energy goes in; all of it is lost to damping
+        assert balance["input"] == pytest.approx(balance["initial"], rel=1e-15)
+        assert balance["initial"] > 1.0
+        assert balance["kinetic"] == pytest.approx(0.25 * balance["initial"], rel=2e-3)
+        assert balance["dissipated"] == pytest.approx(balance["dissipated_normal_damping"],
+                                                      rel=1e-12)
+        assert balance["elastic"] == 0.0  # apart again at the end
+        residuals.append(balance["residual_relative"])
+    assert abs(residuals[0]) < 1e-4
+    assert 3.0 < residuals[1] / residuals[0] < 5.0
+
+
+def test_linear_law_balance_closes(write_study, two_sphere_data):
+    data = impact(two_sphere_data)
+    data["contact"] = {"type": "linear_spring_dashpot", "normal_stiffness": 1e7}
+    sim = run_study(write_study, data)
+    balance = sim.accuracy.energy_balance(sim)
+    # e = 0.5 comes out low by the law's first-order time-step error (dt / t_c = 1.3e-3)
+    assert balance["kinetic"] == pytest.approx(0.25 * balance["input"], rel=5e-3)
+    assert abs(balance["residual_relative"]) < 1e-4
+
+
+# ------------------------------------------------------------------------------ overlap
+
+
+def hertz_mean_over_max() -> float:
+    """Time-mean overlap over a Hertz collision / its largest: with x = d / d_max the
+    approach speed is v sqrt(1 - x^(5/2)), so dt ~ dx / sqrt(1 - x^(5/2))."""
+    time = quad(lambda x: 1.0 / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0]
+    moment = quad(lambda x: x / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0]
+    return moment / time
+
+
+def test_impact_overlap_against_hertz(write_study, two_sphere_data):
+    data = impact(two_sphere_data, restitution=1.0)
+    sim = run_study(write_study, data)
+    glass = data["materials"]["glass"]
+    r = data["particles"][0]["radius"]
+    m = float(glass["density"]) * 4 / 3 * math.pi * r ** 3
+    m_eff, r_eff, speed = m / 2, r / 2, 20.0
+    peak = (15 * m_eff * speed ** 2 / (16 * e_star(glass, glass) * math.sqrt(r_eff))) ** 0.4
+    f = sim.accuracy.figures(sim)
+    assert f["max_overlap_fraction"] == pytest.approx(peak / r, rel=1e-4)
+    assert f["mean_overlap_fraction"] == pytest.approx(hertz_mean_over_max() * peak / r,
+                                                       rel=5e-3)
+    # e = 1: no damping; fe - fn is rounding (the law writes fe as 2/3 Sn d)
+    assert abs(f["energy_dissipated"]) < 1e-12 * f["energy_input"]
+    assert abs(f["energy_residual_relative"]) < 1e-4
+    rep = sim.dt_report
+    assert f["dt_rayleigh_fraction"] == pytest.approx(1e-7 / rep.rayleigh_time, rel=1e-12)
+    assert f["dt_contact_time_fraction"] == pytest.approx(1e-7 / rep.contact_time, rel=1e-12)
+
+
+# ---------------------------------------------------------------------- sliding, resting
+
+
+def sliding_sphere(duration_of_slide: float, speed: float = 0.5, mu: float = 0.3,
+                   **extra) -> tuple[dict, float, float]:
+    """A sphere set sliding along a floor at its static overlap; (study, its mass, the
+    time it slides before rolling, 2 v0 / (7 mu g))."""
+    r, g = 0.005, 9.81
+    m = GRAIN["density"] * 4 / 3 * math.pi * r ** 3
+    static = (m * g / (4 / 3 * e_star(GRAIN, WALL) * math.sqrt(r))) ** (2 / 3)
+    t_slide = 2 * speed / (7 * mu * g)
+    data = {
+        "name": "sliding-sphere", "seed": 1, "materials": {"glass": GRAIN, "steel": WALL},
+        "interactions": [{"materials": ["glass", "steel"], "restitution": 0.5,
+                          "friction": mu},
+                         {"materials": ["glass", "glass"], "restitution": 0.5,
+                          "friction": mu}],
+        "contact": {"type": "hertz_mindlin"},
+        "particles": [{"type": "explicit", "material": "glass", "radius": r,
+                       "positions": [[0.0, 0.0, r - static]],
+                       "velocities": [[speed, 0.0, 0.0]]}],
+        "walls": [{"type": "plane", "name": "floor", "point": [0, 0, 0],
+                   "normal": [0, 0, 1], "material": "steel"}],
+        "gravity": [0.0, 0.0, -g],
+        "run": {"dt_rayleigh_fraction": 0.1, "duration": duration_of_slide * t_slide},
+        **extra}
+    return data, m, t_slide
+
+
+def test_sliding_sphere_is_at_the_coulomb_limit(write_study):
+    data, _, _ = sliding_sphere(0.8, analyses=LEDGER)
+    sim = run_study(write_study, data)
+    f = sim.accuracy.figures(sim)
+    assert f["sampled_states"] > 1000
+    assert f["coulomb_share"] == 1.0
+    assert f["coulomb_share_last"] == 1.0
+
+
+def test_frictional_work_of_a_sliding_sphere(write_study):
+    data, m, _ = sliding_sphere(1.5, analyses=LEDGER)
+    sim = run_study(write_study, data)
+    balance = sim.accuracy.energy_balance(sim)
+    v0 = 0.5
+    assert balance["dissipated_wall_sliding"] == pytest.approx(m * v0 ** 2 / 7, rel=2e-3)
+    # rolling now: 5/7 v0, kinetic energy 1/2 m v^2 (1 + 2/5)
+    assert balance["kinetic"] == pytest.approx(0.5 * m * (5 / 7 * v0) ** 2 * 1.4, rel=2e-3)
+    assert abs(balance["residual_relative"]) < 1e-3
+    assert sim.accuracy.figures(sim)["coulomb_share_last"] == 0.0  # rolls, sticks
+
+
+def test_resting_pyramid_sticks(write_study):
+    r, mu = 0.005, 0.5
+    data, _, _ = sliding_sphere(1.0)
+    data["run"] = {"dt_rayleigh_fraction": 0.1, "steps": 2000}
+    base = [[x, y, r] for x in (-r, r) for y in (-r, r)]
+    data["particles"] = [{"type": "explicit", "material": "glass", "radius": r,
+                          "positions": base + [[0.0, 0.0, r + math.sqrt(2) * r]]}]
+    for pair in data["interactions"]:
+        pair["friction"] = mu
+    sim = run_study(write_study, data)
+    f = sim.accuracy.figures(sim)
+    assert f["sampling"] == "output frames"
+    assert 0.0 <= f["coulomb_share"] < 1.0
+    assert 0.0 <= f["coulomb_share_last"] < 1.0
+    assert f["energy_dissipated_and_residual"] > 0.0
+    assert "energy_residual" not in f  # no ledger asked for
+
+
+# ----------------------------------------------------------------- resume, output, CLI
+
+
+def test_resumed_run_reports_the_same_figures(tmp_path, write_study):
+    data, _, _ = sliding_sphere(1.5, analyses=LEDGER)
+    data["output"] = {"path": "out.nc", "every_steps": 500, "checkpoint_interval": 0.0}
+    whole, again = run_straight_and_resumed(load_study(write_study(data)), tmp_path,
+                                            cut=1700, resumed_at=1500)
+    expected, got = whole.accuracy.figures(whole), again.accuracy.figures(again)
+    assert set(got) == set(expected)
+    for key, value in expected.items():
+        if isinstance(value, str):
+            assert got[key] == value, key
+        else:
+            assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+    with xr.open_dataset(tmp_path / "cut" / "out.nc") as ds:
+        attrs = ds.attrs
+        assert attrs["accuracy_energy_dissipated_wall_sliding"] == pytest.approx(
+            expected["energy_dissipated_wall_sliding"], rel=1e-12)
+        assert attrs["accuracy_coulomb_share_last"] == 0.0
+        assert attrs["accuracy_sampling"] == "every step"
+    with xr.open_dataset(tmp_path / "cut" / "out.nc", group="frictional_work") as rec:
+        work = rec["frictional_work"].values
+        assert rec["frictional_work"].attrs["units"] == "J"
+        assert np.all(np.diff(work) >= 0.0) and work[-1] > 0.0
+        assert work[-1] == pytest.approx(expected["energy_dissipated_wall_sliding"],
+                                         rel=1e-12)
+
+
+def test_cli_summary_and_attributes(tmp_path, two_sphere_data, write_study):
+    data = impact(two_sphere_data)
+    data["output"] = {"path": str(tmp_path / "impact.nc"), "every_steps": 100}
+    result = CliRunner().invoke(app, ["run", str(write_study(data)), "-q"])
+    assert result.exit_code == 0, result.output
+    out = result.stdout
+    assert "overlap / radius: largest" in out
+    assert "Coulomb limit" in out
+    assert "residual" in out and "of the input" in out
+    with xr.open_dataset(tmp_path / "impact.nc") as ds:
+        for name in ("max_overlap_fraction", "dt_rayleigh_fraction", "energy_input",
+                     "energy_residual_relative", "energy_dissipated_normal_damping"):
+            assert f"accuracy_{name}" in ds.attrs, name
+
+
+def test_ledger_refused_for_a_law_without_its_form():
+    class Law:
+        def type_name(self):
+            return "example_linear_elastic"
+
+    class Materials:
+        count = 1
+
+    class Sim:
+        contact_law = Law()
+        materials = Materials()
+
+    with pytest.raises(ValueError, match="frictional_work.*example_linear_elastic"):
+        RunAccuracy().enable_ledger(Sim(), "analyses: frictional_work")
+    assert len(MECHANISMS) == 7
