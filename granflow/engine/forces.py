@@ -11,9 +11,11 @@ went; periodic images follow), then runs :data:`FORCE_STAGES` in order:
    detection, the per-contact history, the law's wall kernel, the force on each wall and,
    when asked for, its torque);
 3. ``rolling`` — rolling resistance on the same contacts (only if the study chose a law);
-4. ``periodic_fold`` — what the periodic ghosts received goes to their originals;
-5. ``bonds`` — every bond plugin's ``add_forces(sim)`` (joint springs ...);
-6. ``operations`` — every operation's ``add_forces(sim)``, the work of what it adds
+4. ``energy_ledger`` — keeps the half-step velocities for the dissipation ledger of
+   :mod:`granflow.engine.accuracy` (only when a study asked for it: ``frictional_work``);
+5. ``periodic_fold`` — what the periodic ghosts received goes to their originals;
+6. ``bonds`` — every bond plugin's ``add_forces(sim)`` (joint springs ...);
+7. ``operations`` — every operation's ``add_forces(sim)``, the work of what it adds
    booked for it in the energy ledger (:func:`operation_forces`).
 
 A stage that runs the plugins of one kind is declared by that kind

@@ -15,9 +15,12 @@ Step order (one call of :meth:`Simulation.step`)::
                  operations' add_forces (servo plates ...)
     kick:        v(t+dt) = v(t+dt/2) + dt/2 F(t+dt)/m   (+ energies, speed, NaN check)
     for ext in extensions: ext.kick(sim)        # rigid bodies: gather, kick, members
+    dissipation ledger (granflow.engine.accuracy; only if a study asked for it)
     t += dt; step += 1
     stability guard (granflow.engine.guard: NaN/Inf, overlap, kinetic energy; the bonds'
                  elastic energy counts as potential energy) -> InstabilityError
+    accuracy figures (granflow.engine.accuracy): the deepest contact; at output frames
+                 the overlaps, Coulomb share and elastic energy of the contacts
     for op in operations: op.after_step(sim)
     output (granflow.io.recorder): the streams due at this step (trajectory frames,
                  analyses), then the restart file when due
