@@ -222,6 +222,28 @@ def test_resumed_run_reports_the_same_figures(tmp_path, write_study):
                                          rel=1e-12)
 
 
+def test_interrupted_run_writes_what_is_known(tmp_path, write_study):
+    data, _, _ = sliding_sphere(1.5)
+    data["output"] = {"path": str(tmp_path / "cut.nc"), "every_steps": 500}
+    sim = Simulation.from_study(load_study(write_study(data)))
+
+    def interrupt(sim):
+        if sim.step_count == 1200:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(progress=interrupt, progress_every=0.0)
+    sim.close()  # what `granflow run` does on Ctrl-C
+    with xr.open_dataset(tmp_path / "cut.nc") as ds:
+        attrs = ds.attrs
+    assert attrs["accuracy_sampling"] == "output frames"
+    assert attrs["accuracy_sampled_states"] == 3  # the start and frames 500, 1000
+    assert attrs["accuracy_coulomb_share"] == 1.0  # still sliding
+    assert attrs["accuracy_max_overlap_fraction"] > 0.0
+    assert attrs["accuracy_energy_input"] == pytest.approx(
+        sim.accuracy.energy_balance(sim)["input"], rel=1e-12)
+
+
 def test_cli_summary_and_attributes(tmp_path, two_sphere_data, write_study):
     data = impact(two_sphere_data)
     data["output"] = {"path": str(tmp_path / "impact.nc"), "every_steps": 100}
