@@ -64,6 +64,19 @@ COULOMB_TOLERANCE = 1e-6
 
 
 @numba.njit(inline="always", error_model="numpy")
+def _power(x, p):
+    """x**p, without the library pow for the exponents the built-in laws use (pow costs
+    ten times a square root: measured as most of a dense bed's pass)."""
+    if p == 0.0:
+        return 1.0
+    if p == 0.5:
+        return math.sqrt(x)
+    if p == 1.0:
+        return x
+    return x ** p
+
+
+@numba.njit(inline="always", error_model="numpy")
 def _add_contact(out, has_form, form, a, b, delta, depth, nx, ny, nz, vx, vy, vz, hvx, hvy,
                  hvz, R, m, fn, hx, hy, hz):
     """Add one touching contact's terms to ``out`` (``v`` the full-step, ``hv`` the
@@ -84,10 +97,10 @@ def _add_contact(out, has_form, form, a, b, delta, depth, nx, ny, nz, vx, vy, vz
     b_t = form[a, b, 4]
     c_t = form[a, b, 6]
     mu = form[a, b, 7]
-    kn = a_n * R ** b_n
-    d_q1 = delta ** (q - 1.0)
+    kn = a_n * _power(R, b_n)
+    d_q1 = _power(delta, q - 1.0)
     fe = kn * d_q1 * delta
-    kt = a_t * R ** b_t * d_q1
+    kt = a_t * _power(R, b_t) * d_q1
     out[ELASTIC_NORMAL] += fe * delta / (q + 1.0)
     h2 = hx * hx + hy * hy + hz * hz
     out[ELASTIC_TANGENTIAL] += 0.5 * kt * h2
