@@ -16,7 +16,8 @@ spheres squeezed into load-bearing contact, about 2.4 contacts per particle like
 settled P1 bed, without its 15,000 settling steps). Each variant times ``--steps`` steps
 from a checkpoint of the state, repeated ``--repeats`` times in turn with the others (so
 a burst of other work on a shared machine hits all variants alike); the median is
-reported::
+reported, in CPU time of the process (with one thread, what a shared machine's other
+work moves least; compare within one invocation)::
 
     python benchmarks/run_accuracy_cost.py               # 300 steps, 3 repeats
     python benchmarks/run_accuracy_cost.py --threads 1 --steps 200
@@ -67,18 +68,18 @@ def time_variants(sim, steps: int, repeats: int, every: int) -> dict[str, float]
                 for variant in VARIANTS:
                     load_checkpoint(sim, start)
                     set_variant(sim, variant, original_stages, original_after_step)
-                    t0 = time.perf_counter()
+                    t0 = time.process_time()
                     for _ in range(steps):
                         sim.step()
-                    seconds[variant].append(time.perf_counter() - t0)
+                    seconds[variant].append(time.process_time() - t0)
         finally:
             set_variant(sim, "figures", original_stages, original_after_step)
     out = {v: statistics.median(s) / steps for v, s in seconds.items()}
     samples = []
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         sim.accuracy.evaluate(sim)
-        samples.append(time.perf_counter() - t0)
+        samples.append(time.process_time() - t0)
     out["frame_sample"] = statistics.median(samples)
     return out
 
@@ -90,7 +91,7 @@ def report(name: str, sim, per_step: dict[str, float]) -> None:
           f"{sim.neighbours.n_pairs / n:.2f} listed pairs per particle")
     for v in VARIANTS:
         t = per_step[v]
-        print(f"  {v:8s} {1e3 * t:7.3f} ms/step  {n / t / 1e6:6.2f} M particle-steps/s  "
+        print(f"  {v:8s} {1e3 * t:7.3f} CPU ms/step  {n / t / 1e6:6.2f} M particle-steps/s  "
               f"{100 * (t / base - 1):+6.1f} %")
     print(f"  one frame's sample (overlaps, Coulomb share, elastic energy): "
           f"{1e3 * per_step['frame_sample']:.3f} ms")
