@@ -25,7 +25,9 @@ it:
 
   with the residual relative to the input. Dissipation is accumulated step by step by
   mechanism (normal damping, tangential damping and Coulomb sliding at particle and at
-  wall contacts, rolling resistance) when the study asks for it with the analysis
+  wall contacts, rolling resistance; sliding is the tangential work neither stored in the
+  springs nor damped, see :mod:`granflow_analyses.dissipation`) when the study asks for
+  it with the analysis
   ``frictional_work`` (``granflow_analyses``): that costs one more pass over the contacts
   per step, which a study that does not ask never pays. Without it the summary gives
   "dissipated + residual" as one figure.
@@ -52,13 +54,13 @@ from granflow.engine import contact_energy_kernels as cek
 #: dissipation by mechanism, the order of RunAccuracy.dissipated [J]
 MECHANISMS = ("normal_damping", "tangential_damping", "sliding", "wall_normal_damping",
               "wall_tangential_damping", "wall_sliding", "rolling")
-_POWER_TERMS = (cek.POWER_NORMAL_DAMPING, cek.POWER_TANGENTIAL_DAMPING, cek.POWER_SLIDING)
 
 #: the scalars of the state vector kept in restart files, in order
 _SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic",
             "inserted_kinetic", "inserted_potential", "removed_kinetic", "removed_potential",
             "wall_input", "max_overlap", "overlap_sum", "touching_sampled", "loaded_sampled",
-            "at_limit_sampled", "samples")
+            "at_limit_sampled", "samples", "pair_tangential_elastic",
+            "wall_tangential_elastic")
 
 
 def kinetic_and_potential(sim: Any, which: slice | np.ndarray) -> tuple[float, float]:
@@ -94,6 +96,9 @@ class RunAccuracy:
         self.loaded_sampled = 0.0
         self.at_limit_sampled = 0.0
         self.samples = 0.0
+        #: the energy in the tangential springs at the last step (pairs, walls) [J]
+        self.pair_tangential_elastic = 0.0
+        self.wall_tangential_elastic = 0.0
         #: dissipated energy by mechanism (MECHANISMS) [J]
         self.dissipated = np.zeros(len(MECHANISMS))
         #: the terms of the pair and wall contacts at the last evaluation
@@ -134,6 +139,8 @@ class RunAccuracy:
         self.evaluate(sim)
         self.initial_potential = float(sim.last_stats[2])
         self.initial_elastic = self.elastic_energy
+        self.pair_tangential_elastic = float(self.pair_terms[cek.ELASTIC_TANGENTIAL])
+        self.wall_tangential_elastic = float(self.wall_terms[cek.ELASTIC_TANGENTIAL])
         self.ledger_from_step = sim.step_count
         self.started = True
         self._note_deepest(sim)
@@ -203,9 +210,16 @@ class RunAccuracy:
         self.evaluate(sim, self._vel_half, self._omega_half)
         dt = sim.dt
         p, w = self.pair_terms, self.wall_terms
-        for m, term in enumerate(_POWER_TERMS):
-            self.dissipated[m] += p[term] * dt
-            self.dissipated[3 + m] += w[term] * dt
+        for offset, terms, attribute in ((0, p, "pair_tangential_elastic"),
+                                         (3, w, "wall_tangential_elastic")):
+            normal = terms[cek.POWER_NORMAL_DAMPING] * dt
+            damping = terms[cek.POWER_TANGENTIAL_DAMPING] * dt
+            # sliding: the tangential work neither stored in the springs nor damped
+            stored = float(terms[cek.ELASTIC_TANGENTIAL])
+            sliding = (terms[cek.POWER_TANGENTIAL] * dt - (stored - getattr(self, attribute))
+                       - damping)
+            setattr(self, attribute, stored)
+            self.dissipated[offset:offset + 3] += (normal, damping, sliding)
         self.wall_input += w[cek.POWER_WALL_INPUT] * dt
         if self._rolling_torque is not None:
             _, omega = self._full_step_velocities(sim)

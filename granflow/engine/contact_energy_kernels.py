@@ -13,7 +13,8 @@ left behind (positions, velocities, the normal force ``fn`` and the shear displa
 ``ELASTIC_TANGENTIAL``   U_t = kt |xi|^2 / 2               [J]
 ``POWER_NORMAL_DAMPING``   (fe - fn) vn                    [W]
 ``POWER_TANGENTIAL_DAMPING``   ct |vt|^2 (sticking contacts)   [W]
-``POWER_SLIDING``   -Ft . vt (contacts at the Coulomb limit)   [W]
+``POWER_TANGENTIAL``   -Ft . vt: the work into the tangential spring, dashpot and slider
+               of every loaded contact   [W]
 ``POWER_WALL_INPUT``   F . v_wall: what a moving wall puts in (wall contacts)   [W]
 
 for a contact law of the spring-dashpot form the built-in laws share (``form[a, b]``, one
@@ -34,10 +35,10 @@ x_n) summed by parts, what the kinetic energy changes by up to a bounded term. S
 terms are each force's part times the full-step velocity; that makes the energy balance
 close to second order in dt (a power taken with the half-step velocity leaves a first-
 order residual). A sliding contact's spring was truncated by the law to ``xi = -Ft / kt``,
-so there ``Ft = -kt xi`` exactly; a sticking contact's damping force is ``-ct vt`` with the
-half-step ``vt`` the law saw, its spring force ``-kt xi`` conservative (its work is the
-change of U_t). Without a ledger (sampling only) both velocity arguments are the same
-array and only the non-power terms are used.
+so there ``Ft = -kt xi`` exactly; a sticking contact's force is ``-kt xi - ct vt`` with
+the half-step ``vt`` the law saw, its damping part dissipated. Without a ledger
+(sampling only) both velocity arguments are the same array and only the non-power terms
+are used.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ import numpy as np
 # ---- entries of the sums array ``out`` (one per contact list)
 TOUCHING, OVERLAP_SUM, OVERLAP_MAX, LOADED, AT_LIMIT = 0, 1, 2, 3, 4
 ELASTIC_NORMAL, ELASTIC_TANGENTIAL = 5, 6
-POWER_NORMAL_DAMPING, POWER_TANGENTIAL_DAMPING, POWER_SLIDING, POWER_WALL_INPUT = 7, 8, 9, 10
+POWER_NORMAL_DAMPING, POWER_TANGENTIAL_DAMPING, POWER_TANGENTIAL, POWER_WALL_INPUT = 7, 8, 9, 10
 N_TERMS = 11
 
 #: the spring-dashpot form of a material pair: ``form[a, b, :]``
@@ -114,19 +115,23 @@ def _add_contact(out, has_form, form, a, b, delta, depth, nx, ny, nz, vx, vy, vz
         return 0.0, 0.0, 0.0
     if kt * math.sqrt(h2) >= (1.0 - COULOMB_TOLERANCE) * mu * fn:
         out[AT_LIMIT] += 1.0
-        # truncated spring: Ft = -kt xi; all of -Ft . vt goes into sliding
+        # truncated spring: Ft = -kt xi
         ftx = -kt * hx
         fty = -kt * hy
         ftz = -kt * hz
-        out[POWER_SLIDING] -= ftx * vtx + fty * vty + ftz * vtz
+        out[POWER_TANGENTIAL] -= ftx * vtx + fty * vty + ftz * vtz
         return ftx, fty, ftz
     hvn = hvx * nx + hvy * ny + hvz * nz
     htx = hvx - hvn * nx
     hty = hvy - hvn * ny
     htz = hvz - hvn * nz
     ct = c_t * math.sqrt(kt * m)
+    ftx = -kt * hx - ct * htx
+    fty = -kt * hy - ct * hty
+    ftz = -kt * hz - ct * htz
     out[POWER_TANGENTIAL_DAMPING] += ct * (htx * vtx + hty * vty + htz * vtz)
-    return -kt * hx - ct * htx, -kt * hy - ct * hty, -kt * hz - ct * htz
+    out[POWER_TANGENTIAL] -= ftx * vtx + fty * vty + ftz * vtz
+    return ftx, fty, ftz
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -8,10 +8,16 @@ step), ``n`` the contact normal, ``vn = v . n``, ``vt = v - vn n`` at the contac
 
     normal damping       (fe - fn) vn dt      fe the elastic part of the normal force
     tangential damping   ct |vt|^2 dt         sticking contacts (|Ft| < mu fn)
-    Coulomb sliding      -Ft . vt dt          contacts at the limit (|Ft| = mu fn)
+    Coulomb sliding      -Ft . vt dt - dU_t - tangential damping: the tangential work
+                         neither stored in the springs (U_t = kt |xi|^2 / 2) nor damped,
+                         i.e. what the Coulomb limit's truncations of the spring took
     rolling              -sum Mr . omega dt   the rolling-resistance torques' work
 
-separately for particle-particle and particle-wall contacts. The **frictional work** is
+separately for particle-particle and particle-wall contacts (velocities: the full step,
+see :mod:`granflow.engine.contact_energy_kernels`). The sliding figure also holds the
+little the incremental spring gains or loses as its stiffness changes with the overlap
+(``kt ~ sqrt(d)`` in Hertz-Mindlin: the spring is not a potential): on P1's first 3,000
+steps about 1 % of it. The **frictional work** is
 the Coulomb sliding work at particle and wall contacts (what wear and heating by friction
 scale with). Each record holds the totals from the start of the run up to its state
 [J], with the energy balance of the run (input, kinetic, elastic, residual; see

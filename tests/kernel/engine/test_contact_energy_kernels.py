@@ -58,11 +58,11 @@ def oracle_contact(form_ab, delta, depth, normal, v_rel, v_rel_half, r_eff, m_ef
         if kt * np.linalg.norm(xi) >= (1 - cek.COULOMB_TOLERANCE) * mu * fn:
             out[cek.AT_LIMIT] = 1
             ft = -kt * xi
-            out[cek.POWER_SLIDING] = -float(ft @ vt)
         else:
             ct = c_t * math.sqrt(kt * m_eff)
             out[cek.POWER_TANGENTIAL_DAMPING] = ct * float(vt_half @ vt)
             ft = -kt * xi - ct * vt_half
+        out[cek.POWER_TANGENTIAL] = -float(ft @ vt)
     return out, ft
 
 
