@@ -28,7 +28,7 @@ form (``hertz_mindlin``, ``linear_spring_dashpot``).
 The ledger costs one pass over the contacts per step, paid only by a study that has this
 analysis: ``analyses: [{type: frictional_work}]`` (at the output frames; ``when`` for
 another schedule). Measured (``benchmarks/run_accuracy_cost.py``, one thread): +55 % of
-a step's CPU time on P1 early in its settling, +86 % on a dense bed of P1's size.
+a step's CPU time on P1 early in its settling, +86 to +126 % on a dense bed of P1's size.
 """
 
 from __future__ import annotations
