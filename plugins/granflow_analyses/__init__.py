@@ -43,19 +43,24 @@ run (study section ``analyses:``) or on a written trajectory (``granflow analyse
   material pair and with each wall, mean and largest normal force [N], per particle the
   compressive force [N] (:mod:`granflow_analyses.contacts`);
 * ``kinetic_energy`` (:class:`KineticEnergy`): translational and rotational kinetic
-  energy [J] and mean speed [m/s] by material (:mod:`granflow_analyses.contacts`).
+  energy [J] and mean speed [m/s] by material (:mod:`granflow_analyses.contacts`);
+* ``frictional_work`` (:class:`FrictionalWork`): accumulated Coulomb sliding work and
+  dissipated energy by mechanism [J], with the run's energy balance
+  (:mod:`granflow_analyses.dissipation`; during a run only).
 
 Definitions with equations and units are in :mod:`granflow_analyses.bed` and
 :mod:`granflow_analyses.void_fraction`; the exact sphere-region volumes they use in
 :mod:`granflow_analyses.volumes`. Every analysis here reads only the
 :class:`granflow.interfaces.ParticleView`, so each runs after the fact too, but
-``contact_statistics``, which needs the contact law's forces of the running simulation.
+``contact_statistics`` and ``frictional_work``, which need the contact law's forces and
+the live contacts of the running simulation.
 """
 
 from granflow.hooks import hookimpl
 
 from .bed import BedHeight, Coordination, SolidFraction, WallForce
 from .contacts import ContactStatistics, KineticEnergy
+from .dissipation import FrictionalWork
 from .flow import PlaneCrossing, RegionCount, ResidenceTime
 from .layers import LayerHeights, TracerTimeline
 from .profiles import RadialOccupancy, SolidFractionProfile
@@ -64,11 +69,11 @@ from .velocity import BandVelocity, PercolationVelocity
 from .void_fraction import VoidFractionProfile
 from .voxels import VoxelPhaseMap
 
-__all__ = ["BandVelocity", "BedHeight", "ContactStatistics", "Coordination", "KineticEnergy",
-           "LayerHeights", "PercolationVelocity", "PlaneCrossing", "RadialOccupancy",
-           "RegionCount", "ResidenceTime", "SizeFraction", "SolidFraction",
-           "SolidFractionProfile", "TracerTimeline", "VoidFractionProfile",
-           "VoxelPhaseMap", "WallForce"]
+__all__ = ["BandVelocity", "BedHeight", "ContactStatistics", "Coordination",
+           "FrictionalWork", "KineticEnergy", "LayerHeights", "PercolationVelocity",
+           "PlaneCrossing", "RadialOccupancy", "RegionCount", "ResidenceTime",
+           "SizeFraction", "SolidFraction", "SolidFractionProfile", "TracerTimeline",
+           "VoidFractionProfile", "VoxelPhaseMap", "WallForce"]
 
 
 @hookimpl
@@ -91,3 +96,4 @@ def granflow_register(registry):
     registry.add("analysis", VoxelPhaseMap)
     registry.add("analysis", ContactStatistics)
     registry.add("analysis", KineticEnergy)
+    registry.add("analysis", FrictionalWork)
