@@ -10,6 +10,9 @@ from granflow.plugin.contracts import (
     AnalysisConfig,
     Bond,
     ContactLaw,
+    DragLaw,
+    FluidSolver,
+    GasAtParticles,
     HistorySlot,
     Insertion,
     InsertionContext,
@@ -33,7 +36,8 @@ from granflow.plugin.contracts import (
 
 __all__ = [
     "Analysis", "AnalysisConfig", "Integrator", "ParticleView", "SimulationSurface",
-    "Bond", "ContactLaw", "HistorySlot", "Insertion", "InsertionContext", "Operation",
+    "Bond", "ContactLaw", "DragLaw", "FluidSolver", "GasAtParticles", "HistorySlot",
+    "Insertion", "InsertionContext", "Operation",
     "OutputDeclaration", "OutputDimension", "OutputVariable", "ParticleBatch",
     "PlannedParticles", "Plugin", "PluginConfig", "RollingLaw", "Rows", "Wall",
     "WallContacts", "vector_slots",

@@ -154,6 +154,9 @@ _SECTIONS = {
     "integration": "integrators of extra degrees of freedom",
     "operations": "what acts during the run: insertion, removal, wall motion, checks",
     "analyses": "measurements made during the run or on a written trajectory",
+    "drag": "the fluid-particle drag law (with `gas:`; default: none)",
+    "gas": "the gas through the particles: its solver and properties (with `drag:`; "
+           "default: none)",
 }
 
 

@@ -637,6 +637,89 @@ class Integrator(Plugin):
         """Called once when the simulation starts, after the bonds' ``attach``."""
 
 
+# ----------------------------------------------------------------------------- gas
+
+
+class DragLaw(Plugin):
+    """A fluid-particle drag law (kind ``drag``, study section ``drag: {type: ...}``).
+
+    Every law returns one dimensionless number in one normalisation, so that laws of the
+    same name can be compared and the Model A / Model B terms are applied in one place
+    (:mod:`granflow.engine.drag`), never inside a law:
+
+    ``F = F_d / (3 pi mu d eps |u - v|)``, as a function of ``Re = rho eps |u - v| d / mu``
+    (the superficial particle Reynolds number) and the void fraction ``eps``,
+
+    where ``u`` is the interstitial gas velocity, ``v`` the particle's, ``d`` its
+    diameter and ``F_d`` the drag force on the particle *without* the part of the fluid
+    force carried by the mean pressure gradient (``-V_p grad p``): the drag of Model A
+    (the "Set I" of Zhou et al. 2010, J. Fluid Mech. 661, 482). The interphase momentum
+    coefficient is then ``beta = 18 mu eps (1 - eps) F / d^2``. An isolated sphere in
+    Stokes flow has ``F = 1``. A law published in another normalisation (the total force
+    of Hill, Koch and Ladd, ``F_total = F_d / eps``) converts in its own code and says so.
+
+    ``kernel(n, re, eps, out)`` is a numba function that writes ``F`` for ``n`` points.
+    """
+
+    kind: ClassVar[str] = "drag"
+    kernel: ClassVar[Any]
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    def coefficient(self, re: Any, eps: Any) -> np.ndarray:
+        """``F(Re, eps)`` for arrays (or scalars) ``re`` >= 0 and ``eps`` in (0, 1]."""
+        re_a, eps_a = np.broadcast_arrays(np.asarray(re, np.float64),
+                                          np.asarray(eps, np.float64))
+        re_c = np.ascontiguousarray(re_a.ravel())
+        eps_c = np.ascontiguousarray(eps_a.ravel())
+        out = np.empty(re_c.shape[0])
+        type(self).kernel(re_c.shape[0], re_c, eps_c, out)
+        return out.reshape(re_a.shape)
+
+
+@dataclass
+class GasAtParticles:
+    """What a fluid solver gives the drag stage for the ``n`` live particles: the void
+    fraction [1] and the interstitial gas velocity [m/s] at each, the gas pressure
+    gradient there [Pa/m] (Model A applies ``-V_p grad p``), the gas density [kg/m^3] and
+    viscosity [Pa s], and the model (``"A"``: ``-eps grad p`` in the gas, the particle
+    feels ``F_d - V_p grad p``; ``"B"``: ``-grad p`` in the gas, the particle feels
+    ``F_d / eps`` and the buoyancy ``-rho_g V_p g``)."""
+
+    void_fraction: np.ndarray
+    velocity: np.ndarray
+    pressure_gradient: np.ndarray
+    density: float
+    viscosity: float
+    model: str
+
+
+class FluidSolver(Plugin):
+    """The gas (kind ``fluid_solver``, study section ``gas: {type: ...}``): what the gas is
+    at each particle, and what it does with the force the particles feel. The force stage
+    ``drag`` (:mod:`granflow.engine.drag`) calls :meth:`gas_at_particles`, computes the
+    forces with the study's drag law and hands them back to :meth:`take_particle_forces`
+    (two-way coupling: the gas gets their reaction)."""
+
+    kind: ClassVar[str] = "fluid_solver"
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    def attach(self, sim: Any) -> None:
+        """Called once when the simulation starts (register fields, build the grid)."""
+
+    @abstractmethod
+    def gas_at_particles(self, sim: Any) -> GasAtParticles:
+        """The gas at the live particles for this force pass."""
+
+    def take_particle_forces(self, sim: Any, force: np.ndarray) -> None:
+        """The fluid force on each live particle (n, 3) [N] of this force pass (drag plus
+        pressure-gradient or buoyancy terms); a two-way coupled solver deposits minus it
+        in the gas. Default: one-way, nothing."""
+
+
 # ----------------------------------------------------------------------------- analyses
 
 

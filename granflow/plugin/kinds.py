@@ -17,6 +17,8 @@ from granflow.plugin.contracts import (
     Analysis,
     Bond,
     ContactLaw,
+    DragLaw,
+    FluidSolver,
     Insertion,
     Integrator,
     Operation,
@@ -60,6 +62,10 @@ KINDS: tuple[PluginKind, ...] = (
     PluginKind("analysis", Analysis, "analyses", True, False, "analyses",
                "after a step its `when` selects (default: output frames), and on a "
                "written trajectory (granflow analyse)"),
+    PluginKind("drag", DragLaw, "drag", False, False, "drag_law",
+               "force stage 'drag': the fluid-particle drag coefficient (with `gas:`)"),
+    PluginKind("fluid_solver", FluidSolver, "gas", False, False, "fluid_solver",
+               "force stage 'drag': the gas at the particles, and the force they give it"),
 )
 
 #: kind name -> its declaration
