@@ -1,0 +1,157 @@
+"""Numba kernels of the particle <-> grid mapping (orchestration in
+:mod:`granflow.fields.mapping`).
+
+A particle's mapping is a short list of (cell, weight) pairs whose weights sum to one:
+one cell of weight 1 for the centroid mapping, the fraction of the sphere's volume in
+each cell for the divided mapping (at most eight cells: the divided mapping needs cells
+at least one diameter wide). The same weights serve three purposes, which keeps the
+transfers consistent with each other: the solid volume a particle puts into each cell
+(``deposit`` of its volume), the gas values at the particle (``gather``: the weighted mean
+of its cells), and the reaction of the fluid force deposited in the gas (``deposit`` of
+minus the force), so that what the particles receive the gas loses, to rounding.
+
+Cells are numbered ``(ix * ny + iy) * nz + iz``. Along a periodic axis a position is
+wrapped into the grid; along another, a sample outside the grid is an error the caller
+reports (``-1`` cells).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True)
+
+#: slots per particle in the divided mapping (2 x 2 x 2 cells at most)
+MAX_CELLS = 8
+
+
+@_jit
+def _axis_index(x, lower, inv_h, n, periodic):
+    """Cell index along one axis, or -1 outside a non-periodic grid."""
+    i = int(math.floor((x - lower) * inv_h))
+    if periodic:
+        i %= n
+        if i < 0:
+            i += n
+    elif i < 0 or i >= n:
+        return -1
+    return i
+
+
+@_jit
+def centroid_cells(n, pos, lower, inv_h, shape, periodic, cells):
+    """``cells[i]``: the cell holding particle i's centre (-1: outside the grid).
+    Returns how many particles are outside."""
+    outside = 0
+    for i in range(n):
+        ix = _axis_index(pos[i, 0], lower[0], inv_h[0], shape[0], periodic[0])
+        iy = _axis_index(pos[i, 1], lower[1], inv_h[1], shape[1], periodic[1])
+        iz = _axis_index(pos[i, 2], lower[2], inv_h[2], shape[2], periodic[2])
+        if ix < 0 or iy < 0 or iz < 0:
+            cells[i] = -1
+            outside += 1
+        else:
+            cells[i] = (ix * shape[1] + iy) * shape[2] + iz
+    return outside
+
+
+@_jit
+def divided_cells(n, pos, radius, unit_points, lower, inv_h, shape, periodic, cells,
+                  weights):
+    """``cells[i, :]``, ``weights[i, :]``: the cells particle i's sphere lies in and the
+    fraction of its volume in each, from equal-volume sample points ``unit_points`` (k, 3)
+    of the unit ball scaled by the radius (unused slots: cell -1, weight 0). Returns how
+    many particles have a sample outside the grid (their rows are -1)."""
+    k = unit_points.shape[0]
+    m = cells.shape[1]
+    outside = 0
+    share = 1.0 / k
+    for i in range(n):
+        for s in range(m):
+            cells[i, s] = -1
+            weights[i, s] = 0.0
+        used = 0
+        bad = False
+        for q in range(k):
+            ix = _axis_index(pos[i, 0] + radius[i] * unit_points[q, 0], lower[0], inv_h[0],
+                             shape[0], periodic[0])
+            iy = _axis_index(pos[i, 1] + radius[i] * unit_points[q, 1], lower[1], inv_h[1],
+                             shape[1], periodic[1])
+            iz = _axis_index(pos[i, 2] + radius[i] * unit_points[q, 2], lower[2], inv_h[2],
+                             shape[2], periodic[2])
+            if ix < 0 or iy < 0 or iz < 0:
+                bad = True
+                break
+            c = (ix * shape[1] + iy) * shape[2] + iz
+            slot = -1
+            for s in range(used):
+                if cells[i, s] == c:
+                    slot = s
+                    break
+            if slot < 0:
+                if used == m:  # cells narrower than the caller promised
+                    bad = True
+                    break
+                slot = used
+                cells[i, slot] = c
+                used += 1
+            weights[i, slot] += share
+        if bad:
+            for s in range(m):
+                cells[i, s] = -1
+                weights[i, s] = 0.0
+            outside += 1
+    return outside
+
+
+@_jit
+def deposit(n, cells, weights, values, out):
+    """``out[c, :] += weights[i, s] * values[i, :]`` over every particle's slots: a
+    particle quantity (its volume, minus the force on it) shared out to its cells.
+    Serial, so the sums are the same in every run."""
+    m = cells.shape[1]
+    w = values.shape[1]
+    for i in range(n):
+        for s in range(m):
+            c = cells[i, s]
+            if c < 0:
+                continue
+            for j in range(w):
+                out[c, j] += weights[i, s] * values[i, j]
+
+
+@_jit
+def gather(n, cells, weights, cell_values, out):
+    """``out[i, :] = sum_s weights[i, s] * cell_values[cells[i, s], :]``: cell values at
+    each particle, with the weights of its deposit."""
+    m = cells.shape[1]
+    w = cell_values.shape[1]
+    for i in range(n):
+        for j in range(w):
+            out[i, j] = 0.0
+        for s in range(m):
+            c = cells[i, s]
+            if c < 0:
+                continue
+            for j in range(w):
+                out[i, j] += weights[i, s] * cell_values[c, j]
+
+
+def unit_ball_points(shells: int = 10, per_shell: int = 60) -> np.ndarray:
+    """Equal-volume sample points of the unit ball: ``shells`` spherical shells of equal
+    volume, each with ``per_shell`` points at the shell's volume-median radius along a
+    Fibonacci spiral of directions (rotated from shell to shell so no two shells line up).
+    Every point stands for the same volume, so a particle's weights are counts / k."""
+    points = []
+    golden = math.pi * (3.0 - math.sqrt(5.0))
+    for s in range(shells):
+        r = ((s + 0.5) / shells) ** (1.0 / 3.0)
+        for j in range(per_shell):
+            z = 1.0 - (2.0 * j + 1.0) / per_shell
+            rho = math.sqrt(1.0 - z * z)
+            phi = golden * j + 2.0 * math.pi * s / shells / per_shell * 7.0
+            points.append((r * rho * math.cos(phi), r * rho * math.sin(phi), r * z))
+    return np.ascontiguousarray(np.array(points, dtype=np.float64))
