@@ -74,9 +74,11 @@ def save_checkpoint(sim: Any, path: Path) -> None:
 
 
 def _stateful(sim: Any):
-    """Extensions (rigid bodies), bonds and operations that keep arrays of their own."""
+    """Extensions (rigid bodies), bonds, operations and the gas solver that keep arrays
+    of their own."""
+    gas = [sim.fluid_solver] if getattr(sim, "fluid_solver", None) is not None else []
     for prefix, objects in (("ext", sim.extensions), ("bond", sim.bonds),
-                            ("op", sim.operations)):
+                            ("op", sim.operations), ("gas", gas)):
         for i, obj in enumerate(objects):
             if hasattr(obj, "state_arrays"):
                 yield f"{prefix}{i}", obj

@@ -12,6 +12,8 @@ went; periodic images follow), then runs :data:`FORCE_STAGES` in order:
    when asked for, its torque);
 3. ``rolling`` — rolling resistance on the same contacts (only if the study chose a law);
 4. ``periodic_fold`` — what the periodic ghosts received goes to their originals;
+   ``drag`` — the gas's force on each particle (only in a study with ``gas:``; see
+   :mod:`granflow.engine.drag`);
 5. ``bonds`` — every bond plugin's ``add_forces(sim)`` (joint springs ...);
 6. ``operations`` — every operation's ``add_forces(sim)``, the work of what it adds
    booked for it in the energy ledger (:func:`operation_forces`).
@@ -31,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from granflow.engine.drag import drag_stage
 from granflow.engine.integrate_kernels import reset_forces
 from granflow.interfaces import Operation, WallContacts
 
@@ -175,6 +178,7 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
                "particle-particle contacts, and particle-wall contacts beside them"),
     ForceStage("rolling", rolling, "rolling resistance (if the study chose a law)"),
     ForceStage("periodic_fold", periodic_fold, "periodic ghosts' forces to their originals"),
+    ForceStage("drag", drag_stage, "the gas's force on the particles (only with `gas:`)"),
     ForceStage("bonds", plugin_forces("bonds"), "bond plugins' add_forces"),
     ForceStage("operations", operation_forces,
                "operations' add_forces, their work booked for them"),

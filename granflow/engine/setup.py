@@ -28,6 +28,7 @@ from granflow.contact.neighbours import NeighbourList
 from granflow.contact.parallel import ChunkedPairs
 from granflow.contact.periodic import PeriodicDomain
 from granflow.contact.wall_history import WallHistory
+from granflow.engine.drag import attach_gas
 from granflow.engine.materials import MaterialTable
 from granflow.engine.state import ParticleState
 from granflow.engine.timestep import RAYLEIGH_WARN_FRACTION, TimeStepReport, assess
@@ -153,6 +154,8 @@ def build(sim: Any, loaded: LoadedStudy, registry: Registry | None = None,
         guarded(f"integration[{i}]", lambda integrator=integrator: integrator.attach(sim))
     for i, op in enumerate(sim.operations):
         guarded(f"operations[{i}]", lambda op=op: op.attach(sim))
+    if sim.fluid_solver is not None:
+        guarded("gas", lambda: attach_gas(sim))
     names: dict[str, int] = {}
     for i, analysis in enumerate(sim.analyses):
         if analysis.group in names:
@@ -205,6 +208,22 @@ def build_laws(sim: Any) -> None:
     rolling_cfg = getattr(study, "rolling", None)
     sim.rolling_law = (None if rolling_cfg is None else guarded(
         "rolling", lambda: registry.get("rolling", rolling_cfg.type)(rolling_cfg, materials)))
+    build_gas(sim)
+
+
+def build_gas(sim: Any) -> None:
+    """The drag law and the fluid solver: both or neither."""
+    study, registry = sim.study, sim.registry
+    drag_cfg, gas_cfg = getattr(study, "drag", None), getattr(study, "gas", None)
+    if (drag_cfg is None) != (gas_cfg is None):
+        raise StudyError("drag: a study with gas needs a drag law (drag: {type: ...}) and "
+                         "gas: {type: ...} both" if drag_cfg is None else
+                         "gas: a drag law needs the gas it acts in; add gas: {type: "
+                         "prescribed, ...} or remove drag:")
+    sim.drag_law = None if drag_cfg is None else guarded(
+        "drag", lambda: registry.get("drag", drag_cfg.type)(drag_cfg))
+    sim.fluid_solver = None if gas_cfg is None else guarded(
+        "gas", lambda: registry.get("fluid_solver", gas_cfg.type)(gas_cfg))
 
 
 def build_particles(sim: Any) -> dict[str, np.ndarray]:

@@ -90,6 +90,9 @@ class Simulation:
         #: the step number the coming force pass is for
         self.force_step = 0
         self.contact_params: np.ndarray | None = None
+        #: the gas (granflow.engine.drag): both None in a study without ``gas:``
+        self.drag_law: Any = None
+        self.fluid_solver: Any = None
         self.rolling_params: np.ndarray | None = None
         #: output: trajectory frames, analyses and operations' records, restart files
         self.output = Recorder()
@@ -106,6 +109,9 @@ class Simulation:
         yield "contact", self.contact_law
         if self.rolling_law is not None:
             yield "rolling", self.rolling_law
+        if self.fluid_solver is not None:
+            yield "drag", self.drag_law
+            yield "gas", self.fluid_solver
         for section, plugins in (("walls", self.walls), ("bonds", self.bonds),
                                  ("integration", self.integrators),
                                  ("operations", self.operations),

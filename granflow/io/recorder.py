@@ -213,9 +213,9 @@ class Recorder:
 
     def output_sources(self, sim: Any) -> list[Any]:
         """Every object that may add variables to the frames (the output hook of
-        :mod:`granflow.interfaces`): laws, walls, extensions, bonds, operations."""
+        :mod:`granflow.interfaces`): laws, walls, extensions, bonds, operations, the gas."""
         objects = [sim.contact_law, sim.rolling_law, *sim.walls, *sim.extensions,
-                   *sim.bonds, *sim.operations]
+                   *sim.bonds, *sim.operations, getattr(sim, "fluid_solver", None)]
         return [o for o in objects if o is not None and hasattr(o, "output_variables")]
 
     def _field_declaration(self, sim: Any) -> OutputDeclaration | None:

@@ -703,6 +703,10 @@ class FluidSolver(Plugin):
     (two-way coupling: the gas gets their reaction)."""
 
     kind: ClassVar[str] = "fluid_solver"
+    #: force passes from one evaluation of the drag to the next (held in between)
+    coupling_interval: int = 1
+    #: the gas's dynamic viscosity [Pa s] (the relaxation-time check uses it)
+    viscosity: float = 0.0
 
     def __init__(self, config: PluginConfig) -> None:
         self.config = config

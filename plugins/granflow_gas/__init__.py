@@ -14,12 +14,23 @@ A study with gas names both: ``drag: {type: di_felice}`` and ``gas: {type: presc
 
 from granflow.hooks import hookimpl
 
-from .drag_laws import DRAG_LAWS, Beetstra, DiFelice, ErgunWenYu, KochHill, SchillerNaumann, Tenneti
+from .drag_laws import (
+    DRAG_LAWS,
+    Beetstra,
+    DiFelice,
+    ErgunWenYu,
+    KochHill,
+    SchillerNaumann,
+    Tenneti,
+)
+from .prescribed import PrescribedGas
 
-__all__ = ["Beetstra", "DiFelice", "ErgunWenYu", "KochHill", "SchillerNaumann", "Tenneti"]
+__all__ = ["Beetstra", "DiFelice", "ErgunWenYu", "KochHill", "PrescribedGas",
+           "SchillerNaumann", "Tenneti"]
 
 
 @hookimpl
 def granflow_register(registry):
     for law in DRAG_LAWS:
         registry.add("drag", law)
+    registry.add("fluid_solver", PrescribedGas)
