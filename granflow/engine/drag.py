@@ -45,9 +45,10 @@ def drag_stage(sim: Any, reset_done: bool) -> None:
     n = st.n
     if sim.force_step % solver.coupling_interval == 0:
         gas = solver.gas_at_particles(sim)
-        st.fluid_force[:n] = fluid_forces(sim.drag_law, gas, st.velocity[:n],
-                                          st.radius[:n], sim.gravity)
-        solver.take_particle_forces(sim, st.fluid_force[:n])
+        force, exchange = fluid_forces(sim.drag_law, gas, st.velocity[:n], st.radius[:n],
+                                       sim.gravity)
+        st.fluid_force[:n] = force
+        solver.take_particle_forces(sim, exchange)
     force = st.fluid_force[:n]
     st.force[:n] += force
     work = float((force * st.velocity[:n]).sum()) * sim.dt
@@ -55,22 +56,41 @@ def drag_stage(sim: Any, reset_done: bool) -> None:
         sim.book_energy(work, "gas")
 
 
-def fluid_forces(law: DragLaw, gas: GasAtParticles, velocity: np.ndarray,
-                 radius: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-    """The gas's force on each particle (n, 3) [N] (see the module docstring)."""
-    eps = np.asarray(gas.void_fraction, np.float64)
+def drag_coefficients(law: DragLaw, eps: np.ndarray, slip_speed: np.ndarray,
+                      radius: np.ndarray, density: float, viscosity: float,
+                      model: str) -> np.ndarray:
+    """``K`` [kg/s] of each particle, the drag the particle feels being ``K (u - v)``:
+    ``3 pi mu d eps F`` in Model A (``F_d``), ``3 pi mu d F`` in Model B (``F_d / eps``),
+    with the law's ``F`` at ``Re = rho eps |u - v| d / mu``. A fluid solver that treats the
+    drag implicitly takes its coefficients from here and hands them back in
+    :class:`GasAtParticles`, so that the gas loses what the particles receive."""
+    if model not in ("A", "B"):
+        raise ValueError(f"gas model {model!r} is not 'A' or 'B'")
     diameter = 2.0 * radius
-    volume = (math.pi / 6.0) * diameter**3
+    re = density * eps * slip_speed * diameter / viscosity
+    k = 3.0 * math.pi * viscosity * diameter * law.coefficient(re, eps)
+    return k * eps if model == "A" else k
+
+
+def fluid_forces(law: DragLaw, gas: GasAtParticles, velocity: np.ndarray,
+                 radius: np.ndarray, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The gas's force on each particle (n, 3) [N] (see the module docstring), and the
+    part of it the particles exchange with the gas (n, 3) [N]: the drag ``F_d`` in Model
+    A (the ``-V_p grad p`` part is the gas's own pressure acting on the particles, which
+    ``-eps grad p`` in the gas already leaves out), the whole force in Model B (its gas
+    has ``-grad p`` and ``eps rho g``)."""
+    eps = np.asarray(gas.void_fraction, np.float64)
     slip = gas.velocity - velocity
-    speed = np.sqrt((slip**2).sum(axis=1))
-    re = gas.density * eps * speed * diameter / gas.viscosity
-    coefficient = law.coefficient(re, eps)
-    drag = (3.0 * math.pi * gas.viscosity * diameter * eps * coefficient)[:, None] * slip
+    k = gas.drag_coefficient
+    if k is None:
+        k = drag_coefficients(law, eps, np.sqrt((slip**2).sum(axis=1)), radius,
+                              gas.density, gas.viscosity, gas.model)
+    drag = k[:, None] * slip
+    volume = (4.0 / 3.0 * math.pi) * radius**3
     if gas.model == "A":
-        return drag - volume[:, None] * gas.pressure_gradient
-    if gas.model == "B":
-        return drag / eps[:, None] - (gas.density * volume)[:, None] * gravity
-    raise ValueError(f"gas model {gas.model!r} is not 'A' or 'B'")
+        return drag - volume[:, None] * gas.pressure_gradient, drag
+    force = drag - (gas.density * volume)[:, None] * gravity
+    return force, force
 
 
 def attach_gas(sim: Any) -> None:

@@ -693,6 +693,10 @@ class GasAtParticles:
     density: float
     viscosity: float
     model: str
+    #: the drag coefficient ``K`` [kg/s] of each particle (drag = ``K (u - v)``) when the
+    #: solver treated the drag implicitly with it (from
+    #: :func:`granflow.engine.drag.drag_coefficients`); None: the drag stage evaluates it
+    drag_coefficient: np.ndarray | None = None
 
 
 class FluidSolver(Plugin):
@@ -719,9 +723,9 @@ class FluidSolver(Plugin):
         """The gas at the live particles for this force pass."""
 
     def take_particle_forces(self, sim: Any, force: np.ndarray) -> None:
-        """The fluid force on each live particle (n, 3) [N] of this force pass (drag plus
-        pressure-gradient or buoyancy terms); a two-way coupled solver deposits minus it
-        in the gas. Default: one-way, nothing."""
+        """The force each live particle (n, 3) [N] exchanges with the gas at this coupling
+        step (the drag in Model A; drag and buoyancy in Model B); a two-way coupled
+        solver deposits minus it in the gas. Default: one-way, nothing."""
 
 
 # ----------------------------------------------------------------------------- analyses

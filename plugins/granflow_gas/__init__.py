@@ -6,7 +6,9 @@
   ``tenneti``, each returning ``F = F_d / (3 pi mu d eps |u - v|)`` of ``Re`` and ``eps``;
 * fluid solvers: ``prescribed`` (:mod:`granflow_gas.prescribed`), a gas of given
   velocity, density and viscosity, its void fraction mapped from the particles on a grid
-  or taken as given.
+  or taken as given; ``unresolved`` (:mod:`granflow_gas.unresolved`), the transient
+  volume-averaged gas on a staggered grid (:mod:`granflow_gas.staggered`), Model A or
+  B, one- or two-way coupled, a CFD step every ``coupling_interval`` DEM steps.
 
 A study with gas names both: ``drag: {type: di_felice}`` and ``gas: {type: prescribed,
 ...}``; the force stage ``drag`` of :mod:`granflow.engine.forces` applies them.
@@ -24,9 +26,10 @@ from .drag_laws import (
     Tenneti,
 )
 from .prescribed import PrescribedGas
+from .unresolved import UnresolvedGas
 
 __all__ = ["Beetstra", "DiFelice", "ErgunWenYu", "KochHill", "PrescribedGas",
-           "SchillerNaumann", "Tenneti"]
+           "SchillerNaumann", "Tenneti", "UnresolvedGas"]
 
 
 @hookimpl
@@ -34,3 +37,4 @@ def granflow_register(registry):
     for law in DRAG_LAWS:
         registry.add("drag", law)
     registry.add("fluid_solver", PrescribedGas)
+    registry.add("fluid_solver", UnresolvedGas)

@@ -103,7 +103,7 @@ def test_model_a_and_b_forces():
     gravity = np.array([0.0, 0.0, -9.81])
     for model in ("A", "B"):
         gas = GasAtParticles(eps, u, grad_p, rho, mu, model)
-        got = fluid_forces(law, gas, velocity, radius, gravity)
+        got, exchange = fluid_forces(law, gas, velocity, radius, gravity)
         for i in range(2):
             d = 2 * radius[i]
             slip = u[i] - velocity[i]
@@ -114,6 +114,8 @@ def test_model_a_and_b_forces():
             expected = (drag - vol * grad_p[i] if model == "A"
                         else drag / eps[i] - rho * vol * gravity)
             np.testing.assert_allclose(got[i], expected, rtol=1e-13)
+            np.testing.assert_allclose(exchange[i], drag if model == "A" else expected,
+                                       rtol=1e-13)
 
 
 def test_study_without_gas_pays_nothing(tmp_path):
@@ -150,7 +152,7 @@ def test_gas_study_errors(tmp_path, gas, drag, match):
 def test_grid_fields_are_written_and_restored(tmp_path):
     """A lattice bed mapped on a 4 x 4 x 4 grid (divided): the void fraction and the
     momentum exchange are written in group ``gas`` along its own dimensions; the solid
-    volume they hold is the particles'; the gas gets minus the particles' fluid force;
+    volume they hold is the particles'; the gas gets minus the particles' drag;
     a restart file brings the cell fields back."""
     from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
 
@@ -175,7 +177,10 @@ def test_grid_fields_are_written_and_restored(tmp_path):
         exchange = ds["momentum_exchange"].isel(time=-1).values
     n = sim.state.n
     total = exchange.reshape(-1, 3).sum(axis=0) * 0.015**3
-    np.testing.assert_allclose(total, -sim.state.fluid_force[:n].sum(axis=0), rtol=1e-12)
+    # Model A: the gas gets minus the drag, the fluid force less its -V grad p part
+    volume = 4 / 3 * math.pi * sim.state.radius[:n] ** 3
+    drag = sim.state.fluid_force[:n] + volume[:, None] * sim.fluid_solver.pressure_gradient
+    np.testing.assert_allclose(total, -drag.sum(axis=0), rtol=1e-12)
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         assert ds["fluid_force"].dims == ("time", "particle", "spatial")
     save_checkpoint(sim, tmp_path / "r.npz")

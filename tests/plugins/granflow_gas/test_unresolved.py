@@ -1,0 +1,164 @@
+"""The unresolved gas solver: still gas is hydrostatic; a fixed packed bed has Ergun's
+pressure gradient; the gas loses in a CFD step exactly what the particles are given over
+it; the boundaries' checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from granflow.engine.simulation import Simulation
+from granflow.io.study import StudyError, load_study
+
+RHO_G, MU, G = 1.2, 1.8e-5, 9.81
+
+
+def _sim(tmp_path, particles, gas, walls=None, gravity=(0.0, 0.0, -G), periodic=None,
+         steps=10, dt=1e-4, drag="ergun_wen_yu") -> Simulation:
+    data = {
+        "name": "column",
+        "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e5,
+                                "poissons_ratio": 0.2}},
+        "interaction_defaults": {"restitution": 0.5, "friction": 0.3},
+        "contact": {"type": "hertz_mindlin"},
+        "particles": particles,
+        "walls": walls or [],
+        "gravity": list(gravity),
+        "run": {"dt": dt, "steps": steps},
+        "drag": {"type": drag},
+        "gas": gas,
+    }
+    if periodic:
+        data["periodic"] = periodic
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return Simulation.from_study(load_study(path))
+
+
+COLUMN_WALL = [{"type": "box", "name": "column", "material": "glass",
+                "lower": [0.0, 0.0, 0.0], "upper": [0.02, 0.02, 0.1]}]
+
+
+def _column_gas(model="A", inlet=None, **extra):
+    gas = {"type": "unresolved", "density": RHO_G, "viscosity": MU, "model": model,
+           "coupling_interval": 10,
+           "grid": {"lower": [0.0, 0.0, 0.0], "upper": [0.02, 0.02, 0.1],
+                    "cells": [1, 1, 10]},
+           "boundaries": {"z_max": {"kind": "outlet", "pressure": 0.0}}}
+    if inlet is not None:
+        gas["boundaries"]["z_min"] = {"kind": "inlet", "superficial_velocity": inlet}
+    gas.update(extra)
+    return gas
+
+
+def _lattice_bed(layers: int, diameter: float = 4.9e-3) -> list:
+    """4 x 4 spheres a layer, 5 mm apart, two layers a 10 mm cell: every sphere wholly
+    inside one cell, so the divided mapping's void fraction is exact."""
+    positions = [[0.0025 + 0.005 * i, 0.0025 + 0.005 * j, 0.0025 + 0.005 * k]
+                 for k in range(layers) for i in range(4) for j in range(4)]
+    return [{"type": "explicit", "material": "glass", "radius": diameter / 2,
+             "positions": positions}]
+
+
+@pytest.mark.parametrize("model", ["A", "B"])
+def test_still_gas_is_hydrostatic(tmp_path, model):
+    """No inlet: the gas stays at rest and p = rho g (H - z) at every cell centre (to
+    rounding), through the bed as above it, in either model."""
+    sim = _sim(tmp_path, _lattice_bed(4), _column_gas(model), walls=COLUMN_WALL, steps=20)
+    sim.state.set_fixed(np.ones(sim.state.n, bool))
+    sim.run()
+    grid = sim.fluid_solver.grid
+    z = grid.centres(2)
+    np.testing.assert_allclose(grid["pressure"][0, 0], RHO_G * G * (0.1 - z), rtol=1e-10)
+    assert np.abs(grid["gas_velocity"]).max() < 1e-12
+
+
+@pytest.mark.parametrize("model", ["A", "B"])
+def test_fixed_bed_has_erguns_pressure_gradient(tmp_path, model):
+    """A fixed simple-cubic bed (eps = 1 - 32 pi d^3 / 6 / V_cell = 0.5072 in every bed
+    cell), air at 0.3 m/s superficial: between the bed's cells the pressure gradient less
+    the hydrostatic one is Ergun's 150 mu (1-eps)^2 U / (eps^3 d^2) + 1.75 rho (1-eps) U^2
+    / (eps^3 d) (the law is ergun_wen_yu, eps < 0.8), to the solver's convergence (1e-6
+    after 50 CFD steps). Model B's F_d / eps carries the whole gradient, so it gives the
+    same steady pressure."""
+    u_s, d = 0.3, 4.9e-3
+    sim = _sim(tmp_path, _lattice_bed(8), _column_gas(model, inlet=u_s), walls=COLUMN_WALL,
+               steps=500)
+    sim.state.set_fixed(np.ones(sim.state.n, bool))
+    sim.run()
+    grid = sim.fluid_solver.grid
+    eps = grid["void_fraction"][0, 0]
+    expected_eps = 1 - 32 * math.pi / 6 * d**3 / grid.cell_volume
+    np.testing.assert_allclose(eps[:4], expected_eps, rtol=1e-12)
+    np.testing.assert_allclose(eps[4:], 1.0, rtol=0, atol=1e-15)
+    p = grid["pressure"][0, 0]
+    h = grid.spacing[2]
+    gradient = -(np.diff(p[:3]) / h) - RHO_G * G  # faces 1 and 2, inside the bed
+    phi = 1 - expected_eps
+    ergun = (150 * MU * phi**2 * u_s / (expected_eps**3 * d**2)
+             + 1.75 * RHO_G * phi * u_s**2 / (expected_eps**3 * d))
+    np.testing.assert_allclose(gradient, ergun, rtol=1e-6)
+    # continuity: the superficial velocity is the inlet's everywhere
+    w = sim.fluid_solver.gas.face_velocity[2][0, 0]
+    faces_eps = np.concatenate([[eps[0]], 0.5 * (eps[1:] + eps[:-1]), [eps[-1]]])
+    np.testing.assert_allclose(w * faces_eps, u_s, rtol=1e-10)
+
+
+def test_two_way_coupling_conserves_momentum(tmp_path):
+    """A fully periodic box without gravity, the gas blowing through free particles
+    (Model B: -grad p sums to zero over a periodic grid): over each CFD step the gas
+    loses exactly the impulse the particles get from the drag held over that step,
+    coupling_interval x dt x their summed force, to rounding (1e-12 of it)."""
+    rng = np.random.default_rng(7)
+    lattice = np.array([[x, y, z] for x in range(5) for y in range(5) for z in range(5)])
+    positions = (0.006 + 0.012 * lattice + rng.uniform(-0.002, 0.002, lattice.shape))
+    particles = [{"type": "explicit", "material": "glass", "radius": 0.002,
+                  "positions": positions.tolist()}]
+    box = [0.0, 0.06]
+    gas = {"type": "unresolved", "density": RHO_G, "viscosity": MU, "model": "B",
+           "coupling_interval": 5, "initial_velocity": [1.0, 0.5, -0.2],
+           "grid": {"lower": [0.0, 0.0, 0.0], "upper": [0.06, 0.06, 0.06],
+                    "cells": [5, 5, 5], "mapping": "smoothed", "smoothing_length": 0.01}}
+    sim = _sim(tmp_path, particles, gas, gravity=(0.0, 0.0, 0.0),
+               periodic={"x": box, "y": box, "z": box}, steps=40, drag="beetstra")
+    solver = sim.fluid_solver
+    n_checked = 0
+    for _ in range(40):
+        coupling = (sim.step_count + 1) % solver.coupling_interval == 0
+        before = solver.gas_momentum()
+        sim.step()
+        if not coupling:
+            continue
+        after = solver.gas_momentum()
+        impulse = (solver.coupling_interval * sim.dt
+                   * sim.state.fluid_force[: sim.state.n].sum(axis=0))
+        scale = np.abs(impulse).max()
+        assert scale > 0
+        np.testing.assert_allclose(after - before, -impulse, rtol=0, atol=1e-12 * scale)
+        n_checked += 1
+    assert n_checked == 8
+
+
+@pytest.mark.parametrize(("boundaries", "match"), [
+    ({"z_min": {"kind": "inlet"}}, "an inlet needs one of superficial_velocity"),
+    ({"z_min": {"kind": "wall", "mass_flow": 1.0}}, "belong to an inlet, not a wall"),
+    ({"z_min": {"kind": "inlet", "superficial_velocity": 1.0,
+                "patch": {"lower": [0.5, 0.5], "upper": [0.6, 0.6]}}},
+     "boundaries.z_min: the inlet has no open cell"),
+])
+def test_boundary_errors(tmp_path, boundaries, match):
+    gas = _column_gas()
+    gas["boundaries"].update(boundaries)
+    with pytest.raises(StudyError, match=match):
+        _sim(tmp_path, _lattice_bed(1), gas, walls=COLUMN_WALL)
+
+
+def test_time_step_is_reported(tmp_path):
+    sim = _sim(tmp_path, _lattice_bed(1), _column_gas(inlet=2.0, coupling_interval=200),
+               walls=COLUMN_WALL)
+    text = "\n".join(sim.messages)
+    assert "gas: CFD step 200 x dt = 0.02 s; Yang and Ding's bound 0.001 s" in text
+    assert "warning: the CFD step 0.02 s is above that bound" in text
