@@ -108,7 +108,7 @@ class ParticleMapping:
             rows = np.flatnonzero(self.cells[:n, 0] < 0)
             k = int(rows[0])
             raise ValueError(
-                f"gas grid: {outside} particle(s) lie (partly) outside the grid "
+                f"gas grid: {outside} particle centre(s) lie outside the grid "
                 f"[{self.grid.lower.tolist()}, {self.grid.upper.tolist()}], e.g. particle "
                 f"{k} at {position[k].tolist()} with radius {radius[k]:.4g} m; the grid "
                 f"must hold every particle")

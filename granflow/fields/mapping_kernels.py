@@ -11,8 +11,9 @@ of its cells), and the reaction of the fluid force deposited in the gas (``depos
 minus the force), so that what the particles receive the gas loses, to rounding.
 
 Cells are numbered ``(ix * ny + iy) * nz + iz``. Along a periodic axis a position is
-wrapped into the grid; along another, a sample outside the grid is an error the caller
-reports (``-1`` cells).
+wrapped into the grid; along another, a centre outside the grid is an error the caller
+reports (``-1`` cells), and the part of a sphere beyond the grid's face (a sphere pressed
+into a wall there) is counted in the cell at the face.
 """
 
 from __future__ import annotations
@@ -42,6 +43,22 @@ def _axis_index(x, lower, inv_h, n, periodic):
 
 
 @_jit
+def _clamped_index(x, lower, inv_h, n, periodic):
+    """Cell index along one axis, a position beyond a non-periodic end counted in the
+    end cell (the part of a sphere pressed into a wall at the grid's face)."""
+    i = int(math.floor((x - lower) * inv_h))
+    if periodic:
+        i %= n
+        if i < 0:
+            i += n
+    elif i < 0:
+        i = 0
+    elif i >= n:
+        i = n - 1
+    return i
+
+
+@_jit
 def centroid_cells(n, pos, lower, inv_h, shape, periodic, cells):
     """``cells[i]``: the cell holding particle i's centre (-1: outside the grid).
     Returns how many particles are outside."""
@@ -63,8 +80,10 @@ def divided_cells(n, pos, radius, unit_points, lower, inv_h, shape, periodic, ce
                   weights):
     """``cells[i, :]``, ``weights[i, :]``: the cells particle i's sphere lies in and the
     fraction of its volume in each, from equal-volume sample points ``unit_points`` (k, 3)
-    of the unit ball scaled by the radius (unused slots: cell -1, weight 0). Returns how
-    many particles have a sample outside the grid (their rows are -1)."""
+    of the unit ball scaled by the radius (unused slots: cell -1, weight 0). The part of
+    a sphere beyond a non-periodic face of the grid (pressed into a wall there) counts in
+    the cell at the face. Returns how many particles have their centre outside the grid
+    (their rows are -1)."""
     k = unit_points.shape[0]
     m = cells.shape[1]
     outside = 0
@@ -74,17 +93,18 @@ def divided_cells(n, pos, radius, unit_points, lower, inv_h, shape, periodic, ce
             cells[i, s] = -1
             weights[i, s] = 0.0
         used = 0
-        bad = False
+        bad = (_axis_index(pos[i, 0], lower[0], inv_h[0], shape[0], periodic[0]) < 0
+               or _axis_index(pos[i, 1], lower[1], inv_h[1], shape[1], periodic[1]) < 0
+               or _axis_index(pos[i, 2], lower[2], inv_h[2], shape[2], periodic[2]) < 0)
         for q in range(k):
-            ix = _axis_index(pos[i, 0] + radius[i] * unit_points[q, 0], lower[0], inv_h[0],
-                             shape[0], periodic[0])
-            iy = _axis_index(pos[i, 1] + radius[i] * unit_points[q, 1], lower[1], inv_h[1],
-                             shape[1], periodic[1])
-            iz = _axis_index(pos[i, 2] + radius[i] * unit_points[q, 2], lower[2], inv_h[2],
-                             shape[2], periodic[2])
-            if ix < 0 or iy < 0 or iz < 0:
-                bad = True
+            if bad:
                 break
+            ix = _clamped_index(pos[i, 0] + radius[i] * unit_points[q, 0], lower[0],
+                                inv_h[0], shape[0], periodic[0])
+            iy = _clamped_index(pos[i, 1] + radius[i] * unit_points[q, 1], lower[1],
+                                inv_h[1], shape[1], periodic[1])
+            iz = _clamped_index(pos[i, 2] + radius[i] * unit_points[q, 2], lower[2],
+                                inv_h[2], shape[2], periodic[2])
             c = (ix * shape[1] + iy) * shape[2] + iz
             slot = -1
             for s in range(used):

@@ -179,6 +179,16 @@ def test_cells_too_small_for_the_mapping_are_refused():
 def test_a_particle_outside_the_grid_is_an_error():
     grid = _grid()
     m = ParticleMapping(grid, "divided")
-    with pytest.raises(ValueError, match="outside the grid.*particle 1"):
-        m.update(2, np.array([[0.03, 0.02, 0.02], [0.03, 0.02, 0.039]]),
+    with pytest.raises(ValueError, match="centre.* outside the grid.*particle 1"):
+        m.update(2, np.array([[0.03, 0.02, 0.02], [0.03, 0.02, 0.0401]]),
                  np.array([0.002, 0.002]))
+
+
+def test_a_sphere_pressed_into_the_grids_face_stays_in_its_face_cell():
+    """A sphere overlapping a wall on the grid's face by 10 % of its radius: the part
+    beyond the face counts in the cell at the face, so its whole volume is mapped."""
+    grid = _grid()
+    m = ParticleMapping(grid, "divided")
+    m.update(1, np.array([[0.015, 0.015, 0.0018]]), np.array([0.002]))
+    assert m.weights[0].sum() == pytest.approx(1.0, rel=1e-14)
+    assert {int(c) for c in m.cells[0] if c >= 0} == {(1 * 5 + 1) * 4 + 0}

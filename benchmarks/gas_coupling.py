@@ -1,0 +1,120 @@
+"""Cost of the unresolved gas coupling per DEM step, on a reduced slot.
+
+A reduced version of Adema's slot (seed 001): 1,500 coke spheres (28.8 mm, 1000 kg/m^3,
+Adema's Table 1 materials, dt 5e-5 s) in a box 0.6 m wide, 1.2 m high and 0.06 m deep
+(periodic front to back), gas on a 20 x 1 x 40 grid of 30 mm cells (about one diameter:
+the smoothed mapping, as Adema's cells of 1.7-3 diameters need), blown in through a
+tuyere patch low on each side wall at 20 m/s, out through the top; a CFD step every 50
+DEM steps (Adema's coupling). The same bed runs the same steps without gas and with it
+(each after a warm-up that compiles the kernels), and the coupling's cost per DEM step is
+the difference; the goal is under a fifth of the DEM step.
+
+Printed (``--json`` writes it): seconds per DEM step without and with gas, the coupling's
+share, and where a CFD step's time goes (mapping, drag coefficients, the solve).
+
+    python benchmarks/gas_coupling.py                 # 1,000 steps each (20 CFD steps)
+    python benchmarks/gas_coupling.py --steps 200     # a smoke test
+    python benchmarks/gas_coupling.py --mapping divided
+
+The machine may be shared: compare numbers measured in one invocation, not across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+from _common import table
+
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
+
+
+def slot_study(with_gas: bool, mapping: str, steps: int) -> dict:
+    study = {
+        "name": "gas-coupling-benchmark",
+        "seed": 1,
+        "materials": {"coke": {"density": 1000.0, "youngs_modulus": 2.5e7,
+                               "poissons_ratio": 0.25}},
+        "interaction_defaults": {"restitution": 0.2, "friction": 0.5},
+        "contact": {"type": "hertz_mindlin"},
+        "periodic": {"y": [0.0, 0.06]},
+        "particles": [{"type": "random_fill", "material": "coke", "count": 1500,
+                       "size": {"kind": "constant", "diameter": 0.0288},
+                       "region": {"shape": "box", "lower": [0.0, 0.0, 0.0],
+                                  "upper": [0.6, 0.06, 1.2]}}],
+        "walls": [{"type": "plane", "name": f"side_{i}", "material": "coke",
+                   "point": p, "normal": n} for i, (p, n) in enumerate([
+                       ([0, 0, 0], [0, 0, 1]), ([0, 0, 0], [1, 0, 0]),
+                       ([0.6, 0, 0], [-1, 0, 0])])],
+        "run": {"dt": 5e-5, "steps": steps},
+    }
+    if with_gas:
+        grid = {"lower": [0.0, 0.0, 0.0], "upper": [0.6, 0.06, 1.2], "cells": [20, 1, 40],
+                "mapping": mapping}
+        if mapping == "smoothed":
+            grid["smoothing_length"] = 0.03
+        tuyere = {"kind": "inlet", "superficial_velocity": 20.0,
+                  "patch": {"lower": [0.0, 0.15], "upper": [0.06, 0.21]}}
+        study["drag"] = {"type": "di_felice"}
+        study["gas"] = {"type": "unresolved", "density": 1.2, "viscosity": 1.8e-5,
+                        "model": "B", "coupling_interval": 50, "grid": grid,
+                        "boundaries": {"x_min": tuyere, "x_max": tuyere,
+                                       "z_max": {"kind": "outlet", "pressure": 0.0}}}
+    return study
+
+
+def seconds_per_step(sim: Simulation, steps: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    return (time.perf_counter() - t0) / steps
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1000, help="measured DEM steps per case")
+    ap.add_argument("--warmup", type=int, default=100, help="DEM steps before measuring")
+    ap.add_argument("--mapping", default="smoothed", choices=("divided", "smoothed"))
+    ap.add_argument("--json", type=Path, help="write the results to this file")
+    args = ap.parse_args(argv)
+    results = {}
+    work = Path(tempfile.mkdtemp())
+    for with_gas in (False, True):
+        path = work / f"slot_{with_gas}.yaml"
+        path.write_text(yaml.safe_dump(slot_study(with_gas, args.mapping,
+                                                  args.warmup + args.steps)))
+        sim = Simulation.from_study(load_study(path))
+        seconds_per_step(sim, args.warmup)
+        results["gas" if with_gas else "dem"] = seconds_per_step(sim, args.steps)
+        if with_gas:
+            solver = sim.fluid_solver
+            t0 = time.perf_counter()
+            solver.mapping.update(sim.state.n, sim.state.position, sim.state.radius)
+            solver.mapping.void_fraction(sim.state.n, sim.state.radius)
+            results["cfd_mapping_s"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            solver.gas_at_particles(sim)
+            results["cfd_step_s"] = time.perf_counter() - t0
+    share = (results["gas"] - results["dem"]) / results["dem"]
+    results["coupling_share"] = share
+    print(table([
+        ["", "s per DEM step"],
+        ["DEM only", f"{results['dem']:.3g}"],
+        ["DEM + gas (CFD every 50 steps)", f"{results['gas']:.3g}"],
+        ["coupling / DEM", f"{share:.3g} (goal < 0.2)"],
+        ["one CFD step (map, drag, solve)", f"{results['cfd_step_s']:.3g}"],
+        ["  of it the mapping", f"{results['cfd_mapping_s']:.3g}"],
+    ]))
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
