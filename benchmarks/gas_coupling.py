@@ -1,13 +1,15 @@
 """Cost of the unresolved gas coupling per DEM step, on a reduced slot.
 
-A reduced version of Adema's slot (seed 001): 1,500 coke spheres (28.8 mm, 1000 kg/m^3,
+A reduced version of Adema's slot (seed 001): 800 coke spheres (28.8 mm, 1000 kg/m^3,
 Adema's Table 1 materials, dt 5e-5 s) in a box 0.6 m wide, 1.2 m high and 0.06 m deep
 (periodic front to back), gas on a 20 x 1 x 40 grid of 30 mm cells (about one diameter:
 the smoothed mapping, as Adema's cells of 1.7-3 diameters need), blown in through a
 tuyere patch low on each side wall at 20 m/s, out through the top; a CFD step every 50
 DEM steps (Adema's coupling). The same bed runs the same steps without gas and with it
-(each after a warm-up that compiles the kernels), and the coupling's cost per DEM step is
-the difference; the goal is under a fifth of the DEM step.
+(each after a warm-up that compiles the kernels); the coupling's cost per DEM step is the
+time spent in the force stage ``drag`` (the held force every step and the CFD step every
+50), set against the rest of the gas run's step (the gas stirs the bed, so its DEM part
+costs more than the gas-free run's); the goal is under a fifth.
 
 Printed (``--json`` writes it): seconds per DEM step without and with gas, the coupling's
 share, and where a CFD step's time goes (mapping, drag coefficients, the solve).
@@ -31,6 +33,7 @@ from pathlib import Path
 import yaml
 from _common import table
 
+from granflow.engine import forces
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 
@@ -44,7 +47,7 @@ def slot_study(with_gas: bool, mapping: str, steps: int) -> dict:
         "interaction_defaults": {"restitution": 0.2, "friction": 0.5},
         "contact": {"type": "hertz_mindlin"},
         "periodic": {"y": [0.0, 0.06]},
-        "particles": [{"type": "random_fill", "material": "coke", "count": 1500,
+        "particles": [{"type": "random_fill", "material": "coke", "count": 800,
                        "size": {"kind": "constant", "diameter": 0.0288},
                        "region": {"shape": "box", "lower": [0.0, 0.0, 0.0],
                                   "upper": [0.6, 0.06, 1.2]}}],
@@ -52,7 +55,7 @@ def slot_study(with_gas: bool, mapping: str, steps: int) -> dict:
                    "point": p, "normal": n} for i, (p, n) in enumerate([
                        ([0, 0, 0], [0, 0, 1]), ([0, 0, 0], [1, 0, 0]),
                        ([0.6, 0, 0], [-1, 0, 0])])],
-        "run": {"dt": 5e-5, "steps": steps},
+        "run": {"dt": 5e-5, "steps": steps, "skin": 0.001},  # as adema_slot.yaml
     }
     if with_gas:
         grid = {"lower": [0.0, 0.0, 0.0], "upper": [0.6, 0.06, 1.2], "cells": [20, 1, 40],
@@ -67,6 +70,25 @@ def slot_study(with_gas: bool, mapping: str, steps: int) -> dict:
                         "boundaries": {"x_min": tuyere, "x_max": tuyere,
                                        "z_max": {"kind": "outlet", "pressure": 0.0}}}
     return study
+
+
+class StageTimer:
+    """Wall time spent in the force stage ``drag`` (the coupling: every DEM step's held
+    force, and the CFD step every coupling_interval steps)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        stages = list(forces.FORCE_STAGES)
+        i = next(k for k, st in enumerate(stages) if st.name == "drag")
+        inner = stages[i].run
+
+        def timed(sim, reset_done):
+            t0 = time.perf_counter()
+            inner(sim, reset_done)
+            self.seconds += time.perf_counter() - t0
+
+        stages[i] = forces.ForceStage("drag", timed, stages[i].summary)
+        forces.FORCE_STAGES = tuple(stages)
 
 
 def seconds_per_step(sim: Simulation, steps: int) -> float:
@@ -85,14 +107,17 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     results = {}
     work = Path(tempfile.mkdtemp())
+    timer = StageTimer()
     for with_gas in (False, True):
         path = work / f"slot_{with_gas}.yaml"
         path.write_text(yaml.safe_dump(slot_study(with_gas, args.mapping,
                                                   args.warmup + args.steps)))
         sim = Simulation.from_study(load_study(path))
         seconds_per_step(sim, args.warmup)
+        timer.seconds = 0.0
         results["gas" if with_gas else "dem"] = seconds_per_step(sim, args.steps)
         if with_gas:
+            results["coupling"] = timer.seconds / args.steps
             solver = sim.fluid_solver
             t0 = time.perf_counter()
             solver.mapping.update(sim.state.n, sim.state.position, sim.state.radius)
@@ -101,13 +126,15 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             solver.gas_at_particles(sim)
             results["cfd_step_s"] = time.perf_counter() - t0
-    share = (results["gas"] - results["dem"]) / results["dem"]
+    dem_of_gas_run = results["gas"] - results["coupling"]
+    share = results["coupling"] / dem_of_gas_run
     results["coupling_share"] = share
     print(table([
         ["", "s per DEM step"],
-        ["DEM only", f"{results['dem']:.3g}"],
+        ["DEM only (no gas)", f"{results['dem']:.3g}"],
         ["DEM + gas (CFD every 50 steps)", f"{results['gas']:.3g}"],
-        ["coupling / DEM", f"{share:.3g} (goal < 0.2)"],
+        ["  of it the coupling (stage drag)", f"{results['coupling']:.3g}"],
+        ["coupling / the rest of the step", f"{share:.3g} (goal < 0.2)"],
         ["one CFD step (map, drag, solve)", f"{results['cfd_step_s']:.3g}"],
         ["  of it the mapping", f"{results['cfd_mapping_s']:.3g}"],
     ]))

@@ -43,22 +43,6 @@ def _axis_index(x, lower, inv_h, n, periodic):
 
 
 @_jit
-def _clamped_index(x, lower, inv_h, n, periodic):
-    """Cell index along one axis, a position beyond a non-periodic end counted in the
-    end cell (the part of a sphere pressed into a wall at the grid's face)."""
-    i = int(math.floor((x - lower) * inv_h))
-    if periodic:
-        i %= n
-        if i < 0:
-            i += n
-    elif i < 0:
-        i = 0
-    elif i >= n:
-        i = n - 1
-    return i
-
-
-@_jit
 def centroid_cells(n, pos, lower, inv_h, shape, periodic, cells):
     """``cells[i]``: the cell holding particle i's centre (-1: outside the grid).
     Returns how many particles are outside."""
@@ -76,54 +60,89 @@ def centroid_cells(n, pos, lower, inv_h, shape, periodic, cells):
 
 
 @_jit
+def _span(x, r, lower, h, n, periodic):
+    """Along one axis, the cells a sphere at ``x`` of radius ``r`` covers, given that it
+    covers at most two: (first cell, second cell or -1, the split in unit-ball
+    coordinates). Beyond a non-periodic end the sphere counts in the end cell."""
+    lo = int(math.floor((x - r - lower) / h))
+    hi = int(math.floor((x + r - lower) / h))
+    if hi == lo:
+        second = -1
+    else:
+        second = hi
+    split = ((lower + hi * h) - x) / r
+    if periodic:
+        lo %= n
+        if second >= 0:
+            second %= n
+    else:
+        if lo < 0:
+            lo = 0
+            if second == 0:
+                second = -1
+        if second >= n:
+            second = -1
+        if lo >= n:
+            lo = n - 1
+    return lo, second, split
+
+
+@_jit
 def divided_cells(n, pos, radius, unit_points, lower, inv_h, shape, periodic, cells,
                   weights):
     """``cells[i, :]``, ``weights[i, :]``: the cells particle i's sphere lies in and the
     fraction of its volume in each, from equal-volume sample points ``unit_points`` (k, 3)
-    of the unit ball scaled by the radius (unused slots: cell -1, weight 0). The part of
-    a sphere beyond a non-periodic face of the grid (pressed into a wall there) counts in
-    the cell at the face. Returns how many particles have their centre outside the grid
-    (their rows are -1)."""
+    of the unit ball scaled by the radius (unused slots: cell -1, weight 0). Cells must be
+    at least a diameter wide, so that a sphere covers at most two cells along each axis:
+    each sample point is then sorted into one of at most eight cells by three comparisons
+    with the splitting faces. The part of a sphere beyond a non-periodic face of the grid
+    (pressed into a wall there) counts in the cell at the face. Returns how many particles
+    have their centre outside the grid (their rows are -1)."""
     k = unit_points.shape[0]
     m = cells.shape[1]
     outside = 0
     share = 1.0 / k
+    first = np.empty(3, np.int64)
+    second = np.empty(3, np.int64)
+    split = np.empty(3)
+    counts = np.zeros(8, np.int64)
     for i in range(n):
         for s in range(m):
             cells[i, s] = -1
             weights[i, s] = 0.0
-        used = 0
-        bad = (_axis_index(pos[i, 0], lower[0], inv_h[0], shape[0], periodic[0]) < 0
-               or _axis_index(pos[i, 1], lower[1], inv_h[1], shape[1], periodic[1]) < 0
-               or _axis_index(pos[i, 2], lower[2], inv_h[2], shape[2], periodic[2]) < 0)
-        for q in range(k):
-            if bad:
-                break
-            ix = _clamped_index(pos[i, 0] + radius[i] * unit_points[q, 0], lower[0],
-                                inv_h[0], shape[0], periodic[0])
-            iy = _clamped_index(pos[i, 1] + radius[i] * unit_points[q, 1], lower[1],
-                                inv_h[1], shape[1], periodic[1])
-            iz = _clamped_index(pos[i, 2] + radius[i] * unit_points[q, 2], lower[2],
-                                inv_h[2], shape[2], periodic[2])
-            c = (ix * shape[1] + iy) * shape[2] + iz
-            slot = -1
-            for s in range(used):
-                if cells[i, s] == c:
-                    slot = s
-                    break
-            if slot < 0:
-                if used == m:  # cells narrower than the caller promised
-                    bad = True
-                    break
-                slot = used
-                cells[i, slot] = c
-                used += 1
-            weights[i, slot] += share
-        if bad:
-            for s in range(m):
-                cells[i, s] = -1
-                weights[i, s] = 0.0
+        if (_axis_index(pos[i, 0], lower[0], inv_h[0], shape[0], periodic[0]) < 0
+                or _axis_index(pos[i, 1], lower[1], inv_h[1], shape[1], periodic[1]) < 0
+                or _axis_index(pos[i, 2], lower[2], inv_h[2], shape[2], periodic[2]) < 0):
             outside += 1
+            continue
+        for a in range(3):
+            first[a], second[a], split[a] = _span(pos[i, a], radius[i], lower[a],
+                                                  1.0 / inv_h[a], shape[a], periodic[a])
+        for c in range(8):
+            counts[c] = 0
+        for q in range(k):
+            code = 0
+            for a in range(3):
+                if second[a] >= 0 and unit_points[q, a] >= split[a]:
+                    code |= 1 << a
+            counts[code] += 1
+        used = 0
+        for code in range(8):
+            if counts[code] == 0:
+                continue
+            ix = second[0] if code & 1 else first[0]
+            iy = second[1] if code & 2 else first[1]
+            iz = second[2] if code & 4 else first[2]
+            c = (ix * shape[1] + iy) * shape[2] + iz
+            slot = used
+            for t in range(used):  # a periodic axis one cell long meets its cell twice
+                if cells[i, t] == c:
+                    slot = t
+                    break
+            if slot == used:
+                cells[i, used] = c
+                used += 1
+            weights[i, slot] += counts[code] * share
     return outside
 
 
