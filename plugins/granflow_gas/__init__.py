@@ -10,6 +10,9 @@
   volume-averaged gas on a staggered grid (:mod:`granflow_gas.staggered`), Model A or
   B, one- or two-way coupled, a CFD step every ``coupling_interval`` DEM steps.
 
+* analyses (:mod:`granflow_gas.gas_analyses`): ``gas_pressure_drop`` between planes,
+  ``gas_layer_velocity`` (mean gas velocity and void fraction per layer of cells).
+
 A study with gas names both: ``drag: {type: di_felice}`` and ``gas: {type: prescribed,
 ...}``; the force stage ``drag`` of :mod:`granflow.engine.forces` applies them.
 """
@@ -25,10 +28,12 @@ from .drag_laws import (
     SchillerNaumann,
     Tenneti,
 )
+from .gas_analyses import GasLayerVelocity, GasPressureDrop
 from .prescribed import PrescribedGas
 from .unresolved import UnresolvedGas
 
-__all__ = ["Beetstra", "DiFelice", "ErgunWenYu", "KochHill", "PrescribedGas",
+__all__ = ["Beetstra", "DiFelice", "ErgunWenYu", "GasLayerVelocity", "GasPressureDrop",
+           "KochHill", "PrescribedGas",
            "SchillerNaumann", "Tenneti", "UnresolvedGas"]
 
 
@@ -38,3 +43,5 @@ def granflow_register(registry):
         registry.add("drag", law)
     registry.add("fluid_solver", PrescribedGas)
     registry.add("fluid_solver", UnresolvedGas)
+    registry.add("analysis", GasPressureDrop)
+    registry.add("analysis", GasLayerVelocity)

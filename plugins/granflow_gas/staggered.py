@@ -282,6 +282,17 @@ class StaggeredGas:
                                  + np.take(u, np.arange(1, n + 1), axis=a))
         return out
 
+    def cell_superficial_velocity(self, eps: np.ndarray) -> np.ndarray:
+        """The gas flux per unit area at cell centres (nx, ny, nz, 3): the mean of each
+        cell's two faces' ``eps u`` (face void fraction from ``eps``, the cells')."""
+        out = np.zeros((*self.grid.shape, 3))
+        for a in range(3):
+            flux = self._face_mean(eps, a) * self.face_velocity[a]
+            n = self.grid.shape[a]
+            out[..., a] = 0.5 * (np.take(flux, np.arange(n), axis=a)
+                                 + np.take(flux, np.arange(1, n + 1), axis=a))
+        return out
+
     def cell_pressure_gradient(self) -> np.ndarray:
         """grad p at cell centres (nx, ny, nz, 3): the mean of the gradients on a cell's
         two faces, or of the one face that has one (next to a wall or an inlet); zero

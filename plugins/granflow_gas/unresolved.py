@@ -133,6 +133,8 @@ class UnresolvedGas(FluidSolver):
                          default=1.0)
         g.register_field("gas_velocity", 3, "m s-1", "interstitial gas velocity at the "
                          "cell centre")
+        g.register_field("superficial_velocity", 3, "m s-1", "gas flux per unit area at "
+                         "the cell centre (the mean of its two faces' eps u)")
         g.register_field("pressure", 0, "Pa", "gas pressure (relative to the outlets')")
         g.register_field("momentum_exchange", 3, "N m-3",
                          "force per unit volume the particles exert on the gas")
@@ -212,6 +214,7 @@ class UnresolvedGas(FluidSolver):
         self.gas.step(dt_cfd, eps_old, eps_new, k_cell.reshape(g.shape) / g.cell_volume,
                       source.reshape(*g.shape, 3) / g.cell_volume)
         g["gas_velocity"][...] = self.gas.cell_velocity()
+        g["superficial_velocity"][...] = self.gas.cell_superficial_velocity(eps_new)
         g["pressure"][...] = self.gas.pressure
         u_new = self.mapping.gather(n, g.flat("gas_velocity"))
         grad_p = self.mapping.gather(n, self.gas.cell_pressure_gradient().reshape(-1, 3))

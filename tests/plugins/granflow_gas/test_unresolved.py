@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+import xarray as xr
 import yaml
 
 from granflow.engine.simulation import Simulation
@@ -17,7 +18,8 @@ RHO_G, MU, G = 1.2, 1.8e-5, 9.81
 
 
 def _sim(tmp_path, particles, gas, walls=None, gravity=(0.0, 0.0, -G), periodic=None,
-         steps=10, dt=1e-4, drag="ergun_wen_yu") -> Simulation:
+         steps=10, dt=1e-4, drag="ergun_wen_yu", extra=None,
+         output=None) -> Simulation:
     data = {
         "name": "column",
         "materials": {"glass": {"density": 2500.0, "youngs_modulus": 1e5,
@@ -33,9 +35,10 @@ def _sim(tmp_path, particles, gas, walls=None, gravity=(0.0, 0.0, -G), periodic=
     }
     if periodic:
         data["periodic"] = periodic
+    data.update(extra or {})
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(data))
-    return Simulation.from_study(load_study(path))
+    return Simulation.from_study(load_study(path), output_path=output)
 
 
 COLUMN_WALL = [{"type": "box", "name": "column", "material": "glass",
@@ -162,3 +165,36 @@ def test_time_step_is_reported(tmp_path):
     text = "\n".join(sim.messages)
     assert "gas: CFD step 200 x dt = 0.02 s; Yang and Ding's bound 0.001 s" in text
     assert "warning: the CFD step 0.02 s is above that bound" in text
+
+
+def test_pressure_drop_and_layer_velocity_analyses(tmp_path):
+    """On the fixed bed: planes at cell centres read those cells' pressure; every layer
+    carries the inlet's superficial velocity, and its void fraction is the cells'."""
+    analyses = [{"type": "gas_pressure_drop", "positions": [0.005, 0.015, 0.055]},
+                {"type": "gas_layer_velocity"}]
+    out = tmp_path / "out.nc"
+    sim = _sim(tmp_path, _lattice_bed(8), _column_gas("A", inlet=0.3), walls=COLUMN_WALL,
+               steps=100, extra={"analyses": analyses,
+                                 "output": {"path": "x.nc", "every_steps": 50}},
+               output=out)
+    sim.state.set_fixed(np.ones(sim.state.n, bool))
+    sim.run()
+    grid = sim.fluid_solver.grid
+    p = grid["pressure"][0, 0]
+    with xr.open_dataset(out, group="gas_pressure_drop") as ds:
+        np.testing.assert_allclose(ds["pressure"].values[-1], p[[0, 1, 5]], rtol=1e-12)
+        np.testing.assert_allclose(ds["pressure_drop"].values[-1],
+                                   [p[0] - p[1], p[1] - p[5]], rtol=1e-12)
+    with xr.open_dataset(out, group="gas_layer_velocity") as ds:
+        w = ds["superficial_velocity"].values[-1, :, 2]
+        np.testing.assert_allclose(w, 0.3, rtol=1e-9)
+        np.testing.assert_allclose(ds["void_fraction"].values[-1],
+                                   grid["void_fraction"][0, 0], rtol=1e-12)
+
+
+def test_gas_analyses_need_the_unresolved_gas(tmp_path):
+    gas = {"type": "prescribed", "density": RHO_G, "viscosity": MU}
+    with pytest.raises(StudyError, match="analyses.0.: gas_pressure_drop needs a gas "
+                                         "solver with a grid"):
+        _sim(tmp_path, _lattice_bed(1), gas, walls=COLUMN_WALL,
+             extra={"analyses": [{"type": "gas_pressure_drop", "positions": [0.0, 0.1]}]})
