@@ -198,3 +198,30 @@ def test_gas_analyses_need_the_unresolved_gas(tmp_path):
                                          "solver with a grid"):
         _sim(tmp_path, _lattice_bed(1), gas, walls=COLUMN_WALL,
              extra={"analyses": [{"type": "gas_pressure_drop", "positions": [0.0, 0.1]}]})
+
+
+def test_a_resumed_run_continues_bit_for_bit(tmp_path):
+    """A free bed in an up-flow: 60 steps straight, or 35 steps, a restart file, and 25
+    more in a new simulation: the same particles and gas, bit for bit (the cut falls
+    inside a CFD step's held interval)."""
+    from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
+
+    gas = _column_gas("A", inlet=0.5)
+    straight = _sim(tmp_path, _lattice_bed(4), gas, walls=COLUMN_WALL, steps=60)
+    for _ in range(60):
+        straight.step()
+    first = _sim(tmp_path, _lattice_bed(4), gas, walls=COLUMN_WALL, steps=60)
+    for _ in range(35):
+        first.step()
+    save_checkpoint(first, tmp_path / "r.npz")
+    again = _sim(tmp_path, _lattice_bed(4), gas, walls=COLUMN_WALL, steps=60)
+    load_checkpoint(again, tmp_path / "r.npz")
+    for _ in range(25):
+        again.step()
+    n = straight.state.n
+    np.testing.assert_array_equal(again.state.position[:n], straight.state.position[:n])
+    np.testing.assert_array_equal(again.state.fluid_force[:n],
+                                  straight.state.fluid_force[:n])
+    for name in ("pressure", "gas_velocity", "void_fraction"):
+        np.testing.assert_array_equal(again.fluid_solver.grid[name],
+                                      straight.fluid_solver.grid[name])
