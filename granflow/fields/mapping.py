@@ -159,29 +159,12 @@ class ParticleMapping:
         return steps, total / steps
 
     def smooth(self, values: np.ndarray) -> np.ndarray:
-        """Diffuse cell values (n_cells, w), keeping their sum over the grid."""
+        """Diffuse cell values (n_cells, w), keeping their sum over the grid
+        (:func:`granflow.fields.mapping_kernels.diffuse`)."""
         g = self.grid
         steps, dtau = self.smoothing_steps()
-        f = values.reshape(*g.shape, -1).copy()
-        open_cell = g.open_fraction > 0.0
-        for _ in range(steps):
-            change = np.zeros_like(f)
-            for a in range(3):
-                if g.shape[a] == 1:
-                    continue
-                kappa = dtau / g.spacing[a] ** 2
-                # flux from each cell to its upper neighbour along axis a
-                upper = np.roll(f, -1, axis=a)
-                both_open = open_cell & np.roll(open_cell, -1, axis=a)
-                if not g.periodic[a]:
-                    edge = [slice(None)] * 3
-                    edge[a] = -1
-                    both_open = both_open.copy()
-                    both_open[tuple(edge)] = False
-                flux = kappa * (f - upper) * both_open[..., None]
-                change -= flux
-                change += np.roll(flux, 1, axis=a)
-            f += change
+        f = np.ascontiguousarray(values.reshape(*g.shape, -1), dtype=np.float64).copy()
+        kappa = np.ascontiguousarray(dtau / g.spacing**2)
+        mk.diffuse(f, np.ascontiguousarray(g.open_fraction > 0.0), kappa,
+                   np.ascontiguousarray(g.periodic), steps)
         return f.reshape(values.shape)
-
-

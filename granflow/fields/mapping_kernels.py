@@ -194,3 +194,39 @@ def unit_ball_points(shells: int = 10, per_shell: int = 60) -> np.ndarray:
             phi = golden * j + 2.0 * math.pi * s / shells / per_shell * 7.0
             points.append((r * rho * math.cos(phi), r * rho * math.sin(phi), r * z))
     return np.ascontiguousarray(np.array(points, dtype=np.float64))
+
+
+@_jit
+def diffuse(f, open_cell, kappa, periodic, steps):
+    """``steps`` explicit diffusion steps of cell values ``f`` (nx, ny, nz, w) in place:
+    across each face between two open cells a flux ``kappa[a] (f_lower - f_upper)``;
+    none across walls, closed cells or non-periodic grid faces, so sums are kept."""
+    nx, ny, nz, w = f.shape
+    shape = (nx, ny, nz)
+    change = np.zeros_like(f)
+    for _ in range(steps):
+        change[...] = 0.0
+        for a in range(3):
+            n = shape[a]
+            if n == 1:
+                continue
+            k = kappa[a]
+            for i in range(nx):
+                for j in range(ny):
+                    for m in range(nz):
+                        idx = (i, j, m)[a]
+                        if idx == n - 1 and not periodic[a]:
+                            continue
+                        if a == 0:
+                            ui, uj, um = (i + 1) % nx, j, m
+                        elif a == 1:
+                            ui, uj, um = i, (j + 1) % ny, m
+                        else:
+                            ui, uj, um = i, j, (m + 1) % nz
+                        if not (open_cell[i, j, m] and open_cell[ui, uj, um]):
+                            continue
+                        for c in range(w):
+                            flux = k * (f[i, j, m, c] - f[ui, uj, um, c])
+                            change[i, j, m, c] -= flux
+                            change[ui, uj, um, c] += flux
+        f += change

@@ -192,3 +192,38 @@ def test_a_sphere_pressed_into_the_grids_face_stays_in_its_face_cell():
     m.update(1, np.array([[0.015, 0.015, 0.0018]]), np.array([0.002]))
     assert m.weights[0].sum() == pytest.approx(1.0, rel=1e-14)
     assert {int(c) for c in m.cells[0] if c >= 0} == {(1 * 5 + 1) * 4 + 0}
+
+
+def _smooth_oracle(grid, values, steps, dtau):
+    """The diffusion written with numpy rolls (the kernel's oracle)."""
+    f = values.reshape(*grid.shape, -1).copy()
+    open_cell = grid.open_fraction > 0.0
+    for _ in range(steps):
+        change = np.zeros_like(f)
+        for a in range(3):
+            if grid.shape[a] == 1:
+                continue
+            kappa = dtau / grid.spacing[a] ** 2
+            upper = np.roll(f, -1, axis=a)
+            both_open = open_cell & np.roll(open_cell, -1, axis=a)
+            if not grid.periodic[a]:
+                edge = [slice(None)] * 3
+                edge[a] = -1
+                both_open[tuple(edge)] = False
+            flux = kappa * (f - upper) * both_open[..., None]
+            change -= flux
+            change += np.roll(flux, 1, axis=a)
+        f += change
+    return f.reshape(values.shape)
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True)])
+def test_diffusion_kernel_matches_oracle(periodic):
+    grid = _grid(periodic=periodic)
+    grid.open_fraction[2, :, 1] = 0.0
+    m = ParticleMapping(grid, "smoothed", smoothing_length=0.015)
+    rng = np.random.default_rng(8)
+    f = rng.uniform(size=(grid.n_cells, 3))
+    steps, dtau = m.smoothing_steps()
+    np.testing.assert_allclose(m.smooth(f), _smooth_oracle(grid, f, steps, dtau),
+                               rtol=0, atol=1e-14)
