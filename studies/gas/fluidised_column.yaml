@@ -1,6 +1,6 @@
 # A bed of 392 glass-like beads (4 mm, 1000 kg/m^3) fluidised by air in a 30 x 30 mm
 # column: unresolved CFD-DEM (gas type unresolved, Model A, Gidaspow's Ergun / Wen-Yu drag),
-# a CFD step every 10 DEM steps, air blown in through the whole floor at 2.07 m/s, twice
+# a CFD step every 4 DEM steps, air blown in through the whole floor at 2.07 m/s, twice
 # Wen and Yu's minimum fluidisation velocity for these beads (1.03 m/s). The beads rain
 # in and the gas lifts them: the pressure drop across the bed levels at the bed's weight
 # per area, 143 Pa (tests/validation/test_fluidisation.py checks it from 0.35 to 2 U_mf).
@@ -28,7 +28,7 @@ gas:
   density: 1.2          # air [kg/m^3]
   viscosity: 1.8e-5     # [Pa s]
   model: A
-  coupling_interval: 10
+  coupling_interval: 4   # CFD step 0.4 ms: within Yang and Ding's bound (half a cell's transit)
   grid:
     lower: [0.0, 0.0, 0.0]
     upper: [0.03, 0.03, 0.2]
