@@ -11,6 +11,9 @@ from granflow.plugin.contracts import (
     Bond,
     ContactLaw,
     ContactList,
+    DragLaw,
+    FluidSolver,
+    GasAtParticles,
     HistorySlot,
     Insertion,
     InsertionContext,
@@ -34,8 +37,8 @@ from granflow.plugin.contracts import (
 
 __all__ = [
     "Analysis", "AnalysisConfig", "Integrator", "ParticleView", "SimulationSurface",
-    "Bond", "ContactLaw", "ContactList", "HistorySlot", "Insertion", "InsertionContext",
-    "Operation",
+    "Bond", "ContactLaw", "ContactList", "DragLaw", "FluidSolver", "GasAtParticles",
+    "HistorySlot", "Insertion", "InsertionContext", "Operation",
     "OutputDeclaration", "OutputDimension", "OutputVariable", "ParticleBatch",
     "PlannedParticles", "Plugin", "PluginConfig", "RollingLaw", "Rows", "Wall",
     "WallContacts", "vector_slots",

@@ -75,10 +75,12 @@ def save_checkpoint(sim: Any, path: Path) -> None:
 
 
 def _stateful(sim: Any):
-    """Extensions (rigid bodies), bonds, operations and analyses that keep arrays of their
-    own (an analysis that compares a state with the one it saw before: entering, leaving)."""
+    """Extensions (rigid bodies), bonds, operations, analyses (one that compares a state with
+    the one it saw before: entering, leaving) and the gas solver that keep arrays of their
+    own."""
+    gas = [sim.fluid_solver] if getattr(sim, "fluid_solver", None) is not None else []
     for prefix, objects in (("ext", sim.extensions), ("bond", sim.bonds),
-                            ("op", sim.operations), ("an", sim.analyses)):
+                            ("op", sim.operations), ("an", sim.analyses), ("gas", gas)):
         for i, obj in enumerate(objects):
             if hasattr(obj, "state_arrays"):
                 yield f"{prefix}{i}", obj

@@ -14,8 +14,10 @@ went; periodic images follow), then runs :data:`FORCE_STAGES` in order:
 4. ``energy_ledger`` — keeps the half-step velocities for the dissipation ledger of
    :mod:`granflow.engine.accuracy` (only when a study asked for it: ``frictional_work``);
 5. ``periodic_fold`` — what the periodic ghosts received goes to their originals;
-6. ``bonds`` — every bond plugin's ``add_forces(sim)`` (joint springs ...);
-7. ``operations`` — every operation's ``add_forces(sim)``, the work of what it adds
+6. ``drag`` — the gas's force on each particle (only in a study with ``gas:``; see
+   :mod:`granflow.engine.drag`);
+7. ``bonds`` — every bond plugin's ``add_forces(sim)`` (joint springs ...);
+8. ``operations`` — every operation's ``add_forces(sim)``, the work of what it adds
    booked for it in the energy ledger (:func:`operation_forces`).
 
 A stage that runs the plugins of one kind is declared by that kind
@@ -33,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from granflow.engine.drag import drag_stage
 from granflow.engine.integrate_kernels import reset_forces
 from granflow.interfaces import Operation, WallContacts
 
@@ -189,6 +192,7 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
     ForceStage("energy_ledger", energy_ledger,
                "dissipation by mechanism (if an analysis asked for it)"),
     ForceStage("periodic_fold", periodic_fold, "periodic ghosts' forces to their originals"),
+    ForceStage("drag", drag_stage, "the gas's force on the particles (only with `gas:`)"),
     ForceStage("bonds", plugin_forces("bonds"), "bond plugins' add_forces"),
     ForceStage("operations", operation_forces,
                "operations' add_forces, their work booked for them"),

@@ -215,9 +215,10 @@ class Recorder:
     def output_sources(self, sim: Any) -> list[Any]:
         """Every object that may add variables to the frames (the output hook of
         :mod:`granflow.interfaces`): laws, walls, extensions, bonds, operations,
-        analyses."""
+        analyses, the gas."""
         objects = [sim.contact_law, sim.rolling_law, *sim.walls, *sim.extensions,
-                   *sim.bonds, *sim.operations, *sim.analyses]
+                   *sim.bonds, *sim.operations, *sim.analyses,
+                   getattr(sim, "fluid_solver", None)]
         return [o for o in objects if o is not None and hasattr(o, "output_variables")]
 
     def _field_declaration(self, sim: Any) -> OutputDeclaration | None:
