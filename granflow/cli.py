@@ -445,6 +445,49 @@ def accuracy(
 
 
 @app.command()
+def sweep(
+    sweep_file: Path = typer.Argument(..., help="sweep file, or a study with a `sweep:` "
+                                      "section (YAML)"),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="address of a running dask.distributed scheduler (default: "
+        "a local cluster of worker processes)"),
+    workers: int | None = typer.Option(
+        None, "--workers", min=1, help="worker processes of the local cluster (default: the "
+        "cores over the sweep's threads)"),
+    retry_failed: bool = typer.Option(
+        False, "--retry-failed", help="run members that failed before again (refused, "
+        "unstable, error); finished ones are always skipped"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress line"),
+) -> None:
+    """Run the members of a parameter sweep on Dask and combine their results."""
+    from granflow.io.study import StudyError
+    from granflow.sweep.runner import run_sweep
+    from granflow.sweep.spec import load_sweep
+
+    if scheduler is not None and workers is not None:
+        _fail("--workers is for the local cluster; with --scheduler the cluster has its own")
+    try:
+        loaded = load_sweep(sweep_file)
+        result = run_sweep(loaded, scheduler=scheduler, workers=workers,
+                           retry_failed=retry_failed, quiet=quiet)
+    except StudyError as exc:
+        _fail(str(exc))
+    except ValueError as exc:
+        _fail(f"{sweep_file}: {exc}")
+    by_status = {s: result.count(s) for s in
+                 ("ok", "refused", "unstable", "error", "lost", "interrupted")}
+    counts = ", ".join(f"{n} {s}" for s, n in by_status.items() if n)
+    typer.echo(f"{len(result.members)} members: {counts or 'none run'} "
+               f"({len(result.skipped)} finished before, {len(result.ran)} run now, "
+               f"{result.wall_seconds:.1f} s)")
+    if result.combined:
+        typer.echo(f"wrote {result.combined}")
+    if result.stopped:
+        _fail(f"stopped by {result.stopped}: the members running wrote restart files; run "
+              f"the sweep again to go on", code=130)
+
+
+@app.command()
 def version() -> None:
     """Print the granflow version."""
     typer.echo(__version__)

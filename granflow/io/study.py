@@ -22,6 +22,7 @@ from pydantic import model_validator as _model_validator
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 from granflow.plugin.kinds import KINDS
 from granflow.plugin.registry import Registry, load_registry
+from granflow.sweep.spec import SweepSection
 
 
 class StudyError(Exception):
@@ -183,6 +184,9 @@ def build_study_model(registry: Registry) -> type[BaseModel]:
             [], description="dotted paths of values meant as given although they are "
             "outside what granular materials have (e.g. [materials.glass.density, "
             "particles[0].radius]): no unit-mistake warning for them or below them")),
+        "sweep": (SweepSection | None, Field(
+            None, description="a parameter sweep of this study (`granflow sweep FILE`; "
+            "`granflow run` ignores it)")),
     }
     # one section per plugin kind (granflow.plugin.kinds), in the table's order
     for kind in KINDS:
