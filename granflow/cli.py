@@ -391,6 +391,13 @@ def accuracy(
         "(default: <study name>_accuracy in the working directory)"),
     threads: int | None = typer.Option(None, "--threads", min=1,
                                           help="numba threads (default: all cores)"),
+    workers: int | None = typer.Option(
+        None, "--workers", min=1, help="run the settings side by side on a local Dask "
+        "cluster of this many worker processes, one numba thread each (as granflow sweep; "
+        "runs side by side share the machine: their wall times are those of neighbours)"),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="run the settings on an existing dask.distributed "
+        "scheduler at this address"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no line per finished run"),
 ) -> None:
     """Sweep dt, stiffness and skin on a study: wall time against error (table, CSV, PNG)."""
@@ -426,13 +433,33 @@ def accuracy(
             typer.echo(f"  {res.setting.label}: {res.status}, {res.wall_seconds:.3g} s"
                        f"{runs}{err}", err=True)
 
+    def run_sweep(pool=None):
+        return acc.sweep(study, set_, fractions, factors, skin_list, reference, case,
+                         progress=progress, replicates=replicates,
+                         replicate_settings=replicate_settings,
+                         settled_below=settled_below, pool=pool)
+
+    if scheduler is not None and workers is not None:
+        _fail("--workers is for a local cluster; with --scheduler the cluster has its own")
     try:
-        report = acc.sweep(study, set_, fractions, factors, skin_list, reference, case,
-                           progress=progress, replicates=replicates,
-                           replicate_settings=replicate_settings,
-                           settled_below=settled_below)
+        if workers is None and scheduler is None:
+            report = run_sweep()
+        else:
+            from granflow.sweep.cluster import DaskPool, StopSignals, dask_client
+
+            with dask_client(scheduler, workers, threads or 1) as (client, info), \
+                    StopSignals() as stop:
+                if not quiet:
+                    typer.echo(f"runs on {info.workers} workers ({info.kind} "
+                               f"{info.address})", err=True)
+                report = run_sweep(DaskPool(client, stop, threads=threads or 1))
     except StudyError as exc:
         _fail(f"{study}: {exc}")
+    except ValueError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted: the runs on the cluster were stopped; nothing was written",
+              code=130)
     typer.echo(acc.format_table(report))
     prefix = output if output is not None else Path(f"{study.stem}_accuracy")
     prefix.parent.mkdir(parents=True, exist_ok=True)
@@ -474,6 +501,9 @@ def sweep(
         _fail(str(exc))
     except ValueError as exc:
         _fail(f"{sweep_file}: {exc}")
+    except KeyboardInterrupt:
+        _fail("interrupted at once by a second signal: members running lose what they ran "
+              "since their last restart file; run the sweep again to go on", code=130)
     by_status = {s: result.count(s) for s in
                  ("ok", "refused", "unstable", "error", "lost", "interrupted")}
     counts = ", ".join(f"{n} {s}" for s, n in by_status.items() if n)

@@ -72,7 +72,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
     # each member limits its own numba threads (numba.set_num_threads, per task thread)
     with dask.config.set(settings):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         try:
             with Client(cluster) as client:
                 client.wait_for_workers(n, timeout=120)
@@ -258,3 +258,47 @@ def _running_keys(client: Any) -> set[str]:
 def _running(client: Any, pending: set) -> int:
     keys = _running_keys(client)
     return sum(1 for f in pending if str(f.key) in keys)
+
+
+class DaskPool:
+    """``pool(fn, args)``: ``fn`` over ``args`` on a Dask client, results in order -- how
+    ``granflow accuracy --workers N`` (or ``--scheduler``) runs its settings. A task that
+    never comes back (its worker died more often than the retries allow) raises; a stop
+    (SIGINT / SIGTERM) raises KeyboardInterrupt once the running tasks are back."""
+
+    def __init__(self, client: Any, stop: StopSignals, retries: int = 2,
+                 threads: int = 1) -> None:
+        self.client = client
+        self.stop = stop
+        self.retries = retries
+        self.threads = threads
+        self.calls = 0
+
+    def __call__(self, fn: Callable[[Any], Any], args: list[Any]) -> list[Any]:
+        results: dict[str, Any] = {}
+
+        def on_result(key: str, result: Any, error: BaseException | None) -> bool:
+            if error is not None:
+                raise RuntimeError(f"a run on the cluster did not come back: "
+                                   f"{type(error).__name__}: {error}") from error
+            results[key] = result
+            return False
+
+        self.calls += 1
+        keys = [f"run{self.calls}-{i}" for i in range(len(args))]
+        _, event = new_stop_event(self.client)
+        tasks = [(k, (fn, self.threads, a)) for k, a in zip(keys, args, strict=True)]
+        complete = run_tasks(self.client, _call_with_threads, tasks, on_result, self.stop,
+                             event, Counts(total=len(args)), retries=self.retries)
+        if not complete:
+            raise KeyboardInterrupt
+        return [results[k] for k in keys]
+
+
+def _call_with_threads(packed: tuple[Callable[[Any], Any], int, Any]) -> Any:
+    """``fn(arg)`` with numba limited to ``threads`` in this (worker) thread."""
+    import numba
+
+    fn, threads, arg = packed
+    numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    return fn(arg)

@@ -14,7 +14,8 @@ with ``[``, ``]`` and ``.`` written as ``_``) and ``replicate`` (0 ... N-1). Alo
   not_run), ``message``, ``steps``, ``time``, ``particles``, ``dt``,
   ``dt_rayleigh_fraction``, ``run_seconds`` (the time loop), ``setup_seconds`` (study,
   particles, kernels), ``member_seconds`` (all of it on the worker),
-  ``particle_steps_per_second``, ``kinetic_energy``, ``contacts``, ``attempts`` (starts,
+  ``result_seconds`` (from the member's end on its worker to the driver holding its
+  result), ``particle_steps_per_second``, ``kinetic_energy``, ``contacts``, ``attempts`` (starts,
   a killed worker's included), ``resumed_from_step``;
 * **provenance**: ``member`` (the name of its files in ``members/``), ``seed``,
   ``overrides``, ``study_text`` (the study after the overrides, YAML),
@@ -54,6 +55,8 @@ SUMMARY = {
                       "loaded or compiled (last attempt)", "f"),
     "member_seconds": ("s", "wall time of the member on its worker, all of it (last "
                        "attempt)", "f"),
+    "result_seconds": ("s", "wall time from the member's end on its worker to the "
+                       "driver holding its result (scheduling, transfer)", "f"),
     "particle_steps_per_second": ("s-1", "particles x steps over the time loop's wall "
                                   "time (last attempt)", "f"),
     "kinetic_energy": ("J", "kinetic energy at the end (translational + rotational)", "f"),

@@ -149,6 +149,12 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = 
                                   "overrides": list(by_name[name].overrides),
                                   "message": f"{type(error).__name__}: {error}"}
                         write_json(by_name[name].result(root), result)
+                    else:
+                        # from the worker's end of the member to the driver having it
+                        result["result_seconds"] = time.time() - result.get("finished",
+                                                                            float("nan"))
+                        if result["status"] in FINISHED:
+                            write_json(by_name[name].result(root), result)
                     run.results[name] = result
                     run.ran.append(name)
                     if result["status"] not in ("ok", "interrupted"):

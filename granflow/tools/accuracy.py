@@ -394,18 +394,45 @@ def run_setting(path: str | Path, overrides: Sequence[str], setting: Setting,
     return res
 
 
+def _run_setting_task(args: tuple) -> Result:
+    """:func:`run_setting` of one tuple of its arguments (what a Dask worker is sent)."""
+    return run_setting(*args)
+
+
 def run_replicates(path: str | Path, overrides: Sequence[str], setting: Setting,
                    duration: float, materials: dict[str, float], case: str,
-                   seeds: Sequence[int], check: Callable[[Result], None] | None = None
-                   ) -> Result:
+                   seeds: Sequence[int], check: Callable[[Result], None] | None = None,
+                   pool: Callable[[Callable, list], list] | None = None) -> Result:
     """Run a setting once per seed (stopping after two identical runs: the seed then
     changes nothing) and combine: the mean of each metric, its sample standard deviation
     in ``spread`` (0 for identical runs, NaN for one run), the mean wall time. ``check``
     sees each replicate as it finishes (and may refuse the case). A replicate that does
-    not finish makes the result that replicate's."""
+    not finish makes the result that replicate's. ``pool(fn, args)``: runs ``fn`` over
+    ``args`` side by side (a Dask cluster, :class:`granflow.sweep.cluster.DaskPool`):
+    every seed is run then, and only the first two kept if those are identical."""
+    if pool is not None:
+        ran = pool(_run_setting_task, [(path, overrides, setting, duration, materials,
+                                        case, seed) for seed in seeds])
+        return combine_replicates(ran, seeds, check)
     runs: list[Result] = []
     for seed in seeds:
         res = run_setting(path, overrides, setting, duration, materials, case, seed)
+        runs.append(res)
+        if res.status != "ok":
+            break
+        if check is not None:  # at once: a refused case runs no more replicates
+            check(res)
+        if len(runs) == 2 and runs[0].metrics == runs[1].metrics:
+            break
+    return combine_replicates(runs, seeds)
+
+
+def combine_replicates(ran: Sequence[Result], seeds: Sequence[int],
+                       check: Callable[[Result], None] | None = None) -> Result:
+    """One result of the replicates ``ran`` of a setting (in the order of their seeds;
+    see :func:`run_replicates`)."""
+    runs: list[Result] = []
+    for seed, res in zip(seeds, ran, strict=False):
         if res.status != "ok":
             if len(seeds) > 1:
                 res.message = f"seed {seed}: {res.message}"
@@ -530,8 +557,14 @@ def sweep(path: str | Path, overrides: Sequence[str] = (),
           case: str = "auto",
           progress: Callable[[Result], None] | None = None,
           replicates: int = REPLICATES, replicate_settings: bool = False,
-          settled_below: float = SETTLED_BELOW) -> SweepReport:
-    """Run the sweep on the study at ``path`` (with ``overrides``); see the module doc."""
+          settled_below: float = SETTLED_BELOW,
+          pool: Callable[[Callable, list], list] | None = None) -> SweepReport:
+    """Run the sweep on the study at ``path`` (with ``overrides``); see the module doc.
+    ``pool(fn, args)`` runs ``fn`` over ``args`` side by side, in order (the Dask cluster
+    of ``granflow sweep``: :class:`granflow.sweep.cluster.DaskPool`); without it the runs
+    follow one another in this process. With a pool the runs of the settings go out
+    together once the reference has run, and share the machine: their wall times are
+    those of runs side by side."""
     from granflow.engine.simulation import Simulation
     from granflow.io.study import StudyError, load_study
 
@@ -583,13 +616,15 @@ def sweep(path: str | Path, overrides: Sequence[str] = (),
         # the cheapest run first: a study that does not end settled is refused before the
         # reference is paid for
         done[0] = run_replicates(path, overrides, settings[0], duration, materials, case,
-                                 setting_seeds, check_bed("the run of the study as given"))
+                                 setting_seeds, check_bed("the run of the study as given"),
+                                 pool=pool)
         if progress:
             progress(done[0])
     ref_setting = Setting(f"reference {100 * reference_fraction:g} %", reference_fraction,
                           1.0, None, "reference")
     ref = run_replicates(path, overrides, ref_setting, duration, materials, case, seeds,
-                         check_bed("the reference run") if case == "bed" else check_impact)
+                         check_bed("the reference run") if case == "bed" else check_impact,
+                         pool=pool)
     if progress:
         progress(ref)
     if ref.status != "ok":
@@ -610,12 +645,24 @@ def sweep(path: str | Path, overrides: Sequence[str] = (),
     ref.errors = ({k: _relative(ref.metrics[k], analytic[k]) for k in names}
                   if case == "impact" else {k: 0.0 for k in names})
     ref.scatter = dict(scatter)
+    each_seeds = setting_seeds[:1] if identical else setting_seeds
+    if pool is not None:
+        # every setting's runs at once: the cluster runs them side by side
+        todo = [i for i in range(len(settings)) if i not in done]
+        calls = [(path, overrides, settings[i], duration, materials, case, seed)
+                 for i in todo for seed in each_seeds]
+        ran = pool(_run_setting_task, calls)
+        for k, i in enumerate(todo):
+            done[i] = combine_replicates(
+                ran[k * len(each_seeds):(k + 1) * len(each_seeds)], each_seeds)
+            if progress:
+                progress(done[i])
     results = []
     for i, setting in enumerate(settings):
         res = done.get(i)
         if res is None:
             res = run_replicates(path, overrides, setting, duration, materials, case,
-                                 setting_seeds[:1] if identical else setting_seeds)
+                                 each_seeds)
             if progress:
                 progress(res)
         if res.status == "refused":

@@ -74,3 +74,15 @@ run:
 output:
   path: layered_bed.nc
   every: 0.05
+# The softened k_a swept from 1 to 0.001 N/m (Natsui's range), each value with two
+# packings (replicates: seeds 2019 and 2020), the members side by side on a local Dask
+# cluster (or --scheduler ADDRESS):
+#   granflow sweep studies/bodies/layered_bed.yaml
+# The members' files go to layered_bed_sweep/members/; layered_bed_sweep/layered_bed.nc
+# holds the void fraction profile of each at its end, dimensions k_a and replicate.
+sweep:
+  axes:
+    - {name: k_a, path: "bonds[0].materials.ore.schedule[1][1]",
+       values: [1.0, 0.1, 0.01, 0.001]}
+  replicates: 2
+  collect: [void_fraction]

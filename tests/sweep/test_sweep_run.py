@@ -239,3 +239,29 @@ def test_sigterm_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(tmp_pa
         assert (ds.resumed_from_step.values > 0).all()
         assert (ds.steps.values == 40000).all()
     assert not list(members.glob("*.restart.npz"))
+
+
+def test_granflow_accuracy_on_the_sweep_cluster_gives_the_serial_results():
+    """The accuracy sweep's settings run through the same Dask machinery: the metrics
+    are those of the runs one after another in this process (a two-sphere impact is
+    deterministic; only the wall times differ)."""
+    from granflow.sweep.cluster import DaskPool, StopSignals, dask_client
+    from granflow.tools import accuracy as acc
+
+    study = ROOT / "studies" / "two_sphere_impact.yaml"
+    kwargs = dict(dt_fractions=(0.05, 0.3, 1.5), moduli=(1.0, 0.1), skins=(),
+                  reference_fraction=0.02, replicates=2)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        serial = acc.sweep(study, [], **kwargs)
+    finally:
+        numba.set_num_threads(threads)
+    with dask_client(None, 2) as (client, _), StopSignals() as stop:
+        pool = DaskPool(client, stop)
+        parallel = acc.sweep(study, [], pool=pool, **kwargs)
+    assert pool.calls >= 2  # the reference, then the settings
+    rows = [(r.setting.label, r.status, r.metrics, r.seeds) for r in serial.all_results]
+    assert [(r.setting.label, r.status, r.metrics, r.seeds)
+            for r in parallel.all_results] == rows
+    assert {r.status for r in parallel.results} == {"ok", "refused"}
