@@ -29,6 +29,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from distributed.diagnostics.plugin import WorkerPlugin
+
 #: seconds between two refreshes of the progress line (and looks at the stop flag)
 POLL = 0.5
 #: seconds the tasks running when a stop is asked get to checkpoint and return
@@ -75,12 +77,25 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
                                dashboard_address=":0", silence_logs=logging.ERROR)
         try:
             with Client(cluster) as client:
+                client.register_plugin(IgnoreInterrupt(), name="granflow-ignore-sigint")
                 client.wait_for_workers(n, timeout=120)
                 yield client, ClusterInfo("local", cluster.scheduler_address, n,
                                           time.perf_counter() - t0)
         finally:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=30)
+
+
+class IgnoreInterrupt(WorkerPlugin):
+    """A worker plugin for the local cluster's workers: they ignore SIGINT. Ctrl-C in a
+    terminal reaches every process of its process group, the workers as well as the
+    driver; the driver asks the running members to checkpoint and return, which a worker
+    interrupted by the same Ctrl-C could not do. (Dask calls ``setup`` on every worker,
+    restarted ones too, in the worker's main thread.)"""
+
+    def setup(self, worker: Any) -> None:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class StopSignals:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+import pytest
 import xarray as xr
 import yaml
 
@@ -207,28 +208,38 @@ def test_a_killed_worker_s_member_is_completed_and_a_failing_member_recorded(tmp
     assert "(4 finished before, 0 run now" in again.stdout
 
 
-def test_sigterm_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(tmp_path):
-    study = write(tmp_path / "long.yaml", bed_study(LATTICE, 40000, 100, sweep={
+@pytest.mark.parametrize("signame, to_group", [("SIGTERM", False), ("SIGINT", True)],
+                         ids=["SIGTERM to the driver", "Ctrl-C: SIGINT to the group"])
+def test_a_signal_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(
+        tmp_path, signame, to_group):
+    """SIGTERM (a cluster scheduler's) to the driver, or SIGINT to its whole process group
+    (Ctrl-C in a terminal, which reaches the local workers too: they ignore it)."""
+    study = write(tmp_path / "long.yaml", bed_study(LATTICE, 8000, 100, sweep={
         "output": "out", "axes": [{"name": "friction", "path": "interactions[0].friction",
                                    "values": [0.3, 0.6]}]}))
     proc = subprocess.Popen([sys.executable, "-m", "granflow.cli", "sweep", study,
                              "--workers", "2", "-q"], cwd=tmp_path, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=to_group)
     members = tmp_path / "out" / "members"
     deadline = time.monotonic() + 400
     while time.monotonic() < deadline and len(list(members.glob("*.restart.npz"))) < 2:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.5)
     assert len(list(members.glob("*.restart.npz"))) == 2, "the members never got going"
-    proc.send_signal(signal.SIGTERM)
+    signum = getattr(signal, signame)
+    if to_group:
+        os.killpg(proc.pid, signum)
+    else:
+        proc.send_signal(signum)
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, out + err
-    assert "stopped by SIGTERM" in err
+    assert f"stopped by {signame}" in err
     assert "2 interrupted" in out
     with xr.open_dataset(tmp_path / "out" / "long.nc") as ds:
         assert (ds.status.values == "interrupted").all()
         stopped_at = ds.steps.values.ravel()
-    assert ((stopped_at > 0) & (stopped_at < 40000)).all()
+    assert ((stopped_at > 0) & (stopped_at < 8000)).all()
     # the rerun resumes both from their restart files and ends them
     done = subprocess.run([sys.executable, "-m", "granflow.cli", "sweep", study,
                            "--workers", "2", "-q"], cwd=tmp_path, text=True,
@@ -237,7 +248,7 @@ def test_sigterm_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(tmp_pa
     with xr.open_dataset(tmp_path / "out" / "long.nc") as ds:
         assert (ds.status.values == "ok").all()
         assert (ds.resumed_from_step.values > 0).all()
-        assert (ds.steps.values == 40000).all()
+        assert (ds.steps.values == 8000).all()
     assert not list(members.glob("*.restart.npz"))
 
 
