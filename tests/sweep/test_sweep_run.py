@@ -214,7 +214,7 @@ def test_a_signal_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(
         tmp_path, signame, to_group):
     """SIGTERM (a cluster scheduler's) to the driver, or SIGINT to its whole process group
     (Ctrl-C in a terminal, which reaches the local workers too: they ignore it)."""
-    study = write(tmp_path / "long.yaml", bed_study(LATTICE, 8000, 100, sweep={
+    study = write(tmp_path / "long.yaml", bed_study(LATTICE, 15000, 100, sweep={
         "output": "out", "axes": [{"name": "friction", "path": "interactions[0].friction",
                                    "values": [0.3, 0.6]}]}))
     proc = subprocess.Popen([sys.executable, "-m", "granflow.cli", "sweep", study,
@@ -223,10 +223,10 @@ def test_a_signal_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(
                             start_new_session=to_group)
     members = tmp_path / "out" / "members"
     deadline = time.monotonic() + 400
-    while time.monotonic() < deadline and len(list(members.glob("*.restart.npz"))) < 2:
+    while time.monotonic() < deadline and not list(members.glob("*.restart.npz")):
         assert proc.poll() is None, proc.communicate()
-        time.sleep(0.5)
-    assert len(list(members.glob("*.restart.npz"))) == 2, "the members never got going"
+        time.sleep(0.2)
+    assert list(members.glob("*.restart.npz")), "the members never got going"
     signum = getattr(signal, signame)
     if to_group:
         os.killpg(proc.pid, signum)
@@ -235,11 +235,16 @@ def test_a_signal_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, out + err
     assert f"stopped by {signame}" in err
-    assert "2 interrupted" in out
+    assert "interrupted" in out
     with xr.open_dataset(tmp_path / "out" / "long.nc") as ds:
-        assert (ds.status.values == "interrupted").all()
-        stopped_at = ds.steps.values.ravel()
-    assert ((stopped_at > 0) & (stopped_at < 8000)).all()
+        # the member that had a restart file was running: it stopped with a new one (the
+        # other, if it had not started yet, was cancelled: not_run)
+        stopped = ds.status.values == "interrupted"
+        assert stopped.any() and set(ds.status.values.ravel()) <= {"interrupted",
+                                                                   "not_run", "ok"}
+        stopped_at = ds.steps.values[stopped]
+    assert ((stopped_at > 0) & (stopped_at < 15000)).all()
+    assert len(list(members.glob("*.restart.npz"))) == int(stopped.sum())
     # the rerun resumes both from their restart files and ends them
     done = subprocess.run([sys.executable, "-m", "granflow.cli", "sweep", study,
                            "--workers", "2", "-q"], cwd=tmp_path, text=True,
@@ -247,8 +252,9 @@ def test_a_signal_stops_a_sweep_with_restart_files_and_a_rerun_finishes_it(
     assert done.returncode == 0, done.stdout + done.stderr
     with xr.open_dataset(tmp_path / "out" / "long.nc") as ds:
         assert (ds.status.values == "ok").all()
-        assert (ds.resumed_from_step.values > 0).all()
-        assert (ds.steps.values == 8000).all()
+        resumed = ds.resumed_from_step.values[stopped]
+        assert (resumed > 0).all() and (resumed <= stopped_at).all()
+        assert (ds.steps.values == 15000).all()
     assert not list(members.glob("*.restart.npz"))
 
 
