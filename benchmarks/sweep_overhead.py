@@ -110,6 +110,11 @@ def main() -> None:
     print(f"per member (median): setup {med('setup_seconds'):.3f} s, time loop "
           f"{med('run_seconds'):.3f} s, rest on the worker {rest:.3f} s, result to the "
           f"driver {med('result_seconds'):.3f} s")
+    for r in sorted(results, key=lambda r: r["started"]):
+        print(f"  {r['name']} on pid {r['pid']}: setup {r['setup_seconds']:.3f} s, time loop "
+              f"{r['run_seconds']:.3f} s, member {r['member_seconds']:.3f} s, result "
+              f"{r['result_seconds']:.3f} s")
+    print(f"  serial time loops: {', '.join(f'{t:.3f}' for t in serial_loops)} s")
     print(f"sweep wall {sweep_wall:.2f} s (incl. start-up and combine) against "
           f"{loops / run.cluster.workers:.2f} s of time loops per worker; serial in one "
           f"process {serial_wall:.2f} s ({sum(serial_loops):.2f} s of time loops)")
