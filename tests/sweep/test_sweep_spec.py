@@ -147,3 +147,41 @@ def test_a_sweep_file_needs_its_study_and_an_axis_value_twice_is_refused(tmp_pat
             study: base.yaml
             axes: [{name: mu, path: "interactions[0].friction", values: [0.1, 0.1]}]
             """)))
+
+
+def test_the_combined_dataset_has_a_dimension_per_axis_and_the_replicates(tmp_path):
+    """Coordinates of each kind of axis, a member that never ran (not_run) and one that
+    failed (its message), without running anything: the results are given."""
+    from granflow.sweep.combine import combine
+
+    write(tmp_path, "base.yaml", BASE)
+    sweep = load_sweep(write(tmp_path, "s.yaml", """\
+        study: base.yaml
+        axes:
+          - {name: mu, path: "interactions[0].friction", values: [0.1, 0.3]}
+          - name: size
+            zip: {"particles[0].radius": [0.003, 0.005, 0.007]}
+          - name: drop
+            cases:
+              - {label: low, set: {"particles[0].positions": [[0.0, 0.0, 0.005]]}}
+              - {label: high, set: {"particles[0].positions": [[0.0, 0.0, 0.02]]}}
+        replicates: 2
+        """))
+    members = expand(sweep)
+    failed = members[5]
+    results = {failed.name: {"status": "refused", "message": "run.dt: too large",
+                             "steps": 0, "attempts": 1}}
+    ds = combine(sweep, members, results, tmp_path / "out")
+    assert dict(ds.sizes) == {"mu": 2, "size": 3, "drop": 2, "replicate": 2}
+    assert ds.mu.values.tolist() == [0.1, 0.3]
+    assert ds["size"].values.tolist() == [0, 1, 2]
+    assert ds.size_particles_0_radius.values.tolist() == [0.003, 0.005, 0.007]
+    assert ds.size_particles_0_radius.attrs["override_path"] == "particles[0].radius"
+    assert ds["drop"].values.tolist() == ["low", "high"]
+    assert ds.status.dims == ("mu", "size", "drop", "replicate")
+    point = ds.status.values[failed.index]
+    assert point == "refused" and ds.message.values[failed.index] == "run.dt: too large"
+    assert (ds.status.values == "not_run").sum() == len(members) - 1
+    assert ds.seed.values[failed.index] == failed.seed
+    assert ds.member.values[failed.index] == failed.name
+    assert ds.steps.attrs["units"] == "1" and ds.time.attrs["units"] == "s"
