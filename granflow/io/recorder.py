@@ -40,6 +40,10 @@ from granflow.interfaces import OutputDeclaration, OutputVariable, ParticleView
 from granflow.io.streams import RecordStream, stream_csv_path
 from granflow.plugin.schedule import as_trigger
 
+#: attribute marking a trajectory variable as a registered per-particle field, so that
+#: ``granflow analyse`` gives it to the analyses' view under its name
+PARTICLE_FIELD_ATTR = "granflow_particle_field"
+
 
 class Recorder:
     """The output of one simulation (``sim.output``)."""
@@ -234,7 +238,8 @@ class Recorder:
                                  f"scalar) or 3 (a vector) can be written, not {f.width}")
             dims = ("time", "particle") + (("spatial",) if f.width else ())
             variables.append(OutputVariable(name, dims, f.units, f.long_name or name,
-                                            np.dtype(f.dtype).str[1:]))
+                                            np.dtype(f.dtype).str[1:],
+                                            attrs={PARTICLE_FIELD_ATTR: 1}))
         return OutputDeclaration(variables=variables) if variables else None
 
     # ------------------------------------------------------------------ writing
@@ -406,4 +411,5 @@ def particle_view(sim: Any) -> ParticleView:
         mass=st.live("mass"), material=st.live("material"),
         material_names=tuple(sim.materials.names), density=sim.materials.density,
         wall_names=tuple(w.name for w in sim.walls), wall_force=sim.wall_force,
-        gravity=sim.gravity, inserted_at=st.live("inserted_at"), sim=sim)
+        gravity=sim.gravity, inserted_at=st.live("inserted_at"), sim=sim,
+        body=st.live("body"), fields={name: st.live(name) for name in st.extra_fields})

@@ -811,6 +811,14 @@ class ParticleView:
     sim: Any = None
     #: the contacts and their normal forces (``needs = {"contacts"}``, during a run only)
     contacts: ContactList | None = None
+    #: (n,) permanent id of the rigid body each particle is a member sphere of, -1 for a
+    #: free sphere (the state's ``body``; after the fact the file's ``particle_body``, all
+    #: -1 when the run had no bodies); None where the maker of the view does not know it
+    body: np.ndarray | None = None
+    #: the registered per-particle fields (``sim.register_field``) of the live particles
+    #: by name, (n,) or (n, width): during a run every registered field, after the fact
+    #: those written to the trajectory (registered with ``units``)
+    fields: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n(self) -> int:

@@ -9,7 +9,9 @@
 
 Each frame of the trajectory becomes a :class:`granflow.interfaces.ParticleView`: the
 particles present in it (finite ``position``; rows in id order), their ``velocity`` and
-``angular_velocity``, ``radius``, ``mass``, ``material`` and ``inserted_at``, the frame's
+``angular_velocity``, ``radius``, ``mass``, ``material``, ``inserted_at``, ``body``
+(from ``particle_body``; -1 for free spheres), the registered per-particle fields the
+run wrote (variables with the attribute ``granflow_particle_field``), the frame's
 ``wall_force``, ``time`` and ``step``; material names from
 ``material.attrs["material_names"]``, the densities and gravity from the study text in
 the file's ``study`` attribute (with the ``--set`` overrides it records). An analysis
@@ -37,6 +39,7 @@ import numpy as np
 from pydantic import ConfigDict, Field, ValidationError, create_model
 
 from granflow.interfaces import Analysis, ParticleView
+from granflow.io.recorder import PARTICLE_FIELD_ATTR
 from granflow.io.streams import RecordStream, stream_csv_path
 from granflow.io.study import (
     StudyError,
@@ -137,6 +140,9 @@ class Trajectory:
         self.frames = np.flatnonzero(np.isfinite(times))
         self.times = times
         self.steps = ds["step"][:]
+        #: the registered per-particle fields the run wrote, by variable name
+        self.fields = tuple(name for name, var in ds.variables.items()
+                            if PARTICLE_FIELD_ATTR in var.ncattrs())
 
     @staticmethod
     def _study(text: str) -> dict[str, Any]:
@@ -170,7 +176,14 @@ class Trajectory:
             wall_names=self.wall_names, wall_force=wall_force, gravity=self.gravity,
             inserted_at=np.ascontiguousarray(self._per_particle("inserted_at", t)[ids],
                                              np.float64),
-            sim=None)
+            sim=None, body=self._body(ids),
+            fields={name: np.ascontiguousarray(ds[name][t][ids]) for name in self.fields})
+
+    def _body(self, ids: np.ndarray) -> np.ndarray:
+        """Body id per particle ``ids`` (-1: a free sphere; all free without bodies)."""
+        if "particle_body" not in self.ds.variables:
+            return np.full(len(ids), -1, dtype=np.int64)
+        return np.ascontiguousarray(self.ds["particle_body"][:][ids], dtype=np.int64)
 
     def close(self) -> None:
         self.ds.close()

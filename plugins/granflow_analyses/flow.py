@@ -13,7 +13,8 @@
       - {type: plane_crossing, point: [0, 0, 0.01], normal: [0, 0, 1]}   # breakthrough
       - {type: residence_time, plane: {point: [0, 0, 0.2], normal: [0, 0, -1]}}
 
-All three select particles by material, size class and id (:mod:`.tracking`) and count
+All three select particles by material, size class, id, rigid body and a per-particle
+field's range (:mod:`.tracking`) and count
 by their centre. They compare each record with the previous record of the same analysis
 (the memory of :mod:`.tracking`: kept across a checkpoint, the same in ``granflow
 analyse``); the first record has no previous one and counts nothing entering, leaving or
@@ -62,14 +63,7 @@ from granflow.interfaces import (
 )
 from granflow.plugin.fields import Direction, Vec3
 
-from .tracking import (
-    Memory,
-    Remembering,
-    SelectionConfig,
-    material_indices,
-    per_material,
-    selected,
-)
+from .tracking import Memory, Remembering, Selecting, SelectionConfig, per_material
 
 #: at most this many regions per analysis: which regions hold a particle is a bit mask
 MAX_REGIONS = 52
@@ -82,7 +76,7 @@ def _material_dimension(view: ParticleView) -> OutputDimension:
 # ----------------------------------------------------------------------------- regions
 
 
-class RegionCount(Remembering, Analysis):
+class RegionCount(Selecting, Remembering, Analysis):
     summary = "count and mass by material inside regions, entering and leaving them"
 
     class Config(SelectionConfig):
@@ -103,11 +97,9 @@ class RegionCount(Remembering, Analysis):
         super().__init__(config)
         self.memory = Memory(("material", "mass", "inside"))
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         trm = ("time", "region", "material")
         names = list(self.config.regions)
         return OutputDeclaration(
@@ -125,7 +117,7 @@ class RegionCount(Remembering, Analysis):
             static={"region_name": names})
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
-        sel = selected(self.config, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         ids, pos = view.ids[sel], view.position[sel]
         mass, mat = view.mass[sel], view.material[sel]
         n_mat = len(view.material_names)
@@ -183,7 +175,7 @@ class Plane(BaseModel):
         return (d >= 0.0).astype(np.float64)
 
 
-class PlaneCrossing(Remembering, Analysis):
+class PlaneCrossing(Selecting, Remembering, Analysis):
     summary = "particles crossing a plane, per material; the breakthrough curve"
 
     class Config(SelectionConfig):
@@ -197,11 +189,9 @@ class PlaneCrossing(Remembering, Analysis):
         self.memory = Memory(("side", "counted"))
         self.plane = Plane(point=config.point, normal=config.normal)
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         tm = ("time", "material")
         return OutputDeclaration(
             variables=[
@@ -215,7 +205,7 @@ class PlaneCrossing(Remembering, Analysis):
             dimensions=[_material_dimension(view)])
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
-        sel = selected(self.config, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         ids, mat, mass = view.ids[sel], view.material[sel], view.mass[sel]
         n_mat = len(view.material_names)
         side = self.plane.side(view.position[sel])
@@ -237,7 +227,7 @@ class PlaneCrossing(Remembering, Analysis):
                 "crossed_total": total_n.astype(np.int64), "crossed_mass_total": total_m.copy()}
 
 
-class ResidenceTime(Remembering, Analysis):
+class ResidenceTime(Selecting, Remembering, Analysis):
     summary = "time from a particle's insertion to its exit (a plane, or removal)"
 
     class Config(SelectionConfig):
@@ -252,11 +242,9 @@ class ResidenceTime(Remembering, Analysis):
         super().__init__(config)
         self.memory = Memory(("material", "first_seen", "side", "exited", "inside"))
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         tm = ("time", "material")
         return OutputDeclaration(
             variables=[
@@ -273,7 +261,7 @@ class ResidenceTime(Remembering, Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         ids, mat, pos = view.ids[sel], view.material[sel], view.position[sel]
         n_mat = len(view.material_names)
         mem = self.memory

@@ -11,7 +11,8 @@ traced by tracer layers in a vertical section::
         bins: [-0.2, -0.1, 0.0, 0.1, 0.2]   # its edges
 
 Heights are along z (gravity along -z). The particles are those the selection takes
-(:mod:`.tracking`: material, size class, ids), inside ``region`` when one is given.
+(:mod:`.tracking`: material, size class, ids, bodies, a field's range), inside
+``region`` when one is given.
 
 * ``layer_heights`` -- the layer's maximum and minimum height (``h_max``, ``h_min``, and
   its thickness ``h_max - h_min``: the ore-layer characteristics of the softening study,
@@ -28,7 +29,10 @@ Heights are along z (gravity along -z). The particles are those the selection ta
   horizontal layers of coloured burden; particles inserted later belong to none); with
   ``inserted``, every selected particle inserted at a time in ``[inserted[k],
   inserted[k+1])`` (the tracer layers a charging operation charged in that window, no
-  tagging needed); without either, each selected material. A record places the tracers'
+  tagging needed); with ``tag: {field, values}``, every selected particle whose integer
+  per-particle field ``field`` equals ``values[k]`` (a tag a plugin keeps, e.g. the
+  charge number ``charge_layers`` writes with ``tag_field``); without any, each selected
+  material. A record places the tracers'
   particles whose centre lies in ``section`` (a vertical slab: the experiment's cut
   plane) in bins of the lateral coordinate ``s = x . axis``; ``height`` [m] (tracer, bin)
   is the mean centre height of a tracer's particles in the bin -- the timeline the layer
@@ -43,7 +47,7 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from granflow.geometry.regions import Region
 from granflow.interfaces import (
@@ -53,9 +57,17 @@ from granflow.interfaces import (
     OutputVariable,
     ParticleView,
 )
+from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
-from .tracking import Memory, Remembering, SelectionConfig, material_indices, selected
+from .tracking import (
+    Memory,
+    Remembering,
+    Selecting,
+    SelectionConfig,
+    material_indices,
+    particle_field,
+)
 from .velocity import _increasing
 
 
@@ -78,7 +90,24 @@ def column_surfaces(position: np.ndarray, radius: np.ndarray,
     return float(top.mean()), float(bottom.mean())
 
 
-class LayerHeights(Analysis):
+class TagTracers(BaseModel):
+    """Tracer ``k``: the particles whose integer field ``field`` equals ``values[k]``."""
+
+    model_config = ConfigDict(extra="forbid")
+    field: str = Field(min_length=1, description="name of a registered integer "
+                       "per-particle field (e.g. the tag_field of charge_layers)")
+    values: list[int] = Field(min_length=1, description="the field's value of each "
+                              "tracer, one tracer per value")
+
+    @field_validator("values")
+    @classmethod
+    def _distinct(cls, values: list[int]) -> list[int]:
+        if len(set(values)) != len(values):
+            raise ValueError(f"values {values} repeat a value; give each tracer's once")
+        return values
+
+
+class LayerHeights(Selecting, Analysis):
     summary = "interface heights h_max, h_min of a material's layer, and its thickness"
 
     class Config(SelectionConfig):
@@ -89,11 +118,9 @@ class LayerHeights(Analysis):
                                         "of top_mean and bottom_mean [m], > 0 (default: 2 "
                                         "mean diameters)")
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         t = ("time",)
         return OutputDeclaration(variables=[
             OutputVariable("h_max", t, "m", "highest sphere top of the layer"),
@@ -107,7 +134,7 @@ class LayerHeights(Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         if c.region is not None:
             sel &= c.region.contains_centre(view.position)
         pos, rad = view.position[sel], view.radius[sel]
@@ -122,7 +149,7 @@ class LayerHeights(Analysis):
                 "top_mean": top, "bottom_mean": bottom, "count": len(rad)}
 
 
-class TracerTimeline(Remembering, Analysis):
+class TracerTimeline(Selecting, Remembering, Analysis):
     summary = "height of tracer layers per lateral bin in a vertical section (timelines)"
 
     class Config(SelectionConfig):
@@ -133,6 +160,8 @@ class TracerTimeline(Remembering, Analysis):
         inserted: list[NonNegative] | None = Field(
             None, min_length=2, description="insertion-time edges of the tracer layers "
             "[s], increasing (instead of layers)")
+        tag: TagTracers | None = Field(None, description="tracers by the value of an "
+                                       "integer per-particle field (instead of layers)")
         section: Region = Field(description="the section the timelines are seen in "
                                 "(a slab: the vertical cut plane) [m]")
         axis: Direction = Field((1.0, 0.0, 0.0), description="lateral direction in the "
@@ -152,9 +181,12 @@ class TracerTimeline(Remembering, Analysis):
 
         @model_validator(mode="after")
         def _one_kind_of_tracer(self) -> TracerTimeline.Config:
-            if self.layers is not None and self.inserted is not None:
-                raise ValueError("give layers (tracers by height at the first record) or "
-                                 "inserted (by insertion time), not both")
+            given = [k for k in ("layers", "inserted", "tag") if getattr(self, k) is not None]
+            if len(given) > 1:
+                many = "both" if len(given) == 2 else "all three"
+                raise ValueError(f"give one of layers (tracers by height at the first "
+                                 f"record), inserted (by insertion time) or tag (by a "
+                                 f"field's value), not {many} ({', '.join(given)})")
             return self
 
         @field_validator("bins")
@@ -166,9 +198,6 @@ class TracerTimeline(Remembering, Analysis):
         super().__init__(config)
         self.memory = Memory(("tracer",))
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
-
     def _tracer_names(self, view: ParticleView) -> list[str]:
         c = self.config
         if c.layers is not None:
@@ -177,10 +206,14 @@ class TracerTimeline(Remembering, Analysis):
         if c.inserted is not None:
             return [f"inserted {lo:g} to {hi:g} s"
                     for lo, hi in zip(c.inserted[:-1], c.inserted[1:], strict=True)]
+        if c.tag is not None:
+            return [f"{c.tag.field} = {value}" for value in c.tag.values]
         return list(c.materials) if c.materials is not None else list(view.material_names)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
+        if self.config.tag is not None:
+            self._tag_values(view)
         names = self._tracer_names(view)
         bins = np.asarray(self.config.bins, dtype=np.float64)
         ttb = ("time", "tracer", "bin")
@@ -197,9 +230,24 @@ class TracerTimeline(Remembering, Analysis):
                         OutputDimension("bin", len(bins) - 1)],
             static={"tracer_name": names, "bin_lower": bins[:-1], "bin_upper": bins[1:]})
 
+    def _tag_values(self, view: ParticleView) -> np.ndarray:
+        """The tag field of every particle of the view, checked to be a scalar integer."""
+        name = self.config.tag.field
+        values = particle_field(view, name, f"{self.where}.tag.field")
+        if not np.issubdtype(values.dtype, np.integer):
+            raise StudyError(f"{self.where}.tag.field: the per-particle field {name!r} "
+                             f"holds {values.dtype} values; a tag is an integer field")
+        return values
+
     def _tracers(self, view: ParticleView, sel: np.ndarray) -> np.ndarray:
         """Tracer index per selected particle (-1: none)."""
         c = self.config
+        if c.tag is not None:
+            values = self._tag_values(view)[sel]
+            tracer = np.full(len(values), -1, dtype=np.int64)
+            for k, value in enumerate(c.tag.values):
+                tracer[values == value] = k
+            return tracer
         if c.inserted is not None:
             if view.inserted_at is None:
                 raise ValueError("tracer_timeline.inserted: the state analysed carries no "
@@ -208,7 +256,7 @@ class TracerTimeline(Remembering, Analysis):
             k = np.searchsorted(edges, np.asarray(view.inserted_at)[sel], side="right") - 1
             return np.where((k >= 0) & (k < len(edges) - 1), k, -1)
         if c.layers is None:
-            mats = material_indices(c, view.material_names, f"analyses: {self.type_name()}")
+            mats = material_indices(c, view.material_names, self.where)
             mats = np.arange(len(view.material_names)) if mats is None else mats
             lookup = np.full(len(view.material_names), -1, dtype=np.int64)
             lookup[mats] = np.arange(len(mats))
@@ -227,7 +275,7 @@ class TracerTimeline(Remembering, Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         tracer = self._tracers(view, sel)
         pos = view.position[sel]
         n_tracers = len(self._tracer_names(view))

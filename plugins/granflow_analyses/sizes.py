@@ -46,10 +46,10 @@ from granflow.interfaces import (
 )
 from granflow.plugin.fields import Positive
 
-from .tracking import Memory, Remembering, SelectionConfig, material_indices, selected
+from .tracking import Memory, Remembering, Selecting, SelectionConfig
 
 
-class SizeFraction(Remembering, Analysis):
+class SizeFraction(Selecting, Remembering, Analysis):
     summary = "mass fraction per size class in regions and in the outflow"
 
     class Config(SelectionConfig):
@@ -79,8 +79,6 @@ class SizeFraction(Remembering, Analysis):
             raise ValueError("size_fraction: give regions, or leave outflow on")
         self.memory = Memory(("size_class", "mass", "watched"))
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def _classes(self, radius: np.ndarray) -> np.ndarray:
         """Class index per particle; -1 outside every class."""
@@ -89,7 +87,7 @@ class SizeFraction(Remembering, Analysis):
         return np.where((k >= 0) & (k < len(edges) - 1), k, -1)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         c = self.config
         n_classes = len(c.classes) - 1
         dims = [OutputDimension("size_class", n_classes)]
@@ -123,7 +121,7 @@ class SizeFraction(Remembering, Analysis):
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
         n_classes = len(c.classes) - 1
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         ids, pos, mass = view.ids[sel], view.position[sel], view.mass[sel]
         size_class = self._classes(view.radius[sel])
         in_class = size_class >= 0

@@ -1,10 +1,26 @@
-"""What the flow analyses share: the particle selection (material, size class, ids) and
-the memory of the particles an analysis saw at its previous record.
+"""What the flow analyses share: the particle selection (material, size class, ids,
+rigid body, a per-particle field) and the memory of the particles an analysis saw at its
+previous record.
 
 **Selection.** ``materials`` (names; default every material), ``diameter_min`` /
 ``diameter_max`` [m] (a size class: ``diameter_min <= 2 r < diameter_max``; default no
-bound) and ``id_min`` / ``id_max`` (permanent ids, both included: a tracer set such as
-the particles of one insertion). A particle is selected when it passes every bound given.
+bound), ``id_min`` / ``id_max`` (permanent ids, both included: a tracer set such as
+the particles of one insertion), ``bodies`` and ``field_range``. A particle is selected
+when it passes every bound given.
+
+``bodies`` selects spheres by the rigid body they belong to (the view's ``body``):
+``free`` the free spheres (members of no body), ``members`` the member spheres of every
+rigid body, or a list of permanent body ids, the member spheres of those bodies (an id
+not present selects nothing: a body may be inserted later). The analyses count and
+measure spheres by their centres, so a body counts through its member spheres (a
+two-sphere body half inside a box counts one sphere and half its mass there); a body's
+own centre of mass is in the output's ``bodies`` group, not in the selection.
+
+``field_range: {name, min, max}`` selects by the value of a registered per-particle
+field (the view's ``fields``; an integer tag such as the ``tag_field`` of
+``charge_layers``, or any scalar field): ``min <= value <= max``, both included, either
+bound may be left out. A field name the state analysed does not carry is an error naming
+the fields it carries.
 
 **Memory.** Entering, leaving, crossing and outflow compare the state of a record with
 the one of the previous record of the same analysis, by permanent particle id (the
@@ -26,16 +42,35 @@ records (a residence time) is resolved to the records' interval.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from granflow.interfaces import AnalysisConfig, ParticleView
 from granflow.io.study import StudyError
-from granflow.plugin.fields import NonNegative, Positive
+from granflow.plugin.fields import Finite, NonNegative, Positive
 
 _NAME = r"^[A-Za-z][A-Za-z0-9_.-]*$"
+_BODY_WORDS = {"free": "the free spheres", "members": "the member spheres of every body"}
+
+
+class FieldRange(BaseModel):
+    """Particles whose registered field ``name`` has a value in ``[min, max]``."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1, description="name of a registered per-particle field "
+                      "(a scalar)")
+    min: Finite | None = Field(None, description="smallest value selected (included; "
+                               "default no bound), in the field's units")
+    max: Finite | None = Field(None, description="largest value selected (included; "
+                               "default no bound), >= min")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> FieldRange:
+        if self.min is not None and self.max is not None and self.max < self.min:
+            raise ValueError(f"max = {self.max} is < min = {self.min}")
+        return self
 
 
 class SelectionConfig(AnalysisConfig):
@@ -50,8 +85,36 @@ class SelectionConfig(AnalysisConfig):
     id_min: int | None = Field(None, ge=0, description="smallest particle id selected")
     id_max: int | None = Field(None, ge=0, description="largest particle id selected "
                                "(included), >= id_min")
+    bodies: Literal["free", "members"] | list[int] | None = Field(
+        None, description="free: the free spheres; members: the member spheres of every "
+        "rigid body; or permanent body ids: the member spheres of those bodies (default: "
+        "every sphere)")
+    field_range: FieldRange | None = Field(None, description="only the particles whose "
+                                           "registered per-particle field has a value in "
+                                           "[min, max]")
     name: str | None = Field(None, pattern=_NAME, description="output group (default: the "
                              "type name)")
+
+    @field_validator("bodies", mode="before")
+    @classmethod
+    def _bodies(cls, value: Any) -> Any:
+        valid = ("free (the free spheres), members (the member spheres of every rigid "
+                 "body) or a list of body ids >= 0")
+        if value is None:
+            return value
+        if isinstance(value, str):
+            if value not in _BODY_WORDS:
+                raise ValueError(f"bodies: {value!r} is not {valid}")
+            return value
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ValueError(f"bodies: {value!r} is not {valid}")
+        for k, body in enumerate(value):
+            if isinstance(body, bool) or not isinstance(body, int) or body < 0:
+                raise ValueError(f"bodies[{k}] = {body!r} is not a body id (an integer "
+                                 f">= 0); bodies takes {valid}")
+        if len(set(value)) != len(value):
+            raise ValueError(f"bodies: {list(value)} names a body twice")
+        return list(value)
 
     @model_validator(mode="after")
     def _ordered_bounds(self) -> SelectionConfig:
@@ -63,16 +126,63 @@ class SelectionConfig(AnalysisConfig):
         return self
 
 
+def material_lookup(asked: list[str] | None, names: tuple[str, ...] | list[str],
+                    where: str) -> np.ndarray | None:
+    """Indices of the materials ``asked`` (None: all); StudyError at ``where`` naming an
+    unknown one and the materials there are."""
+    if asked is None:
+        return None
+    unknown = [m for m in asked if m not in names]
+    if unknown:
+        raise StudyError(f"{where}: no material named {unknown[0]!r}; the materials are "
+                         f"{list(names)}")
+    return np.array([list(names).index(m) for m in asked], dtype=np.int32)
+
+
 def material_indices(config: SelectionConfig, names: tuple[str, ...] | list[str],
                      where: str) -> np.ndarray | None:
     """Indices of the selected materials (None: all); StudyError naming an unknown one."""
-    if config.materials is None:
+    return material_lookup(config.materials, names, f"{where}.materials")
+
+
+def particle_field(view: ParticleView, name: str, where: str,
+                   scalar: bool = True) -> np.ndarray:
+    """The view's registered per-particle field ``name`` (n,); StudyError naming the
+    fields the view carries when it has none of that name, or when ``scalar`` and the
+    field has columns."""
+    if name not in view.fields:
+        there = (f"the fields are {sorted(view.fields)}" if view.fields else
+                 "the state analysed carries no registered per-particle field (after the "
+                 "fact: only fields registered with units are written)")
+        raise StudyError(f"{where}: no per-particle field named {name!r}; {there}")
+    values = np.asarray(view.fields[name])
+    if scalar and values.ndim != 1:
+        raise StudyError(f"{where}: the per-particle field {name!r} has "
+                         f"{values.shape[1]} columns; only a scalar field can select")
+    return values
+
+
+def body_mask(config: SelectionConfig, view: ParticleView, where: str) -> np.ndarray | None:
+    """Mask (n,) of the spheres ``config.bodies`` takes (None: no body bound)."""
+    if config.bodies is None:
         return None
-    unknown = [m for m in config.materials if m not in names]
-    if unknown:
-        raise StudyError(f"{where}.materials: no material named {unknown[0]!r}; the "
-                         f"materials are {list(names)}")
-    return np.array([list(names).index(m) for m in config.materials], dtype=np.int32)
+    if view.body is None:
+        raise StudyError(f"{where}.bodies: the state analysed carries no body ids")
+    body = np.asarray(view.body)
+    if config.bodies == "free":
+        return body < 0
+    if config.bodies == "members":
+        return body >= 0
+    return np.isin(body, np.asarray(config.bodies, dtype=np.int64))
+
+
+def check_selection(config: SelectionConfig, view: ParticleView, where: str) -> None:
+    """Check the selection against a state (its materials, fields and body ids):
+    StudyError naming what it does not hold."""
+    material_indices(config, view.material_names, where)
+    if config.field_range is not None:
+        particle_field(view, config.field_range.name, f"{where}.field_range.name")
+    body_mask(config, view, where)
 
 
 def selected(config: SelectionConfig, view: ParticleView, where: str) -> np.ndarray:
@@ -90,7 +200,40 @@ def selected(config: SelectionConfig, view: ParticleView, where: str) -> np.ndar
         mask &= view.ids >= config.id_min
     if config.id_max is not None:
         mask &= view.ids <= config.id_max
+    bodies = body_mask(config, view, where)
+    if bodies is not None:
+        mask &= bodies
+    bound = config.field_range
+    if bound is not None:
+        values = particle_field(view, bound.name, f"{where}.field_range.name")
+        if bound.min is not None:
+            mask &= values >= bound.min
+        if bound.max is not None:
+            mask &= values <= bound.max
     return mask
+
+
+class Selecting:
+    """Mixin of an analysis whose config is a :class:`SelectionConfig`: the selection
+    checked when the run starts (its materials) and when the output is declared (against
+    the first state: materials, fields, body ids), and applied to a view."""
+
+    config: SelectionConfig
+
+    @property
+    def where(self) -> str:
+        """The config's place in a study, for messages."""
+        return f"analyses: {self.type_name()}"  # type: ignore[attr-defined]
+
+    def attach(self, sim: Any) -> None:
+        material_indices(self.config, sim.materials.names, self.where)
+
+    def check_selection(self, view: ParticleView) -> None:
+        check_selection(self.config, view, self.where)
+
+    def select(self, view: ParticleView) -> np.ndarray:
+        """Mask (n,) of the view's particles the selection takes."""
+        return selected(self.config, view, self.where)
 
 
 def per_material(material: np.ndarray, n_materials: int,

@@ -63,11 +63,10 @@ from granflow.interfaces import (
     OutputVariable,
     ParticleView,
 )
-from granflow.io.study import StudyError
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
 from .bed import up_direction
-from .tracking import SelectionConfig, material_indices, selected
+from .tracking import Selecting, SelectionConfig, material_lookup
 
 
 def _increasing(edges: list[float], field: str, unit: str = "m") -> list[float]:
@@ -100,7 +99,7 @@ def crossing_height(centres: np.ndarray, u_ws: np.ndarray, critical: float) -> f
     return math.nan
 
 
-class BandVelocity(Analysis):
+class BandVelocity(Selecting, Analysis):
     summary = "mean axial velocity per height band and annulus; U_ws; plug flow boundary"
 
     class Config(SelectionConfig):
@@ -150,11 +149,9 @@ class BandVelocity(Analysis):
                       else np.linspace(0.0, c.radius, c.annuli + 1))
         self.heights = np.asarray(c.heights, dtype=np.float64)
 
-    def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         tba = ("time", "band", "annulus")
         return OutputDeclaration(
             variables=[
@@ -177,7 +174,7 @@ class BandVelocity(Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         pos = view.position[sel]
         v = view.velocity[sel] @ np.asarray(c.direction, dtype=np.float64)
         rho = np.hypot(pos[:, 0] - c.center[0], pos[:, 1] - c.center[1])
@@ -202,7 +199,7 @@ class BandVelocity(Analysis):
                 "boundary_height": crossing_height(centres, u_ws, c.critical)}
 
 
-class PercolationVelocity(Analysis):
+class PercolationVelocity(Selecting, Analysis):
     summary = "mean velocity of selected (small) particles inside a region of the bed"
 
     class Config(SelectionConfig):
@@ -214,21 +211,14 @@ class PercolationVelocity(Analysis):
                                       "bottom and highest sphere top (default: no bound)")
 
     def _bed_materials(self, names: tuple[str, ...] | list[str]) -> np.ndarray | None:
-        bed = self.config.bed
-        if bed is None:
-            return None
-        unknown = [m for m in bed if m not in names]
-        if unknown:
-            raise StudyError(f"analyses: {self.type_name()}.bed: no material named "
-                             f"{unknown[0]!r}; the materials are {list(names)}")
-        return np.array([list(names).index(m) for m in bed], dtype=np.int32)
+        return material_lookup(self.config.bed, names, f"{self.where}.bed")
 
     def attach(self, sim: Any) -> None:
-        material_indices(self.config, sim.materials.names, f"analyses: {self.type_name()}")
+        super().attach(sim)
         self._bed_materials(sim.materials.names)
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        material_indices(self.config, view.material_names, f"analyses: {self.type_name()}")
+        self.check_selection(view)
         self._bed_materials(view.material_names)
         return OutputDeclaration(variables=[
             OutputVariable("velocity", ("time", "spatial"), "m s-1",
@@ -240,7 +230,7 @@ class PercolationVelocity(Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
-        sel = selected(c, view, f"analyses: {self.type_name()}")
+        sel = self.select(view)
         if c.region is not None:
             sel &= c.region.contains_centre(view.position)
         bed = self._bed_materials(view.material_names)

@@ -21,6 +21,7 @@
       fill_fraction: 0.2         # solid fraction of the insertion slab
       velocity: [0, 0, -0.5]     # optional initial velocity [m/s]
       name: coke_layers          # its record stream (default: layers_<operation index>)
+      tag_field: layer           # optional: an integer per-particle field, the charge number
       log: true                  # also a CSV copy of the stream, beside the output
 
     - type: feed
@@ -53,7 +54,12 @@ per layer at the time it is charged (the state before that step), in the record 
 output: ``layer`` (index in ``layers``), ``material`` (index, with the names in
 ``flag_meanings``), ``count`` [-], ``mass`` [kg], ``z_bottom`` and ``z_top`` [m] of the
 slab. ``log: true`` writes them as CSV beside the output (``OUT_layers_<i>.csv``, the
-material by name).
+material by name). ``tag_field: NAME`` registers an integer per-particle field ``NAME``
+(written to every frame) holding each particle's charge number: 0 for the particles of
+the first layer this operation charges, 1 for the next, counting on through ``repeat``;
+-1 for every particle it did not charge. Analyses select by it (``field_range``) and
+``tracer_timeline`` traces its values (``tag``). Two operations given one field name
+share it: their numbers then overlap.
 
 Feed. The mass owed is the exact integral of ``rate`` since the start. At each firing of
 ``when`` the particles whose masses fit in what is owed (sizes drawn in advance, one at a
@@ -351,6 +357,10 @@ class ChargeLayers(Operation):
         name: StreamName | None = stream_name_field("layers_<operation index>",
                                                     "of the layers charged")
         log: LogSwitch = log_field()
+        tag_field: str | None = Field(
+            None, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="register an integer "
+            "per-particle field of this name holding each charged particle's charge number "
+            "(0, 1, ... in charging order; -1: not charged by this operation); default: none")
 
         @model_validator(mode="after")
         def _check(self) -> ChargeLayers.Config:
@@ -380,6 +390,13 @@ class ChargeLayers(Operation):
         self.next_layer = 0
         self.due = False
         self.layers_charged: list[tuple[float, int, str, int, float, float, float]] = []
+        if c.tag_field is not None:
+            try:
+                sim.register_field(c.tag_field, 0, np.int64, -1, True, "1",
+                                   "charge number of the layer the particle was charged "
+                                   "in (-1: not charged by this operation)")
+            except ValueError as exc:
+                raise ValueError(f"{where(sim, self)}.tag_field: {exc}") from None
         t = ("time",)
         self._stream = open_stream(sim, self, f"layers_{op_index(sim, self)}", [
             OutputVariable("layer", t, "1", "index of the layer in `layers`", "i4"),
@@ -474,6 +491,8 @@ class ChargeLayers(Operation):
                 height *= 2.0
         ids = self.ledger.insert(sim, batch)
         st = sim.state
+        if c.tag_field is not None:
+            getattr(st, c.tag_field)[st.n - len(ids): st.n] = self.next_layer
         mass = float(st.mass[st.n - len(ids): st.n].sum())
         row = (float(sim.time), j, layer.material, len(ids), mass, z0, z0 + height)
         self.layers_charged.append(row)

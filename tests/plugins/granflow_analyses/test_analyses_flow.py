@@ -10,32 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from flow_views import view
 from pydantic import ValidationError
 
-from granflow.interfaces import ParticleView
 from granflow.io.study import StudyError
 from granflow_analyses.flow import PlaneCrossing, RegionCount, ResidenceTime
 from granflow_analyses.sizes import SizeFraction
-
-NAMES = ("fine", "coarse")
-DENSITY = np.array([2500.0, 3000.0])
-
-
-def view(time: float, ids, pos, radius=None, material=None, velocity=None,
-         inserted_at=None) -> ParticleView:
-    ids = np.asarray(ids, dtype=np.int64)
-    n = len(ids)
-    pos = np.asarray(pos, dtype=np.float64).reshape(n, 3)
-    radius = np.full(n, 0.001) if radius is None else np.asarray(radius, np.float64)
-    material = (np.zeros(n, np.int32) if material is None
-                else np.asarray(material, np.int32))
-    mass = DENSITY[material] * 4.0 / 3.0 * math.pi * radius**3
-    return ParticleView(
-        time=time, step=int(round(time * 1000)), ids=ids, position=pos,
-        velocity=np.zeros((n, 3)) if velocity is None else np.asarray(velocity, np.float64),
-        angular_velocity=np.zeros((n, 3)), radius=radius, mass=mass, material=material,
-        material_names=NAMES, density=DENSITY, gravity=np.array([0.0, 0.0, -9.81]),
-        inserted_at=None if inserted_at is None else np.asarray(inserted_at, np.float64))
 
 
 def column(time: float, n: int = 10, speed: float = 1.0, spacing: float = 0.01):
