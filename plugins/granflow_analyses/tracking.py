@@ -104,16 +104,16 @@ class SelectionConfig(AnalysisConfig):
             return value
         if isinstance(value, str):
             if value not in _BODY_WORDS:
-                raise ValueError(f"bodies: {value!r} is not {valid}")
+                raise ValueError(f"{value!r} is not {valid}")
             return value
         if not isinstance(value, (list, tuple)) or not value:
-            raise ValueError(f"bodies: {value!r} is not {valid}")
+            raise ValueError(f"{value!r} is not {valid}")
         for k, body in enumerate(value):
             if isinstance(body, bool) or not isinstance(body, int) or body < 0:
-                raise ValueError(f"bodies[{k}] = {body!r} is not a body id (an integer "
-                                 f">= 0); bodies takes {valid}")
+                raise ValueError(f"entry {k} ({body!r}) is not a body id (an integer "
+                                 f">= 0); give {valid}")
         if len(set(value)) != len(value):
-            raise ValueError(f"bodies: {list(value)} names a body twice")
+            raise ValueError(f"{list(value)} names a body twice")
         return list(value)
 
     @model_validator(mode="after")
