@@ -97,6 +97,7 @@ from granflow.interfaces import (
     PlannedParticles,
     PluginConfig,
 )
+from granflow.io.study import StudyError
 from granflow.plugin.distributions import SizeDistribution
 from granflow.plugin.fields import Finite, NonNegative, Positive, PositiveInt, Vec3
 from granflow.plugin.operation_support import (
@@ -396,7 +397,7 @@ class ChargeLayers(Operation):
                                    "charge number of the layer the particle was charged "
                                    "in (-1: not charged by this operation)")
             except ValueError as exc:
-                raise ValueError(f"{where(sim, self)}.tag_field: {exc}") from None
+                raise StudyError(f"{where(sim, self)}.tag_field: {exc}") from None
         t = ("time",)
         self._stream = open_stream(sim, self, f"layers_{op_index(sim, self)}", [
             OutputVariable("layer", t, "1", "index of the layer in `layers`", "i4"),

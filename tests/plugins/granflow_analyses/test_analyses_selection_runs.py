@@ -25,7 +25,7 @@ from typer.testing import CliRunner
 
 from granflow.cli import app
 from granflow.engine.simulation import Simulation
-from granflow.io.study import load_study
+from granflow.io.study import StudyError, load_study
 
 V, DT, STEPS, EVERY = 1.0, 2e-5, 500, 50
 BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
@@ -189,3 +189,13 @@ def test_granflow_analyse_names_bad_selections(written, tmp_path, analysis, mess
                                    str(tmp_path / "x.nc")])
     assert res.exit_code == 2, res.output
     assert message in " ".join(res.output.split()), res.output
+
+
+def test_a_tag_field_named_like_a_kernel_field_is_refused(tmp_path):
+    data = study()
+    data["operations"][0]["tag_field"] = "radius"
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(StudyError, match=r"operations\[0\].tag_field: particle field name "
+                       r"'radius' is the kernel's own; choose a new identifier"):
+        Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc").run()

@@ -195,13 +195,19 @@ def test_layered_charging_resumes(tmp_path, monkeypatch):
                                   "max": 0.0044}},
                         {"material": "ore", "mass": 0.002,
                          "size": {"kind": "constant", "diameter": 0.004}}],
-             "velocity": [0, 0, -0.3], "log": True},
+             "velocity": [0, 0, -0.3], "log": True, "tag_field": "layer"},
             {"type": "mass_balance", "log": True}],
         steps=450)
     whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=240,
                                          resumed_at=200)
     charged = whole.operations[0].layers_charged
     assert len(charged) == 4 and charged[-1][0] > 200 * DT  # the last after the resume
+    # the tag: the charge number of each charged particle, the same after the resume
+    counts = [row[3] for row in charged]
+    expected = np.concatenate([np.full(8, -1)] + [np.full(k, j) for j, k in
+                                                  enumerate(counts)])
+    for sim in (whole, again):
+        assert sim.state.live("layer").tolist() == expected.tolist()
     assert_same_end(whole, again, tmp_path, streams=("layers_0", "mass_balance"))
 
 
