@@ -73,6 +73,15 @@ def _material_dimension(view: ParticleView) -> OutputDimension:
     return OutputDimension("material", len(view.material_names))
 
 
+def _per_material(view: ParticleView, *variables: tuple[str, str, str, str]
+                  ) -> OutputDeclaration:
+    """A record of variables ``(name, units, long_name, dtype)`` along (time, material)."""
+    return OutputDeclaration(
+        variables=[OutputVariable(name, ("time", "material"), units, long_name, dtype)
+                   for name, units, long_name, dtype in variables],
+        dimensions=[_material_dimension(view)])
+
+
 # ----------------------------------------------------------------------------- regions
 
 
@@ -96,7 +105,6 @@ class RegionCount(Selecting, Remembering, Analysis):
     def __init__(self, config: Config) -> None:
         super().__init__(config)
         self.memory = Memory(("material", "mass", "inside"))
-
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
@@ -189,20 +197,17 @@ class PlaneCrossing(Selecting, Remembering, Analysis):
         self.memory = Memory(("side", "counted"))
         self.plane = Plane(point=config.point, normal=config.normal)
 
-
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
-        tm = ("time", "material")
-        return OutputDeclaration(
-            variables=[
-                OutputVariable("crossed", tm, "1", "particles on the positive side that "
-                               "were on the negative side at the previous record", "i8"),
-                OutputVariable("crossed_back", tm, "1", "particles on the negative side "
-                               "that were on the positive side at the previous record", "i8"),
-                OutputVariable("crossed_total", tm, "1", "distinct particles that have "
-                               "crossed to the positive side since the first record", "i8"),
-                OutputVariable("crossed_mass_total", tm, "kg", "their mass")],
-            dimensions=[_material_dimension(view)])
+        return _per_material(
+            view,
+            ("crossed", "1", "particles on the positive side that were on the negative "
+             "side at the previous record", "i8"),
+            ("crossed_back", "1", "particles on the negative side that were on the "
+             "positive side at the previous record", "i8"),
+            ("crossed_total", "1", "distinct particles that have crossed to the positive "
+             "side since the first record", "i8"),
+            ("crossed_mass_total", "kg", "their mass", "f8"))
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         sel = self.select(view)
@@ -242,22 +247,17 @@ class ResidenceTime(Selecting, Remembering, Analysis):
         super().__init__(config)
         self.memory = Memory(("material", "first_seen", "side", "exited", "inside"))
 
-
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
-        tm = ("time", "material")
-        return OutputDeclaration(
-            variables=[
-                OutputVariable("count", tm, "1", "particles exited since the previous "
-                               "record", "i8"),
-                OutputVariable("mean", tm, "s", "mean residence time of those"),
-                OutputVariable("min", tm, "s", "shortest residence time of those"),
-                OutputVariable("max", tm, "s", "longest residence time of those"),
-                OutputVariable("count_total", tm, "1", "particles exited since the first "
-                               "record", "i8"),
-                OutputVariable("mean_total", tm, "s", "mean residence time of every "
-                               "particle exited since the first record")],
-            dimensions=[_material_dimension(view)])
+        return _per_material(
+            view,
+            ("count", "1", "particles exited since the previous record", "i8"),
+            ("mean", "s", "mean residence time of those", "f8"),
+            ("min", "s", "shortest residence time of those", "f8"),
+            ("max", "s", "longest residence time of those", "f8"),
+            ("count_total", "1", "particles exited since the first record", "i8"),
+            ("mean_total", "s", "mean residence time of every particle exited since the "
+             "first record", "f8"))
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config

@@ -62,6 +62,7 @@ from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
 from .tracking import (
     Memory,
+    RegionSelectionConfig,
     Remembering,
     Selecting,
     SelectionConfig,
@@ -110,14 +111,11 @@ class TagTracers(BaseModel):
 class LayerHeights(Selecting, Analysis):
     summary = "interface heights h_max, h_min of a material's layer, and its thickness"
 
-    class Config(SelectionConfig):
+    class Config(RegionSelectionConfig):
         type: Literal["layer_heights"] = "layer_heights"
-        region: Region | None = Field(None, description="only the particles whose centre "
-                                      "lies in this region (default: all)")
         column: Positive | None = Field(None, description="side of the lateral columns "
                                         "of top_mean and bottom_mean [m], > 0 (default: 2 "
                                         "mean diameters)")
-
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
@@ -135,8 +133,6 @@ class LayerHeights(Selecting, Analysis):
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
         sel = self.select(view)
-        if c.region is not None:
-            sel &= c.region.contains_centre(view.position)
         pos, rad = view.position[sel], view.radius[sel]
         if len(rad) == 0:
             return {k: math.nan for k in ("h_max", "h_min", "thickness", "top_mean",

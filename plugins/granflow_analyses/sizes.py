@@ -79,7 +79,6 @@ class SizeFraction(Selecting, Remembering, Analysis):
             raise ValueError("size_fraction: give regions, or leave outflow on")
         self.memory = Memory(("size_class", "mass", "watched"))
 
-
     def _classes(self, radius: np.ndarray) -> np.ndarray:
         """Class index per particle; -1 outside every class."""
         edges = np.asarray(self.config.classes)

@@ -16,6 +16,9 @@ measure spheres by their centres, so a body counts through its member spheres (a
 two-sphere body half inside a box counts one sphere and half its mass there); a body's
 own centre of mass is in the output's ``bodies`` group, not in the selection.
 
+Analyses that take a ``region`` (``layer_heights``, ``percolation_velocity``) also
+bound the selection to the particles whose centre lies in it.
+
 ``field_range: {name, min, max}`` selects by the value of a registered per-particle
 field (the view's ``fields``; an integer tag such as the ``tag_field`` of
 ``charge_layers``, or any scalar field): ``min <= value <= max``, both included, either
@@ -47,6 +50,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from granflow.geometry.regions import Region
 from granflow.interfaces import AnalysisConfig, ParticleView
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Finite, NonNegative, Positive
@@ -124,6 +128,13 @@ class SelectionConfig(AnalysisConfig):
         if self.id_min is not None and self.id_max is not None and self.id_max < self.id_min:
             raise ValueError(f"id_max = {self.id_max} is < id_min = {self.id_min}")
         return self
+
+
+class RegionSelectionConfig(SelectionConfig):
+    """A selection that may also bound the particles to a region (by their centre)."""
+
+    region: Region | None = Field(None, description="only the particles whose centre "
+                                  "lies in this region (default: all)")
 
 
 def material_lookup(asked: list[str] | None, names: tuple[str, ...] | list[str],
@@ -210,6 +221,8 @@ def selected(config: SelectionConfig, view: ParticleView, where: str) -> np.ndar
             mask &= values >= bound.min
         if bound.max is not None:
             mask &= values <= bound.max
+    if isinstance(config, RegionSelectionConfig) and config.region is not None:
+        mask &= config.region.contains_centre(view.position)
     return mask
 
 

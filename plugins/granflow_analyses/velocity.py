@@ -55,7 +55,6 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from granflow.geometry.regions import Region
 from granflow.interfaces import (
     Analysis,
     OutputDeclaration,
@@ -66,7 +65,7 @@ from granflow.interfaces import (
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive
 
 from .bed import up_direction
-from .tracking import Selecting, SelectionConfig, material_lookup
+from .tracking import RegionSelectionConfig, Selecting, SelectionConfig, material_lookup
 
 
 def _increasing(edges: list[float], field: str, unit: str = "m") -> list[float]:
@@ -149,7 +148,6 @@ class BandVelocity(Selecting, Analysis):
                       else np.linspace(0.0, c.radius, c.annuli + 1))
         self.heights = np.asarray(c.heights, dtype=np.float64)
 
-
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
         tba = ("time", "band", "annulus")
@@ -170,7 +168,6 @@ class BandVelocity(Selecting, Analysis):
                         OutputDimension("annulus", len(self.radii) - 1)],
             static={"band_lower": self.heights[:-1], "band_upper": self.heights[1:],
                     "annulus_inner": self.radii[:-1], "annulus_outer": self.radii[1:]})
-
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         c = self.config
@@ -202,10 +199,8 @@ class BandVelocity(Selecting, Analysis):
 class PercolationVelocity(Selecting, Analysis):
     summary = "mean velocity of selected (small) particles inside a region of the bed"
 
-    class Config(SelectionConfig):
+    class Config(RegionSelectionConfig):
         type: Literal["percolation_velocity"] = "percolation_velocity"
-        region: Region | None = Field(None, description="only the particles whose centre "
-                                      "lies in this region (default: all)")
         bed: list[str] | None = Field(None, min_length=1, description="materials of the "
                                       "bed: only the particles between its lowest sphere "
                                       "bottom and highest sphere top (default: no bound)")
@@ -229,10 +224,7 @@ class PercolationVelocity(Selecting, Analysis):
             OutputVariable("count", ("time",), "1", "particles averaged over", "i8")])
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
-        c = self.config
         sel = self.select(view)
-        if c.region is not None:
-            sel &= c.region.contains_centre(view.position)
         bed = self._bed_materials(view.material_names)
         if bed is not None:
             in_bed = np.isin(view.material, bed)

@@ -21,9 +21,8 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from typer.testing import CliRunner
+from after_the_fact import assert_analyse_gives_the_run_records, assert_analyse_refuses
 
-from granflow.cli import app
 from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 from granflow.testing import run_straight_and_resumed
@@ -197,19 +196,7 @@ def test_records_follow_the_prescribed_paths(written):
 
 
 def test_granflow_analyse_gives_what_the_run_recorded(written, tmp_path):
-    post = copy.deepcopy(ANALYSES)
-    for a, g in zip(post, GROUPS, strict=True):
-        a["name"] = "post_" + g
-    spec = tmp_path / "analyses.yaml"
-    spec.write_text(yaml.safe_dump({"analyses": post}, sort_keys=False))
-    new = tmp_path / "new.nc"
-    res = CliRunner().invoke(app, ["analyse", str(written), str(spec), "-o", str(new)])
-    assert res.exit_code == 0, res.output
-    during, after = groups_of(written), groups_of(new, "post_")
-    for g in GROUPS:
-        for var in during[g].data_vars:
-            np.testing.assert_array_equal(after[g][var].values, during[g][var].values,
-                                          err_msg=f"{g}/{var}")
+    assert_analyse_gives_the_run_records(written, ANALYSES, GROUPS, tmp_path)
 
 
 def test_resume_ends_with_the_records_of_an_uninterrupted_run(tmp_path):
@@ -238,12 +225,7 @@ def test_resume_ends_with_the_records_of_an_uninterrupted_run(tmp_path):
      "thickness"),
 ])
 def test_granflow_analyse_names_bad_input(written, tmp_path, analysis, message):
-    spec = tmp_path / "a.yaml"
-    spec.write_text(yaml.safe_dump({"analyses": [analysis]}, sort_keys=False))
-    res = CliRunner().invoke(app, ["analyse", str(written), str(spec), "-o",
-                                   str(tmp_path / "x.nc")])
-    assert res.exit_code == 2, res.output
-    assert message in " ".join(res.output.split()), res.output
+    assert_analyse_refuses(written, analysis, message, tmp_path)
 
 
 def test_insertion_times_are_the_same_during_the_run_and_after_it(tmp_path):
@@ -281,22 +263,11 @@ def test_insertion_times_are_the_same_during_the_run_and_after_it(tmp_path):
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc").run()
-    for a in analyses:
-        a["name"] = "post_" + a["type"]
-    spec = tmp_path / "a.yaml"
-    spec.write_text(yaml.safe_dump({"analyses": analyses}, sort_keys=False))
-    res = CliRunner().invoke(app, ["analyse", str(tmp_path / "out.nc"), str(spec), "-o",
-                                   str(tmp_path / "new.nc")])
-    assert res.exit_code == 0, res.output
+    assert_analyse_gives_the_run_records(tmp_path / "out.nc", analyses,
+                                         ["residence_time", "tracer_timeline"], tmp_path)
     with xr.open_dataset(tmp_path / "out.nc") as root:
         inserted = root["inserted_at"].values
     assert len(np.unique(inserted)) > 3                   # fed at several times
-    for g in ("residence_time", "tracer_timeline"):
-        with xr.open_dataset(tmp_path / "out.nc", group=g) as run, \
-                xr.open_dataset(tmp_path / "new.nc", group="post_" + g) as after:
-            for var in run.data_vars:
-                np.testing.assert_array_equal(after[var].values, run[var].values,
-                                              err_msg=f"{g}/{var}")
     with xr.open_dataset(tmp_path / "out.nc", group="residence_time") as rt:
         assert int(rt["count_total"].values[-1, 0]) > 5
         # a fed sphere starts at z >= 0.032 and falls at 1 m/s; its exit is seen at the

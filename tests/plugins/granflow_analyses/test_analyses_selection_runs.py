@@ -21,9 +21,8 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from typer.testing import CliRunner
+from after_the_fact import assert_analyse_gives_the_run_records, assert_analyse_refuses
 
-from granflow.cli import app
 from granflow.engine.simulation import Simulation
 from granflow.io.study import StudyError, load_study
 
@@ -157,20 +156,7 @@ def test_bodies_and_tags_select_what_the_run_made(written):
 
 
 def test_granflow_analyse_gives_what_the_run_recorded(written, tmp_path):
-    post = copy.deepcopy(ANALYSES)
-    for a, name in zip(post, GROUPS, strict=True):
-        a["name"] = "post_" + name
-    spec = tmp_path / "analyses.yaml"
-    spec.write_text(yaml.safe_dump({"analyses": post}, sort_keys=False))
-    new = tmp_path / "new.nc"
-    res = CliRunner().invoke(app, ["analyse", str(written), str(spec), "-o", str(new)])
-    assert res.exit_code == 0, res.output
-    for name in GROUPS:
-        with xr.open_dataset(written, group=name) as run, \
-                xr.open_dataset(new, group="post_" + name) as after:
-            for var in run.data_vars:
-                np.testing.assert_array_equal(after[var].values, run[var].values,
-                                              err_msg=f"{name}/{var}")
+    assert_analyse_gives_the_run_records(written, ANALYSES, GROUPS, tmp_path)
 
 
 @pytest.mark.parametrize(("analysis", "message"), [
@@ -183,12 +169,7 @@ def test_granflow_analyse_gives_what_the_run_recorded(written, tmp_path):
      "spheres of every rigid body) or a list of body ids >= 0"),
 ])
 def test_granflow_analyse_names_bad_selections(written, tmp_path, analysis, message):
-    spec = tmp_path / "a.yaml"
-    spec.write_text(yaml.safe_dump({"analyses": [analysis]}, sort_keys=False))
-    res = CliRunner().invoke(app, ["analyse", str(written), str(spec), "-o",
-                                   str(tmp_path / "x.nc")])
-    assert res.exit_code == 2, res.output
-    assert message in " ".join(res.output.split()), res.output
+    assert_analyse_refuses(written, analysis, message, tmp_path)
 
 
 def test_a_tag_field_named_like_a_kernel_field_is_refused(tmp_path):
