@@ -1,4 +1,4 @@
-"""``granflow analyse`` on a written trajectory, for the run-versus-after tests: the same
+"""A run, and ``granflow analyse`` on its trajectory, for the run-versus-after tests: the same
 analyses under other group names (``post_<group>``), compared with the run's records bit
 for bit, and bad analyses refused with a message."""
 
@@ -13,6 +13,16 @@ import yaml
 from typer.testing import CliRunner
 
 from granflow.cli import app
+from granflow.engine.simulation import Simulation
+from granflow.io.study import load_study
+
+
+def run_study(data: dict, folder: Path) -> Path:
+    """Run the study ``data`` (written to ``folder/study.yaml``); its output file."""
+    path = folder / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    Simulation.from_study(load_study(path), output_path=folder / "out.nc").run()
+    return folder / "out.nc"
 
 
 def analyse(trajectory: Path, analyses: list[dict], out: Path) -> object:

@@ -21,9 +21,12 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from after_the_fact import assert_analyse_gives_the_run_records, assert_analyse_refuses
+from after_the_fact import (
+    assert_analyse_gives_the_run_records,
+    assert_analyse_refuses,
+    run_study,
+)
 
-from granflow.engine.simulation import Simulation
 from granflow.io.study import load_study
 from granflow.testing import run_straight_and_resumed
 
@@ -107,11 +110,7 @@ def groups_of(path: Path, prefix: str = "") -> dict[str, xr.Dataset]:
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("flow")
-    path = tmp / "study.yaml"
-    path.write_text(yaml.safe_dump(study(), sort_keys=False))
-    Simulation.from_study(load_study(path), output_path=tmp / "out.nc").run()
-    return tmp / "out.nc"
+    return run_study(study(), tmp_path_factory.mktemp("flow"))
 
 
 def known_state(step: int) -> tuple[np.ndarray, np.ndarray]:
@@ -260,9 +259,7 @@ def test_insertion_times_are_the_same_during_the_run_and_after_it(tmp_path):
         "run": {"dt": DT, "steps": 3000, "impact_speed": 1.0},
         "output": {"path": "out.nc", "every_steps": EVERY},
     }
-    path = tmp_path / "study.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc").run()
+    run_study(data, tmp_path)
     assert_analyse_gives_the_run_records(tmp_path / "out.nc", analyses,
                                          ["residence_time", "tracer_timeline"], tmp_path)
     with xr.open_dataset(tmp_path / "out.nc") as root:

@@ -20,11 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
-import yaml
-from after_the_fact import assert_analyse_gives_the_run_records, assert_analyse_refuses
+from after_the_fact import (
+    assert_analyse_gives_the_run_records,
+    assert_analyse_refuses,
+    run_study,
+)
 
-from granflow.engine.simulation import Simulation
-from granflow.io.study import StudyError, load_study
+from granflow.io.study import StudyError
 
 V, DT, STEPS, EVERY = 1.0, 2e-5, 500, 50
 BEADS = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
@@ -80,11 +82,7 @@ def study() -> dict:
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("selection")
-    path = tmp / "study.yaml"
-    path.write_text(yaml.safe_dump(study(), sort_keys=False))
-    Simulation.from_study(load_study(path), output_path=tmp / "out.nc").run()
-    return tmp / "out.nc"
+    return run_study(study(), tmp_path_factory.mktemp("selection"))
 
 
 def known_tags(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -175,8 +173,6 @@ def test_granflow_analyse_names_bad_selections(written, tmp_path, analysis, mess
 def test_a_tag_field_named_like_a_kernel_field_is_refused(tmp_path):
     data = study()
     data["operations"][0]["tag_field"] = "radius"
-    path = tmp_path / "study.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(StudyError, match=r"operations\[0\].tag_field: particle field name "
                        r"'radius' is the kernel's own; choose a new identifier"):
-        Simulation.from_study(load_study(path), output_path=tmp_path / "out.nc").run()
+        run_study(data, tmp_path)
