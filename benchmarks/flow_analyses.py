@@ -54,6 +54,17 @@ def analyses() -> dict[str, object]:
             type="percolation_velocity", materials=["fine"], region=CYL)),
         "layer_heights": LayerHeights(LayerHeights.Config(
             type="layer_heights", materials=["coarse"])),
+        "region_count, bodies": RegionCount(RegionCount.Config(
+            type="region_count", bodies="members", regions={"all": CYL})),
+        "region_count, field_range": RegionCount(RegionCount.Config(
+            type="region_count", field_range={"name": "layer", "min": 1, "max": 3},
+            regions={"all": CYL})),
+        "region_count (1 region)": RegionCount(RegionCount.Config(
+            type="region_count", regions={"all": CYL})),
+        "tracer_timeline, tag (5 x 20)": TracerTimeline(TracerTimeline.Config(
+            type="tracer_timeline", tag={"field": "layer", "values": [0, 1, 2, 3, 4]},
+            section={"shape": "slab", "point": [0, 0, 0], "normal": [0, 1, 0],
+                     "thickness": 0.1}, bins=list(np.linspace(-1.0, 1.0, 21)))),
         "tracer_timeline (5 x 20)": TracerTimeline(TracerTimeline.Config(
             type="tracer_timeline", layers=list(np.linspace(0.0, 1.0, 6)),
             section={"shape": "slab", "point": [0, 0, 0], "normal": [0, 1, 0],
@@ -71,7 +82,9 @@ def state(rng: np.random.Generator, n: int, time_: float, ids: np.ndarray,
         time=time_, step=0, ids=ids, position=pos, velocity=vel,
         angular_velocity=np.zeros((len(ids), 3)), radius=radius,
         mass=DENSITY[material] * 4.0 / 3.0 * np.pi * radius**3, material=material,
-        material_names=NAMES, density=DENSITY, inserted_at=np.zeros(len(ids)))
+        material_names=NAMES, density=DENSITY, inserted_at=np.zeros(len(ids)),
+        # half the spheres members of four-sphere bodies; a tag of five layers
+        body=np.where(ids % 2 == 0, ids // 4, -1), fields={"layer": ids % 5})
 
 
 def main() -> None:

@@ -73,7 +73,7 @@ def _material_dimension(view: ParticleView) -> OutputDimension:
     return OutputDimension("material", len(view.material_names))
 
 
-def _per_material(view: ParticleView, *variables: tuple[str, str, str, str]
+def _material_record(view: ParticleView, *variables: tuple[str, str, str, str]
                   ) -> OutputDeclaration:
     """A record of variables ``(name, units, long_name, dtype)`` along (time, material)."""
     return OutputDeclaration(
@@ -199,7 +199,7 @@ class PlaneCrossing(Selecting, Remembering, Analysis):
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
-        return _per_material(
+        return _material_record(
             view,
             ("crossed", "1", "particles on the positive side that were on the negative "
              "side at the previous record", "i8"),
@@ -249,7 +249,7 @@ class ResidenceTime(Selecting, Remembering, Analysis):
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
         self.check_selection(view)
-        return _per_material(
+        return _material_record(
             view,
             ("count", "1", "particles exited since the previous record", "i8"),
             ("mean", "s", "mean residence time of those", "f8"),
