@@ -123,8 +123,13 @@ class Axis(_Strict):
     @field_validator("name")
     @classmethod
     def _not_reserved(cls, v: str) -> str:
+        from granflow.sweep.combine import SUMMARY  # combine imports this module
+
         if v in RESERVED_DIMS:
             raise ValueError(f"{v!r} is reserved for the replicates; choose another name")
+        if v in SUMMARY:
+            raise ValueError(f"{v!r} names a variable of the run summary in the combined "
+                             f"Dataset; choose another name (taken: {', '.join(SUMMARY)})")
         return v
 
     @field_validator("path")

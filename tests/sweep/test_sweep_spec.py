@@ -116,6 +116,8 @@ def test_a_study_with_a_sweep_section_is_its_own_base_and_runs_as_a_study(tmp_pa
      ["sweep.axes[0].zip", "same length", "'a.b': 2", "'c': 1"]),
     ({"axes": [{"name": "replicate", "path": "run.dt", "values": [1.0]}]},
      ["sweep.axes[0].name", "reserved"]),
+    ({"axes": [{"name": "dt", "path": "run.dt", "values": [1.0]}]},
+     ["sweep.axes[0].name", "'dt' names a variable of the run summary", "status"]),
     ({"axes": [{"name": "2mu", "path": "run.dt", "values": [1.0]}]},
      ["sweep.axes[0].name", "2mu"]),
     ({"axes": [{"name": "mu", "path": "run..dt", "values": [1.0]}]},
