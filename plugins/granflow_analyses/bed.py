@@ -71,6 +71,7 @@ from granflow.interfaces import (
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Finite, Positive
 
+from .solid_volume import SolidVolumeRule, particle_solid_volume
 from .volumes import volumes_inside
 
 # ----------------------------------------------------------------------------- functions
@@ -297,9 +298,7 @@ class SolidFraction(Analysis):
         type: Literal["solid_fraction"] = "solid_fraction"
         region: FillRegion = Field(description="the region measured: box, cylinder or "
                                    "sphere [m]")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         name: str | None = Field(None, pattern=_NAME, description="output group (default: "
                                  "solid_fraction)")
 
@@ -311,8 +310,7 @@ class SolidFraction(Analysis):
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
         region = self.config.region
-        volume = (np.asarray(view.mass) / np.asarray(view.density)[np.asarray(view.material)]
-                  if self.config.volume == "mass" else None)
+        volume = particle_solid_volume(view, self.config.volume)
         phi = solid_fraction(view.position, view.radius, region, volume)
         return {"solid_fraction": phi, "solid_volume": phi * region.volume()}
 

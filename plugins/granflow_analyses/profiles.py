@@ -80,6 +80,7 @@ from granflow.interfaces import (
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Positive
 
+from .solid_volume import SolidVolumeRule, sphere_weights
 from .void_fraction import slab_edges, solid_volumes
 from .volumes import GAUSS_T, GAUSS_W, cylinder_volumes
 
@@ -96,16 +97,6 @@ def annulus_edges(radius: float, inner_radius: float, width: float) -> np.ndarra
     """Wall distances ``R - r`` [m] of the annuli's boundaries, from the wall (0) inward by
     ``width`` to ``radius - inner_radius`` (the innermost annulus thinner)."""
     return slab_edges(0.0, radius - inner_radius, width)
-
-
-def sphere_weights(view: ParticleView, volume: str) -> np.ndarray:
-    """``w_i``: 1 for ``sphere``; the solid a particle stands for over its sphere's volume
-    for ``mass`` (``m_i / (rho_i (4/3) pi R_i^3)``)."""
-    radius = np.asarray(view.radius, dtype=np.float64)
-    if volume == "sphere":
-        return np.ones(len(radius))
-    solid = np.asarray(view.mass) / np.asarray(view.density)[np.asarray(view.material)]
-    return solid / (4.0 / 3.0 * np.pi * radius**3)
 
 
 def cylinder_bin_volumes(position: np.ndarray, radius: np.ndarray, weight: np.ndarray,
@@ -166,9 +157,7 @@ class SolidFractionProfile(Analysis):
                                     "the last bin (top slab, innermost annulus) may be "
                                     "thinner")
         per_material: bool = Field(False, description="also each material's solid fraction")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         name: str = Field("solid_fraction_profile", pattern=_NAME,
                           description="output group (several profiles need several names)")
 

@@ -57,6 +57,7 @@ from granflow.interfaces import (
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Positive
 
+from .solid_volume import SolidVolumeRule, particle_solid_volume, weights_of_volumes
 from .volumes import GAUSS_T, GAUSS_W, slab_solid_volumes
 
 #: slab count rounded to an integer when the box height is within this many slab
@@ -88,10 +89,7 @@ def solid_volumes(position: np.ndarray, radius: np.ndarray, lower: np.ndarray,
     the sphere's volume (default: the sphere's own)."""
     position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
     radius = np.ascontiguousarray(radius, dtype=np.float64).reshape(-1)
-    if volume is None:
-        weight = np.ones(len(radius))
-    else:
-        weight = np.asarray(volume, dtype=np.float64) / (4.0 / 3.0 * np.pi * radius**3)
+    weight = weights_of_volumes(radius, volume)
     grp = (np.zeros(len(radius), np.int64) if group is None
            else np.ascontiguousarray(group, dtype=np.int64))
     return slab_solid_volumes(position, radius, np.ascontiguousarray(weight), grp,
@@ -125,9 +123,7 @@ class VoidFractionProfile(Analysis):
         thickness: Positive = Field(description="slab thickness [m], > 0; the top slab may "
                                     "be thinner")
         per_material: bool = Field(False, description="also each material's solid fraction")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         name: str = Field("void_fraction", pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$",
                           description="output group (several profiles need several names)")
 
@@ -146,8 +142,7 @@ class VoidFractionProfile(Analysis):
         ``by_material``, (slabs, materials))."""
         nm = len(view.material_names)
         mat = np.asarray(view.material)
-        volume = (np.asarray(view.mass) / np.asarray(view.density)[mat]
-                  if self.config.volume == "mass" else None)
+        volume = particle_solid_volume(view, self.config.volume)
         v = solid_volumes(view.position, view.radius, self.lower, self.upper, self.edges,
                           volume, mat, nm)
         by = v / self.slab_volume[:, None]

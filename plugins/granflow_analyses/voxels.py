@@ -50,7 +50,7 @@ from granflow.interfaces import (
     ParticleView,
 )
 
-from .profiles import sphere_weights
+from .solid_volume import SolidVolumeRule, sphere_weights
 from .volumes import GAUSS_T, GAUSS_W
 from .voxel_kernels import voxel_solid_volumes
 
@@ -99,9 +99,7 @@ class VoxelPhaseMap(Analysis):
             "voxel belongs to a material; below it the voxel is void")
         per_material: bool = Field(True, description="also each material's solid fraction "
                                    "per voxel")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         name: str = Field("voxel_phase_map", pattern=_NAME,
                           description="output group (several maps need several names)")
 

@@ -50,9 +50,10 @@ from granflow.interfaces import (
     ParticleView,
 )
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
+from granflow_analyses.solid_volume import SolidVolumeRule, particle_solid_volume
 
 from .pore_stokes import layer_mean_pressure
-from .porous_grid import AXES, Gas, cell_fields, particle_solid_volume
+from .porous_grid import AXES, Gas, cell_fields
 from .porous_solver import ImpermeableBedError, PorousSolver, ergun_pressure_drop
 
 
@@ -75,9 +76,7 @@ class PorousBedFlow(Analysis):
                                         "(Macdonald et al.: 180)")
         ergun_inertial: Positive = Field(1.75, description="Ergun's inertial constant [1] "
                                          "(Macdonald et al.: 1.8)")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         recompute_above: NonNegative = Field(
             0.0, description="solve again only when some cell's void fraction moved more "
             "than this since the last solve [1]; 0: whenever the bed moved at all")

@@ -19,8 +19,9 @@ import math
 import numpy as np
 from pydantic import Field
 
-from granflow.interfaces import ParticleView, PluginConfig
+from granflow.interfaces import PluginConfig
 from granflow.plugin.fields import Positive
+from granflow_analyses.solid_volume import weights_of_volumes
 from granflow_analyses.volumes import GAUSS_T, GAUSS_W
 
 from .porous_kernels import cell_solid_volumes
@@ -36,25 +37,13 @@ class Gas(PluginConfig):
     viscosity: Positive = Field(1.81e-5, description="dynamic viscosity [Pa s], > 0")
 
 
-def particle_solid_volume(view: ParticleView, volume: str) -> np.ndarray | None:
-    """The solid volume each particle stands for [m^3] (``mass``: its mass over its
-    material's density), or None for the sphere itself (``sphere``)."""
-    if volume == "sphere":
-        return None
-    mat = np.asarray(view.material)
-    return np.asarray(view.mass, dtype=np.float64) / np.asarray(view.density)[mat]
-
-
 def cell_fields(position: np.ndarray, radius: np.ndarray, lower: np.ndarray,
                 spacing: np.ndarray, shape: tuple[int, int, int],
                 volume: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Void fraction [1] and Sauter diameter [m] per cell (arrays of ``shape``)."""
     position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
     radius = np.ascontiguousarray(radius, dtype=np.float64).reshape(-1)
-    if volume is None:
-        weight = np.ones(len(radius))
-    else:
-        weight = np.asarray(volume, dtype=np.float64) / (4.0 / 3.0 * np.pi * radius**3)
+    weight = weights_of_volumes(radius, volume)
     solid, over_d = cell_solid_volumes(position, radius, np.ascontiguousarray(weight),
                                        np.asarray(lower, dtype=np.float64),
                                        np.asarray(spacing, dtype=np.float64),
