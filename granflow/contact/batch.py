@@ -339,10 +339,18 @@ def wall_geometry(k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega
     ny = wc_normal[k, 1]
     nz = wc_normal[k, 2]
     ai = radius[i] - 0.5 * delta
+    vx, vy, vz = wall_surface_velocity(k, i, nx, ny, nz, ai, vel, omega, wc_wall_vel)
+    return i, delta, nx, ny, nz, ai, vx, vy, vz
+
+
+@numba.njit(inline="always", error_model="numpy")
+def wall_surface_velocity(k, i, nx, ny, nz, ai, vel, omega, wc_wall_vel):
+    """Velocity of particle i's surface at the contact point (lever arm ``ai`` along
+    ``-n``) relative to the wall of wall contact k."""
     vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
     vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
     vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
-    return i, delta, nx, ny, nz, ai, vx, vy, vz
+    return vx, vy, vz
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -400,13 +408,21 @@ def pair_contact(i, j, pos, vel, omega, radius):
     nz = dz / d
     ai = radius[i] - 0.5 * delta
     aj = radius[j] - 0.5 * delta
+    vx, vy, vz = pair_surface_velocity(i, j, nx, ny, nz, ai, aj, vel, omega)
+    return delta, nx, ny, nz, ai, aj, vx, vy, vz
+
+
+@numba.njit(inline="always", error_model="numpy")
+def pair_surface_velocity(i, j, nx, ny, nz, ai, aj, vel, omega):
+    """Velocity of i's surface relative to j's at the contact point, of particles i and j
+    with unit normal n (j to i) and lever arms ``ai``, ``aj``."""
     wx = ai * omega[i, 0] + aj * omega[j, 0]
     wy = ai * omega[i, 1] + aj * omega[j, 1]
     wz = ai * omega[i, 2] + aj * omega[j, 2]
     vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
     vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
     vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
-    return delta, nx, ny, nz, ai, aj, vx, vy, vz
+    return vx, vy, vz
 
 
 @numba.njit(inline="always", error_model="numpy")

@@ -48,6 +48,8 @@ import math
 import numba
 import numpy as np
 
+from granflow.contact.batch import pair_surface_velocity, wall_surface_velocity
+
 # ---- entries of the sums array ``out`` (one per contact list)
 TOUCHING, OVERLAP_SUM, OVERLAP_MAX, LOADED, AT_LIMIT = 0, 1, 2, 3, 4
 ELASTIC_NORMAL, ELASTIC_TANGENTIAL = 5, 6
@@ -161,18 +163,9 @@ def pair_contact_terms(row_start, col, pos, vel_half, omega_half, vel, omega, ra
             nz = dz / d
             ai = ri - 0.5 * delta
             aj = rj - 0.5 * delta
-            wx = ai * omega[i, 0] + aj * omega[j, 0]
-            wy = ai * omega[i, 1] + aj * omega[j, 1]
-            wz = ai * omega[i, 2] + aj * omega[j, 2]
-            vx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
-            vy = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
-            vz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
-            wx = ai * omega_half[i, 0] + aj * omega_half[j, 0]
-            wy = ai * omega_half[i, 1] + aj * omega_half[j, 1]
-            wz = ai * omega_half[i, 2] + aj * omega_half[j, 2]
-            hvx = vel_half[i, 0] - vel_half[j, 0] - (wy * nz - wz * ny)
-            hvy = vel_half[i, 1] - vel_half[j, 1] - (wz * nx - wx * nz)
-            hvz = vel_half[i, 2] - vel_half[j, 2] - (wx * ny - wy * nx)
+            vx, vy, vz = pair_surface_velocity(i, j, nx, ny, nz, ai, aj, vel, omega)
+            hvx, hvy, hvz = pair_surface_velocity(i, j, nx, ny, nz, ai, aj, vel_half,
+                                                  omega_half)
             _add_contact(out, has_form, form, material[i], material[j], delta,
                          delta / min(ri, rj), nx, ny, nz, vx, vy, vz, hvx, hvy, hvz,
                          ri * rj / rsum,
@@ -197,13 +190,9 @@ def wall_contact_terms(n_wc, wc_particle, wc_material, wc_normal, wc_overlap, wc
         ny = wc_normal[k, 1]
         nz = wc_normal[k, 2]
         ai = radius[i] - 0.5 * delta
-        vx = vel[i, 0] - ai * (omega[i, 1] * nz - omega[i, 2] * ny) - wc_wall_vel[k, 0]
-        vy = vel[i, 1] - ai * (omega[i, 2] * nx - omega[i, 0] * nz) - wc_wall_vel[k, 1]
-        vz = vel[i, 2] - ai * (omega[i, 0] * ny - omega[i, 1] * nx) - wc_wall_vel[k, 2]
-        w = omega_half
-        hvx = vel_half[i, 0] - ai * (w[i, 1] * nz - w[i, 2] * ny) - wc_wall_vel[k, 0]
-        hvy = vel_half[i, 1] - ai * (w[i, 2] * nx - w[i, 0] * nz) - wc_wall_vel[k, 1]
-        hvz = vel_half[i, 2] - ai * (w[i, 0] * ny - w[i, 1] * nx) - wc_wall_vel[k, 2]
+        vx, vy, vz = wall_surface_velocity(k, i, nx, ny, nz, ai, vel, omega, wc_wall_vel)
+        hvx, hvy, hvz = wall_surface_velocity(k, i, nx, ny, nz, ai, vel_half, omega_half,
+                                              wc_wall_vel)
         fn = wc_fn[k]
         hx = wc_hist[k, 0] if wc_hist.shape[1] >= 3 else 0.0
         hy = wc_hist[k, 1] if wc_hist.shape[1] >= 3 else 0.0
