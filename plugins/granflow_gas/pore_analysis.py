@@ -62,7 +62,7 @@ from granflow.plugin.fields import Positive
 from .pore_kernels import voxelise_centres_inside, voxelise_sphere_centres
 from .pore_stokes import ClosedBedError, MacSystem
 from .pore_voids import connected_effective, mdct, sweep_effective
-from .porous_grid import AXES, Gas, grid_shape
+from .porous_grid import AXES, FlowAxis, GasProperties, InletVelocity, grid_shape
 
 
 def voxelise(position: np.ndarray, radius: np.ndarray, lower: np.ndarray, h: float,
@@ -87,12 +87,9 @@ class PoreFlow(Analysis):
                                   "box may be left out)")
         voxel_size: Positive = Field(description="voxel side [m], > 0; it divides every "
                                      "side of the region")
-        axis: Literal["x", "y", "z"] = Field("z", description="flow axis: the gas enters "
-                                             "at the region's low face along it")
-        superficial_velocity: Positive = Field(description="gas flow per bed area at the "
-                                               "inlet [m/s], > 0")
-        gas: Gas = Field(default_factory=Gas, description="gas density [kg/m^3] and "
-                         "viscosity [Pa s]")
+        axis: FlowAxis = "z"
+        superficial_velocity: InletVelocity
+        gas: GasProperties
         navier_stokes: bool = Field(False, description="with the convective term (Picard "
                                     "iteration); false: Stokes flow")
         buffer: tuple[int, int] = Field((2, 2), description="gas layers added before the "

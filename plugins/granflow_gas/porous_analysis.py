@@ -53,7 +53,7 @@ from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 from granflow_analyses.solid_volume import SolidVolumeRule, particle_solid_volume
 
 from .pore_stokes import layer_mean_pressure
-from .porous_grid import AXES, Gas, cell_fields
+from .porous_grid import AXES, FlowAxis, GasProperties, InletVelocity, cell_fields
 from .porous_solver import ImpermeableBedError, PorousSolver, ergun_pressure_drop
 
 
@@ -66,12 +66,9 @@ class PorousBedFlow(Analysis):
                                   "(shape: box may be left out)")
         cells: tuple[PositiveInt, PositiveInt, PositiveInt] = Field(
             description="cells along x, y, z [1], each >= 1")
-        axis: Literal["x", "y", "z"] = Field("z", description="flow axis: the gas enters "
-                                             "at the region's low face along it")
-        superficial_velocity: Positive = Field(description="gas flow per bed area at the "
-                                               "inlet [m/s], > 0")
-        gas: Gas = Field(default_factory=Gas, description="gas density [kg/m^3] and "
-                         "viscosity [Pa s]")
+        axis: FlowAxis = "z"
+        superficial_velocity: InletVelocity
+        gas: GasProperties
         ergun_viscous: Positive = Field(150.0, description="Ergun's viscous constant [1] "
                                         "(Macdonald et al.: 180)")
         ergun_inertial: Positive = Field(1.75, description="Ergun's inertial constant [1] "

@@ -15,6 +15,7 @@ has a finite one.)
 from __future__ import annotations
 
 import math
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
@@ -35,6 +36,19 @@ class Gas(PluginConfig):
 
     density: Positive = Field(1.204, description="gas density [kg/m^3], > 0")
     viscosity: Positive = Field(1.81e-5, description="dynamic viscosity [Pa s], > 0")
+
+
+# config fields of the gas-flow analyses on a box (porous_bed_flow, pore_flow)
+
+#: the flow axis (default it to "z")
+FlowAxis = Annotated[Literal["x", "y", "z"], Field(
+    description="flow axis: the gas enters at the region's low face along it")]
+#: the superficial gas velocity at the inlet
+InletVelocity = Annotated[Positive, Field(
+    description="gas flow per bed area at the inlet [m/s], > 0")]
+#: the gas, air unless given
+GasProperties = Annotated[Gas, Field(default_factory=Gas,
+                                     description="gas density [kg/m^3] and viscosity [Pa s]")]
 
 
 def cell_fields(position: np.ndarray, radius: np.ndarray, lower: np.ndarray,
