@@ -61,6 +61,29 @@ def _radii(points: np.ndarray, radius: np.ndarray | float) -> np.ndarray:
     return np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(points),))
 
 
+
+def _check_vertical_annulus(region: CylinderRegion | SectorRegion) -> None:
+    """A cylinder's or a sector's heights and radii in order, else :class:`ValueError`."""
+    if not region.z_max > region.z_min:
+        raise ValueError(f"z_max = {region.z_max} is not > z_min = {region.z_min}")
+    if not region.inner_radius < region.radius:
+        raise ValueError(f"inner_radius {region.inner_radius} is not < radius "
+                         f"{region.radius}")
+
+
+def _spheres_in_vertical_annulus(region: CylinderRegion | SectorRegion, rho: np.ndarray,
+                                 z: np.ndarray, r: np.ndarray, side: float,
+                                 jitter: float) -> np.ndarray:
+    """Mask of spheres at axis distance ``rho`` and height ``z`` that keep ``r`` (radius
+    less slack) from the walls, floor and roof of the region's annulus, also after moving
+    ``side`` across and ``jitter`` up or down."""
+    inside = ((rho + r + side <= region.radius)
+              & (z - r - jitter >= region.z_min)
+              & (z + r + jitter <= region.z_max))
+    if region.inner_radius > 0.0:
+        inside &= rho - r - side >= region.inner_radius
+    return inside
+
 class BaseRegion(BaseModel):
     """What every region offers. Points are arrays (k, 3) [m], radii (k,) or one float."""
 
@@ -161,10 +184,7 @@ class CylinderRegion(BaseRegion):
 
     @model_validator(mode="after")
     def _ordered(self) -> CylinderRegion:
-        if not self.z_max > self.z_min:
-            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
-        if not self.inner_radius < self.radius:
-            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
+        _check_vertical_annulus(self)
         return self
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -187,12 +207,7 @@ class CylinderRegion(BaseRegion):
         rho = np.hypot(points[:, 0] - self.center[0], points[:, 1] - self.center[1])
         # a displacement of up to `jitter` per axis moves a point sqrt(2) * jitter sideways
         side = np.sqrt(2.0) * jitter
-        inside = ((rho + r + side <= self.radius)
-                  & (points[:, 2] - r - jitter >= self.z_min)
-                  & (points[:, 2] + r + jitter <= self.z_max))
-        if self.inner_radius > 0.0:
-            inside &= rho - r - side >= self.inner_radius
-        return inside
+        return _spheres_in_vertical_annulus(self, rho, points[:, 2], r, side, jitter)
 
     def fits(self, radius: float) -> bool:
         wide = (self.radius >= radius if self.inner_radius == 0.0
@@ -251,12 +266,9 @@ class SphereRegion(BaseRegion):
         return np.asarray(self.center) + rho[:, None] * direction
 
 
-class HalfSpaceRegion(BaseRegion):
-    """Every point on the side ``normal`` points to of the plane through ``point``."""
-
-    shape: Literal["half_space"] = Field("half_space", description="the side of a plane")
-    point: Vec3 = Field(description="a point on the bounding plane [m]")
-    normal: Direction = Field(description="direction into the region (normalised on input)")
+class _UnboundedRegion(BaseRegion):
+    """A region without a bounding box (infinite volume), in which nothing can be
+    placed: a filter for removal, analyses and such, never a fill region."""
 
     samplable: ClassVar[bool] = False
 
@@ -265,6 +277,18 @@ class HalfSpaceRegion(BaseRegion):
 
     def volume(self) -> float:
         return math.inf
+
+    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
+        raise ValueError(f"a {self.shape} region is unbounded, so particles cannot be placed "
+                         "in it; use a box, cylinder or sphere")
+
+
+class HalfSpaceRegion(_UnboundedRegion):
+    """Every point on the side ``normal`` points to of the plane through ``point``."""
+
+    shape: Literal["half_space"] = Field("half_space", description="the side of a plane")
+    point: Vec3 = Field(description="a point on the bounding plane [m]")
+    normal: Direction = Field(description="direction into the region (normalised on input)")
 
     def contains_centre(self, points: np.ndarray) -> np.ndarray:
         return (points - np.asarray(self.point)) @ np.asarray(self.normal) >= 0.0
@@ -280,12 +304,8 @@ class HalfSpaceRegion(BaseRegion):
     def fits(self, radius: float) -> bool:
         return True
 
-    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
-        raise ValueError("a half_space region is unbounded, so particles cannot be placed "
-                         "in it; use a box, cylinder or sphere")
 
-
-class SlabRegion(BaseRegion):
+class SlabRegion(_UnboundedRegion):
     """Every point within ``thickness / 2`` of the plane through ``point`` with
     ``normal``: a layer of space, unbounded along the plane (a vertical section, a height
     band)."""
@@ -295,14 +315,6 @@ class SlabRegion(BaseRegion):
     point: Vec3 = Field(description="a point on the slab's mid-plane [m]")
     normal: Direction = Field(description="normal of the planes (normalised on input)")
     thickness: Positive = Field(description="distance between the two planes [m], > 0")
-
-    samplable: ClassVar[bool] = False
-
-    def bounds(self) -> None:
-        return None
-
-    def volume(self) -> float:
-        return math.inf
 
     def _distance(self, points: np.ndarray) -> np.ndarray:
         return (points - np.asarray(self.point)) @ np.asarray(self.normal)
@@ -320,10 +332,6 @@ class SlabRegion(BaseRegion):
 
     def fits(self, radius: float) -> bool:
         return self.thickness >= 2.0 * radius
-
-    def sample(self, rng: np.random.Generator, radius: np.ndarray) -> np.ndarray:
-        raise ValueError("a slab region is unbounded, so particles cannot be placed in it; "
-                         "use a box, cylinder or sphere")
 
 
 class SectorRegion(BaseRegion):
@@ -348,10 +356,7 @@ class SectorRegion(BaseRegion):
 
     @model_validator(mode="after")
     def _ordered(self) -> SectorRegion:
-        if not self.z_max > self.z_min:
-            raise ValueError(f"z_max = {self.z_max} is not > z_min = {self.z_min}")
-        if not self.inner_radius < self.radius:
-            raise ValueError(f"inner_radius {self.inner_radius} is not < radius {self.radius}")
+        _check_vertical_annulus(self)
         if not self.angle <= 180.0:
             raise ValueError(f"angle = {self.angle} degrees is above 180 (a sector is "
                              f"convex in angle); use two sectors")
@@ -397,13 +402,8 @@ class SectorRegion(BaseRegion):
         rho = np.hypot(d[:, 0], d[:, 1])
         side = np.sqrt(2.0) * jitter  # the most a per-axis jitter moves a point sideways
         n_start, n_end = self._edge_normals()
-        inside = (in_angle & (rho + r + side <= self.radius)
-                  & (d @ n_start - r - side >= 0.0) & (d @ n_end - r - side >= 0.0)
-                  & (points[:, 2] - r - jitter >= self.z_min)
-                  & (points[:, 2] + r + jitter <= self.z_max))
-        if self.inner_radius > 0.0:
-            inside &= rho - r - side >= self.inner_radius
-        return inside
+        return (in_angle & (d @ n_start - r - side >= 0.0) & (d @ n_end - r - side >= 0.0)
+                & _spheres_in_vertical_annulus(self, rho, points[:, 2], r, side, jitter))
 
     def fits(self, radius: float) -> bool:
         # the roomiest place is on the bisector against the outer wall (rho = R - r): the
