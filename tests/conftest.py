@@ -38,6 +38,16 @@ def glass_spheres_study(name: str, seed: int, positions: list, **keys) -> dict:
     }
 
 
+def open_box_walls(side: float, material: str) -> list[dict]:
+    """The study's ``walls`` of an open-topped square box on z = 0: the floor and the four
+    sides x = 0, x = ``side``, y = 0, y = ``side`` [m], every normal pointing inward."""
+    planes = [("bottom", [0, 0, 0], [0, 0, 1]), ("xlo", [0, 0, 0], [1, 0, 0]),
+              ("xhi", [side, 0, 0], [-1, 0, 0]), ("ylo", [0, 0, 0], [0, 1, 0]),
+              ("yhi", [0, side, 0], [0, -1, 0])]
+    return [{"type": "plane", "name": n, "material": material, "point": p, "normal": q}
+            for n, p, q in planes]
+
+
 @pytest.fixture
 def two_sphere_data() -> dict:
     """The two-sphere impact study of studies/ as a dict (a fresh copy each time)."""

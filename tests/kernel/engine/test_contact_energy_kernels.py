@@ -93,18 +93,26 @@ def tangent(rng, normal):
     return t / np.linalg.norm(t)
 
 
-@pytest.mark.parametrize("form_of", [hertz_form, linear_form])
-def test_pair_terms_match_oracle(form_of):
-    rng = np.random.default_rng(RNG_SEED)
-    form = form_of()
-    pos, radius, row_start, col = make_pairs(rng)
-    n, m = len(radius), len(col)
+def random_motion(rng, radius):
+    """Masses (glass spheres), materials (0 or 1) and random velocities and spins of the
+    spheres of ``radius``: at the half step and at the step (a little apart)."""
+    n = len(radius)
     mass = 2500.0 * 4 / 3 * np.pi * radius ** 3
     material = rng.integers(0, 2, n)
     vel_half = rng.normal(0, 0.3, (n, 3))
     omega_half = rng.normal(0, 20.0, (n, 3))
     vel = vel_half + rng.normal(0, 0.01, (n, 3))
     omega = omega_half + rng.normal(0, 1.0, (n, 3))
+    return mass, material, vel_half, omega_half, vel, omega
+
+
+@pytest.mark.parametrize("form_of", [hertz_form, linear_form])
+def test_pair_terms_match_oracle(form_of):
+    rng = np.random.default_rng(RNG_SEED)
+    form = form_of()
+    pos, radius, row_start, col = make_pairs(rng)
+    n, m = len(radius), len(col)
+    mass, material, vel_half, omega_half, vel, omega = random_motion(rng, radius)
     fn = np.zeros(m)
     hist = np.zeros((m, 3))
     expected = np.zeros(cek.N_TERMS)
@@ -153,12 +161,7 @@ def test_wall_terms_match_oracle():
     form = hertz_form()
     n = 5
     radius = rng.uniform(0.004, 0.006, n)
-    mass = 2500.0 * 4 / 3 * np.pi * radius ** 3
-    material = rng.integers(0, 2, n)
-    vel_half = rng.normal(0, 0.3, (n, 3))
-    omega_half = rng.normal(0, 20.0, (n, 3))
-    vel = vel_half + rng.normal(0, 0.01, (n, 3))
-    omega = omega_half + rng.normal(0, 1.0, (n, 3))
+    mass, material, vel_half, omega_half, vel, omega = random_motion(rng, radius)
     k_count = 6
     particle = np.array([0, 1, 2, 3, 4, 0], np.int64)
     wall_material = rng.integers(0, 2, k_count)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from conftest import open_box_walls
 from typer.testing import CliRunner
 
 from granflow.cli import app
@@ -32,9 +33,6 @@ GROUPS = ["axial", "radial", "radial_occupancy", "voxel_phase_map"]
 
 def study() -> dict:
     beads = {"density": 2500.0, "youngs_modulus": 5e6, "poissons_ratio": 0.25}
-    planes = [("bottom", [0, 0, 0], [0, 0, 1]), ("xlo", [0, 0, 0], [1, 0, 0]),
-              ("xhi", [S, 0, 0], [-1, 0, 0]), ("ylo", [0, 0, 0], [0, 1, 0]),
-              ("yhi", [0, S, 0], [0, -1, 0])]
     return {
         "name": "profiles", "seed": 3,
         "materials": {"beads": beads, "ore": dict(beads, density=3500.0)},
@@ -45,8 +43,7 @@ def study() -> dict:
              "region": {"shape": "box", "lower": [0, 0, z0], "upper": [S, S, z0 + 0.012]},
              "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044}}
             for m, z0 in (("beads", 0.0), ("ore", 0.012))],
-        "walls": [{"type": "plane", "name": n, "material": "beads", "point": p,
-                   "normal": q} for n, p, q in planes],
+        "walls": open_box_walls(S, "beads"),
         "analyses": ANALYSES,
         "run": {"dt": 4e-5, "steps": 60, "impact_speed": 1.0},
         "output": {"path": "out.nc", "every_steps": 20},

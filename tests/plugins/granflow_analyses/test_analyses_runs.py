@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from conftest import open_box_walls
 from typer.testing import CliRunner
 
 from granflow.cli import app
@@ -48,9 +49,6 @@ GROUPS = ["bed_height", "solid_fraction", "coordination_often", "wall_forces",
 
 
 def study(steps: int = 100, every: int = 20) -> dict:
-    planes = [("bottom", [0, 0, 0], [0, 0, 1]), ("xlo", [0, 0, 0], [1, 0, 0]),
-              ("xhi", [S, 0, 0], [-1, 0, 0]), ("ylo", [0, 0, 0], [0, 1, 0]),
-              ("yhi", [0, S, 0], [0, -1, 0])]
     return {
         "name": "analyses", "seed": 5,
         "materials": {"beads": dict(BEADS), "ore": dict(BEADS, density=3500.0)},
@@ -61,8 +59,7 @@ def study(steps: int = 100, every: int = 20) -> dict:
              "region": {"shape": "box", "lower": [0, 0, z0], "upper": [S, S, z0 + 0.015]},
              "size": {"kind": "uniform", "of": "diameter", "min": 0.0036, "max": 0.0044}}
             for m, z0 in (("beads", 0.0), ("ore", 0.015))],
-        "walls": [{"type": "plane", "name": n, "material": "beads", "point": p,
-                   "normal": q} for n, p, q in planes],
+        "walls": open_box_walls(S, "beads"),
         "analyses": copy.deepcopy(ANALYSES),
         "run": {"dt": 4e-5, "steps": steps, "impact_speed": 1.0},
         "output": {"path": "out.nc", "every_steps": every, "checkpoint_interval": 0.0},

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 import yaml
+from conftest import open_box_walls
 from typer.testing import CliRunner
 
 from granflow.cli import app
@@ -22,9 +23,6 @@ ANALYSES = [
 
 
 def study() -> dict:
-    planes = [("bottom", [0, 0, 0], [0, 0, 1]), ("xlo", [0, 0, 0], [1, 0, 0]),
-              ("xhi", [S, 0, 0], [-1, 0, 0]), ("ylo", [0, 0, 0], [0, 1, 0]),
-              ("yhi", [0, S, 0], [0, -1, 0])]
     return {
         "name": "gas", "seed": 3,
         "materials": {"beads": {"density": 2500.0, "youngs_modulus": 5e6,
@@ -35,8 +33,7 @@ def study() -> dict:
                        "region": {"shape": "box", "lower": [0, 0, 0],
                                   "upper": [S, S, 0.012]},
                        "size": {"kind": "constant", "diameter": 0.003}}],
-        "walls": [{"type": "plane", "name": n, "material": "beads", "point": p,
-                   "normal": q} for n, p, q in planes],
+        "walls": open_box_walls(S, "beads"),
         "analyses": ANALYSES,
         "run": {"dt": 4e-5, "steps": 20, "impact_speed": 1.0},
         "output": {"path": "out.nc", "every_steps": 10, "checkpoint_interval": 0.0},
