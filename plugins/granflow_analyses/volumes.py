@@ -146,6 +146,23 @@ def _section_area(shape: int, rho: float, p0: float, p1: float, p2: float, p3: f
     return _annulus_area(rho, p0, p1, p2)
 
 
+@numba.njit(cache=True, inline="always")
+def polar_piece(lo: float, hi: float, R: float) -> tuple[float, float]:
+    """Start and span of the polar angle ``th`` (height ``u = R sin th``) over the heights
+    ``lo``..``hi`` of a sphere of radius ``R``: in it the disc radius ``R cos th`` has no
+    square-root point at the poles, which may lie just beyond a piece."""
+    th0 = math.asin(min(max(lo / R, -1.0), 1.0))
+    return th0, math.asin(min(max(hi / R, -1.0), 1.0)) - th0
+
+
+@numba.njit(cache=True, inline="always")
+def polar_node(th0: float, span: float, R: float, t: float) -> tuple[float, float]:
+    """Disc radius ``rho`` and ``d th / d t`` at the quadrature node ``t`` in [0, 1] of the
+    smoothstep ``th = th0 + span t^2 (3 - 2 t)``: ``th - th0 ~ t^2`` near each end, so a
+    ``(th - th_b)^1.5`` tangency becomes ``t^3`` and the integrand stays smooth."""
+    th = th0 + span * t * t * (3.0 - 2.0 * t)
+    return R * math.cos(th), span * 6.0 * t * (1.0 - t)
+
 @numba.njit(cache=True)
 def _sectioned_volume(R: float, a: float, b: float, breaks: np.ndarray, n_breaks: int,
                       shape: int, p0: float, p1: float, p2: float, p3: float, p4: float,
@@ -161,16 +178,10 @@ def _sectioned_volume(R: float, a: float, b: float, breaks: np.ndarray, n_breaks
         if hi > lo:
             # in the polar angle (u = R sin th, disc radius R cos th) the disc radius has
             # no square-root point at the poles, which may lie just beyond a piece
-            th0 = math.asin(min(max(lo / R, -1.0), 1.0))
-            span = math.asin(min(max(hi / R, -1.0), 1.0)) - th0
+            th0, span = polar_piece(lo, hi, R)
             acc = 0.0
             for g in range(gt.shape[0]):
-                t = gt[g]
-                # smoothstep: th - th0 ~ t^2 near each end, so a (th - th_b)^1.5
-                # tangency becomes t^3 and the integrand stays smooth
-                th = th0 + span * t * t * (3.0 - 2.0 * t)
-                rho = R * math.cos(th)
-                dth = span * 6.0 * t * (1.0 - t)
+                rho, dth = polar_node(th0, span, R, gt[g])
                 acc += gw[g] * dth * rho * _section_area(shape, rho, p0, p1, p2, p3, p4,
                                                          p5)
             total += acc

@@ -27,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from .volumes import _cap_volume, quadrant_area
+from .volumes import _cap_volume, polar_node, polar_piece, quadrant_area
 
 
 @numba.njit(cache=True)
@@ -65,14 +65,10 @@ def _column_corner_volumes(R, dx, dy, heights, gt, gw, out):
                 j += 1
             if j < nk and kinks[j] < hi:
                 hi = kinks[j]
-            th0 = math.asin(min(max(lo / R, -1.0), 1.0))
-            span = math.asin(min(max(hi / R, -1.0), 1.0)) - th0
+            th0, span = polar_piece(lo, hi, R)
             piece = 0.0
             for g in range(gt.shape[0]):
-                t = gt[g]
-                th = th0 + span * t * t * (3.0 - 2.0 * t)
-                rho = R * math.cos(th)
-                dth = span * 6.0 * t * (1.0 - t)
+                rho, dth = polar_node(th0, span, R, gt[g])
                 piece += gw[g] * dth * rho * quadrant_area(rho, dx, dy)
             acc += piece
             lo = hi
