@@ -48,7 +48,11 @@ import math
 import numba
 import numpy as np
 
-from granflow.contact.batch import pair_surface_velocity, wall_surface_velocity
+from granflow.contact.batch import (
+    pair_surface_velocity,
+    wall_geometry,
+    wall_surface_velocity,
+)
 
 # ---- entries of the sums array ``out`` (one per contact list)
 TOUCHING, OVERLAP_SUM, OVERLAP_MAX, LOADED, AT_LIMIT = 0, 1, 2, 3, 4
@@ -182,15 +186,10 @@ def wall_contact_terms(n_wc, wc_particle, wc_material, wc_normal, wc_overlap, wc
     and relative velocity as in :func:`granflow.contact.batch.wall_geometry`."""
     out[:] = 0.0
     for k in range(n_wc):
-        delta = wc_overlap[k]
-        if delta <= 0.0:
+        if wc_overlap[k] <= 0.0:
             continue
-        i = wc_particle[k]
-        nx = wc_normal[k, 0]
-        ny = wc_normal[k, 1]
-        nz = wc_normal[k, 2]
-        ai = radius[i] - 0.5 * delta
-        vx, vy, vz = wall_surface_velocity(k, i, nx, ny, nz, ai, vel, omega, wc_wall_vel)
+        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
+            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
         hvx, hvy, hvz = wall_surface_velocity(k, i, nx, ny, nz, ai, vel_half, omega_half,
                                               wc_wall_vel)
         fn = wc_fn[k]
