@@ -50,9 +50,10 @@ from granflow.interfaces import (
     ParticleView,
 )
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
+from granflow_analyses.solid_volume import SolidVolumeRule, particle_solid_volume
 
 from .pore_stokes import layer_mean_pressure
-from .porous_grid import AXES, Gas, cell_fields, particle_solid_volume
+from .porous_grid import AXES, FlowAxis, GasProperties, InletVelocity, cell_fields
 from .porous_solver import ImpermeableBedError, PorousSolver, ergun_pressure_drop
 
 
@@ -65,19 +66,14 @@ class PorousBedFlow(Analysis):
                                   "(shape: box may be left out)")
         cells: tuple[PositiveInt, PositiveInt, PositiveInt] = Field(
             description="cells along x, y, z [1], each >= 1")
-        axis: Literal["x", "y", "z"] = Field("z", description="flow axis: the gas enters "
-                                             "at the region's low face along it")
-        superficial_velocity: Positive = Field(description="gas flow per bed area at the "
-                                               "inlet [m/s], > 0")
-        gas: Gas = Field(default_factory=Gas, description="gas density [kg/m^3] and "
-                         "viscosity [Pa s]")
+        axis: FlowAxis = "z"
+        superficial_velocity: InletVelocity
+        gas: GasProperties
         ergun_viscous: Positive = Field(150.0, description="Ergun's viscous constant [1] "
                                         "(Macdonald et al.: 180)")
         ergun_inertial: Positive = Field(1.75, description="Ergun's inertial constant [1] "
                                          "(Macdonald et al.: 1.8)")
-        volume: Literal["mass", "sphere"] = Field(
-            "mass", description="solid a particle stands for: mass (its mass over its "
-            "density) or sphere (the sphere itself)")
+        volume: SolidVolumeRule = "mass"
         recompute_above: NonNegative = Field(
             0.0, description="solve again only when some cell's void fraction moved more "
             "than this since the last solve [1]; 0: whenever the bed moved at all")

@@ -15,12 +15,14 @@ has a finite one.)
 from __future__ import annotations
 
 import math
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
 
-from granflow.interfaces import ParticleView, PluginConfig
+from granflow.interfaces import PluginConfig
 from granflow.plugin.fields import Positive
+from granflow_analyses.solid_volume import weights_of_volumes
 from granflow_analyses.volumes import GAUSS_T, GAUSS_W
 
 from .porous_kernels import cell_solid_volumes
@@ -36,13 +38,17 @@ class Gas(PluginConfig):
     viscosity: Positive = Field(1.81e-5, description="dynamic viscosity [Pa s], > 0")
 
 
-def particle_solid_volume(view: ParticleView, volume: str) -> np.ndarray | None:
-    """The solid volume each particle stands for [m^3] (``mass``: its mass over its
-    material's density), or None for the sphere itself (``sphere``)."""
-    if volume == "sphere":
-        return None
-    mat = np.asarray(view.material)
-    return np.asarray(view.mass, dtype=np.float64) / np.asarray(view.density)[mat]
+# config fields of the gas-flow analyses on a box (porous_bed_flow, pore_flow)
+
+#: the flow axis (default it to "z")
+FlowAxis = Annotated[Literal["x", "y", "z"], Field(
+    description="flow axis: the gas enters at the region's low face along it")]
+#: the superficial gas velocity at the inlet
+InletVelocity = Annotated[Positive, Field(
+    description="gas flow per bed area at the inlet [m/s], > 0")]
+#: the gas, air unless given
+GasProperties = Annotated[Gas, Field(default_factory=Gas,
+                                     description="gas density [kg/m^3] and viscosity [Pa s]")]
 
 
 def cell_fields(position: np.ndarray, radius: np.ndarray, lower: np.ndarray,
@@ -51,10 +57,7 @@ def cell_fields(position: np.ndarray, radius: np.ndarray, lower: np.ndarray,
     """Void fraction [1] and Sauter diameter [m] per cell (arrays of ``shape``)."""
     position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
     radius = np.ascontiguousarray(radius, dtype=np.float64).reshape(-1)
-    if volume is None:
-        weight = np.ones(len(radius))
-    else:
-        weight = np.asarray(volume, dtype=np.float64) / (4.0 / 3.0 * np.pi * radius**3)
+    weight = weights_of_volumes(radius, volume)
     solid, over_d = cell_solid_volumes(position, radius, np.ascontiguousarray(weight),
                                        np.asarray(lower, dtype=np.float64),
                                        np.asarray(spacing, dtype=np.float64),
