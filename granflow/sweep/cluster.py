@@ -208,12 +208,12 @@ def run_tasks(client: Any, fn: Callable[[Any], Any], tasks: list[tuple[str, Any]
             progress(counts)
     if not stop.requested:
         return True
-    # stop: the members running checkpoint and return; the others never start
+    # stop: the members running checkpoint and return, those not started return at once
+    # without running (each sees the event first). Nothing is cancelled before that: which
+    # tasks a worker is executing cannot be asked reliably while a kernel holds it, and a
+    # member cancelled while running would leave a restart file behind a "not_run".
     stop_event.set()
-    running_keys = _running_keys(client)
-    waiting = [f for f in pending if str(f.key) not in running_keys]
-    client.cancel(waiting)
-    running = [f for f in pending if str(f.key) in running_keys]
+    running = list(pending)
     deadline = time.perf_counter() + STOP_GRACE
     while running and time.perf_counter() < deadline:
         finished, rest = _wait_first(set(running))
@@ -223,6 +223,7 @@ def run_tasks(client: Any, fn: Callable[[Any], Any], tasks: list[tuple[str, Any]
         counts.running = len(running)
         if progress:
             progress(counts)
+    client.cancel(running)  # past the grace time: those are lost (like kill -9)
     return False
 
 

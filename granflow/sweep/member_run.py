@@ -51,8 +51,11 @@ class _StopPoll:
 
             self.event = Event(event_name)
 
+    def requested(self) -> bool:
+        return self.event is not None and self.event.is_set()
+
     def __call__(self, sim: Any) -> None:
-        if self.event is not None and self.event.is_set():
+        if self.requested():
             raise MemberStopRequestedError
 
 
@@ -99,6 +102,11 @@ def run_member(task: dict[str, Any]) -> dict[str, Any]:
     from granflow.engine.simulation import InstabilityError, Simulation
     from granflow.io.study import StudyError, load_study
 
+    stop = _StopPoll(task.get("stop_event"))
+    if stop.requested():
+        # the sweep was stopped before this member started: nothing written, run it later
+        return {"name": task["name"], "status": "not_run", "seed": task["seed"],
+                "overrides": list(task["overrides"]), "message": ""}
     numba.set_num_threads(min(int(task["threads"]), numba.config.NUMBA_NUM_THREADS))
     output, result = Path(task["output"]), Path(task["result"])
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -129,7 +137,7 @@ def run_member(task: dict[str, Any]) -> dict[str, Any]:
         record.update(dt=sim.dt, total_steps=sim.total_steps,
                       dt_rayleigh_fraction=sim.dt / sim.dt_report.rayleigh_time)
         try:
-            summary = sim.run(progress=_StopPoll(task.get("stop_event")),
+            summary = sim.run(progress=stop,
                               progress_every=STOP_POLL)
         except InstabilityError as exc:
             _run_facts(record, sim)

@@ -157,10 +157,11 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = 
                             write_json(by_name[name].result(root), result)
                     run.results[name] = result
                     run.ran.append(name)
-                    if result["status"] not in ("ok", "interrupted"):
+                    stopped = ("ok", "interrupted", "not_run")
+                    if result["status"] not in stopped:
                         show.note(f"{name} {result['status']}: "
                                   f"{(result.get('message') or '').splitlines()[0][:300]}")
-                    return result["status"] not in ("ok", "interrupted")
+                    return result["status"] not in stopped
 
                 complete = run_tasks(client, run_member, tasks, on_result, stop, event,
                                      counts, show, retries=section.retries)

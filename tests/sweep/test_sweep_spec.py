@@ -53,7 +53,7 @@ def test_members_are_the_grid_product_of_the_axes_times_the_replicates(tmp_path)
         set: {run.steps: 20}
         axes:
           - {name: mu, path: "interactions[0].friction", values: [0.1, 0.3]}
-          - {name: dt, path: run.dt, logspace: {start: 1.0e-6, stop: 1.0e-4, num: 3}}
+          - {name: time_step, path: run.dt, logspace: {start: 1.0e-6, stop: 1.0e-4, num: 3}}
           - name: size
             zip: {"particles[0].radius": [0.003, 0.005]}
           - name: shape
