@@ -77,10 +77,10 @@ from granflow.interfaces import (
     OutputVariable,
     ParticleView,
 )
-from granflow.io.study import StudyError
 from granflow.plugin.fields import Positive
 
 from .solid_volume import SolidVolumeRule, sphere_weights
+from .tracking import material_lookup
 from .void_fraction import slab_edges, solid_volumes
 from .volumes import GAUSS_T, GAUSS_W, cylinder_volumes
 
@@ -249,19 +249,6 @@ class SolidFractionProfile(Analysis):
         return out
 
 
-def material_indices(asked: list[str] | None, names: tuple[str, ...] | list[str],
-                     where: str) -> np.ndarray | None:
-    """Indices of the materials ``asked`` (None: every material); :class:`StudyError`
-    naming an unknown one and the valid ones."""
-    if asked is None:
-        return None
-    unknown = [m for m in asked if m not in names]
-    if unknown:
-        raise StudyError(f"{where}.materials: no material named {unknown[0]!r}; the "
-                         f"materials are {list(names)}")
-    return np.array([list(names).index(m) for m in asked], dtype=np.int64)
-
-
 class RadialOccupancy(Analysis):
     summary = ("where across a column's radius chosen particles are: counts per annulus "
                "by wall distance (Yang et al. 2008 radial occupancy)")
@@ -284,8 +271,8 @@ class RadialOccupancy(Analysis):
         self.selected: np.ndarray | None = None
 
     def attach(self, sim: Any) -> None:
-        material_indices(self.config.materials, list(sim.materials.names),
-                         "analyses: radial_occupancy")
+        material_lookup(self.config.materials, list(sim.materials.names),
+                        "analyses: radial_occupancy.materials")
 
     def counts(self, view: ParticleView) -> tuple[np.ndarray, int]:
         """Followed particles with their centre in each annulus (from the wall inward), and
@@ -301,8 +288,8 @@ class RadialOccupancy(Analysis):
         return np.bincount(k, minlength=len(self.edges) - 1), int(inside.sum())
 
     def declare(self, view: ParticleView) -> OutputDeclaration:
-        self.selected = material_indices(self.config.materials, view.material_names,
-                                         "analyses: radial_occupancy")
+        self.selected = material_lookup(self.config.materials, view.material_names,
+                                        "analyses: radial_occupancy.materials")
         s = self.edges
         r = self.config.region.radius - s
         a, ta = ("annulus",), ("time", "annulus")
