@@ -108,11 +108,10 @@ class NeighbourList:
         table_offset = np.zeros(n_levels + 1, np.int64)
         table_offset[1:] = np.cumsum(table_size)
         lo = pos[:n].min(axis=0)
-        cell, bucket_start, items = nk.bin_particles(
-            n, pos, level, n_levels, lo, cell_size, table_size, table_offset)
+        binned = nk.bin_particles(n, pos, radius, state.body, state.flags, level, n_levels,
+                                  lo, cell_size, table_size, table_offset)
         args = (n, pos, radius, state.body, state.flags, level, n_levels, lo, cell_size,
-                table_size, table_offset, cell, bucket_start, items, self.skin, n_real,
-                origin)
+                table_size, table_offset, *binned, self.skin, n_real, origin)
         if numba.get_num_threads() > 1:
             row_start, col = nk.build_pairs(*args)
         else:  # one search, into a buffer sized from the last build's pairs

@@ -35,9 +35,13 @@ def _bucket(cx: int, cy: int, cz: int, size: int) -> int:
 
 
 @numba.njit(cache=True)
-def bin_particles(n, pos, level, n_levels, lo, cell_size, table_size, table_offset):
-    """Cell coordinates of each particle in its own level grid, and the particles of each
-    hash bucket (CSR: bucket_start, bucket_items)."""
+def bin_particles(n, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
+                  table_offset):
+    """The particles of each hash bucket (CSR: ``bucket_start``, ``items``) and, in the
+    same bucket order, what the search reads of each candidate: its cell coordinates in
+    its level grid, position and radius, body and flags. A search visits a bucket's
+    candidates as one contiguous run of these copies instead of reading five arrays at
+    random particle indices (a build of the dense P2 clump bed: 2-3x faster)."""
     cell = np.empty((n, 3), np.int64)
     total = table_offset[n_levels]
     counts = np.zeros(total + 1, np.int64)
@@ -59,17 +63,28 @@ def bin_particles(n, pos, level, n_levels, lo, cell_size, table_size, table_offs
     bucket_start = counts.copy()
     fill = counts[:-1].copy()
     items = np.empty(n, np.int64)
+    item_cell = np.empty((n, 3), np.int64)
+    item_xyzr = np.empty((n, 4), np.float64)
+    item_body = np.empty(n, np.int64)
+    item_flags = np.empty(n, np.uint8)
     for i in range(n):
         b = bucket_of[i]
-        items[fill[b]] = i
+        t = fill[b]
         fill[b] += 1
-    return cell, bucket_start, items
+        items[t] = i
+        for c in range(3):
+            item_cell[t, c] = cell[i, c]
+            item_xyzr[t, c] = pos[i, c]
+        item_xyzr[t, 3] = radius[i]
+        item_body[t] = body[i]
+        item_flags[t] = flags[i]
+    return bucket_start, items, item_cell, item_xyzr, item_body, item_flags
 
 
 @numba.njit(cache=True, inline="always")
 def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
-                table_offset, cell, bucket_start, items, skin, n_real, origin, out, start,
-                write, limit):
+                table_offset, bucket_start, items, item_cell, item_xyzr, item_body,
+                item_flags, skin, n_real, origin, out, start, write, limit):
     """Count (and, if ``write``, store from ``out[start]``, at most ``limit`` of them)
     the partners row i finds.
 
@@ -103,10 +118,10 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
             own_cell = same_level and q == 0
             b = table_offset[L] + _bucket(qx, qy, qz, table_size[L])
             for t in range(bucket_start[b], bucket_start[b + 1]):
-                j = items[t]
                 # a hash bucket may hold other cells: keep only this cell
-                if cell[j, 0] != qx or cell[j, 1] != qy or cell[j, 2] != qz:
+                if item_cell[t, 0] != qx or item_cell[t, 1] != qy or item_cell[t, 2] != qz:
                     continue
+                j = items[t]
                 if own_cell and j >= i:
                     continue
                 if i >= n_real:
@@ -114,14 +129,14 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
                         continue
                 elif j >= n_real and i >= origin[j - n_real]:
                     continue
-                if bi >= 0 and body[j] == bi:
+                if bi >= 0 and item_body[t] == bi:
                     continue  # no contacts within a rigid body
-                if fixed_i and (flags[j] & 1):
+                if fixed_i and (item_flags[t] & 1):
                     continue  # two frozen particles never need a force
-                ddx = xi - pos[j, 0]
-                ddy = yi - pos[j, 1]
-                ddz = zi - pos[j, 2]
-                reach = ri + radius[j] + skin
+                ddx = xi - item_xyzr[t, 0]
+                ddy = yi - item_xyzr[t, 1]
+                ddz = zi - item_xyzr[t, 2]
+                reach = ri + item_xyzr[t, 3] + skin
                 if ddx * ddx + ddy * ddy + ddz * ddz < reach * reach:
                     if write and found < limit:
                         out[start + found] = j
@@ -131,29 +146,31 @@ def _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size, tab
 
 @numba.njit(cache=True, parallel=True)
 def build_pairs(n, pos, radius, body, flags, level, n_levels, lo, cell_size, table_size,
-                table_offset, cell, bucket_start, items, skin, n_real, origin):
+                table_offset, bucket_start, items, item_cell, item_xyzr, item_body,
+                item_flags, skin, n_real, origin):
     """CSR neighbour list: partners of row i are col[row_start[i]:row_start[i+1]]."""
     counts = np.zeros(n + 1, np.int64)
     dummy = np.empty(0, np.int64)
     for i in numba.prange(n):
         counts[i + 1] = _search_row(i, pos, radius, body, flags, level, n_levels, lo,
-                                    cell_size, table_size, table_offset, cell,
-                                    bucket_start, items, skin, n_real, origin, dummy, 0,
-                                    False, 0)
+                                    cell_size, table_size, table_offset, bucket_start,
+                                    items, item_cell, item_xyzr, item_body, item_flags,
+                                    skin, n_real, origin, dummy, 0, False, 0)
     for i in range(n):
         counts[i + 1] += counts[i]
     col = np.empty(counts[n], np.int64)
     for i in numba.prange(n):
         _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size,
-                    table_size, table_offset, cell, bucket_start, items, skin, n_real, origin,
-                    col, counts[i], True, counts[i + 1] - counts[i])
+                    table_size, table_offset, bucket_start, items, item_cell, item_xyzr,
+                    item_body, item_flags, skin, n_real, origin, col, counts[i], True,
+                    counts[i + 1] - counts[i])
     return counts, col
 
 
 @numba.njit(cache=True)
 def build_pairs_one_pass(n, pos, radius, body, flags, level, n_levels, lo, cell_size,
-                         table_size, table_offset, cell, bucket_start, items, skin, n_real,
-                         origin, capacity):
+                         table_size, table_offset, bucket_start, items, item_cell, item_xyzr,
+                         item_body, item_flags, skin, n_real, origin, capacity):
     """:func:`build_pairs` on one thread in one search instead of two (count, then
     write): rows are written into a buffer of ``capacity`` pairs that doubles when a row
     does not fit (that row is searched again). The search is most of a build's cost, so
@@ -164,15 +181,16 @@ def build_pairs_one_pass(n, pos, radius, body, flags, level, n_levels, lo, cell_
         start = counts[i]
         room = col.shape[0] - start
         found = _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size,
-                            table_size, table_offset, cell, bucket_start, items, skin,
-                            n_real, origin, col, start, True, room)
+                            table_size, table_offset, bucket_start, items, item_cell,
+                            item_xyzr, item_body, item_flags, skin, n_real, origin, col,
+                            start, True, room)
         if found > room:
             grown = np.empty(max(2 * col.shape[0], start + found), np.int64)
             grown[:start] = col[:start]
             col = grown
             _search_row(i, pos, radius, body, flags, level, n_levels, lo, cell_size,
-                        table_size, table_offset, cell, bucket_start, items, skin, n_real,
-                        origin, col, start, True, found)
+                        table_size, table_offset, bucket_start, items, item_cell, item_xyzr,
+                        item_body, item_flags, skin, n_real, origin, col, start, True, found)
         counts[i + 1] = start + found
     return counts, col[: counts[n]].copy()
 

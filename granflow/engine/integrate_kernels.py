@@ -113,10 +113,11 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
 
     ``out`` receives [translational KE, rotational KE, gravitational PE, max speed,
     -1, 1 if a position or velocity is not finite else 0]; which particle is fastest or
-    non-finite is looked up only when the guard needs it. A NaN or an infinity anywhere
-    makes one of the three sums non-finite (masses and inertias are positive, and a zero
-    gravity component times an infinite coordinate is NaN), so one test of the sums
-    replaces five per particle.
+    non-finite is looked up only when the guard needs it. Members of rigid bodies (flag
+    2) are left out: the bodies' kick moves them and adds the bodies' own energies. A NaN
+    or an infinity anywhere makes one of the three sums non-finite (masses and inertias
+    are positive, and a zero gravity component times an infinite coordinate is NaN), so
+    one test of the sums replaces five per particle.
     """
     h = 0.5 * dt
     ke_t = 0.0
@@ -127,7 +128,10 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
     gy = gravity[1]
     gz = gravity[2]
     for i in numba.prange(n):
-        if not (flags[i] & 3):
+        f = flags[i]
+        if f & 2:
+            continue  # a rigid body's member
+        if not (f & 1):
             _half_kick(i, h, vel, omega, force, torque, inv_mass, inv_inertia)
         v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
         w2 = omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2

@@ -54,6 +54,7 @@ velocity. At the root, ``particle_body`` gives each particle's body id (-1: none
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -110,7 +111,7 @@ class RigidBodies:
         self._allocate(max(capacity, 16))
         self.offset = np.zeros((0, 3))
         self._seen = (-1, -1)  # (state.n, state.next_id) the member indices are valid for
-        self._corr = np.zeros((0, 5))
+        self._stats = np.zeros((0, 5))
         # output: static rows written so far (body ids / particle ids below these marks;
         # templates); output bookkeeping only, not simulation state
         self._out_bodies = 0
@@ -381,25 +382,28 @@ class RigidBodies:
         self._wrap_back(sim, pos, rows, shift)
 
     def kick(self, sim: Any) -> None:
-        """Second half kick from the members' forces at t + dt; members' velocities."""
+        """Second half kick from the members' forces at t + dt; members' velocities; the
+        bodies' energies and fastest member into the step statistics (the sphere kick
+        left the members out)."""
         if self.n == 0:
             return
         st = sim.state
-        if self._corr.shape[0] < self.n:
-            self._corr = np.zeros((self.capacity, 5))
-        corr = self._corr
+        if self._stats.shape[0] < self.n:
+            self._stats = np.zeros((self.capacity, 5))
+        stats = self._stats
         pos = self._unwrapped(sim)[0]  # read only: the kick moves no member
         bk.bodies_kick(self.n, sim.dt, sim.gravity, pos, st.velocity,
-                       st.angular_velocity, st.force, st.torque, st.mass, st.inertia,
-                       st.flags, self.position, self.quaternion, self.velocity,
-                       self.angular_momentum, self.omega, self.mass, self.inertia,
-                       self.gravity_moment, self.member_start, self.member_count,
-                       self.offset_start, self.offset, self.force, self.torque, corr)
-        c = corr[: self.n]
+                       st.angular_velocity, st.force, st.torque, st.flags, self.position,
+                       self.quaternion, self.velocity, self.angular_momentum, self.omega,
+                       self.mass, self.inertia, self.gravity_moment, self.member_start,
+                       self.member_count, self.force, self.torque, stats)
+        c = stats[: self.n]
         s = sim.last_stats
         s[0] += float(c[:, 0].sum())
         s[1] += float(c[:, 1].sum())
         s[2] += float(c[:, 2].sum())
+        if not math.isfinite(s[0] + s[1] + s[2]):
+            s[5] = 1.0  # as the sphere kick flags it: the guard finds which
         b = int(np.argmax(c[:, 3]))
         if c[b, 3] > s[3] ** 2:
             s[3] = float(np.sqrt(c[b, 3]))

@@ -30,6 +30,16 @@ Each sub-rotation leaves the world angular momentum unchanged, so the scheme con
 energy error stays bounded (O(dt^2), no secular drift). Torques enter as half kicks of
 ``L`` (``L += dt/2 T``) around it, the rotational counterpart of the spheres'
 kick-drift-kick.
+
+A spherical top (three equal principal moments, as the seeds' cubic 7-sphere coke; the
+templates set moments equal to within their quadrature's accuracy to their mean, see
+:mod:`granflow.geometry.mass_properties`) needs no splitting: its angular velocity
+``L / I`` is constant between kicks, so the free step is exactly one turn about ``L`` by
+``|L| dt / I`` -- one sine and cosine instead of five of each, and no splitting error.
+
+The sines and cosines of the half angles come from their Taylor series where the angle
+is small (``|x| < 1/16``, where the truncation error is below 1e-18 relative: every DEM
+step turns a body by far less), from ``math.sin``/``math.cos`` elsewhere.
 """
 
 from __future__ import annotations
@@ -75,6 +85,30 @@ def quat_to_matrix(q, out):
     out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
+#: below this |x| the half-angle sine and cosine come from their Taylor series
+SMALL_HALF_ANGLE = 0.0625
+
+
+@numba.njit(cache=True, inline="always")
+def _sinc_cos(x):
+    """(sin(x) / x, cos(x)); the series to x^8 below SMALL_HALF_ANGLE (truncation
+    x^10 / 11! and x^10 / 10! < 3e-19 there), math.sin / math.cos above."""
+    if abs(x) < SMALL_HALF_ANGLE:
+        x2 = x * x
+        sinc = 1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0
+                                                                - x2 * (1.0 / 362880.0))))
+        cos = 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0))))
+        return sinc, cos
+    return math.sin(x) / x, math.cos(x)
+
+
+@numba.njit(cache=True, inline="always")
+def _sin_cos(x):
+    """(sin x, cos x) by :func:`_sinc_cos`."""
+    sinc, cos = _sinc_cos(x)
+    return x * sinc, cos
+
+
 @numba.njit(cache=True, inline="always")
 def _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, axis, tau):
     """One exact free rotation about body axis ``axis`` for time ``tau``.
@@ -88,8 +122,7 @@ def _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, axis, tau):
         theta = tau * p1 / inertia[1]
     else:
         theta = tau * p2 / inertia[2]
-    sh = math.sin(0.5 * theta)
-    ch = math.cos(0.5 * theta)
+    sh, ch = _sin_cos(0.5 * theta)
     c = ch * ch - sh * sh
     s = 2.0 * sh * ch
     if axis == 0:
@@ -122,8 +155,36 @@ def _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, axis, tau):
 
 
 @numba.njit(cache=True, inline="always")
+def _spherical(inertia):
+    """A spherical top: three equal principal moments."""
+    return inertia[0] == inertia[1] and inertia[1] == inertia[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _spherical_turn(q0, q1, q2, q3, lx, ly, lz, inertia, dt):
+    """Exact free step of a spherical top of moment ``inertia``: the world-frame turn
+    by ``theta = |L| dt / I`` about L, ``q' = (cos theta/2, sin theta/2 L/|L|) q``."""
+    ln = math.sqrt(lx * lx + ly * ly + lz * lz)
+    h = 0.5 * dt / inertia
+    sinc, ch = _sinc_cos(h * ln)
+    a = h * sinc  # sin(theta/2) / |L|
+    ax = a * lx
+    ay = a * ly
+    az = a * lz
+    r0 = ch * q0 - ax * q1 - ay * q2 - az * q3
+    r1 = ch * q1 + ax * q0 + ay * q3 - az * q2
+    r2 = ch * q2 - ax * q3 + ay * q0 + az * q1
+    r3 = ch * q3 + ax * q2 - ay * q1 + az * q0
+    norm = 1.0 / math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+    return r0 * norm, r1 * norm, r2 * norm, r3 * norm
+
+
+@numba.njit(cache=True, inline="always")
 def _free_rotation(q0, q1, q2, q3, lx, ly, lz, inertia, dt):
-    """Orientation after a torque-free step ``dt`` at world angular momentum L (DLM)."""
+    """Orientation after a torque-free step ``dt`` at world angular momentum L: exact
+    for a spherical top, DLM otherwise."""
+    if _spherical(inertia):
+        return _spherical_turn(q0, q1, q2, q3, lx, ly, lz, inertia[0], dt)
     p0, p1, p2 = _rot_t(q0, q1, q2, q3, lx, ly, lz)
     h = 0.5 * dt
     q0, q1, q2, q3, p0, p1, p2 = _axis_turn(q0, q1, q2, q3, p0, p1, p2, inertia, 0, h)
@@ -137,9 +198,18 @@ def _free_rotation(q0, q1, q2, q3, lx, ly, lz, inertia, dt):
 
 @numba.njit(cache=True, inline="always")
 def _omega(q0, q1, q2, q3, lx, ly, lz, inertia):
-    """World angular velocity R diag(1/I) R^T L."""
+    """World angular velocity R diag(1/I) R^T L (L / I for a spherical top)."""
+    if _spherical(inertia):
+        a = 1.0 / inertia[0]
+        return a * lx, a * ly, a * lz
     p0, p1, p2 = _rot_t(q0, q1, q2, q3, lx, ly, lz)
     return _rot(q0, q1, q2, q3, p0 / inertia[0], p1 / inertia[1], p2 / inertia[2])
+
+
+@numba.njit(cache=True)
+def half_angle_sin_cos(x):
+    """Python-callable (sin x, cos x) as the rotation kernels compute them."""
+    return _sin_cos(x)
 
 
 @numba.njit(cache=True)
@@ -297,72 +367,24 @@ def bodies_drift(nb, dt, gravity, pos, vel, omega, force, torque, flags, b_pos, 
 
 
 @numba.njit(cache=True, inline="always")
-def _gather_counted(b, pos, vel, omega, force, torque, mass, inertia, b_pos, b_quat,
-                    b_mass, b_gmom, b_start, b_count, gravity):
-    """:func:`_gather` and, in the same pass over body b's members, the energies the
-    sphere kick counted for them as free spheres (translational and rotational kinetic,
-    gravitational): one read of the member arrays instead of two."""
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    ke_t = 0.0
-    ke_r = 0.0
-    pe = 0.0
+def _member_velocities(b, pos, vel, omega, b_pos, b_vel, b_omega, b_start, b_count):
+    """Members' velocities v + omega x r and spin omega, with the lever arms r = x_i - X
+    of the members where the drift placed them (X + R q_i: the same arms to rounding,
+    without turning the offsets again); returns the largest member speed^2 and its
+    particle index."""
+    wx = b_omega[b, 0]
+    wy = b_omega[b, 1]
+    wz = b_omega[b, 2]
     cx = b_pos[b, 0]
     cy = b_pos[b, 1]
     cz = b_pos[b, 2]
     s = b_start[b]
-    for i in range(s, s + b_count[b]):
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
-        ke_t -= 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        ke_r -= 0.5 * inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
-        pe += mass[i] * (gravity[0] * px + gravity[1] * py + gravity[2] * pz)
-        rx = px - cx
-        ry = py - cy
-        rz = pz - cz
-        f0 = force[i, 0]
-        f1 = force[i, 1]
-        f2 = force[i, 2]
-        fx += f0
-        fy += f1
-        fz += f2
-        tx += ry * f2 - rz * f1 + torque[i, 0]
-        ty += rz * f0 - rx * f2 + torque[i, 1]
-        tz += rx * f1 - ry * f0 + torque[i, 2]
-    m = b_mass[b]
-    sx, sy, sz = _rot(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2], b_quat[b, 3],
-                      b_gmom[b, 0], b_gmom[b, 1], b_gmom[b, 2])
-    tx -= m * (sy * gravity[2] - sz * gravity[1])
-    ty -= m * (sz * gravity[0] - sx * gravity[2])
-    tz -= m * (sx * gravity[1] - sy * gravity[0])
-    return fx, fy, fz, tx, ty, tz, ke_t, ke_r, pe
-
-
-@numba.njit(cache=True, inline="always")
-def _member_velocities(b, vel, omega, b_quat, b_vel, b_omega, b_start, b_count, b_ostart,
-                       offset):
-    """Members' velocities v + omega x r and spin omega (as :func:`_place_members`
-    without moving them); returns the largest member speed^2 and its particle index."""
-    q0 = b_quat[b, 0]
-    q1 = b_quat[b, 1]
-    q2 = b_quat[b, 2]
-    q3 = b_quat[b, 3]
-    wx = b_omega[b, 0]
-    wy = b_omega[b, 1]
-    wz = b_omega[b, 2]
-    s = b_start[b]
-    o = b_ostart[b]
     vmax2 = -1.0
     imax = s
-    for k in range(b_count[b]):
-        i = s + k
-        rx, ry, rz = _rot(q0, q1, q2, q3, offset[o + k, 0], offset[o + k, 1],
-                          offset[o + k, 2])
+    for i in range(s, s + b_count[b]):
+        rx = pos[i, 0] - cx
+        ry = pos[i, 1] - cy
+        rz = pos[i, 2] - cz
         vx = b_vel[b, 0] + wy * rz - wz * ry
         vy = b_vel[b, 1] + wz * rx - wx * rz
         vz = b_vel[b, 2] + wx * ry - wy * rx
@@ -380,26 +402,23 @@ def _member_velocities(b, vel, omega, b_quat, b_vel, b_omega, b_start, b_count, 
 
 
 @numba.njit(cache=True, parallel=True)
-def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, mass, inertia, flags,
-                b_pos, b_quat, b_vel, b_angmom, b_omega, b_mass, b_inertia, b_gmom,
-                b_start, b_count, b_ostart, offset, b_force, b_torque, corr):
+def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, flags, b_pos, b_quat, b_vel,
+                b_angmom, b_omega, b_mass, b_inertia, b_gmom, b_start, b_count, b_force,
+                b_torque, stats):
     """Second half kick of every body from its members' forces at t + dt; members get
     the new velocities.
 
-    The sphere kick has already counted each member's ``m_i v_i^2 / 2``,
-    ``I_i w_i^2 / 2`` and ``-m_i g.x_i`` in the step's energies; ``corr[b]`` receives
-    [exact minus counted translational KE, rotational KE, potential energy, largest
-    member speed^2, its particle index] so the caller can replace the members' share by
-    the body's exact ``M V^2/2``, ``omega.L/2`` and ``-M g.X``. Two passes over a body's
-    members: gathering (with the counted energies), then their new velocities (with the
+    The sphere kick leaves the members out (granflow.engine.integrate_kernels), so the
+    step's energies of the bodies come from here: ``stats[b]`` receives [``M V^2/2``,
+    ``omega.L/2``, ``-M g.X``, the largest member speed^2, its particle index]. Two
+    passes over a body's members: gathering, then their new velocities (with the
     largest speed)."""
     h = 0.5 * dt
     for b in numba.prange(nb):
         s = b_start[b]
-        fx, fy, fz, tx, ty, tz, ke_t, ke_r, pe = _gather_counted(
-            b, pos, vel, omega, force, torque, mass, inertia, b_pos, b_quat, b_mass, b_gmom,
-            b_start, b_count, gravity)
         if not (flags[s] & 1):
+            fx, fy, fz, tx, ty, tz = _gather(b, pos, force, torque, b_pos, b_quat, b_mass,
+                                             b_gmom, b_start, b_count, gravity)
             _half_kick(b, h, fx, fy, fz, tx, ty, tz, b_vel, b_angmom, b_mass, b_force,
                        b_torque)
             wx, wy, wz = _omega(b_quat[b, 0], b_quat[b, 1], b_quat[b, 2], b_quat[b, 3],
@@ -408,8 +427,8 @@ def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, mass, inertia, 
             b_omega[b, 0] = wx
             b_omega[b, 1] = wy
             b_omega[b, 2] = wz
-            vmax2, imax = _member_velocities(b, vel, omega, b_quat, b_vel, b_omega, b_start,
-                                             b_count, b_ostart, offset)
+            vmax2, imax = _member_velocities(b, pos, vel, omega, b_pos, b_vel, b_omega,
+                                             b_start, b_count)
         else:  # frozen: the members keep their velocities (zero)
             vmax2 = -1.0
             imax = s
@@ -419,13 +438,10 @@ def bodies_kick(nb, dt, gravity, pos, vel, omega, force, torque, mass, inertia, 
                     vmax2 = v2
                     imax = i
         m = b_mass[b]
-        ke_t += 0.5 * m * (b_vel[b, 0] ** 2 + b_vel[b, 1] ** 2 + b_vel[b, 2] ** 2)
-        ke_r += 0.5 * (b_omega[b, 0] * b_angmom[b, 0] + b_omega[b, 1] * b_angmom[b, 1]
-                       + b_omega[b, 2] * b_angmom[b, 2])
-        pe -= m * (gravity[0] * b_pos[b, 0] + gravity[1] * b_pos[b, 1]
-                   + gravity[2] * b_pos[b, 2])
-        corr[b, 0] = ke_t
-        corr[b, 1] = ke_r
-        corr[b, 2] = pe
-        corr[b, 3] = vmax2
-        corr[b, 4] = imax
+        stats[b, 0] = 0.5 * m * (b_vel[b, 0] ** 2 + b_vel[b, 1] ** 2 + b_vel[b, 2] ** 2)
+        stats[b, 1] = 0.5 * (b_omega[b, 0] * b_angmom[b, 0] + b_omega[b, 1] * b_angmom[b, 1]
+                             + b_omega[b, 2] * b_angmom[b, 2])
+        stats[b, 2] = -m * (gravity[0] * b_pos[b, 0] + gravity[1] * b_pos[b, 1]
+                            + gravity[2] * b_pos[b, 2])
+        stats[b, 3] = vmax2
+        stats[b, 4] = imax

@@ -111,9 +111,20 @@ def mass_properties_from_moments(moments: np.ndarray, h: float = 0.0) -> MassPro
     return _principal(V, c, inertia, h)
 
 
+#: principal moments this close (relative spread) count as equal, making the body a
+#: spherical top (turned exactly, see granflow.engine.rigid_body_kernels): for the
+#: quadrature a third of its own error (3e-6 .. 1.5e-5 at the default resolution; the
+#: cubic 7-sphere coke comes out with a spread of 1e-6), for exact sums rounding
+SPHERICAL_TOP_SPREAD = {"quadrature": 5e-6, "exact": 1e-12}
+
+
 def _principal(V: float, c: np.ndarray, inertia: np.ndarray, h: float) -> MassProperties:
     inertia = 0.5 * (inertia + inertia.T)
     w, A = np.linalg.eigh(inertia)
+    spread = SPHERICAL_TOP_SPREAD["quadrature" if h > 0 else "exact"]
+    if w[2] - w[0] <= spread * w[2]:
+        # equal within the accuracy they were computed to: a spherical top, exactly
+        w = np.full(3, float(w.mean()))
     # deterministic, right-handed axes: largest component of each axis positive
     for k in range(3):
         if A[np.argmax(np.abs(A[:, k])), k] < 0:

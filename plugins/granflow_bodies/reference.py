@@ -47,8 +47,20 @@ def matrix_to_quaternion(R: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 
 def free_rotation(q, L, inertia, dt) -> np.ndarray:
-    """DLM splitting with rotation matrices: R1(dt/2) R2(dt/2) R3(dt) R2(dt/2) R1(dt/2)."""
+    """DLM splitting with rotation matrices: R1(dt/2) R2(dt/2) R3(dt) R2(dt/2) R1(dt/2);
+    for a spherical top (three equal moments) the exact turn about L by |L| dt / I
+    (Rodrigues' formula)."""
     R = rotation_matrix(q)
+    if inertia[0] == inertia[1] == inertia[2]:
+        L = np.asarray(L, dtype=float)
+        ln = float(np.linalg.norm(L))
+        if ln == 0.0:
+            return np.asarray(q, dtype=float).copy()
+        u = L / ln
+        theta = ln * dt / inertia[0]
+        K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+        turn = np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * K @ K
+        return matrix_to_quaternion(turn @ R, np.asarray(q, dtype=float))
     Pi = R.T @ np.asarray(L, dtype=float)
     for axis, tau in ((0, dt / 2), (1, dt / 2), (2, dt), (1, dt / 2), (0, dt / 2)):
         theta = tau * Pi[axis] / inertia[axis]
@@ -124,17 +136,16 @@ def bodies_drift(dt, pos, vel, omega, force, torque, flags, B) -> None:
         _place(b, pos, vel, omega, B, True)
 
 
-def bodies_kick(dt, pos, vel, omega, force, torque, mass, inertia, flags, B) -> np.ndarray:
-    """Oracle of bodies_kernels.bodies_kick; returns corr (nb, 5)."""
+def bodies_kick(dt, pos, vel, omega, force, torque, flags, B) -> np.ndarray:
+    """Oracle of bodies_kernels.bodies_kick; returns the bodies' step statistics (nb, 5):
+    translational and rotational kinetic and gravitational energy, the largest member
+    speed^2 and its particle index."""
     g = B["gravity"]
     nb = len(B["mass"])
-    corr = np.zeros((nb, 5))
+    stats = np.zeros((nb, 5))
     for b in range(nb):
         s, c = int(B["member_start"][b]), int(B["member_count"][b])
         rows = slice(s, s + c)
-        before_t = 0.5 * float((mass[rows] * (vel[rows] ** 2).sum(axis=1)).sum())
-        before_r = 0.5 * float((inertia[rows] * (omega[rows] ** 2).sum(axis=1)).sum())
-        before_p = -float((mass[rows] * (pos[rows] @ g)).sum())
         if not flags[s] & 1:
             F, T = _gather(b, pos, force, torque, B)
             B["force"][b], B["torque"][b] = F, T
@@ -144,13 +155,13 @@ def bodies_kick(dt, pos, vel, omega, force, torque, mass, inertia, flags, B) -> 
                                         B["inertia"][b])
             _place(b, pos, vel, omega, B, False)
         M = B["mass"][b]
-        corr[b, 0] = 0.5 * M * B["velocity"][b] @ B["velocity"][b] - before_t
-        corr[b, 1] = 0.5 * B["omega"][b] @ B["angular_momentum"][b] - before_r
-        corr[b, 2] = -M * B["position"][b] @ g - before_p
+        stats[b, 0] = 0.5 * M * B["velocity"][b] @ B["velocity"][b]
+        stats[b, 1] = 0.5 * B["omega"][b] @ B["angular_momentum"][b]
+        stats[b, 2] = -M * B["position"][b] @ g
         v2 = (vel[rows] ** 2).sum(axis=1)
-        corr[b, 3] = v2.max()
-        corr[b, 4] = s + int(np.argmax(v2))
-    return corr
+        stats[b, 3] = v2.max()
+        stats[b, 4] = s + int(np.argmax(v2))
+    return stats
 
 
 def union_column_moments(centres, radii, x0, y0, h, nx, ny) -> np.ndarray:

@@ -62,13 +62,16 @@ def test_kick_drift_and_kick_match_oracle(passes):
             ref[1][i] += 0.5 * dt * force[i] / mass[i]
             ref[2][i] += 0.5 * dt * torque[i] / inertia[i]
     np.testing.assert_allclose(vel, ref[1], rtol=1e-14)
-    ke_t = 0.5 * np.sum(mass * (ref[1] ** 2).sum(axis=1))
-    ke_r = 0.5 * np.sum(inertia * (ref[2] ** 2).sum(axis=1))
-    pe = -np.sum(mass * (ref[0] @ g))
-    np.testing.assert_allclose(out[:4], [ke_t, ke_r, pe, np.sqrt((ref[1] ** 2).sum(1).max())],
-                               rtol=1e-12)
+    # rigid-body members (flag 2) are the bodies' kick's to count
+    free = (flags & 2) == 0
+    assert 0 < free.sum() < len(mass)
+    ke_t = 0.5 * np.sum((mass * (ref[1] ** 2).sum(axis=1))[free])
+    ke_r = 0.5 * np.sum((inertia * (ref[2] ** 2).sum(axis=1))[free])
+    pe = -np.sum((mass * (ref[0] @ g))[free])
+    vmax = np.sqrt((ref[1][free] ** 2).sum(1).max())
+    np.testing.assert_allclose(out[:4], [ke_t, ke_r, pe, vmax], rtol=1e-12)
     assert out[5] == 0
-    vel[3, 1] = np.nan
+    vel[np.flatnonzero(free)[0], 1] = np.nan
     ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
             1 / inertia, flags, g, out)
     assert out[5] == 1

@@ -116,10 +116,10 @@ def test_one_pass_build_matches_two_pass_and_brute_force(capacity):
     table_size = np.array([1024], np.int64)
     table_offset = np.array([0, 1024], np.int64)
     lo = pos.min(axis=0)
-    cell, bucket_start, items = nk.bin_particles(n, pos, level, 1, lo, cell_size, table_size,
-                                                 table_offset)
+    binned = nk.bin_particles(n, pos, radius, st.body, st.flags, level, 1, lo, cell_size,
+                              table_size, table_offset)
     args = (n, pos, radius, st.body, st.flags, level, 1, lo, cell_size, table_size,
-            table_offset, cell, bucket_start, items, skin, n, np.zeros(0, np.int64))
+            table_offset, *binned, skin, n, np.zeros(0, np.int64))
     rows2, col2 = nk.build_pairs(*args)
     rows1, col1 = nk.build_pairs_one_pass(*args, capacity)
     assert len(col2) > 100  # a bed with contacts, not an empty test

@@ -306,6 +306,61 @@ def test_quaternion_kernels_vs_oracle():
         assert abs(e1 / e0 - 1) < 1e-3
 
 
+def test_half_angle_series_matches_math_to_rounding():
+    """The Taylor series of the half-angle sine and cosine (below |x| = 1/16) against
+    math.sin / math.cos: within 2 ulp on both sides of the switch (truncation < 3e-19)."""
+    xs = np.concatenate([np.geomspace(1e-12, bk.SMALL_HALF_ANGLE, 400),
+                         -np.geomspace(1e-12, bk.SMALL_HALF_ANGLE, 50),
+                         np.linspace(bk.SMALL_HALF_ANGLE, 3.0, 50)])
+    for x in xs:
+        s, c = bk.half_angle_sin_cos(float(x))
+        assert abs(s - math.sin(x)) <= 2 * np.spacing(abs(math.sin(x)))
+        assert abs(c - math.cos(x)) <= 2 * np.spacing(1.0)
+
+
+def test_spherical_top_turns_exactly_about_its_angular_momentum():
+    """Three equal moments: one free step is the exact turn about L by |L| dt / I (the
+    oracle: Rodrigues' formula on the rotation matrix), for small and large angles, and
+    many steps compose to the turn by the whole angle (no splitting error: 1e4 steps
+    agree with one turn to 1e-12, round-off growing with the step count)."""
+    rng = np.random.default_rng(23)
+    for q in random_quaternions(rng, 10):
+        L = rng.normal(size=3)
+        inertia = np.full(3, rng.uniform(0.5, 2.0))
+        for dt in (1e-4, 0.05, 3.0):
+            got = bk.free_rotation(q, L, inertia, dt)
+            want = ref.free_rotation(q, L, inertia, dt)  # q and -q: the same turn
+            assert np.allclose(got * np.sign(got @ want), want, rtol=0, atol=1e-13)
+    q = random_quaternions(rng, 1)[0]
+    L = np.array([0.3, -1.2, 0.7])
+    inertia = np.full(3, 0.8)
+    many = q.copy()
+    for _ in range(10_000):
+        many = bk.free_rotation(many, L, inertia, 1e-4)
+    once = ref.free_rotation(q, L, inertia, 1.0)
+    assert np.allclose(many * np.sign(many @ once), once, rtol=0, atol=1e-12)
+    assert np.array_equal(bk.free_rotation(q, np.zeros(3), inertia, 1e-4), q)
+
+
+def test_cubic_clump_is_a_spherical_top():
+    """The 7-sphere coke (a sphere with six on the axes: cubic symmetry) has three equal
+    principal moments; the quadrature gives them equal to 1e-6, and the template sets
+    them to their mean (within the quadrature bound of the reference, as before). An
+    asymmetric clump keeps its three distinct moments."""
+    t = builtin_template("adema_coke7")
+    m = t.principal_moments
+    assert m[0] == m[1] == m[2]
+    _, I_ref = coke7_reference()
+    assert np.all(np.abs(m / I_ref - 1) < DEFAULT_QUADRATURE_BOUND)
+    assert np.all(np.diff(builtin_template("coke_d").principal_moments) > 0)
+    # exact sums: a single sphere is a spherical top, a dumbbell is not
+    one = union_mass_properties(np.zeros((1, 3)), np.array([0.01]), method="exact")
+    assert one.principal_moments[0] == one.principal_moments[2]
+    two = union_mass_properties(np.array([[0, 0, 0], [0.02, 0, 0]]), np.full(2, 0.01),
+                                method="exact")
+    assert two.principal_moments[2] > two.principal_moments[0]
+
+
 def _body_dict(rng: np.random.Generator, nb: int, k: int):
     """Random bodies with k members each, and member arrays, for the phase oracles."""
     n = nb * k
@@ -340,10 +395,23 @@ def _args(B):
             B["member_count"], B["offset_start"], B["offset"], B["force"], B["torque"])
 
 
+def _kick_args(B):
+    return (B["position"], B["quaternion"], B["velocity"], B["angular_momentum"],
+            B["omega"], B["mass"], B["inertia"], B["gravity_moment"], B["member_start"],
+            B["member_count"], B["force"], B["torque"])
+
+
 def test_place_drift_kick_kernels_vs_oracle():
     rng = np.random.default_rng(5)
     nb, k, dt = 4, 5, 1e-3
     B, pos, vel, om, force, torque, mass, inertia, flags = _body_dict(rng, nb, k)
+    # body 2 a spherical top (turned exactly, not split), placed again with its omega
+    B["inertia"][2] = 0.2
+    B["omega"][2] = ref.world_omega(B["quaternion"][2], B["angular_momentum"][2],
+                                    B["inertia"][2])
+    bk.place_members(nb, pos, vel, om, B["position"], B["quaternion"], B["velocity"],
+                     B["omega"], B["member_start"], B["member_count"], B["offset_start"],
+                     B["offset"])
     # place_members against the oracle
     for b in range(nb):
         R = ref.rotation_matrix(B["quaternion"][b])
@@ -366,14 +434,14 @@ def test_place_drift_kick_kernels_vs_oracle():
     assert np.all(B["velocity"][1] == 0.0)  # the frozen body
     # kick: new forces at the new positions
     force2, torque2 = rng.normal(size=force.shape), rng.normal(size=torque.shape)
-    corr = np.zeros((nb, 5))
-    bk.bodies_kick(nb, dt, B["gravity"], pos, vel, om, force2, torque2, mass, inertia, flags,
-                   *_args(B), corr)
-    ocorr = ref.bodies_kick(dt, opos, ovel, oom, force2, torque2, mass, inertia, flags, O_)
+    stats = np.zeros((nb, 5))
+    bk.bodies_kick(nb, dt, B["gravity"], pos, vel, om, force2, torque2, flags,
+                   *_kick_args(B), stats)
+    ostats = ref.bodies_kick(dt, opos, ovel, oom, force2, torque2, flags, O_)
     for key in ("velocity", "angular_momentum", "omega", "force", "torque"):
         assert np.allclose(B[key], O_[key], rtol=0, atol=1e-12), key
     assert np.allclose(vel, ovel, rtol=0, atol=1e-12)
-    assert np.allclose(corr, ocorr, rtol=1e-12, atol=1e-12)
+    assert np.allclose(stats, ostats, rtol=1e-12, atol=1e-12)
 
 
 # --------------------------------------------------------------------------- templates, STL
