@@ -40,6 +40,8 @@ class NeighbourList:
         #: name -> (width,) multiplier of each column when a pair swaps sides (-1, +1, 0)
         self.swap: dict[str, np.ndarray] = {}
         self.needs_build = True
+        #: the grid of the last build: "dense" (one size level, a compact bed) or "hashed"
+        self.grid = ""
 
     @property
     def n_pairs(self) -> int:
@@ -92,6 +94,47 @@ class NeighbourList:
             self._replace(np.zeros(1, np.int64), np.zeros(0, np.int64),
                           np.zeros(0, np.int64), np.zeros(0))
             return
+        lo = pos[:n].min(axis=0)
+        row_start_col = self._dense_build(state, n, n_real, origin, lo)
+        self.grid = "dense"
+        if row_start_col is None:
+            row_start_col = self._hashed_build(state, n, n_real, origin, lo)
+            self.grid = "hashed"
+        row_start, col = row_start_col
+        if periodic is None:
+            src, sign = nk.match_pairs(n, self.row_start, self.col, row_start, col)
+        else:
+            src, sign = periodic.match(row_start, col, state)
+        self._replace(row_start, col, src, sign)
+        state.position_at_build[:n_real] = pos[:n_real]
+        self.builds += 1
+        self.needs_build = False
+
+    def _dense_build(self, state: ParticleState, n: int, n_real: int, origin: np.ndarray,
+                     lo: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The list from a dense grid of cells 2 r_max + skin wide, where every radius is
+        within a factor 2 of the smallest (one level) and the box around the particles
+        holds at most DENSE_CELLS_PER_PARTICLE cells a particle; else None."""
+        radius = state.radius[:n]
+        r_min, r_max = float(radius.min()), float(radius.max())
+        if r_max >= 2.0 * r_min:
+            return None
+        h = 2.0 * r_max + self.skin
+        pos = state.position
+        ext = np.floor((pos[:n].max(axis=0) - lo) / h) + 1
+        if float(np.prod(ext)) > nk.DENSE_CELLS_PER_PARTICLE * n + 1000:
+            return None
+        nx, ny, nz = (int(v) for v in ext)
+        binned = nk.bin_dense(n, pos, radius, state.body, state.flags, lo, h, nx, ny, nz)
+        args = (n, nx, ny, nz, *binned, self.skin, n_real, origin)
+        if numba.get_num_threads() > 1:
+            return nk.dense_pairs(*args)
+        return nk.dense_pairs_one_pass(*args, self.n_pairs + self.n_pairs // 4 + n)
+
+    def _hashed_build(self, state: ParticleState, n: int, n_real: int, origin: np.ndarray,
+                      lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The list from the size levels' hash grids (any size spread, any domain)."""
+        pos = state.position
         radius = state.radius[:n]
         r_min = float(radius.min())
         level = np.minimum(np.floor(np.log2(radius / r_min)).astype(np.int64),
@@ -107,24 +150,14 @@ class NeighbourList:
                               ).astype(np.int64)
         table_offset = np.zeros(n_levels + 1, np.int64)
         table_offset[1:] = np.cumsum(table_size)
-        lo = pos[:n].min(axis=0)
         binned = nk.bin_particles(n, pos, radius, state.body, state.flags, level, n_levels,
                                   lo, cell_size, table_size, table_offset)
         args = (n, pos, radius, state.body, state.flags, level, n_levels, lo, cell_size,
                 table_size, table_offset, *binned, self.skin, n_real, origin)
         if numba.get_num_threads() > 1:
-            row_start, col = nk.build_pairs(*args)
-        else:  # one search, into a buffer sized from the last build's pairs
-            row_start, col = nk.build_pairs_one_pass(*args, self.n_pairs + self.n_pairs // 4
-                                                     + n)
-        if periodic is None:
-            src, sign = nk.match_pairs(n, self.row_start, self.col, row_start, col)
-        else:
-            src, sign = periodic.match(row_start, col, state)
-        self._replace(row_start, col, src, sign)
-        state.position_at_build[:n_real] = pos[:n_real]
-        self.builds += 1
-        self.needs_build = False
+            return nk.build_pairs(*args)
+        # one search, into a buffer sized from the last build's pairs
+        return nk.build_pairs_one_pass(*args, self.n_pairs + self.n_pairs // 4 + n)
 
     def _replace(self, row_start, col, src, sign) -> None:
         for name, old in self.history.items():

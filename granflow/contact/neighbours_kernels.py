@@ -9,6 +9,18 @@ visits, not the (R/r)^3 of a single grid); within a level, by the particle whose
 comes first in (x, y, z) order, searching its own cell (partners of lower index) and
 the 13 cells after it -- half the candidates of a 27-cell search and no index test on
 most of them (a build of dense P1 measured 23 -> 16.5 ms on one core).
+
+Where every particle is of one level and the box around them holds few cells per
+particle (:data:`DENSE_CELLS_PER_PARTICLE`), a dense grid replaces the hash table: the
+cells are numbered with z fastest, so the half stencil is a few runs of consecutive
+cells (the own cell's particles before this one, the cell above, the three cells at
+y + 1, the three rows of three at x + 1) whose particles lie one after the other in the
+binned copies, with no hash, no bucket shared by other cells and no test of the cell;
+the rows are searched in cell order (neighbouring rows read the same runs) and put into
+the CSR by particle index afterwards. Each pair is listed in the row of the same
+particle as by the hashed search.
+On the dense P2 clump bed a build took 7.9 against 15.2 ms, on its loose start 3.7
+against 13.8 ms (one core, loaded machine).
 """
 
 from __future__ import annotations
@@ -305,3 +317,168 @@ def max_displacement_sq(n, pos, pos_at_build):
     threaded = n >= PARALLEL_PARTICLES and numba.get_num_threads() > 1
     fn = _max_displacement_sq_parallel if threaded else _max_displacement_sq_serial
     return fn(n, pos, pos_at_build)
+
+
+# ----------------------------------------------------------------------------- dense grid
+
+#: a dense grid is used where the particles' bounding box has at most this many cells a
+#: particle (plus a thousand); beyond that (a few particles in a large domain) the hash
+#: table keeps memory at O(N)
+DENSE_CELLS_PER_PARTICLE = 4
+
+
+@numba.njit(cache=True)
+def bin_dense(n, pos, radius, body, flags, lo, h, nx, ny, nz):
+    """Counting sort of the particles into the cells of a dense grid (z fastest):
+    ``cell_start`` (cells + 1), and in that order the particle index, its cell, position
+    and radius, body and flags."""
+    ncell = nx * ny * nz
+    cell_of = np.empty(n, np.int64)
+    cell_start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        cx = min(max(int(np.floor((pos[i, 0] - lo[0]) / h)), 0), nx - 1)
+        cy = min(max(int(np.floor((pos[i, 1] - lo[1]) / h)), 0), ny - 1)
+        cz = min(max(int(np.floor((pos[i, 2] - lo[2]) / h)), 0), nz - 1)
+        c = (cx * ny + cy) * nz + cz
+        cell_of[i] = c
+        cell_start[c + 1] += 1
+    for c in range(ncell):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    items = np.empty(n, np.int64)
+    item_cell = np.empty(n, np.int64)
+    item_xyzr = np.empty((n, 4), np.float64)
+    item_body = np.empty(n, np.int64)
+    item_flags = np.empty(n, np.uint8)
+    for i in range(n):
+        c = cell_of[i]
+        t = fill[c]
+        fill[c] += 1
+        items[t] = i
+        item_cell[t] = c
+        for k in range(3):
+            item_xyzr[t, k] = pos[i, k]
+        item_xyzr[t, 3] = radius[i]
+        item_body[t] = body[i]
+        item_flags[t] = flags[i]
+    return cell_start, items, item_cell, item_xyzr, item_body, item_flags
+
+
+@numba.njit(cache=True, inline="always")
+def _dense_row(t, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+               item_flags, skin, n_real, origin, out, start, write, limit):
+    """Count (and, if ``write``, store from ``out[start]``, at most ``limit``) the
+    partners of the particle at binned position ``t`` in the runs of its half stencil;
+    the rules for periodic ghosts are those of :func:`_search_row`."""
+    i = items[t]
+    c = item_cell[t]
+    cz = c % nz
+    cy = (c // nz) % ny
+    cx = c // (nz * ny)
+    xi = item_xyzr[t, 0]
+    yi = item_xyzr[t, 1]
+    zi = item_xyzr[t, 2]
+    ri = item_xyzr[t, 3]
+    bi = item_body[t]
+    fixed_i = item_flags[t] & 1
+    found = 0
+    for run in range(6):
+        # the own cell's particles before this one (as the hashed search: partners of
+        # lower index), then (dx, dy, first dz, last dz): the cell above; y + 1;
+        # x + 1, y - 1..1
+        if run == 0:
+            u0 = cell_start[c]
+            u1 = t
+        else:
+            if run == 1:
+                qx, qy, z0, z1 = cx, cy, cz + 1, cz + 1
+            elif run == 2:
+                qx, qy, z0, z1 = cx, cy + 1, cz - 1, cz + 1
+            else:
+                qx, qy, z0, z1 = cx + 1, cy + run - 4, cz - 1, cz + 1
+            if qx >= nx or qy < 0 or qy >= ny:
+                continue
+            z0 = max(z0, 0)
+            z1 = min(z1, nz - 1)
+            if z0 > z1:
+                continue
+            base = (qx * ny + qy) * nz
+            u0 = cell_start[base + z0]
+            u1 = cell_start[base + z1 + 1]
+        for u in range(u0, u1):
+            j = items[u]
+            if i >= n_real:
+                if j >= n_real or j >= origin[i - n_real]:
+                    continue
+            elif j >= n_real and i >= origin[j - n_real]:
+                continue
+            if bi >= 0 and item_body[u] == bi:
+                continue  # no contacts within a rigid body
+            if fixed_i and (item_flags[u] & 1):
+                continue  # two frozen particles never need a force
+            ddx = xi - item_xyzr[u, 0]
+            ddy = yi - item_xyzr[u, 1]
+            ddz = zi - item_xyzr[u, 2]
+            reach = ri + item_xyzr[u, 3] + skin
+            if ddx * ddx + ddy * ddy + ddz * ddz < reach * reach:
+                if write and found < limit:
+                    out[start + found] = j
+                found += 1
+    return found
+
+
+@numba.njit(cache=True, parallel=True)
+def dense_pairs(n, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+                item_flags, skin, n_real, origin):
+    """CSR neighbour list from the dense grid on all threads: a count, then a write."""
+    counts = np.zeros(n + 1, np.int64)
+    dummy = np.empty(0, np.int64)
+    for t in numba.prange(n):
+        counts[items[t] + 1] = _dense_row(t, nx, ny, nz, cell_start, items, item_cell,
+                                          item_xyzr, item_body, item_flags, skin, n_real,
+                                          origin, dummy, 0, False, 0)
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    col = np.empty(counts[n], np.int64)
+    for t in numba.prange(n):
+        i = items[t]
+        _dense_row(t, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+                   item_flags, skin, n_real, origin, col, counts[i], True,
+                   counts[i + 1] - counts[i])
+    return counts, col
+
+
+@numba.njit(cache=True)
+def dense_pairs_one_pass(n, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+                         item_flags, skin, n_real, origin, capacity):
+    """:func:`dense_pairs` on one thread in one search: the rows, in binned order, go
+    into a buffer that doubles when a row does not fit (that row is searched again),
+    then into the CSR by particle index."""
+    found_at = np.empty(n + 1, np.int64)
+    buf = np.empty(max(capacity, 16), np.int64)
+    m = 0
+    for t in range(n):
+        found_at[t] = m
+        room = buf.shape[0] - m
+        found = _dense_row(t, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+                           item_flags, skin, n_real, origin, buf, m, True, room)
+        if found > room:
+            grown = np.empty(max(2 * buf.shape[0], m + found), np.int64)
+            grown[:m] = buf[:m]
+            buf = grown
+            _dense_row(t, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body,
+                       item_flags, skin, n_real, origin, buf, m, True, found)
+        m += found
+    found_at[n] = m
+    counts = np.zeros(n + 1, np.int64)
+    for t in range(n):
+        counts[items[t] + 1] = found_at[t + 1] - found_at[t]
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    col = np.empty(m, np.int64)
+    for t in range(n):
+        k = counts[items[t]]
+        for q in range(found_at[t], found_at[t + 1]):
+            col[k] = buf[q]
+            k += 1
+    return counts, col

@@ -79,6 +79,65 @@ def test_pairs_match_brute_force(case):
     assert listed_pairs(nl) == brute_force_pairs(pos, radius, skin)
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("case", ["dense", "sparse", "two_levels"])
+def test_dense_and_hashed_grids_match_brute_force(case, threads):
+    """One size level in a compact bed takes the dense grid (rows in cell order, put
+    into the CSR after); two clusters far apart, or radii a factor 2 apart, take the
+    hashed grids. Either, on one thread (one search) or two (count, then write), lists
+    exactly the brute-force pairs, with bodies and frozen particles left out."""
+    rng = np.random.default_rng(17)
+    n = 500
+    radius = np.full(n, 0.002)
+    if case == "two_levels":
+        radius[: n // 3] = 0.0041
+    pos = random_bed(n, radius, rng, 0.4)
+    if case == "sparse":
+        pos[n // 2:] += 10.0
+    st = make_state(pos, radius)
+    st.body[:n] = np.where(rng.random(n) < 0.4, rng.integers(0, 25, n), -1)
+    st.set_fixed(rng.random(n) < 0.2)
+    skin = 0.0007
+    nl = NeighbourList(skin)
+    numba.set_num_threads(threads)
+    try:
+        nl.build(st)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert nl.grid == ("dense" if case == "dense" else "hashed")
+    want = brute_force_pairs(pos, radius, skin, st.body[:n], st.flags[:n])
+    assert len(want) > 300
+    assert listed_pairs(nl) == want
+    if case == "dense":  # each pair in the row of the same particle as the hashed grid's
+        rows, col = nl._hashed_build(st, n, n, np.zeros(0, np.int64), pos.min(axis=0))
+        np.testing.assert_array_equal(rows, nl.row_start)
+        for i in range(n):
+            assert (sorted(col[rows[i]:rows[i + 1]])
+                    == sorted(nl.col[rows[i]:rows[i + 1]]))
+
+
+def test_dense_one_pass_matches_two_pass():
+    """The dense grid's one search into a growing buffer gives the two-pass list
+    exactly (same rows, same order), from a buffer far too small to one far too large."""
+    from granflow.contact import neighbours_kernels as nk
+
+    n = 600
+    rng, pos, radius, st = random_packing(9, n, 0.002, 0.45)
+    st.body[:n] = np.where(rng.random(n) < 0.5, rng.integers(0, 30, n), -1)
+    skin = 0.0006
+    h = 2 * 0.002 + skin
+    lo = pos.min(axis=0)
+    nx, ny, nz = (np.floor((pos.max(axis=0) - lo) / h).astype(np.int64) + 1).tolist()
+    binned = nk.bin_dense(n, pos, radius, st.body, st.flags, lo, h, nx, ny, nz)
+    args = (n, nx, ny, nz, *binned, skin, n, np.zeros(0, np.int64))
+    rows2, col2 = nk.dense_pairs(*args)
+    assert len(col2) > 300
+    for capacity in (0, 5, 100_000):
+        rows1, col1 = nk.dense_pairs_one_pass(*args, capacity)
+        np.testing.assert_array_equal(rows1, rows2)
+        np.testing.assert_array_equal(col1, col2)
+
+
 def test_bodies_and_frozen_particles_are_excluded():
     n = 300
     rng, pos, radius, st = random_packing(3, n, 0.002, 0.4)
