@@ -79,6 +79,12 @@ _SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic
 #: step before (the fused ledger's estimate of the next full step starts from them), kept
 #: by the step's kick-drift pass before its half kick
 _PREVIOUS = "ledger_full_step_velocities"
+#: ... held in single precision: the kick-drift pass writes the rows of every particle each
+#: step and the pair kernel reads each partner's at random, and at 24 B a row instead of
+#: 48 both cost less. The rounding moves a velocity by at most 2^-24 of itself, so each
+#: contact's estimated full-step surface velocity by 6e-8 of the speeds, and the ledger's
+#: powers by 6e-8 of the forces' power: far below the extrapolation's O(dt^2) error
+_PREVIOUS_DTYPE = np.float32
 
 
 #: the sums the fused ledger adds to every step, held in one array (RunAccuracy._books)
@@ -214,7 +220,7 @@ class RunAccuracy:
             return
         self.fused = self.ledger = True
         # written by every step's kick-drift before it is read: nothing to keep in restarts
-        sim.register_field(_PREVIOUS, 6, checkpoint=False)
+        sim.register_field(_PREVIOUS, 6, dtype=_PREVIOUS_DTYPE, checkpoint=False)
         for stats in ("pair_stats", "wall_stats"):
             if getattr(sim, stats).shape[0] < cek.LEDGER_STATS:
                 setattr(sim, stats, np.zeros(cek.LEDGER_STATS))

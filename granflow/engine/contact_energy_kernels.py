@@ -230,11 +230,13 @@ def empty_terms() -> np.ndarray:
 #     v_n ~ v_(n-1/2) + (v_(n-1/2) - v_(n-1))       (the half kick of the step before)
 #
 # per particle (``prev``: the full-step velocities v_(n-1) and angular velocities, one
-# row of six per particle so that a contact reads one cache line of each particle, kept
-# by the step's kick-drift pass before its half kick (granflow.engine.integrate_kernels),
-# gathered beside the half-step ones), off by
+# row of six per particle so that a contact reads one row of each particle, in single
+# precision in a run (24 B a row: granflow.engine.accuracy._PREVIOUS_DTYPE; the kernels
+# take double too), kept by the step's kick-drift pass before its half kick
+# (granflow.engine.integrate_kernels), gathered beside the half-step ones), off by
 # (a_n - a_(n-1)) dt / 2 = O(dt^2): each step's power is off by O(dt^2) relative, so the
-# balance stays second order in dt. Each contact's powers are added to its batch slot's
+# balance stays second order in dt (the single-precision rows add at most 2^-24 of the
+# speeds to each estimated surface velocity). Each contact's powers are added to its batch slot's
 # sums in the output rows (the vector loop stores only there), which are added over the
 # slots at the end of the kernel call, per thread chunk, into the chunk's
 # ``stats[4:11]``: no two threads add to the same sums.

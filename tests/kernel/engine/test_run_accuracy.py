@@ -380,3 +380,56 @@ def test_energy_ledger_off_by_default_runs_the_plain_kernels(write_study):
     sim = run_study(write_study, data)
     assert sim.accuracy.ledger and not sim.accuracy.fused
     assert "energy_residual" in sim.accuracy.figures(sim)
+
+
+def _trajectory(write_study, data: dict, ledger: bool) -> tuple[Simulation, np.ndarray]:
+    data = copy.deepcopy(data)
+    data["run"]["energy_ledger"] = ledger
+    sim = run_study(write_study, data)
+    st = sim.state
+    return sim, np.hstack([st.live("position"), st.live("velocity"),
+                           st.live("angular_velocity")])
+
+
+def _bodies_bed() -> dict:
+    """Three rigid clumps (the rigid_bodies extension sets its members' velocities after
+    the kick-drift pass) dropped with loose spheres onto a floor."""
+    coke = {"density": 1050.0, "youngs_modulus": 1e7, "poissons_ratio": 0.22}
+    data = falling_bed(0.2, duration=0.025)
+    data["materials"] = {"glass": GRAIN, "coke": coke}
+    data["interactions"] = [{"materials": [a, b], "restitution": 0.5, "friction": 0.5}
+                            for a, b in (("glass", "glass"), ("glass", "coke"),
+                                         ("coke", "coke"))]
+    data["particles"].append(
+        {"type": "bodies", "material": "coke",
+         "template": {"kind": "builtin", "name": "coke_d"}, "count": 3,
+         "region": {"shape": "box", "lower": [0.005, 0.005, 0.06],
+                    "upper": [0.025, 0.025, 0.09]},
+         "size": {"kind": "constant", "diameter": 0.006}})
+    data["integration"] = [{"type": "rigid_bodies"}]
+    return data
+
+
+def _periodic_bed() -> dict:
+    """The falling bed, periodic along x (ghost rows take the packed rows of their
+    originals)."""
+    data = falling_bed(0.2, duration=0.025)
+    data["periodic"] = {"x": [0.0, 6 * 2.4 * 0.002]}
+    return data
+
+
+@pytest.mark.parametrize("make", [lambda: falling_bed(0.2, duration=0.025), _periodic_bed,
+                                  _bodies_bed], ids=["bed", "periodic", "rigid-bodies"])
+def test_ledger_leaves_the_trajectory_bit_identical(write_study, make):
+    """The fused ledger's kernels read the velocities from the packed rows the kick-drift
+    pass writes (granflow.engine.accuracy._PACKED) instead of the state's arrays: the
+    forces, hence every position and velocity, must be the plain kernels' exactly, also
+    where something sets velocities after that pass (rigid bodies) and for periodic
+    ghosts."""
+    data = make()
+    plain, a = _trajectory(write_study, data, ledger=False)
+    fused, b = _trajectory(write_study, data, ledger=True)
+    assert fused.accuracy.fused and not plain.accuracy.ledger
+    assert fused.contact_count > 20  # the contacts were exercised
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(plain.pair_fn, fused.pair_fn)
