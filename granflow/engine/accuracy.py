@@ -33,11 +33,13 @@ it:
   sums each contact's dissipated power in its own contact pass, where the damping and
   sliding forces are at hand, per thread chunk
   (:mod:`granflow.engine.contact_energy_kernels`, the fused ledger), with the full-step
-  velocities extrapolated from the step before (kept by the step's kick-drift pass), so
-  the balance stays second order in dt while the velocities are smooth from step to step:
-  about +7 % of a step on P1 early in its settling and +16 % on a dense bed of its size
-  (``benchmarks/run_accuracy_cost.py``; most of it the pair kernel's gather of each
-  partner's previous velocities), not free, hence not on by default. A velocity that
+  velocities extrapolated from the step before (kept by the step's kick-drift pass, in
+  single precision: :data:`_PREVIOUS_DTYPE`), so the balance stays second order in dt
+  while the velocities are smooth from step to step: about +7 % of a step on P1 early in
+  its settling and +16 % on a dense bed of its size with double-precision rows
+  (``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the pair kernel's
+  gather of each partner's previous velocities and the powers' arithmetic), less with
+  single-precision rows on the dense bed, not free, hence not on by default. A velocity that
   flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
