@@ -213,11 +213,18 @@ def test_resting_pyramid_sticks(write_study):
 # ----------------------------------------------------------------- resume, output, CLI
 
 
-def test_resumed_run_reports_the_same_figures(tmp_path, write_study):
+@pytest.mark.parametrize("fused", [False, True], ids=["separate", "fused"])
+def test_resumed_run_reports_the_same_figures(tmp_path, write_study, fused):
     data, _, _ = sliding_sphere(1.5, analyses=LEDGER)
+    data["run"]["energy_ledger"] = fused  # the law's ledger kernels, or the separate pass
     data["output"] = {"path": "out.nc", "every_steps": 500, "checkpoint_interval": 0.0}
     whole, again = run_straight_and_resumed(load_study(write_study(data)), tmp_path,
                                             cut=1700, resumed_at=1500)
+    assert again.accuracy.fused is fused
+    # the previous full-step velocities are not in the restart file: the first step after
+    # the resume writes them before the ledger kernels read them
+    np.testing.assert_array_equal(whole.state.live("position"),
+                                  again.state.live("position"))
     expected, got = whole.accuracy.figures(whole), again.accuracy.figures(again)
     assert set(got) == set(expected)
     for key, value in expected.items():
