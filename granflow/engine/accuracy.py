@@ -39,8 +39,8 @@ it:
   its settling and +16 % on a dense bed of its size with double-precision rows
   (``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the pair kernel's
   gather of each partner's previous velocities and the powers' arithmetic), less with
-  single-precision rows on the dense bed, not free, hence not on by default. A velocity that
-  flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
+  single-precision rows on the dense bed, not free, hence not on by default. A velocity
+  that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
   over the contacts per step with the exact full-step velocities (+40 to +160 %).

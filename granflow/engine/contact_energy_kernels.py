@@ -236,9 +236,9 @@ def empty_terms() -> np.ndarray:
 # (granflow.engine.integrate_kernels), gathered beside the half-step ones), off by
 # (a_n - a_(n-1)) dt / 2 = O(dt^2): each step's power is off by O(dt^2) relative, so the
 # balance stays second order in dt (the single-precision rows add at most 2^-24 of the
-# speeds to each estimated surface velocity). Each contact's powers are added to its batch slot's
-# sums in the output rows (the vector loop stores only there), which are added over the
-# slots at the end of the kernel call, per thread chunk, into the chunk's
+# speeds to each estimated surface velocity). Each contact's powers are added to its
+# batch slot's sums in the output rows (the vector loop stores only there), which are
+# added over the slots at the end of the kernel call, per thread chunk, into the chunk's
 # ``stats[4:11]``: no two threads add to the same sums.
 
 #: entries of a ledger kernel's ``stats`` after the four of every kernel (touching,
