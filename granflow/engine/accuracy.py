@@ -33,12 +33,14 @@ it:
   sums each contact's dissipated power in its own contact pass, where the damping and
   sliding forces are at hand, per thread chunk
   (:mod:`granflow.engine.contact_energy_kernels`, the fused ledger), with the full-step
-  velocities extrapolated from the step before (kept by the step's kick-drift pass), so
-  the balance stays second order in dt while the velocities are smooth from step to step:
-  about +7 % of a step on P1 early in its settling and +16 % on a dense bed of its size
-  (``benchmarks/run_accuracy_cost.py``; most of it the pair kernel's gather of each
-  partner's previous velocities), not free, hence not on by default. A velocity that
-  flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
+  velocities extrapolated from the step before (kept by the step's kick-drift pass, in
+  single precision: :data:`_PREVIOUS_DTYPE`), so the balance stays second order in dt
+  while the velocities are smooth from step to step: about +7 % of a step on P1 early in
+  its settling and +16 % on a dense bed of its size with double-precision rows
+  (``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the pair kernel's
+  gather of each partner's previous velocities and the powers' arithmetic), less with
+  single-precision rows on the dense bed, not free, hence not on by default. A velocity
+  that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
   over the contacts per step with the exact full-step velocities (+40 to +160 %).
@@ -79,6 +81,12 @@ _SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic
 #: step before (the fused ledger's estimate of the next full step starts from them), kept
 #: by the step's kick-drift pass before its half kick
 _PREVIOUS = "ledger_full_step_velocities"
+#: ... held in single precision: the kick-drift pass writes the rows of every particle each
+#: step and the pair kernel reads each partner's at random, and at 24 B a row instead of
+#: 48 both cost less. The rounding moves a velocity by at most 2^-24 of itself, so each
+#: contact's estimated full-step surface velocity by 6e-8 of the speeds, and the ledger's
+#: powers by 6e-8 of the forces' power: far below the extrapolation's O(dt^2) error
+_PREVIOUS_DTYPE = np.float32
 
 
 #: the sums the fused ledger adds to every step, held in one array (RunAccuracy._books)
@@ -214,7 +222,7 @@ class RunAccuracy:
             return
         self.fused = self.ledger = True
         # written by every step's kick-drift before it is read: nothing to keep in restarts
-        sim.register_field(_PREVIOUS, 6, checkpoint=False)
+        sim.register_field(_PREVIOUS, 6, dtype=_PREVIOUS_DTYPE, checkpoint=False)
         for stats in ("pair_stats", "wall_stats"):
             if getattr(sim, stats).shape[0] < cek.LEDGER_STATS:
                 setattr(sim, stats, np.zeros(cek.LEDGER_STATS))
