@@ -13,9 +13,38 @@ that what the faces take sums to what the cells hold). The drag is implicit (sta
 any ``dt`` however dense the bed), the face momentum is then ``u = (b - c d_a p) / a``
 with ``a = eps1 rho / dt + K``, and the continuity equation ``(eps1 - eps0) / dt +
 div(eps u) = 0`` gives one sparse, symmetric equation for ``p`` (a pressure correction:
-the velocities follow from it exactly). Convection and the viscous stress of the
-averaged gas are not modelled: in a packed or fluidised bed the drag outweighs both
-(``K L / (rho |u|)`` is 10^2-10^4 there); a free jet (a tuyere's raceway) needs them.
+the velocities follow from it exactly).
+
+Convection and viscous stress, on request (``convection``, ``viscous_stress``): in a
+packed or fluidised bed the drag outweighs both (``K L / (rho |u|)`` is 10^2-10^4
+there), a free jet (a tuyere's raceway) needs them; a study that asks for neither runs
+the step above unchanged, bit for bit. Both are explicit (from the step's starting
+velocities and void fraction ``eps0``) and join ``b`` as a force per unit volume
+(:func:`~granflow_gas.staggered_kernels.momentum_terms`), so the face equation stays
+diagonal and the pressure equation one symmetric solve:
+
+* the form, the same in Model A and B (the models differ in the pressure term and the
+  particle force): ``-div(eps rho u u) + div(eps mu grad u)``, the void fraction inside
+  both divergences, on each face's control volume (the halves of the two cells beside
+  it), conservative: each side's flux is computed alike for the two volumes it bounds,
+  so the fluxes cancel in the sum and move no momentum (tested with the two-way
+  coupling's balance);
+* the viscosity is the gas's ``mu``, not a mixture viscosity: the particles' resistance
+  to the gas is the drag law's, the whole of the momentum exchange; a suspension
+  viscosity would count it again. The stress is the Laplacian form ``mu grad u``; its
+  transpose part, whose divergence vanishes where eps is uniform, is left out;
+* convection: first-order upwind, or van Leer's limiter in Sweby's single-step form
+  (second order where the field is smooth, no new extrema: TVD to a Courant number 1);
+* boundaries: walls no-slip (velocity 0 half a cell away; a face the walls close beside a
+  face is a wall) or free-slip (no shear), for the viscous term; an inlet's gas enters
+  normal to its face (the tangential velocity 0 there); outlets zero-gradient (the face's
+  own velocity convected out, no viscous flux); periodic faces wrap;
+* stability: :meth:`StaggeredGas._stability`, the terms' weight on a face's own
+  velocity over its inertia (with the implicit drag's damping), at most 1; without drag
+  ``dt (sum_d |u_d| / h_d + nu sum_d w_d / h_d^2)``, ``w_d`` 2, 3 beside a wall. The
+  viscous part is ``dt <= h^2 / (6 nu)`` alone, 10 s for air in 3 cm cells: it never
+  binds; the convective one does (a 20 m/s jet in 5 cm cells: 2.5 ms). The unresolved
+  solver reports it, warns, and stops a run whose step exceeds it.
 
 Boundaries, per face of the grid box: ``wall`` (no flow through it), ``inlet`` (a given
 superficial velocity into the grid, on the whole face or on a rectangular patch, wall
@@ -34,7 +63,21 @@ import scipy.sparse as sp
 from granflow.fields.grid import CellGrid
 
 from .pressure_solver import PressureSolver
-from .staggered_kernels import face_terms, face_velocities, pressure_system
+from .staggered_kernels import (
+    INLET_SIDE,
+    NO_CONVECTION,
+    OPEN_SIDE,
+    UPWIND,
+    VAN_LEER,
+    WALL_SIDE,
+    face_terms,
+    face_velocities,
+    momentum_terms,
+    pressure_system,
+)
+
+#: the convection schemes a study may ask for, and the kernel's code of each
+CONVECTION_SCHEMES = {"none": NO_CONVECTION, "upwind": UPWIND, "van_leer": VAN_LEER}
 
 
 def _flat(cells: np.ndarray) -> np.ndarray:
@@ -67,6 +110,11 @@ class StaggeredGas:
     boundaries: list[list[FaceBoundary]]
     face_velocity: list[np.ndarray] = field(default_factory=list)
     pressure: np.ndarray | None = None
+    #: the explicit momentum terms: convection scheme (none, upwind, van_leer), the
+    #: viscous stress, and free-slip walls for it (no-slip otherwise)
+    convection: str = "none"
+    viscous_stress: bool = False
+    free_slip: bool = False
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -86,6 +134,14 @@ class StaggeredGas:
         self._build_pattern()
         self._build_face_maps()
         self.pressure_solver = PressureSolver()
+        self._scheme = CONVECTION_SCHEMES[self.convection]
+        self.has_momentum_terms = self._scheme != NO_CONVECTION or self.viscous_stress
+        #: the last step's largest stability number of the explicit terms, and its face
+        self.stability_number = 0.0
+        self.stability_face = -1
+        self._no_force = np.zeros(1)
+        if self.has_momentum_terms:
+            self._build_momentum_stencil()
 
     def _face_shape(self, a: int) -> tuple[int, ...]:
         s = list(self.grid.shape)
@@ -340,6 +396,44 @@ class StaggeredGas:
         self._hi_known = np.stack(hi_known)
         self._periodic_axis = np.asarray(g.periodic, bool)[:, None]
 
+    def _build_momentum_stencil(self) -> None:
+        """Per face, the faces of its axis at offsets -2, -1, +1, +2 along each axis
+        (``(n_faces, 3, 4)``; a periodic axis wraps, its face n being face 0), or where
+        none is there the code of what is: the grid's boundary on that side (an outlet
+        ``OPEN_SIDE``, an inlet ``INLET_SIDE``, a wall ``WALL_SIDE``); a face the walls
+        close beside it (across the flow: along another axis) is a wall too."""
+        g = self.grid
+        codes = {"wall": WALL_SIDE, "outlet": OPEN_SIDE, "inlet": INLET_SIDE}
+        closed = np.concatenate([(self._fixed[a] & (self._given_flux[a] == 0.0)).ravel()
+                                 for a in range(3)])
+        stencil = np.empty((self._face_offsets[-1], 3, 4), np.int64)
+        for a in range(3):
+            shape = self._face_shapes[a]
+            index = np.indices(shape)
+            if g.periodic[a]:
+                index[a] %= g.shape[a]
+            rows = slice(self._face_offsets[a], self._face_offsets[a + 1])
+            for d in range(3):
+                extent = shape[d]
+                for slot, offset in enumerate((-2, -1, 1, 2)):
+                    moved = index.copy()
+                    position = index[d] + offset
+                    if g.periodic[d]:
+                        position %= g.shape[d]
+                        inside = np.ones(position.shape, bool)
+                        outside_code = WALL_SIDE  # never used
+                    else:
+                        inside = (position >= 0) & (position < extent)
+                        outside_code = codes[self.boundaries[d][0 if offset < 0 else 1].kind]
+                    moved[d] = np.clip(position, 0, extent - 1)
+                    faces = self._face_offsets[a] + np.ravel_multi_index(tuple(moved), shape)
+                    found = np.where(inside, faces, outside_code).ravel()
+                    if d != a:
+                        found = np.where((found >= 0) & closed[np.maximum(found, 0)],
+                                         WALL_SIDE, found)
+                    stencil[rows, d, slot] = found
+        self._stencil = stencil
+
     def _face_velocity_all(self) -> np.ndarray:
         return np.concatenate([u.ravel() for u in self.face_velocity])
 
@@ -356,12 +450,24 @@ class StaggeredGas:
         (cells, 3) [N m-3], both per unit cell volume."""
         g = self.grid
         to_faces = self._to_faces_all
+        face_u = self._face_velocity_all()
+        explicit_force = self._no_force
+        if self.has_momentum_terms:
+            eps_faces = to_faces @ _flat(eps0)
+            explicit_force, diagonal = momentum_terms(
+                self._face_axis, self._free_all, face_u, eps_faces * face_u, eps_faces,
+                self._stencil, to_faces.indptr, to_faces.indices, to_faces.data,
+                self._cell_lo_face, self._cell_hi_face, np.asarray(g.spacing, np.float64),
+                self.density, self.viscosity, self._scheme, self.viscous_stress,
+                self.free_slip, dt)
         coef, b, c, e1, conduct, advect = face_terms(
             to_faces.indptr, to_faces.indices, to_faces.data, _flat(eps0), _flat(eps1),
             _flat(k_cell), np.ascontiguousarray(source_cell.reshape(-1, 3), np.float64),
-            self._face_axis, self._face_velocity_all(), self._face_area,
+            self._face_axis, face_u, self._face_area,
             self._face_gravity, self._free_all, self._given_all, self.density / dt,
-            self.density, self.model == "A")
+            self.density, self.model == "A", explicit_force, self.has_momentum_terms)
+        if self.has_momentum_terms:
+            self._stability(dt, eps_faces, coef, diagonal)
         matrix = self._matrix
         rhs = pressure_system(
             matrix.nnz, self._pinned_data, self._entry_slot, self._entry_scale,
@@ -374,6 +480,22 @@ class StaggeredGas:
         u = face_velocities(self._face_gradient_all(), coef, b, c, e1, self._free_all,
                             self._given_all)
         self.face_velocity = self._split_faces(u)
+
+    def _stability(self, dt: float, eps_faces: np.ndarray, coef: np.ndarray,
+                   diagonal: np.ndarray) -> None:
+        """The explicit terms' stability number of the step just taken: per free face
+        their diagonal weight over ``max(e0 rho/dt, (e0 rho/dt + coef) / 2)``. At most 1,
+        the new velocity is a combination of the old ones with weights that keep it
+        bounded (no weight negative while the weight is below ``e0 rho / dt``; above
+        it, the implicit drag in ``coef`` still damps the overshoot); above 1 the
+        explicit update can grow. Without drag it reads ``dt (c sum|u_d|/h_d +
+        nu sum w_d/h_d^2)``, w_d 2 (3 beside a wall), for both schemes (van Leer's in
+        Sweby's form is TVD to a Courant number 1 along one axis)."""
+        inertia = eps_faces * (self.density / dt)
+        bound = np.maximum(inertia, 0.5 * (inertia + coef))
+        number = self._free_all * diagonal / np.where(bound > 0.0, bound, 1.0)
+        self.stability_face = int(np.argmax(number))
+        self.stability_number = float(number[self.stability_face])
 
     # ------------------------------------------------------------------ derived fields
     def _face_gradient_all(self) -> np.ndarray:

@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from granflow.engine.drag import drag_coefficients
+from granflow.engine.guard import InstabilityError
 from granflow.fields.grid import AXES
 from granflow.interfaces import FluidSolver, GasAtParticles, OutputDeclaration, PluginConfig
 from granflow.plugin.fields import Finite, Positive, PositiveInt, Vec2, Vec3
@@ -106,6 +107,24 @@ class UnresolvedGas(FluidSolver):
             "step and held [steps]")
         initial_velocity: Vec3 = Field((0.0, 0.0, 0.0),
                                        description="interstitial gas velocity at t = 0 [m/s]")
+        convection: Literal["none", "upwind", "van_leer"] = Field(
+            "none", description="the gas's convection div(eps rho u u), explicit: none (a "
+            "drag-dominated bed), upwind (first order) or van_leer (second order, "
+            "bounded by van Leer's limiter); a free jet (a tuyere's raceway) needs it")
+        viscous_stress: bool = Field(
+            False, description="the gas's viscous stress div(eps mu grad u), explicit, "
+            "with the gas viscosity")
+        wall_slip: Literal["no_slip", "free_slip"] = Field(
+            "no_slip", description="the viscous stress at the walls: no_slip (the gas at "
+            "rest on a wall) or free_slip (no shear on a wall); needs viscous_stress")
+
+        @model_validator(mode="after")
+        def _wall_slip(self) -> UnresolvedGas.Config:
+            if self.wall_slip != "no_slip" and not self.viscous_stress:
+                raise ValueError(f"wall_slip: {self.wall_slip!r} sets the walls of the "
+                                 f"viscous stress, which is off; set viscous_stress: true "
+                                 f"or leave wall_slip out")
+            return self
 
     summary = "transient volume-averaged gas, staggered grid, implicit drag (Model A / B)"
 
@@ -128,7 +147,10 @@ class UnresolvedGas(FluidSolver):
         boundaries = [[self._boundary(f"{axis}_{side}", a) for side in ("min", "max")]
                       for a, axis in enumerate(AXES)]
         self.gas = StaggeredGas(g, cfg.density, cfg.viscosity, cfg.model,
-                                np.asarray(sim.gravity, np.float64), boundaries)
+                                np.asarray(sim.gravity, np.float64), boundaries,
+                                convection=cfg.convection,
+                                viscous_stress=cfg.viscous_stress,
+                                free_slip=cfg.wall_slip == "free_slip")
         for a in range(3):
             self.gas.face_velocity[a][...] = cfg.initial_velocity[a]
         g.register_field("void_fraction", 0, "1", "gas void fraction of the cell",
@@ -188,6 +210,52 @@ class UnresolvedGas(FluidSolver):
         if dt_cfd > bound * (1.0 + 1e-12):
             sim.messages.append(f"warning: the CFD step {dt_cfd:.3g} s is above that bound; "
                                 f"lower gas.coupling_interval")
+        if self.gas.has_momentum_terms:
+            self.report_momentum_stability(sim, max(speeds, default=0.0))
+
+    def report_momentum_stability(self, sim: Any, inlet_speed: float) -> None:
+        """The explicit convection and viscous stress are stable while their stability
+        number (:meth:`StaggeredGas._stability`) is at most 1: reported here for the
+        inlet's speed in free gas (no drag), a warning above 1, and checked after every
+        CFD step, where above 1 the run stops."""
+        cfg = self.config
+        dt_cfd = self.coupling_interval * sim.dt
+        h = np.asarray(self.grid.spacing, np.float64)
+        courant = inlet_speed / float(h.min()) if cfg.convection != "none" else 0.0
+        # three sides' weight beside a wall: 1/h^2 to the inner face, 2/h^2 to the wall
+        diffusion = (3.0 * cfg.viscosity / cfg.density * float((1.0 / h**2).sum())
+                     if cfg.viscous_stress else 0.0)
+        number = dt_cfd * (courant + diffusion)
+        terms = [f"convection {cfg.convection}"] if cfg.convection != "none" else []
+        if cfg.viscous_stress:
+            terms.append(f"viscous stress ({cfg.wall_slip.replace('_', '-')} walls)")
+        sim.messages.append(f"gas: explicit {' and '.join(terms)}: stability number "
+                            f"{number:.3g} at the inlet speed {inlet_speed:.3g} m/s in free "
+                            f"gas (limit 1; checked every CFD step)")
+        if number > 1.0:
+            sim.messages.append(f"warning: that is above 1: a free jet at the inlet speed "
+                                f"would be unstable; lower gas.coupling_interval to "
+                                f"{self._stable_interval(number)} or less")
+
+    def _stable_interval(self, number: float) -> int:
+        """The coupling interval that brings a stability number down to 1."""
+        return max(1, int(self.coupling_interval / number))
+
+    def check_momentum_stability(self, sim: Any) -> None:
+        """After a CFD step with the explicit terms: stop the run (an
+        :class:`InstabilityError`) where their stability number is above 1."""
+        gas = self.gas
+        if gas.stability_number <= 1.0 and np.isfinite(gas.stability_number):
+            return
+        face = gas.stability_face
+        axis = int(gas._face_axis[face])
+        u = gas._face_velocity_all()[face]
+        raise InstabilityError(
+            f"unstable at t = {sim.time:.6g} s: the gas's explicit convection / viscous "
+            f"stress has stability number {gas.stability_number:.3g} > 1 on a face normal "
+            f"to {AXES[axis]} (its velocity {u:.3g} m/s; face {face}); lower "
+            f"gas.coupling_interval to {self._stable_interval(gas.stability_number)} or "
+            f"less")
 
     # ---------------------------------------------------------------- coupling step
     def gas_at_particles(self, sim: Any) -> GasAtParticles:
@@ -219,6 +287,8 @@ class UnresolvedGas(FluidSolver):
         dt_cfd = self.coupling_interval * sim.dt
         self.gas.step(dt_cfd, eps_old, eps_new, exchange[:, 0].reshape(g.shape),
                       exchange[:, 1:].reshape(*g.shape, 3))
+        if self.gas.has_momentum_terms:
+            self.check_momentum_stability(sim)
         g["gas_velocity"][...] = self.gas.cell_velocity()
         g["superficial_velocity"][...] = self.gas.cell_superficial_velocity(eps_new)
         g["pressure"][...] = self.gas.pressure

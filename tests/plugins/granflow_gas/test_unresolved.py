@@ -110,11 +110,17 @@ def test_fixed_bed_has_erguns_pressure_gradient(tmp_path, model):
     np.testing.assert_allclose(w * faces_eps, u_s, rtol=1e-10)
 
 
-def test_two_way_coupling_conserves_momentum(tmp_path):
+@pytest.mark.parametrize("momentum", [
+    {}, {"convection": "upwind"},
+    {"convection": "van_leer", "viscous_stress": True}])
+def test_two_way_coupling_conserves_momentum(tmp_path, momentum):
     """A fully periodic box without gravity, the gas blowing through free particles
     (Model B: -grad p sums to zero over a periodic grid): over each CFD step the gas
     loses exactly the impulse the particles get from the drag held over that step,
-    coupling_interval x dt x their summed force, to rounding (1e-12 of it)."""
+    coupling_interval x dt x their summed force, to rounding (1e-12 of it). With the
+    convection and the viscous stress on as well: their fluxes between control volumes
+    cancel in the sum (each side's flux computed once for both), so they move no
+    momentum in or out."""
     rng = np.random.default_rng(7)
     lattice = np.array([[x, y, z] for x in range(5) for y in range(5) for z in range(5)])
     positions = (0.006 + 0.012 * lattice + rng.uniform(-0.002, 0.002, lattice.shape))
@@ -124,7 +130,8 @@ def test_two_way_coupling_conserves_momentum(tmp_path):
     gas = {"type": "unresolved", "density": RHO_G, "viscosity": MU, "model": "B",
            "coupling_interval": 5, "initial_velocity": [1.0, 0.5, -0.2],
            "grid": {"lower": [0.0, 0.0, 0.0], "upper": [0.06, 0.06, 0.06],
-                    "cells": [5, 5, 5], "mapping": "smoothed", "smoothing_length": 0.01}}
+                    "cells": [5, 5, 5], "mapping": "smoothed", "smoothing_length": 0.01},
+           **momentum}
     sim = _sim(tmp_path, particles, gas, gravity=(0.0, 0.0, 0.0),
                periodic={"x": box, "y": box, "z": box}, steps=40, drag="beetstra")
     solver = sim.fluid_solver
