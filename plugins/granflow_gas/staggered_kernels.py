@@ -169,7 +169,8 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, ind
         stress_weight = 0.0
         for d in range(3):
             h = spacing[d]
-            for upper in (False, True):
+            for side in range(2):
+                upper = side == 1
                 near = neighbours[f, d, 2] if upper else neighbours[f, d, 1]
                 if scheme != NO_CONVECTION:
                     if d == a:

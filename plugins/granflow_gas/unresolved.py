@@ -249,13 +249,16 @@ class UnresolvedGas(FluidSolver):
             return
         face = gas.stability_face
         axis = int(gas._face_axis[face])
-        u = gas._face_velocity_all()[face]
+        where = np.unravel_index(face - int(gas._face_offsets[axis]), gas._face_shapes[axis])
+        g = self.grid
+        point = [float(g.lower[b] + (where[b] + (0.0 if b == axis else 0.5)) * g.spacing[b])
+                 for b in range(3)]
         raise InstabilityError(
             f"unstable at t = {sim.time:.6g} s: the gas's explicit convection / viscous "
-            f"stress has stability number {gas.stability_number:.3g} > 1 on a face normal "
-            f"to {AXES[axis]} (its velocity {u:.3g} m/s; face {face}); lower "
-            f"gas.coupling_interval to {self._stable_interval(gas.stability_number)} or "
-            f"less")
+            f"stress has stability number {gas.stability_number:.3g} > 1 on the face "
+            f"normal to {AXES[axis]} at ({point[0]:.4g}, {point[1]:.4g}, {point[2]:.4g}) m; "
+            f"lower gas.coupling_interval to {self._stable_interval(gas.stability_number)} "
+            f"or less.")
 
     # ---------------------------------------------------------------- coupling step
     def gas_at_particles(self, sim: Any) -> GasAtParticles:

@@ -435,7 +435,8 @@ def test_the_stability_number_is_reported_and_an_unstable_step_stops_the_run(tmp
     assert ("gas: explicit convection upwind and viscous stress (no-slip walls): "
             "stability number 2.01 at the inlet speed 2 m/s in free gas") in text
     assert "lower gas.coupling_interval to 49 or less" in text
-    with pytest.raises(InstabilityError, match=r"stability number 2(\.\d+)? > 1 on a face "
-                                               r"normal to z"):
+    with pytest.raises(InstabilityError, match=r"stability number 2(\.\d+)? > 1 on the face "
+                                               r"normal to z at \(0\.01, 0\.01, 0\.0\d+\) m; "
+                                               r"lower gas.coupling_interval to \d+ or less"):
         sim.run()
     assert sim.step_count == 99  # stopped inside step 100, the second coupling step
