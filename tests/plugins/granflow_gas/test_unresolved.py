@@ -207,13 +207,16 @@ def test_gas_analyses_need_the_unresolved_gas(tmp_path):
              extra={"analyses": [{"type": "gas_pressure_drop", "positions": [0.0, 0.1]}]})
 
 
-def test_a_resumed_run_continues_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("momentum", [{}, {"convection": "van_leer",
+                                           "viscous_stress": True}])
+def test_a_resumed_run_continues_bit_for_bit(tmp_path, momentum):
     """A free bed in an up-flow: 60 steps straight, or 35 steps, a restart file, and 25
     more in a new simulation: the same particles and gas, bit for bit (the cut falls
-    inside a CFD step's held interval)."""
+    inside a CFD step's held interval). The explicit convection and viscous stress keep
+    no state of their own beyond the face velocities: the same with them on."""
     from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
 
-    gas = _column_gas("A", inlet=0.5)
+    gas = _column_gas("A", inlet=0.5, **momentum)
     straight = _sim(tmp_path, _lattice_bed(4), gas, walls=COLUMN_WALL, steps=60)
     for _ in range(60):
         straight.step()
