@@ -440,3 +440,38 @@ def test_the_stability_number_is_reported_and_an_unstable_step_stops_the_run(tmp
                                                r"lower gas.coupling_interval to \d+ or less"):
         sim.run()
     assert sim.step_count == 99  # stopped inside step 100, the second coupling step
+
+
+@pytest.mark.parametrize("model", ["A", "B"])
+def test_a_step_with_the_terms_adds_their_force_to_the_face_equation(model):
+    """A step with van Leer convection and the viscous stress on, against the
+    axis-by-axis numpy form of the step (``test_staggered``) with the oracle's force
+    added to each face's right-hand side: the pressure equation's right-hand side to
+    1e-12, its matrix bit for bit (the terms are explicit: they leave it alone), and the
+    velocities that follow from the solved pressure to 1e-12."""
+    from test_staggered import _gradient_oracle, _pressure_system_oracle, _step_axis_by_axis
+
+    base = _gas(model)
+    gas = StaggeredGas(base.grid, base.density, 0.3, model, base.gravity, base.boundaries,
+                       face_velocity=base.face_velocity, convection="van_leer",
+                       viscous_stress=True)
+    gas.pressure = base.pressure
+    rng = np.random.default_rng(5)
+    eps0 = 0.4 + 0.1 * rng.random(SHAPE)
+    eps1 = eps0 + 0.01 * rng.random(SHAPE)
+    k_cell = 1e3 * rng.random(SHAPE)
+    source = rng.normal(size=SHAPE + (3,))
+    dt = 2e-3
+    force, _ = _oracle(gas, eps0, "van_leer", True, False, dt)
+    expected = [(coef, b + force[a].ravel(), c, free, given)
+                for a, (coef, b, c, free, given) in enumerate(
+                    _step_axis_by_axis(gas, dt, eps0, eps1, k_cell, source))]
+    data, rhs = _pressure_system_oracle(gas, dt, eps0, eps1, expected)
+    gas.step(dt, eps0, eps1, k_cell, source)
+    np.testing.assert_array_equal(gas._matrix.data, data)
+    residual = np.linalg.norm(gas._matrix @ gas.pressure.ravel() - rhs)
+    assert residual <= 1e-10 * np.linalg.norm(rhs)
+    for a, (coef, b, c, free, given_u) in enumerate(expected):
+        grad = _gradient_oracle(gas, a).ravel()
+        u = free * ((b - c * grad) / coef) + (1.0 - free) * given_u
+        np.testing.assert_allclose(gas.face_velocity[a].ravel(), u, rtol=1e-12, atol=1e-12)
