@@ -433,6 +433,7 @@ class StaggeredGas:
                                          WALL_SIDE, found)
                     stencil[rows, d, slot] = found
         self._stencil = stencil
+        self._flat_axis = np.asarray(g.periodic, bool) & (np.asarray(g.shape) == 1)
 
     def _face_velocity_all(self) -> np.ndarray:
         return np.concatenate([u.ravel() for u in self.face_velocity])
@@ -459,7 +460,7 @@ class StaggeredGas:
                 self._stencil, to_faces.indptr, to_faces.indices, to_faces.data,
                 self._cell_lo_face, self._cell_hi_face, np.asarray(g.spacing, np.float64),
                 self.density, self.viscosity, self._scheme, self.viscous_stress,
-                self.free_slip, dt)
+                self.free_slip, dt, self._flat_axis)
         coef, b, c, e1, conduct, advect = face_terms(
             to_faces.indptr, to_faces.indices, to_faces.data, _flat(eps0), _flat(eps1),
             _flat(k_cell), np.ascontiguousarray(source_cell.reshape(-1, 3), np.float64),

@@ -133,7 +133,7 @@ def _side_value(code, face_u, u_own):
 @_jit
 def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, indptr,
                    indices, weights, cell_lo_face, cell_hi_face, spacing, rho, mu,
-                   scheme, viscous, free_slip, dt):
+                   scheme, viscous, free_slip, dt, flat_axis):
     """The explicit convection ``-div(eps rho u u_a)`` and viscous stress
     ``div(eps mu grad u_a)`` of every free face's momentum control volume (the cells'
     halves beside the face), per unit volume [N m-3], and each face's diagonal weight of
@@ -152,9 +152,11 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, ind
     one sign (``0.5 psi(r) (1 - C) dd`` with ``psi(r) = (r + |r|) / (1 + |r|)``, ``C``
     the side's Courant number ``|eps u| dt / (eps h)``: second order in space and time
     with the one explicit evaluation of a step, TVD for ``C <= 1``; first order where
-    the stencil leaves the grid). The viscous flux between two faces is ``mu`` times their
-    mean ``eps`` times their velocity difference over the spacing; to a wall or an inlet
-    (no-slip: velocity 0 half a cell away; free-slip walls: none), to an outlet none."""
+    the stencil leaves the grid). The viscous flux between two faces is ``mu`` times
+    their mean ``eps`` times their velocity difference over the spacing; to a wall or an
+    inlet (no-slip: velocity 0 half a cell away; free-slip walls: none), to an outlet
+    none. Along an axis of one periodic cell (``flat_axis``) nothing varies: it adds
+    neither force nor weight."""
     m = face_u.size
     force = np.zeros(m)
     diagonal = np.zeros(m)
@@ -168,6 +170,8 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, ind
         stress = 0.0
         stress_weight = 0.0
         for d in range(3):
+            if flat_axis[d]:
+                continue  # one periodic cell along d: nothing varies, nothing flows
             h = spacing[d]
             for side in range(2):
                 upper = side == 1

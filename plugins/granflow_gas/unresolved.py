@@ -220,7 +220,9 @@ class UnresolvedGas(FluidSolver):
         CFD step, where above 1 the run stops."""
         cfg = self.config
         dt_cfd = self.coupling_interval * sim.dt
-        h = np.asarray(self.grid.spacing, np.float64)
+        h = np.asarray(self.grid.spacing, np.float64)[~self.gas._flat_axis]
+        if h.size == 0:  # one periodic cell along every axis: nothing can vary
+            h = np.asarray([np.inf])
         courant = inlet_speed / float(h.min()) if cfg.convection != "none" else 0.0
         # three sides' weight beside a wall: 1/h^2 to the inner face, 2/h^2 to the wall
         diffusion = (3.0 * cfg.viscosity / cfg.density * float((1.0 / h**2).sum())

@@ -96,6 +96,8 @@ def _oracle(gas: StaggeredGas, eps: np.ndarray, scheme: str, viscous: bool,
             own = u_a[idx]
             conv = outflow = visc = weight = 0.0
             for d in range(3):
+                if g.periodic[d] and n[d] == 1:
+                    continue    # nothing varies along d, and its weight would be false
                 for side in (-1, 1):
                     near = neighbour(a, idx, d, side)
                     if d == a:
@@ -162,7 +164,7 @@ def test_kernel_against_a_face_by_face_oracle(scheme, viscous, free_slip):
         gas._face_axis, gas._free_all, face_u, eps_faces * face_u, eps_faces,
         gas._stencil, to_faces.indptr, to_faces.indices, to_faces.data,
         gas._cell_lo_face, gas._cell_hi_face, gas.grid.spacing, gas.density,
-        gas.viscosity, gas._scheme, viscous, free_slip, dt)
+        gas.viscosity, gas._scheme, viscous, free_slip, dt, gas._flat_axis)
     for got, want in ((force, expected_force), (diagonal, expected_diagonal)):
         want_all = np.concatenate([w.ravel() for w in want])
         assert np.abs(want_all).max() > 0
@@ -203,7 +205,7 @@ def _poiseuille_error(cells: int, wall_slip_free: bool = False) -> tuple[float, 
     gas = _box((1, cells, 1), (1.0, 1.0, 1.0), (True, False, True), gravity=(8.0, 0, 0),
                viscous_stress=True)
     h = 1.0 / cells
-    dt = 0.3 * h * h    # stability number 0.3 (3 + 2 h^2 + 2 h^2) < 1
+    dt = 0.3 * h * h    # stability number 0.3 x 3 (the walls' side; x, z one periodic cell)
     _advance(gas, dt, int(math.ceil(2.35 / dt)))
     y = gas.grid.centres(1)
     exact = 4.0 * y * (1.0 - y)
@@ -227,6 +229,35 @@ def test_plane_poiseuille_at_32_cells():
     error, discrete = _poiseuille_error(32)
     assert discrete < 1e-8
     assert error == pytest.approx(1.0 / 32**2, rel=1e-6)
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "van_leer"])
+def test_a_channel_flow_develops_from_a_uniform_inlet(scheme):
+    """Gas enters a channel of height H = 1 and length 4 H at a uniform U = 5 m/s
+    between no-slip walls (nu = 1: Re = U H / nu = 5), 8 cells across, and leaves at an
+    outlet: in the steady state (3 viscous times) the velocity from x = 3 H on is the
+    developed discrete profile A (y (H - y) + h^2 / 4) whose mean is U (A = U / (H^2 / 6 +
+    h^2 / 3)), to 1e-6 of its peak, and the pressure gradient there is 12 mu U / (H^2 (1 +
+    2 / N^2)) to 1e-4 (the rest of the entrance region's decay): the inlet, the outlet,
+    the convection and the viscous stress together."""
+    cells = 8
+    inlet = FaceBoundary("inlet", velocity=5.0, mask=np.ones((cells, 1), bool))
+    gas = _box((4 * cells, cells, 1), (4.0, 1.0, 1.0 / cells), (False, False, True),
+               boundaries={0: [inlet, FaceBoundary("outlet", pressure=0.0)]},
+               convection=scheme, viscous_stress=True)
+    h = 1.0 / cells
+    dt = 0.8 / (5.0 / h**2 + 5.0 / h)   # stability number 0.8 beside the walls
+    _advance(gas, dt, int(3.0 / dt))
+    assert gas.stability_number < 1.0
+    y = gas.grid.centres(1)
+    a = 5.0 / (1.0 / 6.0 + h * h / 3.0)
+    developed = a * (y * (1.0 - y) + h * h / 4.0)
+    u = gas.face_velocity[0][3 * cells:, :, 0]
+    np.testing.assert_allclose(u, np.broadcast_to(developed, u.shape), rtol=0,
+                               atol=1e-6 * developed.max())
+    p = gas.pressure[3 * cells:, :, 0].mean(axis=1)
+    gradient = -np.diff(p) / h
+    np.testing.assert_allclose(gradient, 12.0 * 5.0 / (1.0 + 2.0 / cells**2), rtol=1e-4)
 
 
 def test_free_slip_walls_let_a_body_force_accelerate_a_plug():
