@@ -451,7 +451,7 @@ def test_bad_options_are_refused(tmp_path, options, match):
 
 def test_the_stability_number_is_reported_and_an_unstable_step_stops_the_run(tmp_path):
     """A CFD step of 0.01 s with 1 cm cells and a 2 m/s inlet: the stability number at
-    the inlet speed, 2 (+ the viscous 3 nu dt sum 1/h^2 = 0.0056), is reported with a
+    the inlet speed, 2 (+ the viscous 3 nu dt sum 1/h^2 = 0.0068), is reported with a
     warning and the advice; the run stops at the second CFD step (the first starts from
     rest), when the free gas above the bed moves at 2 m/s, with an InstabilityError
     that says so."""
@@ -464,7 +464,7 @@ def test_the_stability_number_is_reported_and_an_unstable_step_stops_the_run(tmp
     sim = _sim(tmp_path, _lattice_bed(1), gas, walls=COLUMN_WALL, steps=300)
     text = "\n".join(sim.messages)
     assert ("gas: explicit convection upwind and viscous stress (no-slip walls): "
-            "stability number 2.01 at the inlet speed 2 m/s in free gas") in text
+            "stability number 2.007 at the inlet speed 2 m/s in free gas") in text
     assert "lower gas.coupling_interval to 49 or less" in text
     with pytest.raises(InstabilityError, match=r"stability number 2(\.\d+)? > 1 on the face "
                                                r"normal to z at \(0\.01, 0\.01, 0\.0\d+\) m; "
