@@ -232,7 +232,7 @@ class UnresolvedGas(FluidSolver):
         if cfg.viscous_stress:
             terms.append(f"viscous stress ({cfg.wall_slip.replace('_', '-')} walls)")
         sim.messages.append(f"gas: explicit {' and '.join(terms)}: stability number "
-                            f"{number:.4g} at the inlet speed {inlet_speed:.3g} m/s in free "
+                            f"{number:.6g} at the inlet speed {inlet_speed:.3g} m/s in free "
                             f"gas (limit 1; checked every CFD step)")
         if number > 1.0:
             sim.messages.append(f"warning: that is above 1: a free jet at the inlet speed "

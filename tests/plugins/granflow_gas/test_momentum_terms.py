@@ -464,7 +464,7 @@ def test_the_stability_number_is_reported_and_an_unstable_step_stops_the_run(tmp
     sim = _sim(tmp_path, _lattice_bed(1), gas, walls=COLUMN_WALL, steps=300)
     text = "\n".join(sim.messages)
     assert ("gas: explicit convection upwind and viscous stress (no-slip walls): "
-            "stability number 2.007 at the inlet speed 2 m/s in free gas") in text
+            "stability number 2.00675 at the inlet speed 2 m/s in free gas") in text
     assert "lower gas.coupling_interval to 49 or less" in text
     with pytest.raises(InstabilityError, match=r"stability number 2(\.\d+)? > 1 on the face "
                                                r"normal to z at \(0\.01, 0\.01, 0\.0\d+\) m; "
