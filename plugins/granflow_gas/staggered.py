@@ -433,6 +433,21 @@ class StaggeredGas:
                                          WALL_SIDE, found)
                     stencil[rows, d, slot] = found
         self._stencil = stencil
+        # per face and axis d, the faces normal to d that bound the cells beside the face
+        # on its low and high side along d, with the cells-to-face weights
+        to_faces = self._to_faces_all
+        count = np.diff(to_faces.indptr)
+        self._edge_count = count.astype(np.int64)
+        self._edge_weight = np.zeros((count.size, 2))
+        self._edge_faces = np.zeros((count.size, 3, 2, 2), np.int64)
+        for k in range(2):
+            has = count > k
+            slot = to_faces.indptr[:-1][has] + k
+            cells = to_faces.indices[slot]
+            self._edge_weight[has, k] = to_faces.data[slot]
+            for d in range(3):
+                self._edge_faces[has, d, 0, k] = self._cell_lo_face[d, cells]
+                self._edge_faces[has, d, 1, k] = self._cell_hi_face[d, cells]
         self._flat_axis = np.asarray(g.periodic, bool) & (np.asarray(g.shape) == 1)
 
     def _face_velocity_all(self) -> np.ndarray:
@@ -457,8 +472,8 @@ class StaggeredGas:
             eps_faces = to_faces @ _flat(eps0)
             explicit_force, diagonal = momentum_terms(
                 self._face_axis, self._free_all, face_u, eps_faces * face_u, eps_faces,
-                self._stencil, to_faces.indptr, to_faces.indices, to_faces.data,
-                self._cell_lo_face, self._cell_hi_face, np.asarray(g.spacing, np.float64),
+                self._stencil, self._edge_faces, self._edge_weight, self._edge_count,
+                np.asarray(g.spacing, np.float64),
                 self.density, self.viscosity, self._scheme, self.viscous_stress,
                 self.free_slip, dt, self._flat_axis)
         coef, b, c, e1, conduct, advect = face_terms(

@@ -131,9 +131,9 @@ def _side_value(code, face_u, u_own):
 
 
 @_jit
-def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, indptr,
-                   indices, weights, cell_lo_face, cell_hi_face, spacing, rho, mu,
-                   scheme, viscous, free_slip, dt, flat_axis):
+def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, edge_faces,
+                   edge_weight, edge_count, spacing, rho, mu, scheme, viscous, free_slip,
+                   dt, flat_axis):
     """The explicit convection ``-div(eps rho u u_a)`` and viscous stress
     ``div(eps mu grad u_a)`` of every free face's momentum control volume (the cells'
     halves beside the face), per unit volume [N m-3], and each face's diagonal weight of
@@ -144,10 +144,12 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, ind
     wall, or a face the walls close), ``OPEN_SIDE`` (an outlet), ``INLET_SIDE``.
     ``face_flux``: every face's superficial velocity ``eps u``. The transport flux
     through a control-volume side along the face's own axis is the mean of the two
-    faces' fluxes (a cell centre), along another axis the sum with the cells-to-face
-    weights ``(indptr, indices, weights)`` of the fluxes through the faces of the cells
-    beside ``f`` (an edge); the transported velocity there is the upwind face's, or with
-    van Leer's limiter (``scheme`` 2) in Sweby's single-step form the upwind one plus
+    faces' fluxes (a cell centre), along another axis ``d`` the sum, with the
+    cells-to-face weights ``edge_weight[f]``, of the fluxes through the faces
+    ``edge_faces[f, d, side]`` (normal to ``d``, on the low or high side of each of the
+    ``edge_count[f]`` cells beside ``f``: an edge); the transported velocity there is
+    the upwind face's, or with van Leer's limiter (``scheme`` 2) in Sweby's single-step
+    form the upwind one plus
     ``(1 - C) du dd / (du + dd)`` where the successive differences ``du``, ``dd`` have
     one sign (``0.5 psi(r) (1 - C) dd`` with ``psi(r) = (r + |r|) / (1 + |r|)``, ``C``
     the side's Courant number ``|eps u| dt / (eps h)``: second order in space and time
@@ -186,10 +188,8 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, ind
                             flux = 0.5 * (face_flux[near] + face_flux[f])
                     else:
                         flux = 0.0
-                        for s in range(indptr[f], indptr[f + 1]):
-                            c = indices[s]
-                            g = cell_hi_face[d, c] if upper else cell_lo_face[d, c]
-                            flux += weights[s] * face_flux[g]
+                        for k in range(edge_count[f]):
+                            flux += edge_weight[f, k] * face_flux[edge_faces[f, d, side, k]]
                     forward = flux >= 0.0
                     if upper:
                         up, down = (f, near) if forward else (near, f)

@@ -162,8 +162,8 @@ def test_kernel_against_a_face_by_face_oracle(scheme, viscous, free_slip):
     eps_faces = to_faces @ eps.ravel()
     force, diagonal = momentum_terms(
         gas._face_axis, gas._free_all, face_u, eps_faces * face_u, eps_faces,
-        gas._stencil, to_faces.indptr, to_faces.indices, to_faces.data,
-        gas._cell_lo_face, gas._cell_hi_face, gas.grid.spacing, gas.density,
+        gas._stencil, gas._edge_faces, gas._edge_weight, gas._edge_count,
+        gas.grid.spacing, gas.density,
         gas.viscosity, gas._scheme, viscous, free_slip, dt, gas._flat_axis)
     for got, want in ((force, expected_force), (diagonal, expected_diagonal)):
         want_all = np.concatenate([w.ravel() for w in want])
