@@ -110,11 +110,17 @@ def test_fixed_bed_has_erguns_pressure_gradient(tmp_path, model):
     np.testing.assert_allclose(w * faces_eps, u_s, rtol=1e-10)
 
 
-def test_two_way_coupling_conserves_momentum(tmp_path):
+@pytest.mark.parametrize("momentum", [
+    {}, {"convection": "upwind"},
+    {"convection": "van_leer", "viscous_stress": True}])
+def test_two_way_coupling_conserves_momentum(tmp_path, momentum):
     """A fully periodic box without gravity, the gas blowing through free particles
     (Model B: -grad p sums to zero over a periodic grid): over each CFD step the gas
     loses exactly the impulse the particles get from the drag held over that step,
-    coupling_interval x dt x their summed force, to rounding (1e-12 of it)."""
+    coupling_interval x dt x their summed force, to rounding (1e-12 of it). With the
+    convection and the viscous stress on as well: their fluxes between control volumes
+    cancel in the sum (each side's flux computed once for both), so they move no
+    momentum in or out."""
     rng = np.random.default_rng(7)
     lattice = np.array([[x, y, z] for x in range(5) for y in range(5) for z in range(5)])
     positions = (0.006 + 0.012 * lattice + rng.uniform(-0.002, 0.002, lattice.shape))
@@ -124,7 +130,8 @@ def test_two_way_coupling_conserves_momentum(tmp_path):
     gas = {"type": "unresolved", "density": RHO_G, "viscosity": MU, "model": "B",
            "coupling_interval": 5, "initial_velocity": [1.0, 0.5, -0.2],
            "grid": {"lower": [0.0, 0.0, 0.0], "upper": [0.06, 0.06, 0.06],
-                    "cells": [5, 5, 5], "mapping": "smoothed", "smoothing_length": 0.01}}
+                    "cells": [5, 5, 5], "mapping": "smoothed", "smoothing_length": 0.01},
+           **momentum}
     sim = _sim(tmp_path, particles, gas, gravity=(0.0, 0.0, 0.0),
                periodic={"x": box, "y": box, "z": box}, steps=40, drag="beetstra")
     solver = sim.fluid_solver
@@ -200,13 +207,16 @@ def test_gas_analyses_need_the_unresolved_gas(tmp_path):
              extra={"analyses": [{"type": "gas_pressure_drop", "positions": [0.0, 0.1]}]})
 
 
-def test_a_resumed_run_continues_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("momentum", [{}, {"convection": "van_leer",
+                                           "viscous_stress": True}])
+def test_a_resumed_run_continues_bit_for_bit(tmp_path, momentum):
     """A free bed in an up-flow: 60 steps straight, or 35 steps, a restart file, and 25
     more in a new simulation: the same particles and gas, bit for bit (the cut falls
-    inside a CFD step's held interval)."""
+    inside a CFD step's held interval). The explicit convection and viscous stress keep
+    no state of their own beyond the face velocities: the same with them on."""
     from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
 
-    gas = _column_gas("A", inlet=0.5)
+    gas = _column_gas("A", inlet=0.5, **momentum)
     straight = _sim(tmp_path, _lattice_bed(4), gas, walls=COLUMN_WALL, steps=60)
     for _ in range(60):
         straight.step()
