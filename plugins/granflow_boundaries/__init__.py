@@ -6,6 +6,7 @@ Operations (``operations:`` in a study; schedules from :mod:`granflow.plugin.sch
 * ``move_walls`` / ``vibrate_walls`` (:mod:`.motion`): prescribed translation and rotation,
   and sine vibration; wall positions are exact functions of time.
 * ``servo_wall`` (:mod:`.servo`): a wall that holds a force or pressure on the bed.
+* ``free_wall`` (:mod:`.servo_free`): a plate of a mass moved by its contacts and gravity.
 * ``outlet`` (:mod:`.outlet`): opens / closes an ``outlet_plane``'s openings, removes and
   counts the outflow.
 * ``remove_zone`` (:mod:`.removal`): removes particles in a region (on entry or at a rate).
@@ -29,14 +30,15 @@ from .outlet import Outlet, OutletPlaneWall
 from .removal import RemoveZone
 from .sector import SectorWall
 from .servo import ServoWall
+from .servo_free import FreeWall
 from .shrink import Shrink
 
-__all__ = ["ChargeLayers", "Feed", "MassBalance", "MassBalanceError", "MoveWalls", "Outlet",
-           "OutletPlaneWall", "RemoveZone", "SectorWall", "ServoWall", "Shrink",
+__all__ = ["ChargeLayers", "Feed", "FreeWall", "MassBalance", "MassBalanceError", "MoveWalls",
+           "Outlet", "OutletPlaneWall", "RemoveZone", "SectorWall", "ServoWall", "Shrink",
            "VibrateWalls"]
 
-OPERATIONS = (MoveWalls, VibrateWalls, ServoWall, Outlet, RemoveZone, Shrink, ChargeLayers,
-              Feed, MassBalance)
+OPERATIONS = (MoveWalls, VibrateWalls, ServoWall, FreeWall, Outlet, RemoveZone, Shrink,
+              ChargeLayers, Feed, MassBalance)
 WALLS = (OutletPlaneWall, SectorWall)
 
 
