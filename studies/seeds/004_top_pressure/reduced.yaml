@@ -111,14 +111,14 @@ run:
 output:
   path: top_pressure_reduced.nc
   every: 0.025
-# Fig. 27: the top pressure swept; two replicates each (seeds 4, 5; the beds are the same
-# up to the lid's first contact):
+# Fig. 27: the top pressure swept; three replicates each (seeds 4, 5, 6; the beds are
+# the same up to the lid's first contact):
 #   granflow sweep studies/seeds/004_top_pressure/reduced.yaml --workers 2
 sweep:
   output: top_pressure_sweep
   axes:
     - {name: top_pressure, path: "operations[2].pressure.to", values: [0.0, 250.0, 500.0, 1000.0]}
-  replicates: 2
+  replicates: 3
   collect:
     - {group: virtual_boxes, records: all}
     - {group: servo_lid, records: all}
