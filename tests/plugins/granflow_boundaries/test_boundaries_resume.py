@@ -175,6 +175,21 @@ def test_servo_plate_resumes_during_its_approach(tmp_path, monkeypatch):
     assert_same_end(whole, again, tmp_path, streams=("servo_lid",))
 
 
+def test_free_plate_resumes_during_its_approach(tmp_path, monkeypatch):
+    """The free plate (free_wall) resumed from a frame while it still approaches the bed
+    meets the bed at the same step, moves free under its weight and ends where the
+    uninterrupted run does (its velocity is a half-step one: saved, not recomputed)."""
+    data = servo_resume_study(0.0175)
+    data["operations"] = [{"type": "free_wall", "walls": ["lid"], "direction": [0, 0, -1],
+                           "mass": 0.05, "area": 0.016**2, "approach_speed": 0.2,
+                           "log": True}]
+    whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=370,
+                                         resumed_at=100)
+    plate = whole.operations[0]
+    assert plate.released and plate.displacement > 100 * DT * 0.2
+    assert_same_end(whole, again, tmp_path, streams=("free_lid",))
+
+
 def test_moving_and_vibrated_walls_resume(tmp_path, monkeypatch):
     """Walls moved every step (translation + rotation, and a sine) are where the
     uninterrupted run left them to the bit, and the work sums continue."""
