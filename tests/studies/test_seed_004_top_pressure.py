@@ -79,7 +79,9 @@ def test_the_charged_plate_presses_with_its_charge_and_keeps_reduced_materials()
     charge = next(op for op in plate_study.operations
                   if op.type == "charge_layers" and op.name == "charge")
     assert plate.mass * 9.81 / plate.area == pytest.approx(25.0, rel=1e-3)
-    assert charge.layers[0].mass * 9.81 / plate.area == pytest.approx(1000.0, rel=1e-3)
+    # two portions of 500 Pa, charged once the plate rests on the pellets (~0.6 s)
+    assert charge.layers[0].mass * 9.81 / plate.area == pytest.approx(500.0, rel=1e-3)
+    assert charge.repeat == 2 and charge.when.time == [0.62, 0.67]
     # the charge is frictionless against the walls and the plate: all its weight on it
     pair = next(i for i in plate_study.interactions if sorted(i.materials) == ["charge",
                                                                                "wall"])
@@ -90,9 +92,13 @@ def test_the_charged_plate_sweep_sets_the_charge():
     path = FOLDER / "charged_plate.yaml"
     members = expand(load_sweep(path))
     assert len(members) == 4  # 2 charges x 2 replicates
-    charges = sorted({round(load_study(path, list(m.overrides)).model.operations[3]
-                            .layers[0].mass * 9.81 / 0.01) for m in members})
-    assert charges == [500, 1000]
+    charges = set()
+    for m in members:
+        charge = load_study(path, list(m.overrides)).model.operations[3]
+        # one firing of `when` per portion
+        assert len(charge.when.time) == charge.repeat
+        charges.add(round(charge.repeat * charge.layers[0].mass * 9.81 / 0.01))
+    assert sorted(charges) == [500, 1000]
     assert sorted({m.seed for m in members}) == [4, 5]
 
 

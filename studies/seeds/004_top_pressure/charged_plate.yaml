@@ -7,10 +7,10 @@
 # pellets, the upper one carries the charge), moved together along z by free_wall: it
 # crosses the gap at 0.3 m/s from 0.35 s, and once the pellets push on it (~0.55 s) it
 # moves under its weight, the charge's and the pellets' push, nothing else (no control
-# law). The charge: 10 mm spheres of a dense material charged on the plate at 0.62 s
-# (frictionless against the walls and the plate, so all its weight reaches the plate;
-# Table 2's wall friction 1.0 would hang part of it on the walls), `mass` the charge
-# (1.02 kg: 1000 Pa over the 0.01 m^2 section; the plate's own 0.0255 kg adds 25 Pa).
+# law). The charge: 10 mm spheres of a dense material charged on the plate in portions
+# of 500 Pa (0.51 kg over the 0.01 m^2 section) at 0.62 and 0.67 s: 1000 Pa (frictionless
+# against the walls and the plate, so all its weight reaches the plate; Table 2's wall
+# friction 1.0 would hang part of it on the walls); the plate's own 0.0255 kg adds 25 Pa.
 # The thesis drove its plate down at a given speed and charged material on it (Fig. 28);
 # a plate moved at a given speed carries the charge itself, so here the plate is free and
 # the charge's weight presses on the bed.
@@ -92,11 +92,15 @@ operations:
     base: 0.0
     # above the pellets' top: the plate's 5 mm and 2 mm clear of its upper sheet
     gap: 0.007
+    # in portions of 500 Pa (0.51 kg, 125 spheres), the first once the plate rests on the
+    # pellets (it meets them at 0.575-0.6 s), the next 0.05 s later, each from a slab
+    # 2.9 cm deep (fill 0.35): charged at once, 1000 Pa filled a 4.7 cm slab, jammed,
+    # doubled it, fell up to 9.5 cm and its landing (1.7 x its weight on the pellets) drove
+    # a pellet 20 % into a coke lump at 0.70 s (seed 5; seed 4 ran through)
     layers:
-      - {material: charge, mass: 1.0194, size: {kind: constant, diameter: 0.010}}
-    # the plate meets the pellets at ~0.59 s (seed 4): charged once it rests on them, in
-    # a slab 3.7 cm deep (fill 0.35), so that it lands on the plate within ~0.08 s
-    when: {kind: at, time: [0.62]}
+      - {material: charge, mass: 0.5097, size: {kind: constant, diameter: 0.010}}
+    repeat: 2
+    when: {kind: at, time: [0.62, 0.67]}
     fill_fraction: 0.35
     name: charge
   - {type: mass_balance}
@@ -117,13 +121,16 @@ run:
 output:
   path: charged_plate_reduced.nc
   every: 0.025
-# Fig. 27 by the charge: 500 / 1000 Pa (plus the plate's 25 Pa) x seeds 4, 5; 2000 Pa
-# (above where the servo lid failed the overlap guard) as one more case:
+# Fig. 27 by the charge: 500 / 1000 Pa (one / two portions, plus the plate's 25 Pa) x
+# seeds 4, 5:
 #   granflow sweep studies/seeds/004_top_pressure/charged_plate.yaml --workers 2
 sweep:
   output: charged_plate_sweep
   axes:
-    - {name: charge_mass, path: "operations[3].layers[0].mass", values: [0.5097, 1.0194]}
+    - name: charge
+      zip:
+        "operations[3].repeat": [1, 2]
+        "operations[3].when.time": [[0.62], [0.62, 0.67]]
   replicates: 2
   collect:
     - {group: virtual_boxes, records: all}
