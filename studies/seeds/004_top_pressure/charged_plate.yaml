@@ -5,7 +5,7 @@
 # reduced.yaml's layer pair, shaft, materials and timeline, with the servo lid replaced by
 # a free plate: two sheets 5 mm apart (plate.stl; the lower one is the plate's face on the
 # pellets, the upper one carries the charge), moved together along z by free_wall: it
-# crosses the gap at 0.3 m/s from 0.35 s, and once the pellets push on it (~0.55 s) it
+# crosses the gap at 0.3 m/s from 0.35 s, and once the pellets push on it (~0.59 s) it
 # moves under its weight, the charge's and the pellets' push, nothing else (no control
 # law). The charge: 10 mm spheres of a dense material charged on the plate in portions
 # of 500 Pa (0.51 kg over the 0.01 m^2 section) at 0.62 and 0.67 s: 1000 Pa (frictionless
@@ -85,7 +85,7 @@ operations:
     mass: 0.0255              # [kg] the plate: 25 Pa over the section
     area: 0.01                # [m^2] the shaft's section
     start: 0.35
-    approach_speed: 0.3       # as reduced.yaml's lid: meets the pellets at ~0.55 s
+    approach_speed: 0.3       # as reduced.yaml's lid: meets the pellets at 0.575-0.6 s
     name: plate
   - type: charge_layers
     footprint: {shape: box, lower: [0.0, 0.0], upper: [0.10, 0.10]}
