@@ -49,7 +49,7 @@ def test_registers_walls_and_operations():
     granflow_register(reg)
     assert set(reg.plugins["wall"]) == {"outlet_plane", "sector"}
     assert set(reg.plugins["operation"]) == {
-        "move_walls", "vibrate_walls", "servo_wall", "outlet", "remove_zone", "shrink",
+        "move_walls", "vibrate_walls", "servo_wall", "free_wall", "outlet", "remove_zone", "shrink",
         "charge_layers", "feed", "mass_balance"}
 
 
