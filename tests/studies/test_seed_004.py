@@ -54,7 +54,7 @@ def test_the_full_variant_has_the_thesis_numbers():
 def test_the_sweep_members_have_their_ratio_velocity_and_one_coke_mass():
     sweep = load_sweep(FOLDER / "reduced.yaml")
     members = expand(sweep)
-    assert len(members) == 10  # 5 cases x 2 replicates
+    assert len(members) == 15  # 5 cases x 3 replicates
     expected = {"r2_v06": (2.0, -0.06), "r3_v06": (3.0, -0.06), "r4_v06": (4.0, -0.06),
                 "r4_v02": (4.0, -0.02), "r5_v06": (5.0, -0.06)}
     labels = [c.label for c in sweep.section.axes[0].cases]
@@ -70,7 +70,7 @@ def test_the_sweep_members_have_their_ratio_velocity_and_one_coke_mass():
         volumes.append(coke_volume(model))
     # the same coke layer at every ratio: counts rounded from 1 / d^3 (< 1 % apart)
     assert max(volumes) / min(volumes) == pytest.approx(1.0, abs=0.01)
-    assert sorted({m.seed for m in members}) == [4, 5]
+    assert sorted({m.seed for m in members}) == [4, 5, 6]
 
 
 def test_a_few_steps_write_virtual_boxes_that_follow_the_coke_bottom(tmp_path):

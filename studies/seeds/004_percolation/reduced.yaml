@@ -94,27 +94,19 @@ output:
   path: percolation_reduced.nc
   every: 0.02
 # The sweep of Figs. 13 and 15: size ratio 1:2, 1:3, 1:4, 1:5 at 0.06 m/s and 1:4 at 0.02 m/s
-# (the thesis varied the descent velocity at 1:4 only), two replicates each (seeds 4, 5):
+# (the thesis varied the descent velocity at 1:4 only), three replicates each (seeds 4, 5,
+# 6), 15 members, one combined file percolation_sweep/reduced.nc:
 #   granflow sweep studies/seeds/004_percolation/reduced.yaml --workers 1
+# The cases are listed cheapest first (1:4 and 1:5: ~2200-2300 spheres; 1:3: 2800; 1:2:
+# 4700), so that a sweep stopped early has whole cases rather than a part of each; run
+# again, it goes on with what is left.
 sweep:
   output: percolation_sweep
   axes:
     - name: case
       cases:
-        - label: r2_v06
-          set: {"particles[0].count": 144, "particles[1].count": 144,
-                "particles[2].count": 144, "particles[3].count": 144,
-                "particles[0].size.mean": 0.010, "particles[1].size.mean": 0.010,
-                "particles[2].size.mean": 0.010, "particles[3].size.mean": 0.010,
-                "particles[0].size.std": 0.0005, "particles[1].size.std": 0.0005,
-                "particles[2].size.std": 0.0005, "particles[3].size.std": 0.0005}
-        - label: r3_v06
-          set: {"particles[0].count": 43, "particles[1].count": 43,
-                "particles[2].count": 43, "particles[3].count": 43,
-                "particles[0].size.mean": 0.015, "particles[1].size.mean": 0.015,
-                "particles[2].size.mean": 0.015, "particles[3].size.mean": 0.015,
-                "particles[0].size.std": 0.00075, "particles[1].size.std": 0.00075,
-                "particles[2].size.std": 0.00075, "particles[3].size.std": 0.00075}
+        - {label: r4_v06, set: {"operations[1].velocity[2].to": -0.06}}
+        - {label: r4_v02, set: {"operations[1].velocity[2].to": -0.02}}
         # 1:5: 9.2 lumps a shape for the same coke mass; 10 / 9 / 9 / 9 (37 lumps) is
         # 0.4 % over it, 9 each would be 2.3 % under
         - label: r5_v06
@@ -124,9 +116,21 @@ sweep:
                 "particles[2].size.mean": 0.025, "particles[3].size.mean": 0.025,
                 "particles[0].size.std": 0.00125, "particles[1].size.std": 0.00125,
                 "particles[2].size.std": 0.00125, "particles[3].size.std": 0.00125}
-        - {label: r4_v06, set: {"operations[1].velocity[2].to": -0.06}}
-        - {label: r4_v02, set: {"operations[1].velocity[2].to": -0.02}}
-  replicates: 2
+        - label: r3_v06
+          set: {"particles[0].count": 43, "particles[1].count": 43,
+                "particles[2].count": 43, "particles[3].count": 43,
+                "particles[0].size.mean": 0.015, "particles[1].size.mean": 0.015,
+                "particles[2].size.mean": 0.015, "particles[3].size.mean": 0.015,
+                "particles[0].size.std": 0.00075, "particles[1].size.std": 0.00075,
+                "particles[2].size.std": 0.00075, "particles[3].size.std": 0.00075}
+        - label: r2_v06
+          set: {"particles[0].count": 144, "particles[1].count": 144,
+                "particles[2].count": 144, "particles[3].count": 144,
+                "particles[0].size.mean": 0.010, "particles[1].size.mean": 0.010,
+                "particles[2].size.mean": 0.010, "particles[3].size.mean": 0.010,
+                "particles[0].size.std": 0.0005, "particles[1].size.std": 0.0005,
+                "particles[2].size.std": 0.0005, "particles[3].size.std": 0.0005}
+  replicates: 3
   collect:
     - {group: virtual_boxes, records: all}
     - {group: percolation_velocity, records: all}
