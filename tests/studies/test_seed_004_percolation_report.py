@@ -39,7 +39,7 @@ def slope_of(case: int, replicate: int) -> float:
     return 200.0 + 100.0 * case + 10.0 * replicate
 
 
-def write_member(path: Path, start: float, slope: float) -> None:
+def write_member(path: Path, start: float, slope: float, seed: int) -> None:
     """A member output with the groups reduced.yaml collects: the overall box's pellets
     ``start`` until 0.5 s, then rising by ``slope`` per s; the thirds 1 : 2 : 1 of it
     (left : centre : right); one entry per record."""
@@ -51,7 +51,7 @@ def write_member(path: Path, start: float, slope: float) -> None:
     boxes = xr.Dataset({"count": (("time", "region", "material"), count),
                         "entered": (("time", "region", "material"), np.ones_like(count))},
                        coords={"time": TIMES})
-    xr.Dataset().to_netcdf(path, mode="w")
+    xr.Dataset(attrs={"seed": seed}).to_netcdf(path, mode="w")
     boxes.to_netcdf(path, group="virtual_boxes", mode="a")
     for group in ("percolation_velocity", "coke_layer", "pellet_layer"):
         xr.Dataset({"value": ("time", np.zeros(TIMES.size))},
@@ -67,7 +67,7 @@ def combined(tmp_path_factory):
     members = expand(sweep)
     results = {}
     for i, m in enumerate(members[:-1]):
-        write_member(m.output(root), 100.0 * m.index[0], slope_of(*m.index))
+        write_member(m.output(root), 100.0 * m.index[0], slope_of(*m.index), m.seed)
         results[m.name] = {"status": "ok", "member_seconds": 60.0 + i}
     path = write_combined(combine(sweep, members, results, root), root / "reduced.nc")
     return path, sweep, members
@@ -91,6 +91,7 @@ def test_the_report_reads_each_member_from_the_combined_file(combined):
         np.testing.assert_array_equal(m.time, direct.time)
         np.testing.assert_array_equal(m.count, direct.count)
         np.testing.assert_array_equal(m.entered, direct.entered)
+        assert direct.seed == m.seed
         assert m.seconds == 60.0 + members.index(own)
 
 
@@ -124,6 +125,12 @@ def test_the_gains_means_ranges_and_trends_are_the_hand_computed_ones(combined):
     lines = report.trends(cases)
     # the slopes' ranges (20 wide) are 100 apart: every neighbour pair apart
     assert "overlap" not in " ".join(line for line in lines if "per_s:" in line)
+    # Fig. 15 seed by seed: r4_v06 (case 0) against r4_v02 (case 1), slopes 200 + 10 r
+    # against 300 + 10 r
+    assert labels[:2] == ["r4_v06", "r4_v02"]
+    pairs = report.velocity_pairs(rows)
+    assert [p.split(":")[0] for p in pairs] == ["seed 4", "seed 5", "seed 6"]
+    assert pairs[0].startswith("seed 4: gain/s 0.06 / 0.02 m/s 200 / 300 (-33%)")
     assert report.apart((5.0, 4.0, 6.0), (7.0, 5.5, 8.0)) == "overlap"
     assert report.apart((5.0, 4.0, 6.0), (7.0, 6.5, 8.0)) == "apart"
 

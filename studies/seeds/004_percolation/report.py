@@ -74,11 +74,14 @@ def case_order(label: str) -> tuple[float, int]:
 
 
 def member_file(label: str, path: Path, replicate: int) -> Member:
-    """A member's virtual boxes from its own output file."""
+    """A member's virtual boxes from its own output file (its seed from the file's
+    ``seed`` attribute; -1 where it has none)."""
+    with xr.open_dataset(path) as frames:
+        seed = int(frames.attrs.get("seed", -1))
     with xr.open_dataset(path, group="virtual_boxes") as g:
         return Member(label, path.stem, np.asarray(g["time"].values, float),
                       np.asarray(g["count"].values[:, :, PELLET], float),
-                      np.asarray(g["entered"].values[:, :, PELLET], float), replicate)
+                      np.asarray(g["entered"].values[:, :, PELLET], float), replicate, seed)
 
 
 def sweep_members(combined: Path) -> tuple[list[Member], list[str]]:
@@ -159,6 +162,23 @@ def trends(cases: dict[str, dict[str, tuple[float, float, float]]]) -> list[str]
         for q in ("n_until", "per_s", "per_s_early", "per_cm"):
             lines.append(f"Fig. 15, {q}: 0.06 against 0.02 m/s "
                          f"{apart(cases['r4_v06'][q], cases['r4_v02'][q])}")
+    return lines
+
+
+def velocity_pairs(rows: list[dict]) -> list[str]:
+    """Fig. 15 seed by seed: the two velocities of one seed share their bed up to the
+    descent start, so their gains compare without the bed-to-bed scatter."""
+    by_seed: dict[int, dict[str, dict]] = defaultdict(dict)
+    for r in rows:
+        by_seed[r["seed"]][r["label"]] = r
+    lines = []
+    for seed, runs in sorted(by_seed.items()):
+        if "r4_v06" in runs and "r4_v02" in runs:
+            fast, slow = runs["r4_v06"], runs["r4_v02"]
+            lines.append(f"seed {seed}: gain/s 0.06 / 0.02 m/s {fast['per_s']:.0f} / "
+                         f"{slow['per_s']:.0f} ({fast['per_s'] / slow['per_s'] - 1:+.0%}), "
+                         f"early {fast['per_s_early']:.0f} / {slow['per_s_early']:.0f} "
+                         f"({fast['per_s_early'] / slow['per_s_early'] - 1:+.0%})")
     return lines
 
 
@@ -264,7 +284,7 @@ def main() -> None:
             print(f"{label:8s} ({n}) " + "  ".join(
                 f"{q} {mean:.4g} [{lo:.4g} - {hi:.4g}]" for q, (mean, lo, hi) in qs.items()))
         print()
-        for line in trends(cases):
+        for line in trends(cases) + velocity_pairs(rows):
             print(line)
     figure(members, args.figure, missing)
 
