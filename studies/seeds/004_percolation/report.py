@@ -213,7 +213,7 @@ def figure(members: list[Member], path: Path, missing: list[str]) -> int:
              f"(one line per replicate, solid / dashed / dotted: {about}")
     title += f"; {len(missing)} member(s) missing)" if missing else ")"
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left")  # empty: no pellet before 0.28 s
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
