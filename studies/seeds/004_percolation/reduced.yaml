@@ -97,9 +97,10 @@ output:
 # (the thesis varied the descent velocity at 1:4 only), three replicates each (seeds 4, 5,
 # 6), 15 members, one combined file percolation_sweep/reduced.nc:
 #   granflow sweep studies/seeds/004_percolation/reduced.yaml --workers 1
-# The cases are listed cheapest first (1:4 and 1:5: ~2200-2300 spheres; 1:3: 2800; 1:2:
-# 4700), so that a sweep stopped early has whole cases rather than a part of each; run
-# again, it goes on with what is left.
+# The cases are listed fewest spheres first (1:4 and 1:5: ~2200-2300; 1:3: 2800; 1:2:
+# 4700), so that a sweep stopped early has whole cases of the cheaper members rather than
+# a part of each; run again, it goes on with what is left. 3-6 min a member, 66 min the
+# sweep, on a loaded 2-core machine (README).
 sweep:
   output: percolation_sweep
   axes:
