@@ -128,6 +128,10 @@ def surfaces_of(walls: list[Any], domain: tuple[np.ndarray, np.ndarray] | None
     return out
 
 
+#: the built-in operations that move walls (their ``walls`` list names them)
+WALL_MOVING_OPERATIONS = ("move_walls", "vibrate_walls", "servo_wall", "free_wall")
+
+
 class Trajectory:
     """A granflow output opened for reading frames (use as a context manager)."""
 
@@ -382,8 +386,7 @@ class Trajectory:
         names = [str(w.get("name")) for w in data.get("walls") or [] if isinstance(w, dict)]
         moved = []
         for op in data.get("operations") or []:
-            if isinstance(op, dict) and op.get("type") in ("move_walls", "vibrate_walls",
-                                                           "servo"):
+            if isinstance(op, dict) and op.get("type") in WALL_MOVING_OPERATIONS:
                 moved += [str(w) for w in op.get("walls") or []]
         first = int(self.frames[0]) if self.frames.size else 0
         return [w for w in dict.fromkeys(moved)

@@ -104,3 +104,13 @@ def test_a_moved_wall_is_drawn_where_the_run_put_it(tmp_path: Path) -> None:
     xyz = np.column_stack([np.frombuffer(base64.b64decode(paddle_now[c]), dtype="<f4")
                            for c in "xyz"])
     assert np.abs(paddle.signed_distance(xyz.astype(np.float64))).max() < 1e-6
+
+
+def test_wall_moving_operations_are_registered_operations() -> None:
+    """The operation types whose walls the pictures treat as moved are real operation
+    types (one was misspelt 'servo', so a servo-moved wall was never listed)."""
+    from granflow.plugin.registry import load_registry
+    from granflow.viz.trajectory import WALL_MOVING_OPERATIONS
+
+    names = {p.name for p in load_registry().all() if p.kind == "operation"}
+    assert set(WALL_MOVING_OPERATIONS) <= names
