@@ -99,7 +99,9 @@ def test_the_expanding_shaft_cases_have_their_angles():
     sweep = load_sweep(path)
     angles = {"deg90": 90.0, "deg86_5": 86.5, "deg83": 83.0}
     members = expand(sweep)
-    assert len(members) == 3
+    assert len(members) == 9  # 3 angles x 3 replicates
+    # replicate 0 keeps the study's seed 4 (the earlier single runs), then 5 and 6
+    assert sorted({m.seed for m in members}) == [4, 5, 6]
     for m in members:
         model = load_study(path, list(m.overrides)).model
         throat, shaft = model.walls[0], model.walls[1]

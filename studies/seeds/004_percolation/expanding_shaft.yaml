@@ -99,7 +99,7 @@ sweep:
         - {label: deg90, set: {"walls[1].radius_min": 0.065}}
         - {label: deg86_5, set: {"walls[1].radius_min": 0.0772}}
         - {label: deg83, set: {"walls[1].radius_min": 0.0896}}
-  replicates: 1
+  replicates: 3
   collect:
     - {group: virtual_boxes, records: all}
     - {group: coke_layer, records: all}
