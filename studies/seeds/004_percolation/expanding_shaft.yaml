@@ -1,5 +1,5 @@
 # Percolation in an expanding shaft (seed 004, Omorodion 2019, MSc thesis, section
-# 6.1.3: Figures 23 and 24), REDUCED, run once per shaft angle.
+# 6.1.3: Figures 23 and 24), REDUCED, three seeds (4, 5, 6) per shaft angle.
 #
 # The layer pair of reduced.yaml (multi-sphere coke d_v 20 mm: size ratio 1:4; 5 mm
 # pellets) is formed in a vertical throat, a cylinder of 0.13 m diameter above z = 0,
@@ -12,6 +12,8 @@
 # height of each material per 15 mm of x in the section y = 0 +- 1 cm, the U-shaped
 # interface at the wall (Fig. 24).
 #   granflow sweep studies/seeds/004_percolation/expanding_shaft.yaml --workers 1
+#   python studies/seeds/004_percolation/shaft_report.py \
+#       --sweep expanding_shaft_sweep/expanding_shaft.nc
 name: percolation-004-expanding-shaft
 seed: 4
 materials:
@@ -89,8 +91,8 @@ run:
 output:
   path: expanding_shaft.nc
   every: 0.02
-# One member per shaft angle: the cone's radius 0.2 m below the throat, 0.065 + 0.2 x
-# tan(90 degrees - angle) m
+# One grid point per shaft angle, x 3 replicates (seeds 4, 5, 6): the cone's radius
+# 0.2 m below the throat, 0.065 + 0.2 x tan(90 degrees - angle) m
 sweep:
   output: expanding_shaft_sweep
   axes:
