@@ -172,3 +172,28 @@ def test_the_figure_draws_every_member(combined, tmp_path):
     out = tmp_path / "shaft.png"
     assert report.figure(found, out, 1.5, missing) == len(members) - 1
     assert out.stat().st_size > 0
+
+
+def test_a_control_run_is_compared_with_the_ninety_degree_member_of_its_seed(combined,
+                                                                          tmp_path):
+    path, _, members, _, _ = combined
+    report = load_report()
+    with xr.open_dataset(path) as ds:
+        found, _ = report.sweep_members(ds.load())
+    # a 90-degree run of seed 4 (the member of case 0, replicate 0 has slope 1000 per s)
+    # that gains 10 per s more: the slope of replicate 1; one of a seed with no member
+    control = tmp_path / "control_seed4.nc"
+    write_member(control, 0, 1, 4)
+    stray = tmp_path / "control_seed9.nc"
+    write_member(stray, 0, 0, 9)
+    runs = [report.member_file(control), report.member_file(stray)]
+    assert runs[0].seed == 4 and runs[0].angle == 90.0
+    twin = next(m for m in found if m.angle == 90.0 and m.seed == 4)
+    np.testing.assert_array_equal(runs[0].time, twin.time)
+    lines = report.control_lines(runs, found, (0.5, 1.5))
+    # by hand: the same 400 at 0.5 s; 10 per s over 1 s more at 1.5 s, 3/4 of it by the
+    # wall (7.5, written to whole pellets)
+    assert lines[0].startswith(f"control control_seed4 (seed 4) minus {twin.name}: "
+                               "overall@0.5 +0, wall@0.5 +0, centre@0.5 +0, "
+                               "overall@1.5 +10, ")
+    assert lines[1] == "control control_seed9 (seed 9): no 90-degree member of its seed"

@@ -23,6 +23,11 @@ ranges of two angles stand apart (a trend with the angle above the scatter). It 
 ``--figure`` (default ``expanding_shaft_sweep.png``): the overall count against time and
 the coke's mean height across the section at the last time, one line per member.
 
+With ``--control A.nc ...`` (``granflow run`` outputs of the 90-degree shaft, its cone's
+radius 0.2 m down moved by 10 um, each with one of the sweep's seeds) it prints each
+control's counts minus those of the 90-degree member of its seed: how far two runs of one
+bed drift apart by the descent alone, the yardstick for the angles' paired differences.
+
 Before the sweep has finished (no combined file yet) ``--study SWEEP.yaml --root FOLDER``
 builds the same combined Dataset in memory, with granflow's own combine, from the members
 finished so far::
@@ -104,6 +109,44 @@ def sweep_members(ds: xr.Dataset) -> tuple[list[ShaftMember], list[str]]:
                 np.asarray(ds["interface_count"].isel(at).values, float)[kept_i],
                 0.5 * (lower + upper)))
     return found, missing
+
+
+def member_file(path: Path, label: str = "deg90") -> ShaftMember:
+    """A run's records from its own output file (``granflow run``), as a member of the
+    case ``label`` (its seed from the file's ``seed`` attribute)."""
+    with xr.open_dataset(path) as frames:
+        seed = int(frames.attrs.get("seed", -1))
+    with xr.open_dataset(path, group="virtual_boxes") as g:
+        names = [str(n) for n in g["region_name"].values]
+        if tuple(names) != REGIONS:
+            raise ValueError(f"{path}: virtual boxes {names}, expected {list(REGIONS)}")
+        time = np.asarray(g["time"].values, float)
+        count = np.asarray(g["count"].values[:, :, PELLET], float)
+    with xr.open_dataset(path, group="interface") as g:
+        centre = 0.5 * (np.asarray(g["bin_lower"].values) + np.asarray(g["bin_upper"].values))
+        return ShaftMember(label, path.stem, -1, seed, math.nan, time, count,
+                           np.asarray(g["time"].values, float),
+                           np.asarray(g["height"].values, float),
+                           np.asarray(g["count"].values, float), centre)
+
+
+def control_lines(controls: list[ShaftMember], members: list[ShaftMember],
+                  times: tuple[float, ...]) -> list[str]:
+    """Per control run (the 90-degree shaft perturbed far below round-off's reach on the
+    bed, the same seed): its overall and wall counts at ``times`` minus those of the
+    sweep's 90-degree member of its seed, the run-to-run spread with one bed."""
+    lines = []
+    for c in controls:
+        twin = next((m for m in members if m.angle == 90.0 and m.seed == c.seed), None)
+        if twin is None:
+            lines.append(f"control {c.name} (seed {c.seed}): no 90-degree member of its seed")
+            continue
+        mine, theirs = row(c, times), row(twin, times)
+        cells = [f"{k} {mine[k] - theirs[k]:+.0f}" for t in times
+                 for k in (f"overall@{t:g}", f"wall@{t:g}", f"centre@{t:g}")]
+        lines.append(f"control {c.name} (seed {c.seed}) minus {twin.name}: "
+                     + ", ".join(cells))
+    return lines
 
 
 def in_memory(study: Path, root: Path) -> xr.Dataset:
@@ -238,6 +281,9 @@ def main() -> None:
     parser.add_argument("--times", type=float, nargs="+", default=[0.5, 1.0, 1.5],
                         help="times of the counts [s] (the last also of the U)")
     parser.add_argument("--figure", type=Path, default=Path("expanding_shaft_sweep.png"))
+    parser.add_argument("--control", type=Path, nargs="*", default=[],
+                        help="outputs of 90-degree runs with a slightly perturbed cone, "
+                        "compared with the sweep's 90-degree member of the same seed")
     args = parser.parse_args()
     if args.sweep is not None:
         if not args.sweep.is_file():
@@ -276,6 +322,8 @@ def main() -> None:
         print(f"{angle:5g} ({n}) " + "  ".join(cells))
     print()
     for line in trends(angles, keys[:-1]):
+        print(line)
+    for line in control_lines([member_file(p) for p in args.control], members, times):
         print(line)
     figure(members, args.figure, times[-1], missing)
 
