@@ -95,7 +95,7 @@ def test_the_full_variants_have_the_thesis_numbers():
 def test_the_sweep_opens_one_two_or_three_openings_for_the_same_area_time():
     sweep = load_sweep(REDUCED)
     members = expand(sweep)
-    assert len(members) == 6  # 3 opening counts x 2 replicates
+    assert len(members) == 9  # 3 opening counts x 3 replicates
     expected = {"one": ["centre"], "two": ["left", "right"],
                 "three": ["left", "centre", "right"]}
     axis = [a.name for a in sweep.section.axes].index("openings")
@@ -117,10 +117,10 @@ def test_the_sweep_opens_one_two_or_three_openings_for_the_same_area_time():
         for start, value in zip(table.times, table.values, strict=True):
             if value > 0.0:
                 assert not any(a <= start < b for a, b in windows)
-    assert sorted({m.seed for m in members}) == [43, 44]
+    assert sorted({m.seed for m in members}) == [43, 44, 45]
     # every opening count once with each seed, and the first seed's three run first
     assert sorted((m.seed, len(outlet(load_study(REDUCED, list(m.overrides)).model).openings))
-                  for m in members) == [(s, n) for s in (43, 44) for n in (1, 2, 3)]
+                  for m in members) == [(s, n) for s in (43, 44, 45) for n in (1, 2, 3)]
     assert [m.seed for m in members[:3]] == [43, 43, 43]
     # the openings lie inside the silo and apart (the corners of the outer ones)
     holes = openings(load_study(REDUCED).model)
@@ -213,3 +213,45 @@ def test_the_report_takes_each_cycles_outflow_between_openings():
     # an unfinished member has no fill after its last cycle
     member.end = 3.8
     assert np.isnan(member.last_fill()).all()
+
+
+def test_the_report_summary_gives_mean_and_range_over_replicates():
+    """Three made-up replicates of one case (the member of the test above with its fines
+    fraction raised by 0, 1 and 3 points, and an outflow whose fines come first in the
+    first emptying and last in the second): the summary's mean and range are those of
+    the three, and two cases count as apart only where their ranges do not overlap."""
+    report = _report()
+    opens, closes, recharges, _ = report.schedule(report.parse_yaml(REDUCED.read_text(),
+                                                                    str(REDUCED)))
+    times = np.round(np.arange(0.0, 2.81, 0.1), 10)
+    base = np.linspace(0.1, 0.2, len(times))[:, None] * np.ones((1, 4))
+    rates = np.zeros((len(times), 3))
+    # cycle 1 (open 0.8-1.5 s, middle 1.15 s): a fines-rich first half; cycle 2 (middle
+    # 2.15 s): no fines in the first half
+    rates[(times > 0.8) & (times <= 1.15)] = [3.0, 1.0, 0.0]
+    rates[(times > 1.15) & (times <= 1.5)] = [1.0, 3.0, 0.0]
+    rates[(times > 1.8) & (times <= 2.15)] = [0.0, 1.0, 1.0]
+    rates[(times > 2.15) & (times <= 2.5)] = [2.0, 1.0, 1.0]
+    total = np.cumsum(rates * 0.1, axis=0)
+    members = [report.Member("one", r, times, base + shift, total, np.ones((len(times), 3)),
+                             opens[:2], closes[:2], recharges[:2], 2.8)
+               for r, shift in enumerate((0.0, 0.01, 0.03))]
+    one = report.per_member(members[0])
+    assert one["silo fill 1"] == pytest.approx(100 * base[8, 0])
+    assert one["silo fill 4"] == pytest.approx(100 * base[18, 0])  # two cycles: the last
+    assert one["silo gain"] == pytest.approx(100 * (base[28, 0] - base[8, 0]))
+    # cycle 1: records 0.9-1.1 s at 0.3 kg of fines of 0.4 kg, 1.2-1.5 s at 0.1 of 0.4 kg:
+    # 1.3 kg of fines of 2.8 kg; cycle 2: records 1.9-2.1 s at 0 of 0.2 kg, 2.2-2.5 s at
+    # 0.2 of 0.4 kg: 0.8 of 2.2 kg
+    assert one["outflow mean"] == pytest.approx(100 * (1.3 / 2.8 + 0.8 / 2.2) / 2)
+    assert one["first half richer"] == 1.0
+    table = report.summary(members)
+    mean, low, high = table["silo last fill"]["one"]
+    assert (mean, low, high) == pytest.approx((100 * base[28, 0] + 4 / 3, 100 * base[28, 0],
+                                               100 * base[28, 0] + 3))
+    # the same shift at the start and the end: the gain has no scatter
+    assert table["bottom gain"]["one"][2] - table["bottom gain"]["one"][1] == pytest.approx(0.0)
+    assert report.mean_and_range([1.0, np.nan, 3.0]) == (2.0, 1.0, 3.0)
+    assert report.apart((1.0, 0.5, 1.5), (2.0, 1.6, 2.4))
+    assert not report.apart((1.0, 0.5, 1.7), (2.0, 1.6, 2.4))
+    assert not report.apart((2.0, 1.6, 2.4), (1.0, 0.5, 1.7))

@@ -87,7 +87,7 @@ def test_the_mesh_files_are_the_generated_ones_with_the_sieve_openings():
 def test_the_sweep_members_have_their_frequency_and_amplitude():
     sweep = load_sweep(FOLDER / "reduced.yaml")
     members = expand(sweep)
-    assert len(members) == 16  # 8 cases x 2 replicates
+    assert len(members) == 24  # 8 cases x 3 replicates
     expected = {"f10_a6": (10.0, 0.006), "f20_a6": (20.0, 0.006), "f40_a6": (40.0, 0.006),
                 "f50_a6": (50.0, 0.006), "f20_a0": (20.0, 0.0), "f20_a2": (20.0, 0.002),
                 "f20_a4": (20.0, 0.004), "f20_a10": (20.0, 0.010)}
@@ -97,7 +97,7 @@ def test_the_sweep_members_have_their_frequency_and_amplitude():
         model = load_study(FOLDER / "reduced.yaml", list(m.overrides)).model
         v = vibration(model)
         assert (v.frequency, v.amplitude) == expected[labels[m.index[0]]]
-    assert sorted({m.seed for m in members}) == [4, 5]
+    assert sorted({m.seed for m in members}) == [4, 5, 6]
 
 
 def drop_through_the_sieve(tmp_path: Path, diameter: float, speed: float, duration: float
@@ -147,3 +147,25 @@ def test_a_bead_stays_on_the_sieve(tmp_path):
     assert z.min() > 0.0
     assert z[-1] == pytest.approx(np.sqrt(0.008**2 - 0.00585**2), abs=1e-4)
     assert passed["crossed_total"].values[-1].sum() == 0
+
+
+def test_the_report_summary_gives_mean_and_range_over_replicates():
+    """Made-up rows of report.row: three replicates of f10_a6 and of f20_a6, one of them
+    stopped before 1 s (NaN there): mean and range are over the replicates that have the
+    value, and two cases are apart only where their ranges do not overlap."""
+    spec = importlib.util.spec_from_file_location("vibrated_report", FOLDER / "report.py")
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    quantities = dict.fromkeys(report.SUMMARISED, 0.0)
+    rows = [{**quantities, "label": "f10_a6", "low_1": v, "low_0.5": w}
+            for v, w in ((131.0, 37.0), (212.0, 34.0), (170.0, 40.0))]
+    rows += [{**quantities, "label": "f20_a6", "low_1": v, "low_0.5": w}
+             for v, w in ((269.0, 68.0), (335.0, 112.0), (np.nan, 39.0))]
+    table = report.summary(rows)
+    assert list(table["low_1"]) == ["f10_a6", "f20_a6"]
+    assert table["low_1"]["f10_a6"] == pytest.approx((171.0, 131.0, 212.0, 3))
+    assert table["low_1"]["f20_a6"] == pytest.approx((302.0, 269.0, 335.0, 2))
+    assert report.apart(table["low_1"]["f10_a6"], table["low_1"]["f20_a6"])
+    # 39 at 20 Hz lies inside 10 Hz's 34-40: not apart
+    assert not report.apart(table["low_0.5"]["f10_a6"], table["low_0.5"]["f20_a6"])
+    assert report.mean_and_range([np.nan])[3] == 0

@@ -120,14 +120,14 @@ output:
   path: silo_cycles_reduced.nc
   every: 0.02
 # The sweep: one, two (the outer ones: the centre closed) and three openings, each open
-# 0.7 s / n per cycle, two replicates (seeds 43 and 44: the axis run_seed):
+# 0.7 s / n per cycle, three replicates (seeds 43, 44 and 45: the axis run_seed):
 #   granflow sweep studies/seeds/004_silo_cycles/reduced.yaml --workers 1
 sweep:
   output: silo_cycles_sweep
   axes:
     # the seed axis first, so that the members run one replicate of every opening count
-    # before the second (a sweep stopped early still has all three)
-    - {name: run_seed, path: seed, values: [43, 44]}
+    # before the next (a sweep stopped early still has all three)
+    - {name: run_seed, path: seed, values: [43, 44, 45]}
     - name: openings
       cases:
         - label: one

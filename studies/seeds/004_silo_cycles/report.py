@@ -25,7 +25,10 @@ records (``size_fraction`` group ``fines``, ``region_count`` group ``inventory``
 * the pellets of each size in the silo at total fill and when emptying stops (Table 4).
 
 Prints one table per quantity (rows: label and replicate; columns: cycles; the last
-column of the fill states is the fill after the last cycle) and writes ``--figure``
+column of the fill states is the fill after the last cycle), then per number of openings
+the mean and the range over the replicates of the fill states, the gain, the outflow's
+mean and the cycles with a fines-richer first half, with the pairs of opening counts
+whose replicate ranges do not overlap; and writes ``--figure``
 (default ``fines_against_cycle.png``): the fines fraction against cycle in the silo, its
 bottom and the outflow, one colour per number of openings, one marker per replicate.
 """
@@ -205,6 +208,67 @@ def tables(members: list[Member]) -> None:
               f"fines {100 * emptied[0] / emptied.sum():.1f} %)")
 
 
+def mean_and_range(values: list[float]) -> tuple[float, float, float]:
+    """Mean, smallest and largest of the replicates' values (NaN ones left out)."""
+    finite = [v for v in values if np.isfinite(v)]
+    if not finite:
+        return np.nan, np.nan, np.nan
+    return float(np.mean(finite)), float(min(finite)), float(max(finite))
+
+
+def apart(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    """Whether two cases' replicate ranges (``mean_and_range``) do not overlap: the
+    difference between the cases stands above the scatter of the replicates."""
+    return a[2] < b[1] or b[2] < a[1]
+
+
+def per_member(m: Member) -> dict[str, float]:
+    """The summary quantities of one member [%, and a count of cycles]: the fines
+    fraction in the silo and at its bottom at fill 1, fill 4 and after the last recharge,
+    its gain from fill 1, the outflow's mean over the cycles, and the cycles whose first
+    half of the emptying is fines-richer than the second."""
+    rows = m.cycles()
+    out: dict[str, float] = {}
+    for region in ("silo", "bottom"):
+        r = REGIONS.index(region)
+        first, last = rows[0]["fill"][r], m.last_fill()[r]
+        fourth = rows[min(3, len(rows) - 1)]["fill"][r]
+        out |= {f"{region} fill 1": 100 * first, f"{region} fill 4": 100 * fourth,
+                f"{region} last fill": 100 * last, f"{region} gain": 100 * (last - first)}
+    out["outflow mean"] = 100 * float(np.nanmean([c["outflow_fines"] for c in rows]))
+    out["first half richer"] = float(sum(c["outflow_fines_early"] > c["outflow_fines_late"]
+                                         for c in rows))
+    return out
+
+
+def summary(members: list[Member]) -> dict[str, dict[str, tuple[float, float, float]]]:
+    """Per quantity of ``per_member`` and per case label: mean and range over the
+    replicates."""
+    values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for m in members:
+        for name, v in per_member(m).items():
+            values[name][m.label].append(v)
+    return {name: {label: mean_and_range(v) for label, v in by_label.items()}
+            for name, by_label in values.items()}
+
+
+def summary_table(members: list[Member]) -> None:
+    """Prints ``summary``: mean [smallest, largest] over the replicates per case, and
+    which pairs of cases have ranges apart."""
+    table = summary(members)
+    labels = sorted({m.label for m in members}, key=lambda lab: LABELS.get(lab, 0))
+    counts = {lab: sum(m.label == lab for m in members) for lab in labels}
+    print("\nmean [smallest, largest] over the replicates ("
+          + ", ".join(f"{lab}: {counts[lab]}" for lab in labels)
+          + "); 'apart': the pairs of cases whose ranges do not overlap")
+    for name, by_label in table.items():
+        cells = "  ".join(f"{lab}: {s[0]:6.2f} [{s[1]:.2f}, {s[2]:.2f}]"
+                          for lab in labels if (s := by_label.get(lab)) is not None)
+        pairs = [f"{a}-{b}" for i, a in enumerate(labels) for b in labels[i + 1:]
+                 if a in by_label and b in by_label and apart(by_label[a], by_label[b])]
+        print(f"{name:>18}  {cells}  apart: {', '.join(pairs) or 'none'}")
+
+
 def figure(members: list[Member], path: Path) -> None:
     import matplotlib
 
@@ -260,6 +324,7 @@ def main() -> None:
     if not members:
         parser.error("give --sweep FILE or LABEL=PATH member outputs")
     tables(members)
+    summary_table(members)
     figure(members, args.figure)
 
 

@@ -104,7 +104,7 @@ output:
   path: vibrated_bed_reduced.nc
   every: 0.02
 # The sweep of Figure 31 (10, 20, 40, 50 Hz at 0.6 cm) and of the amplitude at 20 Hz
-# (0: the rig at rest, the control; 0.2, 0.4, 0.6, 1.0 cm), two replicates each (seeds 4, 5):
+# (0: the rig at rest, the control; 0.2, 0.4, 0.6, 1.0 cm), three replicates each (seeds 4-6):
 #   granflow sweep studies/seeds/004_vibrated_bed/reduced.yaml --workers 1
 sweep:
   output: vibrated_bed_sweep
@@ -119,7 +119,7 @@ sweep:
         - {label: f20_a0, set: {"operations[1].amplitude": 0.0}}
         - {label: f20_a4, set: {"operations[1].amplitude": 0.004}}
         - {label: f20_a10, set: {"operations[1].amplitude": 0.010}}
-  replicates: 2
+  replicates: 3
   collect:
     - {group: passed, records: all}
     - {group: places, records: all}

@@ -16,9 +16,12 @@ above the sieve, which moves with the rig) and the median height above the sieve
 those still above it (``z50_*`` [m]), both averaged over the frames of the 0.1 s before,
 the mass passed at the end, the rate over the first 0.5 s of vibration, the time
 after the start at which half of the layer had passed and the largest overlap of any
-contact over the run over the smaller radius (``max_overlap``); and writes ``--figure``
-(default ``passed_against_time.png``): the number passed and the number in the lower
-half against time since the vibration started, per case, one line per replicate.
+contact over the run over the smaller radius (``max_overlap``); then per case the mean
+and the range over its replicates of the counts at 0.5 and 1 s, the median height at
+1 s and the largest overlap, with the cases whose ranges do not overlap; and writes
+``--figure`` (default ``passed_against_time.png``): the number passed and the number in
+the lower half against time since the vibration started, per case, one line per
+replicate.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ SIEVE = 1  # wall index of the sieve (reduced.yaml lists pipe, sieve, funnel, bo
 LOWER_HALF = 0.06
 #: the frames averaged for the penetration at a time [s]
 WINDOW = 0.1
+#: the figure's line style per replicate of a case
+LINE_STYLES = ("-", "--", ":")
 
 
 def passed(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -136,6 +141,45 @@ def describe(label: str) -> str:
     return f"{int(f[1:])} Hz, {int(a[1:]) / 10:.1f} cm"
 
 
+#: the quantities of ``row`` summarised over the replicates of a case
+SUMMARISED = ("n_0.5", "n_1", "low_0.5", "low_0.75", "low_1", "z50_1", "max_overlap")
+
+
+def mean_and_range(values: list[float]) -> tuple[float, float, float, int]:
+    """Mean, smallest and largest of the replicates' values and how many there are
+    (NaN ones, of a member that stopped before, left out)."""
+    finite = [v for v in values if np.isfinite(v)]
+    if not finite:
+        return np.nan, np.nan, np.nan, 0
+    return float(np.mean(finite)), float(min(finite)), float(max(finite)), len(finite)
+
+
+def apart(a: tuple, b: tuple) -> bool:
+    """Whether two cases' replicate ranges (``mean_and_range``) do not overlap: the
+    difference between the cases stands above the scatter of the replicates."""
+    return a[2] < b[1] or b[2] < a[1]
+
+
+def summary(rows: list[dict]) -> dict[str, dict[str, tuple]]:
+    """Per quantity of SUMMARISED and per case label (in the order first seen): mean and
+    range over the replicates."""
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    return {q: {lab: mean_and_range([r[q] for r in rows if r["label"] == lab])
+                for lab in labels} for q in SUMMARISED}
+
+
+def print_summary(rows: list[dict]) -> None:
+    print("\nmean [smallest, largest] (replicates) per case; 'apart from': the cases whose "
+          "ranges do not overlap this one's")
+    for q, by_label in summary(rows).items():
+        print(f"{q}:")
+        for lab, s in by_label.items():
+            others = [o for o, so in by_label.items() if o != lab and s[3] and so[3]
+                      and apart(s, so)]
+            print(f"  {lab:>8}: {s[0]:8.3g} [{s[1]:.3g}, {s[2]:.3g}] ({s[3]})  apart from: "
+                  f"{', '.join(others) or 'none'}")
+
+
 def figure(members: list[tuple[str, Path]], path: Path) -> None:
     import matplotlib
 
@@ -151,7 +195,7 @@ def figure(members: list[tuple[str, Path]], path: Path) -> None:
     for label, runs in by_label.items():
         colour = None
         for k, (t, n, tf, lower) in enumerate(runs):  # replicates: one colour
-            style = {"lw": 1.2, "ls": "-" if k == 0 else "--", "color": colour}
+            style = {"lw": 1.2, "ls": LINE_STYLES[k % len(LINE_STYLES)], "color": colour}
             line, = ax_n.plot(t, n, label=describe(label) if k == 0 else None, **style)
             colour = line.get_color()
             ax_low.plot(tf, lower, **{**style, "color": colour})
@@ -162,8 +206,8 @@ def figure(members: list[tuple[str, Path]], path: Path) -> None:
     ax_n.set_ylabel("small particles passed (cumulative) [1]")
     ax_low.set_ylabel(f"small particles < {LOWER_HALF} m above the sieve [1]")
     ax_n.legend(fontsize=8)
-    fig.suptitle("Seed 004 vibrated bed, reduced (600 small particles; Fig. 31); "
-                 "solid: seed 4, dashed: seed 5", fontsize=9)
+    fig.suptitle("Seed 004 vibrated bed, reduced (600 small particles; Fig. 31); replicates "
+                 "solid, dashed, dotted (the sweep's seeds 4, 5, 6)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     print(f"wrote {path}")
@@ -185,10 +229,13 @@ def main() -> None:
             *(f"low_{m:g}" for m in MARKS), *(f"z50_{m:g}" for m in MARKS),
             "mass_end", "rate_0_0.5", "t_half", "max_overlap"]
     print(" | ".join(cols))
+    rows = []
     for label, p in members:
         r = row(label, p)
+        rows.append(r)
         print(" | ".join(f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c])
                          for c in cols))
+    print_summary(rows)
     figure(members, args.figure)
 
 
