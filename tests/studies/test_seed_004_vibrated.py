@@ -112,6 +112,7 @@ def drop_through_the_sieve(tmp_path: Path, diameter: float, speed: float, durati
                            "velocities": [[0.0, 0.0, -speed]]}]
     study["operations"] = []
     study.pop("sweep")
+    study["seed"] = 11  # not the study's 4: read back by the report (nothing is random here)
     study["run"] = {"dt": 3.0e-5, "duration": duration, "impact_speed": 3.0}
     study["output"] = {"path": "drop.nc", "every": 0.01, "checkpoint_interval": 0}
     for mesh in ("sieve.stl", "funnel.stl"):
@@ -135,6 +136,11 @@ def test_a_small_sphere_passes_the_sieve_and_is_counted(tmp_path):
     assert passed["crossed_total"].values[-1, small] == 1
     assert passed["crossed_mass_total"].values[-1, small] == pytest.approx(
         2650.0 * np.pi / 6 * 0.006**3, rel=1e-9)
+    # the report reads the seed the run was given back from its output
+    spec = importlib.util.spec_from_file_location("vibrated_report", FOLDER / "report.py")
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    assert report.seed_of(tmp_path / "drop.nc") == 11
 
 
 def test_a_bead_stays_on_the_sieve(tmp_path):

@@ -43,8 +43,9 @@ SIEVE = 1  # wall index of the sieve (reduced.yaml lists pipe, sieve, funnel, bo
 LOWER_HALF = 0.06
 #: the frames averaged for the penetration at a time [s]
 WINDOW = 0.1
-#: the figure's line style per replicate of a case
-LINE_STYLES = ("-", "--", ":")
+#: the figure's line style per seed (the sweep's replicates: seeds 4, 5, 6), in the
+#: order of the seeds found
+LINE_STYLES = ("-", "--", ":", "-.")
 
 
 def passed(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -58,6 +59,16 @@ def passed(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         return (np.asarray(g["time"].values, float),
                 np.asarray(g["crossed_total"].values[:, small], float),
                 np.asarray(g["crossed_mass_total"].values[:, small], float), charged)
+
+
+def seed_of(path: Path) -> int:
+    """The seed a member ran with: its recorded study with its recorded overrides."""
+    from granflow.io.study import recorded_study
+
+    with xr.open_dataset(path) as frames:
+        study = recorded_study(frames.attrs.get("study", ""),
+                               frames.attrs.get("study_overrides"))
+    return int(study.get("seed", 0))
 
 
 def largest_overlap(path: Path) -> float:
@@ -111,7 +122,8 @@ def row(label: str, path: Path) -> dict:
     tf, median, lower = penetration(path)
     marks |= {f"z50_{m:g}": window_mean(tf, median, VIBRATION_START + m) for m in MARKS}
     marks |= {f"low_{m:g}": window_mean(tf, lower, VIBRATION_START + m) for m in MARKS}
-    return {"label": label, "member": path.stem, "last": float(t[-1]), "charged": charged,
+    return {"label": label, "member": path.stem, "seed": seed_of(path), "last": float(t[-1]),
+            "charged": charged,
             **marks, "mass_end": float(mass[-1]), "max_overlap": largest_overlap(path),
             "rate_0_0.5": (marks["n_0.5"] - marks["n_0"]) / 0.5,
             "t_half": float(t[half[0]] - VIBRATION_START) if half.size else float("nan")}
@@ -187,15 +199,19 @@ def figure(members: list[tuple[str, Path]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     by_label: dict[str, list[tuple]] = defaultdict(list)
+    seeds: list[int] = []
     for label, p in members:
         t, n, _, _ = passed(p)
         tf, _, lower = penetration(p)
-        by_label[label].append((t - VIBRATION_START, n, tf - VIBRATION_START, lower))
+        seed = seed_of(p)
+        seeds += [seed] if seed not in seeds else []
+        by_label[label].append((seed, t - VIBRATION_START, n, tf - VIBRATION_START, lower))
+    styles = {s: LINE_STYLES[k % len(LINE_STYLES)] for k, s in enumerate(sorted(seeds))}
     fig, (ax_n, ax_low) = plt.subplots(1, 2, figsize=(9.0, 3.8), dpi=90)
     for label, runs in by_label.items():
         colour = None
-        for k, (t, n, tf, lower) in enumerate(runs):  # replicates: one colour
-            style = {"lw": 1.2, "ls": LINE_STYLES[k % len(LINE_STYLES)], "color": colour}
+        for k, (seed, t, n, tf, lower) in enumerate(sorted(runs, key=lambda r: r[0])):
+            style = {"lw": 1.2, "ls": styles[seed], "color": colour}  # a case: one colour
             line, = ax_n.plot(t, n, label=describe(label) if k == 0 else None, **style)
             colour = line.get_color()
             ax_low.plot(tf, lower, **{**style, "color": colour})
@@ -206,8 +222,9 @@ def figure(members: list[tuple[str, Path]], path: Path) -> None:
     ax_n.set_ylabel("small particles passed (cumulative) [1]")
     ax_low.set_ylabel(f"small particles < {LOWER_HALF} m above the sieve [1]")
     ax_n.legend(fontsize=8)
-    fig.suptitle("Seed 004 vibrated bed, reduced (600 small particles; Fig. 31); replicates "
-                 "solid, dashed, dotted (the sweep's seeds 4, 5, 6)", fontsize=9)
+    names = {"-": "solid", "--": "dashed", ":": "dotted", "-.": "dash-dot"}
+    fig.suptitle("Seed 004 vibrated bed, reduced (600 small particles; Fig. 31); "
+                 + ", ".join(f"{names[ls]}: seed {s}" for s, ls in styles.items()), fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     print(f"wrote {path}")
@@ -225,7 +242,7 @@ def main() -> None:
         members += members_of_sweep(combined)
     if not members:
         parser.error("give --sweep COMBINED.nc or LABEL=PATH members")
-    cols = ["label", "member", "last", "charged", *(f"n_{m:g}" for m in MARKS),
+    cols = ["label", "member", "seed", "last", "charged", *(f"n_{m:g}" for m in MARKS),
             *(f"low_{m:g}" for m in MARKS), *(f"z50_{m:g}" for m in MARKS),
             "mass_end", "rate_0_0.5", "t_half", "max_overlap"]
     print(" | ".join(cols))
