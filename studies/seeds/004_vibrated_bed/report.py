@@ -182,12 +182,13 @@ def summary(rows: list[dict]) -> dict[str, dict[str, tuple]]:
 
 def print_summary(rows: list[dict]) -> None:
     print("\nmean [smallest, largest] (replicates) per case; 'apart from': the cases whose "
-          "ranges do not overlap this one's")
+          "ranges do not overlap this one's (two replicates or more in both)")
     for q, by_label in summary(rows).items():
         print(f"{q}:")
         for lab, s in by_label.items():
-            others = [o for o, so in by_label.items() if o != lab and s[3] and so[3]
-                      and apart(s, so)]
+            # a range needs two replicates at least to say anything about the scatter
+            others = [o for o, so in by_label.items() if o != lab and s[3] >= 2
+                      and so[3] >= 2 and apart(s, so)]
             print(f"  {lab:>8}: {s[0]:8.3g} [{s[1]:.3g}, {s[2]:.3g}] ({s[3]})  apart from: "
                   f"{', '.join(others) or 'none'}")
 
