@@ -51,6 +51,28 @@ def test_the_full_variant_has_the_thesis_numbers():
     assert walls["x_hi"].point[0] == 0.3 and walls["y_hi"].point[1] == 0.3
 
 
+def test_the_full_expanding_shaft_has_the_thesis_numbers():
+    """Section 6.1.3: a 30 cm throat, size ratio 1:4, about 40,000 pellets, descent at
+    0.06 m/s; its sweep's cones widen 0.6 m below the throat at shaft angles 90, 86.5
+    and 83 degrees (radius 0.15 + 0.6 tan(90 deg - angle))."""
+    model = load_study(FOLDER / "expanding_shaft_full.yaml").model
+    walls = {w.name: w for w in model.walls}
+    assert walls["throat"].radius == 0.15 and walls["shaft"].radius_max == 0.15
+    assert walls["shaft"].length_min == -0.6
+    coke = coke_entries(model)
+    assert sum(p.count for p in coke) == 552 and all(p.size.mean == 0.020 for p in coke)
+    assert model.operations[0].layers[0].count == 40000
+    assert descent_velocity(model) == -0.06
+    # ten seconds of descent take the layers through the 0.6 m cone
+    assert model.run.duration - model.operations[1].velocity[2].end >= 0.6 / 0.06 - 1e-9
+    members = expand(load_sweep(FOLDER / "expanding_shaft_full.yaml"))
+    assert len(members) == 3
+    for m, angle in zip(members, (90.0, 86.5, 83.0), strict=True):
+        r = load_study(FOLDER / "expanding_shaft_full.yaml", m.overrides).model.walls[1]
+        want = 0.15 + 0.6 * np.tan(np.radians(90.0 - angle))
+        assert r.radius_min == pytest.approx(want, abs=1e-4)
+
+
 def test_the_sweep_members_have_their_ratio_velocity_and_one_coke_mass():
     sweep = load_sweep(FOLDER / "reduced.yaml")
     members = expand(sweep)
