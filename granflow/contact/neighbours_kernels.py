@@ -369,7 +369,9 @@ def _dense_row(t, nx, ny, nz, cell_start, items, item_cell, item_xyzr, item_body
                item_flags, skin, n_real, origin, out, start, write, limit):
     """Count (and, if ``write``, store from ``out[start]``, at most ``limit``) the
     partners of the particle at binned position ``t`` in the runs of its half stencil;
-    the rules for periodic ghosts are those of :func:`_search_row`."""
+    the rules for periodic ghosts are those of :func:`_search_row`. The candidate test is
+    written out here and there on purpose: as one inlined helper taking the binned arrays
+    it measured 7x slower (a dense build of P2 4.4 -> 29.6 ms, one thread)."""
     i = items[t]
     c = item_cell[t]
     cz = c % nz
