@@ -106,10 +106,10 @@ class Run(_Strict):
         False, description="split the energy balance's dissipation by mechanism from its "
         "residual every step, in the contact law's own pass (laws with ledger kernels: "
         "hertz_mindlin, linear_spring_dashpot), the full-step velocities extrapolated "
-        "from the step before; about +7 % of a step on P1 early in its settling and +16 % "
-        "on a dense bed of its size (benchmarks/run_accuracy_cost.py), hence off by "
-        "default. Without it the analysis frictional_work takes a separate pass with the "
-        "exact velocities (+40 to +160 %)")
+        "from the step before; about +7 to +9 % of a step on P1 early in its settling and "
+        "+16 to +24 % on a dense bed of its size (benchmarks/run_accuracy_cost.py, quiet "
+        "and loaded machine), hence off by default. Without it the analysis "
+        "frictional_work takes a separate pass with the exact velocities (+40 to +160 %)")
 
     @_model_validator(mode="after")
     def _one_of(self) -> Run:
