@@ -126,6 +126,16 @@ def set_motion(sim: Any, walls: list[Any], velocity: np.ndarray, omega: np.ndarr
     return moving
 
 
+def translate_walls(sim: Any, walls: list[Any], shift: np.ndarray, velocity: np.ndarray,
+                    was_moving: bool) -> bool:
+    """Move ``walls`` by ``shift`` [m] this step, at ``velocity`` [m/s] (their motion for
+    the contact kernels, no rotation); returns whether they move (:func:`set_motion`)."""
+    if np.any(shift):
+        for w in walls:
+            w.move(shift)
+    return set_motion(sim, walls, velocity, np.zeros(3), np.zeros(3), was_moving)
+
+
 def up_axis(sim: Any, op: Any) -> None:
     """Operations that talk of heights need gravity along -z."""
     g = np.asarray(sim.gravity, dtype=np.float64)

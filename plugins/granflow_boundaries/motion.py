@@ -56,7 +56,7 @@ from granflow.interfaces import Operation, PluginConfig
 from granflow.plugin.fields import Direction, Finite, NonNegative, Positive, Vec3
 from granflow.plugin.schedule import ValueSpec
 
-from ._common import WallPoses, claim_walls, find_walls, set_motion
+from ._common import WallPoses, claim_walls, find_walls, set_motion, translate_walls
 
 
 def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -237,9 +237,6 @@ class VibrateWalls(_WallMover):
         target = self.displacement(t0 + dt)
         d = target - self.applied
         v = self.speed(t0 + 0.5 * dt) * self.e
-        for w in self.walls:
-            if d.any():
-                w.move(d)
-        self._moving = set_motion(sim, self.walls, v, np.zeros(3), np.zeros(3), self._moving)
+        self._moving = translate_walls(sim, self.walls, d, v, self._moving)
         self.applied = target
         self._begin_work(sim, d)

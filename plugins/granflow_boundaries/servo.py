@@ -92,7 +92,7 @@ from granflow.plugin.operation_support import (
 )
 from granflow.plugin.schedule import ValueSpec
 
-from ._common import WallPoses, claim_walls, find_walls, set_motion
+from ._common import WallPoses, claim_walls, find_walls, translate_walls
 
 
 class ServoWall(Operation):
@@ -193,12 +193,8 @@ class ServoWall(Operation):
             if v == raw:
                 self.integral += err * dt
         self.velocity = v
-        d = v * dt * self.e
-        for w in self.walls:
-            if v != 0.0:
-                w.move(d)
-        self._moving = set_motion(sim, self.walls, v * self.e, np.zeros(3), np.zeros(3),
-                                  self._moving)
+        self._moving = translate_walls(sim, self.walls, v * dt * self.e, v * self.e,
+                                       self._moving)
         self.displacement += v * dt
 
     def after_step(self, sim: Any) -> None:

@@ -72,7 +72,7 @@ from granflow.plugin.operation_support import (
     stream_name_field,
 )
 
-from ._common import WallPoses, claim_walls, find_walls, set_motion
+from ._common import WallPoses, claim_walls, find_walls, translate_walls
 
 
 class FreeWall(Operation):
@@ -147,12 +147,8 @@ class FreeWall(Operation):
             else:
                 v = self.velocity + dt * accel
         self.velocity = v
-        if v != 0.0:
-            d = v * dt * self.e
-            for w in self.walls:
-                w.move(d)
-        self._moving = set_motion(sim, self.walls, v * self.e, np.zeros(3), np.zeros(3),
-                                  self._moving)
+        self._moving = translate_walls(sim, self.walls, v * dt * self.e, v * self.e,
+                                       self._moving)
         self.displacement += v * dt
 
     def after_step(self, sim: Any) -> None:
