@@ -88,21 +88,165 @@ def cell_solid_volumes(position, radius, weight, lower, spacing, shape, gt, gw):
     return volume, over_d
 
 
+@numba.njit(cache=True)
+def seven_point_pattern(n0, n1, n2):
+    """The CSR pattern (``indptr``, ``indices``, int32) of the 7-point matrix on an
+    ``n0 x n1 x n2`` grid, cell ``(i, j, k)`` at row ``(i n1 + j) n2 + k``: per row its
+    neighbours along axes 0, 1, 2 (those that exist) and itself, columns ascending."""
+    n = n0 * n1 * n2
+    indptr = np.empty(n + 1, np.int32)
+    indices = np.empty(7 * n - 2 * (n1 * n2 + n0 * n2 + n0 * n1), np.int32)
+    s0 = n1 * n2
+    slot = 0
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                c = (i * n1 + j) * n2 + k
+                indptr[c] = slot
+                if i > 0:
+                    indices[slot] = c - s0
+                    slot += 1
+                if j > 0:
+                    indices[slot] = c - n2
+                    slot += 1
+                if k > 0:
+                    indices[slot] = c - 1
+                    slot += 1
+                indices[slot] = c
+                slot += 1
+                if k < n2 - 1:
+                    indices[slot] = c + 1
+                    slot += 1
+                if j < n1 - 1:
+                    indices[slot] = c + n2
+                    slot += 1
+                if i < n0 - 1:
+                    indices[slot] = c + s0
+                    slot += 1
+    indptr[n] = slot
+    return indptr, indices
+
+
 @numba.njit(cache=True, error_model="numpy")
-def fill_axis_conductances(face_a, face_b, both, lo, hi, speed, scale, slot_lo_hi,
-                           slot_hi_lo, data, diagonal, conductance):
-    """One axis's faces into the porous-bed matrix: each face's conductance ``g = scale
-    / (a_f + b_f (s_lo + s_hi))`` (0 unless both its cells take part) as ``-g`` into its
-    two off-diagonal slots of the CSR ``data`` and ``+g`` onto both cells' ``diagonal``;
-    ``conductance`` gets ``g``. ``scale`` is the face area over the cell spacing."""
-    for f in range(lo.size):
-        i = lo[f]
-        j = hi[f]
-        g = 0.0
-        if both[f]:
-            g = scale / (face_a[f] + face_b[f] * (speed[i] + speed[j]))
-        conductance[f] = g
-        data[slot_lo_hi[f]] = -g
-        data[slot_hi_lo[f]] = -g
-        diagonal[i] += g
-        diagonal[j] += g
+def _axis_conductances(face_a, face_b, both, speed, scale, n0, n1, n2, axis, out):
+    """``out[f] = scale / (a_f + b_f (s_lo + s_hi))`` for the faces normal to ``axis``
+    (flat in the face grid's C order; 0 unless both cells take part)."""
+    m0 = n0 - 1 if axis == 0 else n0
+    m1 = n1 - 1 if axis == 1 else n1
+    m2 = n2 - 1 if axis == 2 else n2
+    step = n1 * n2 if axis == 0 else (n2 if axis == 1 else 1)
+    for i in range(m0):
+        for j in range(m1):
+            for k in range(m2):
+                f = (i * m1 + j) * m2 + k
+                lo = (i * n1 + j) * n2 + k
+                g = 0.0
+                if both[f]:
+                    g = scale / (face_a[f] + face_b[f] * (speed[lo] + speed[lo + step]))
+                out[f] = g
+
+
+@numba.njit(cache=True, error_model="numpy")
+def fill_matrix(face_a0, face_b0, both0, face_a1, face_b1, both1, face_a2, face_b2,
+                both2, speed, scale, outlet_area, outlet_half_h, alpha_mu, beta_rho,
+                outlet_open,
+                active, n0, n1, n2, data, g0, g1, g2):
+    """The porous-bed matrix's values into the CSR ``data`` of :func:`seven_point_pattern`
+    and the faces' conductances ``g_a = scale[a] / (a_f + b_f (s_lo + s_hi))`` per axis
+    (0 unless both cells of the face take part) into ``g0, g1, g2``: ``-g`` off the
+    diagonal; on it the sum of the cell's six faces' ``g`` (added in the order x-, x+,
+    y-, y+, z-, z+), plus, on an open outlet cell (``k = n2 - 1``), the outlet face's
+    ``outlet_area / (outlet_half_h (alpha_mu + beta_rho s))``; 1 on a cell taking no
+    part."""
+    _axis_conductances(face_a0, face_b0, both0, speed, scale[0], n0, n1, n2, 0, g0)
+    _axis_conductances(face_a1, face_b1, both1, speed, scale[1], n0, n1, n2, 1, g1)
+    _axis_conductances(face_a2, face_b2, both2, speed, scale[2], n0, n1, n2, 2, g2)
+    s0 = n1 * n2
+    slot = 0
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                c = (i * n1 + j) * n2 + k
+                f1 = (i * (n1 - 1) + j) * n2 + k      # the face to j + 1 (axis 1)
+                f2 = (i * n1 + j) * (n2 - 1) + k      # the face to k + 1 (axis 2)
+                diagonal = 0.0
+                if i > 0:
+                    g = g0[c - s0]
+                    diagonal += g
+                    data[slot] = -g
+                    slot += 1
+                if i < n0 - 1:
+                    diagonal += g0[c]
+                if j > 0:
+                    g = g1[f1 - n2]
+                    diagonal += g
+                    data[slot] = -g
+                    slot += 1
+                if j < n1 - 1:
+                    diagonal += g1[f1]
+                if k > 0:
+                    g = g2[f2 - 1]
+                    diagonal += g
+                    data[slot] = -g
+                    slot += 1
+                if k < n2 - 1:
+                    diagonal += g2[f2]
+                elif outlet_open[i * n1 + j]:
+                    diagonal += outlet_area / (outlet_half_h
+                                               * (alpha_mu[c] + beta_rho[c] * speed[c]))
+                if not active[c]:
+                    diagonal = 1.0
+                data[slot] = diagonal
+                slot += 1
+                if k < n2 - 1:
+                    data[slot] = -g2[f2]
+                    slot += 1
+                if j < n1 - 1:
+                    data[slot] = -g1[f1]
+                    slot += 1
+                if i < n0 - 1:
+                    data[slot] = -g0[c]
+                    slot += 1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def cell_speeds(p, g0, g1, g2, area, outlet_half_h, alpha_mu, beta_rho, speed,
+                outlet_open, inlet_open, inlet_face_velocity, active, n0, n1, n2, out):
+    """Each cell's superficial speed ``|u|`` into ``out``: per axis ``u_a`` the mean of
+    its two faces' fluxes ``g (p_lo - p_hi)`` over the face area, the outlet face's flux
+    ``area / (outlet_half_h (alpha_mu + beta_rho s)) p`` and the inlet's velocity
+    included; 0 on
+    a cell taking no part. (The numpy form: ``PorousSolver._cell_velocity``.)"""
+    s0 = n1 * n2
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                c = (i * n1 + j) * n2 + k
+                if not active[c]:
+                    out[c] = 0.0
+                    continue
+                f1 = (i * (n1 - 1) + j) * n2 + k
+                f2 = (i * n1 + j) * (n2 - 1) + k
+                u0 = 0.0
+                if i < n0 - 1:
+                    u0 += 0.5 * (g0[c] * (p[c] - p[c + s0])) / area[0]
+                if i > 0:
+                    u0 += 0.5 * (g0[c - s0] * (p[c - s0] - p[c])) / area[0]
+                u1 = 0.0
+                if j < n1 - 1:
+                    u1 += 0.5 * (g1[f1] * (p[c] - p[c + n2])) / area[1]
+                if j > 0:
+                    u1 += 0.5 * (g1[f1 - n2] * (p[c - n2] - p[c])) / area[1]
+                u2 = 0.0
+                if k < n2 - 1:
+                    u2 += 0.5 * (g2[f2] * (p[c] - p[c + 1])) / area[2]
+                if k > 0:
+                    u2 += 0.5 * (g2[f2 - 1] * (p[c - 1] - p[c])) / area[2]
+                if k == n2 - 1 and outlet_open[i * n1 + j]:
+                    conductance = area[2] / (outlet_half_h
+                                             * (alpha_mu[c] + beta_rho[c] * speed[c]))
+                    flux = conductance * p[c]
+                    u2 += 0.5 * flux / area[2]
+                if k == 0 and inlet_open[i * n1 + j]:
+                    u2 += 0.5 * inlet_face_velocity
+                out[c] = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)

@@ -72,7 +72,7 @@ from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
 from .pore_amg import smoothed_aggregation
-from .porous_kernels import fill_axis_conductances
+from .porous_kernels import cell_speeds, fill_matrix, seven_point_pattern
 
 #: below this many cells the linear systems are solved directly
 DIRECT_LIMIT = 4_000
@@ -171,53 +171,23 @@ class _PhaseClock:
 @dataclass
 class _GridPattern:
     """What depends on the grid's shape only: per axis the slices of the low and the
-    high cell of each interior face, and the 7-point matrix's CSR pattern with, per CSR
-    slot, which of the values ``[-g_0, -g_1, -g_2 (low->high), the same (high->low),
-    diagonal]`` lands there."""
+    high cell of each interior face, and the 7-point matrix's CSR pattern
+    (:func:`~granflow_gas.porous_kernels.seven_point_pattern`)."""
 
     shape: tuple[int, int, int]
     lo: list[tuple[slice, ...]]
     hi: list[tuple[slice, ...]]
     indices: np.ndarray
     indptr: np.ndarray
-    source: np.ndarray
-    #: per axis the faces' low and high cells (flat), the CSR slots of (low, high) and
-    #: (high, low), and each cell's diagonal slot
-    lo_cells: list[np.ndarray] = field(default_factory=list)
-    hi_cells: list[np.ndarray] = field(default_factory=list)
-    slot_lo_hi: list[np.ndarray] = field(default_factory=list)
-    slot_hi_lo: list[np.ndarray] = field(default_factory=list)
-    slot_diagonal: np.ndarray | None = None
 
     @classmethod
     def build(cls, shape: tuple[int, int, int]) -> _GridPattern:
-        n = int(np.prod(shape))
-        idx = np.arange(n).reshape(shape)
-        lo_sl, hi_sl, lo_flat, hi_flat = [], [], [], []
+        lo_sl, hi_sl = [], []
         for ax in range(3):
-            lo = tuple(slice(0, -1) if a == ax else slice(None) for a in range(3))
-            hi = tuple(slice(1, None) if a == ax else slice(None) for a in range(3))
-            lo_sl.append(lo)
-            hi_sl.append(hi)
-            lo_flat.append(idx[lo].ravel())
-            hi_flat.append(idx[hi].ravel())
-        rows = np.concatenate(lo_flat + hi_flat + [idx.ravel()])
-        cols = np.concatenate(hi_flat + lo_flat + [idx.ravel()])
-        # no entry twice: the CSR conversion keeps each value, here its COO position + 1
-        order = sp.csr_matrix((np.arange(1, rows.size + 1, dtype=np.float64),
-                               (rows, cols)), shape=(n, n))
-        order.sort_indices()
-        source = order.data.astype(np.int64) - 1
-        # where each COO entry went: its CSR slot
-        slot = np.empty_like(source)
-        slot[source] = np.arange(source.size)
-        m = [f.size for f in lo_flat]
-        offsets = np.cumsum([0] + m + m)
-        return cls(shape, lo_sl, hi_sl, order.indices, order.indptr, source,
-                   lo_flat, hi_flat,
-                   [slot[offsets[a]:offsets[a + 1]] for a in range(3)],
-                   [slot[offsets[3 + a]:offsets[4 + a]] for a in range(3)],
-                   slot[offsets[6]:])
+            lo_sl.append(tuple(slice(0, -1) if a == ax else slice(None) for a in range(3)))
+            hi_sl.append(tuple(slice(1, None) if a == ax else slice(None) for a in range(3)))
+        indptr, indices = seven_point_pattern(*shape)
+        return cls(shape, lo_sl, hi_sl, indices, indptr)
 
 
 @dataclass
@@ -235,6 +205,19 @@ class _Bed:
     inlet_open: np.ndarray        # (n_a, n_b) bool: the active inlet cells
     outlet_open: np.ndarray       # (n_a, n_b) bool: the active outlet cells
     inlet_face_velocity: float    # through the open inlet cells [m/s]
+    # the same, flat (C order), for the kernels
+    active_flat: np.ndarray = field(init=False)
+    alpha_mu_flat: np.ndarray = field(init=False)
+    beta_rho_flat: np.ndarray = field(init=False)
+    inlet_open_flat: np.ndarray = field(init=False)
+    outlet_open_flat: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.active_flat = np.ascontiguousarray(self.active).reshape(-1)
+        self.alpha_mu_flat = np.ascontiguousarray(self.alpha_mu).reshape(-1)
+        self.beta_rho_flat = np.ascontiguousarray(self.beta_rho).reshape(-1)
+        self.inlet_open_flat = np.ascontiguousarray(self.inlet_open).reshape(-1)
+        self.outlet_open_flat = np.ascontiguousarray(self.outlet_open).reshape(-1)
 
 
 class PorousSolver:
@@ -307,7 +290,7 @@ class PorousSolver:
             p, lin_it = self._linear_solve(A, rhs, p, inner, clock)
             linear_iterations.append(lin_it)
             with clock("assembly"):
-                new_speed = np.linalg.norm(self._cell_velocity(p, bed, g, speed), axis=1)
+                new_speed = self._speeds(p, bed, g, speed)
                 f = new_speed - speed
                 f_norm = float(np.linalg.norm(f))
                 if f_norm > last_f_norm:        # a step that made things worse
@@ -396,25 +379,25 @@ class PorousSolver:
         conductances per axis (flat)."""
         pat = self._pattern
         n = speed.size
-        if self._values is None or self._values.shape[0] != pat.source.size:
-            self._values = np.empty(pat.source.size)
-        data = self._values
-        diag = np.zeros(n)
-        g = []
-        for ax in range(3):
-            gf = np.empty(pat.lo_cells[ax].size)
-            fill_axis_conductances(bed.face_a[ax], bed.face_b[ax], bed.both[ax],
-                                   pat.lo_cells[ax], pat.hi_cells[ax], speed,
-                                   float(self.area[ax] / self.h[ax]), pat.slot_lo_hi[ax],
-                                   pat.slot_hi_lo[ax], data, diag, gf)
-            g.append(gf)
-        diag = diag.reshape(pat.shape)
-        diag[:, :, -1] += self._outlet_conductance(bed, speed)
-        # cells taking no part: p = 0 there (decoupled), reported as NaN
-        diag[~bed.active] = 1.0
-        data[pat.slot_diagonal] = diag.ravel()
-        A = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(n, n))
+        if self._values is None or self._values.shape[0] != pat.indices.size:
+            self._values = np.empty(pat.indices.size)
+        g = [np.empty(a.size) for a in bed.face_a]
+        fill_matrix(bed.face_a[0], bed.face_b[0], bed.both[0], bed.face_a[1], bed.face_b[1],
+                    bed.both[1], bed.face_a[2], bed.face_b[2], bed.both[2], speed,
+                    self.area / self.h, float(self.area[2]), float(0.5 * self.h[2]),
+                    bed.alpha_mu_flat, bed.beta_rho_flat, bed.outlet_open_flat,
+                    bed.active_flat, *pat.shape, self._values, *g)
+        A = sp.csr_matrix((self._values, pat.indices, pat.indptr), shape=(n, n))
         return A, g
+
+    def _speeds(self, p, bed: _Bed, g, speed) -> np.ndarray:
+        """Each cell's speed ``|u|`` of :meth:`_cell_velocity` (one numba pass)."""
+        out = np.empty(p.size)
+        cell_speeds(p, g[0], g[1], g[2], self.area, float(0.5 * self.h[2]),
+                    bed.alpha_mu_flat, bed.beta_rho_flat, speed, bed.outlet_open_flat,
+                    bed.inlet_open_flat, bed.inlet_face_velocity, bed.active_flat,
+                    *bed.active.shape, out)
+        return out
 
     def _fluxes(self, p, bed: _Bed, g):
         """Per axis, the volume flow [m^3/s] through each interior face, low to high

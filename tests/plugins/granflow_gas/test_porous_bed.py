@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from pydantic import ValidationError
 
 import granflow_gas.porous_solver as porous_solver
@@ -211,6 +212,51 @@ def test_matrix_against_a_face_by_face_assembly():
             oracle[i, i] += area[2] / (0.5 * h[2] * (alpha[c] * mu + beta[c] * rho * s[c]))
     assert not bed.active[0, 0, 0] and not bed.active[2, 2, 2]
     np.testing.assert_allclose(A.toarray(), oracle, rtol=1e-13, atol=0.0)
+
+
+def test_pattern_against_scipy_assembly():
+    """The 7-point CSR pattern built in numba equals scipy's conversion of the (row,
+    column) pairs of every face both ways and the diagonal, on a grid with one axis of one
+    cell: the same ``indptr`` and ``indices``, exactly."""
+    for shape in ((3, 4, 5), (1, 3, 4), (2, 1, 6)):
+        pattern = porous_solver._GridPattern.build(shape)
+        index = np.arange(int(np.prod(shape))).reshape(shape)
+        rows, cols = [index.ravel()], [index.ravel()]
+        for ax in range(3):
+            lo = index[tuple(slice(0, -1) if a == ax else slice(None) for a in range(3))]
+            hi = index[tuple(slice(1, None) if a == ax else slice(None) for a in range(3))]
+            rows += [lo.ravel(), hi.ravel()]
+            cols += [hi.ravel(), lo.ravel()]
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        oracle = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(index.size,) * 2)
+        oracle.sort_indices()
+        np.testing.assert_array_equal(pattern.indptr, oracle.indptr)
+        np.testing.assert_array_equal(pattern.indices, oracle.indices)
+
+
+def test_speed_kernel_against_the_numpy_velocity():
+    """The numba pass giving each cell's speed for the next Picard step against the
+    norm of the numpy cell velocity (the mean of each axis's two face fluxes, outlet and
+    inlet faces included, 0 where a cell takes no part), on a bed with solid cells and a
+    closed pocket, the flow along x: equal to 1e-15."""
+    rng = np.random.default_rng(5)
+    shape = (5, 4, 3)
+    eps = 0.35 + 0.3 * rng.random(shape)
+    eps[2, 1:3, :] = 0.0
+    eps[1, 0, 0] = eps[0, 1, 0] = eps[0, 0, 1] = 0.0
+    d = np.full(shape, 0.004)
+    solver = PorousSolver((0.01, 0.012, 0.009), axis=0)
+    moved = np.transpose(eps, solver.order)
+    solver._pattern = porous_solver._GridPattern.build(moved.shape)
+    bed = solver._bed(moved, np.transpose(d, solver.order), 0.7, AIR["density"],
+                      AIR["viscosity"], 150.0, 1.75)
+    speed = np.where(bed.active.ravel(), 0.2 + rng.random(eps.size), 0.0)
+    _, g = solver._matrix(bed, speed)
+    p = np.where(bed.active.ravel(), rng.random(eps.size), 0.0)
+    oracle = np.linalg.norm(solver._cell_velocity(p, bed, g, speed), axis=1)
+    assert np.count_nonzero(oracle) < oracle.size      # cells taking no part are in it
+    np.testing.assert_allclose(solver._speeds(p, bed, g, speed), oracle, rtol=1e-15,
+                               atol=1e-15 * oracle.max())
 
 
 def test_closed_bed_is_refused():
