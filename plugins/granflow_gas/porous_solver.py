@@ -71,8 +71,9 @@ import scipy.sparse.linalg as spla
 from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
-from .pore_amg import smoothed_aggregation
+from .pore_amg import AMG_SEED
 from .porous_kernels import cell_speeds, fill_matrix, seven_point_pattern
+from .pressure_solver import conjugate_gradients
 
 #: below this many cells the linear systems are solved directly
 DIRECT_LIMIT = 4_000
@@ -90,6 +91,11 @@ ANDERSON_DEPTH = 5
 #: ... and the singular values of its normal equations' matrix below this fraction of
 #: the largest that it drops (directions the history does not tell apart)
 ANDERSON_RCOND = 1e-10
+#: the AMG hierarchy: at most this many levels, the coarsest at most this many unknowns,
+#: the prolongator's Jacobi weight over the spectral radius (pyamg's defaults)
+AMG_MAX_LEVELS = 10
+AMG_MAX_COARSE = 10
+AMG_JACOBI_WEIGHT = 4.0 / 3.0
 #: the void fraction at and below which a cell is solid (no flow through it)
 SOLID_VOID_FRACTION = 1e-12
 
@@ -481,24 +487,112 @@ class PorousSolver:
     def _cg(self, A, b, guess, rtol: float):
         """CG with the kept hierarchy from ``guess`` to ``rtol |b|``: (x, iterations,
         iterations per decade of residual reduction, converged)."""
-        count = [0]
-
-        def _count(_):
-            count[0] += 1
-
-        r0 = float(np.linalg.norm(b - A @ guess))
-        x, info = spla.cg(A, b, x0=guess, rtol=rtol, maxiter=MAX_CG_ITERATIONS,
-                          M=self._hierarchy.aspreconditioner(), callback=_count)
-        r1 = float(np.linalg.norm(b - A @ x))
+        norms: list[float] = []
+        levels, coarse = self._hierarchy.levels, self._hierarchy.coarse_solver
+        x, ok, its = conjugate_gradients(A, b, guess, lambda r: v_cycle(levels, coarse, r),
+                                         rtol * float(np.linalg.norm(b)),
+                                         MAX_CG_ITERATIONS, norms)
+        r0, r1 = norms
         decades = math.log10(r0 / r1) if r0 > 0 and r1 > 0 else 0.0
         # 0: too little reduction to measure (a start already close to the answer)
-        per_decade = count[0] / decades if decades > 0.5 else 0.0
-        return x, count[0], per_decade, info == 0
+        per_decade = its / decades if decades > 0.5 else 0.0
+        return x, its, per_decade, ok
 
     def _build(self, A):
         matrix = A.copy()
         matrix.eliminate_zeros()
-        self._hierarchy = smoothed_aggregation(matrix, "symmetric")
+        self._hierarchy = porous_hierarchy(matrix)
         self._hierarchy_size = A.shape[0]
         self._fresh_per_decade = None
         self.hierarchy_builds += 1
+
+
+def v_cycle(levels, coarse_solver, b: np.ndarray) -> np.ndarray:
+    """One V-cycle of a pyamg hierarchy (its ``levels`` and ``coarse_solver``) from
+    ``x = 0``: the preconditioner's ``M^-1 b``. It is what pyamg's ``aspreconditioner``
+    does, less the norms of the residual before and after the cycle that its ``solve``
+    computes (two products with the finest matrix, a quarter of a cycle)."""
+    if len(levels) == 1:
+        return coarse_solver(levels[0].A, b)
+    x = np.zeros_like(b)
+    _cycle(levels, coarse_solver, 0, x, b)
+    return x
+
+
+def _cycle(levels, coarse_solver, lvl: int, x: np.ndarray, b: np.ndarray) -> None:
+    level = levels[lvl]
+    level.presmoother(level.A, x, b)
+    coarse_b = level.R @ (b - level.A @ x)
+    if lvl == len(levels) - 2:
+        coarse_x = coarse_solver(levels[-1].A, coarse_b)
+    else:
+        coarse_x = np.zeros_like(coarse_b)
+        _cycle(levels, coarse_solver, lvl + 1, coarse_x, coarse_b)
+    x += level.P @ coarse_x
+    level.postsmoother(level.A, x, b)
+
+
+def porous_hierarchy(matrix: sp.csr_matrix):
+    """The smoothed-aggregation hierarchy (Vanek, Mandel and Brezina 1996) that
+    preconditions CG, built here from pyamg's parts with pyamg's default choices
+    (symmetric strength with threshold 0, standard aggregation, the constant as the
+    near-null space, the tentative prolongator smoothed by one Jacobi step weighted
+    ``4/3 / rho(D^-1 A)``, Galerkin coarse operators ``P^T A P`` down to 10 unknowns, a
+    pseudo-inverse on the coarsest), except where that was measured to cost without
+    helping, on the first matrix of 10^6 cells (``benchmarks/gas_frozen_bed.py
+    --porous-cells 1e6 --porous-random-field``):
+
+    * ``rho(D^-1 A)`` of the finest matrix is its Gershgorin bound (the largest row sum
+      of ``|A| / a_ii``: 2 for this weakly diagonally dominant M-matrix, where pyamg's
+      Arnoldi estimate gave 1.994; a bound, so the Jacobi step stays a smoother), the
+      coarser ones pyamg's estimate (there the bound is loose: 2.12 against 1.31);
+    * no candidate improvement (the constant is the near-null space of a pressure
+      Laplacian as it is);
+    * all operators CSR (pyamg keeps the coarse ones as BSR with 1 x 1 blocks, whose
+      Gauss-Seidel sweeps and products are about twice as slow);
+    * one forward Gauss-Seidel sweep before the coarse correction and one backward after
+      (a symmetric V-cycle, as CG needs), where pyamg sweeps both ways twice: 18 CG
+      iterations to 1e-8 instead of 14, at half the smoothing.
+
+    Set-up 1.9 s against 2.8-4.7 s for pyamg's with the same choices, 18 CG iterations
+    either way (CPU seconds, loaded 2-core machine). Reproducible: numpy's global
+    generator, which pyamg's estimate draws its start vector from, is seeded meanwhile
+    (as :mod:`granflow_gas.pore_amg` explains)."""
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.aggregation.tentative import fit_candidates
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+    from pyamg.strength import symmetric_strength_of_connection
+    from pyamg.util.linalg import approximate_spectral_radius
+
+    levels = []
+    A = sp.csr_matrix(matrix)
+    candidates = np.ones((A.shape[0], 1))
+    # the legacy global generator on purpose: pyamg's estimate draws from it
+    saved = np.random.get_state()  # noqa: NPY002
+    try:
+        np.random.seed(AMG_SEED)  # noqa: NPY002
+        while len(levels) < AMG_MAX_LEVELS - 1 and A.shape[0] > AMG_MAX_COARSE:
+            strength = symmetric_strength_of_connection(A, theta=0.0)
+            aggregates, _ = standard_aggregation(strength)
+            if aggregates.shape[1] in (0, A.shape[0]):   # nothing left to coarsen
+                break
+            tentative, candidates = fit_candidates(aggregates, candidates)
+            jacobi = sp.diags(1.0 / A.diagonal()) @ A
+            radius = (float(abs(jacobi).sum(axis=1).max()) if not levels
+                      else approximate_spectral_radius(jacobi))
+            tentative = sp.csr_matrix(tentative)
+            P = sp.csr_matrix(tentative - (AMG_JACOBI_WEIGHT / radius) * (jacobi @ tentative))
+            level = MultilevelSolver.Level()
+            level.A, level.P, level.R = A, P, sp.csr_matrix(P.T)
+            levels.append(level)
+            A = sp.csr_matrix(level.R @ A @ P)
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+    coarsest = MultilevelSolver.Level()
+    coarsest.A = A
+    levels.append(coarsest)
+    hierarchy = MultilevelSolver(levels, coarse_solver="pinv")
+    change_smoothers(hierarchy, ("gauss_seidel", {"sweep": "forward"}),
+                     ("gauss_seidel", {"sweep": "backward"}))
+    return hierarchy

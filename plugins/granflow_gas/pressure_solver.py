@@ -104,13 +104,19 @@ class PressureSolver:
 
 
 def conjugate_gradients(matrix: sp.csr_matrix, rhs: np.ndarray, guess: np.ndarray,
-                        preconditioner, target: float,
-                        max_iterations: int) -> tuple[np.ndarray, bool, int]:
+                        preconditioner, target: float, max_iterations: int,
+                        norms: list[float] | None = None) -> tuple[np.ndarray, bool, int]:
     """Preconditioned conjugate gradients from ``guess`` until the residual's norm is at
-    most ``target``: (x, converged, iterations)."""
+    most ``target``: (x, converged, iterations). ``norms``, if given, gets the initial
+    and the last residual's norm appended."""
     x = np.array(guess, dtype=np.float64)
     r = rhs - matrix @ x
-    if math.sqrt(float(r @ r)) <= target:
+    norm = math.sqrt(float(r @ r))
+    if norms is not None:
+        norms.append(norm)
+    if norm <= target:
+        if norms is not None:
+            norms.append(norm)
         return x, True, 0
     z = preconditioner(r)
     d = z.copy()
@@ -120,11 +126,16 @@ def conjugate_gradients(matrix: sp.csr_matrix, rhs: np.ndarray, guess: np.ndarra
         alpha = rz / float(d @ q)
         x += alpha * d
         r -= alpha * q
-        if math.sqrt(float(r @ r)) <= target:
+        norm = math.sqrt(float(r @ r))
+        if norm <= target:
+            if norms is not None:
+                norms.append(norm)
             return x, True, it
         z = preconditioner(r)
         rz_new = float(r @ z)
         d *= rz_new / rz
         d += z
         rz = rz_new
+    if norms is not None:
+        norms.append(norm)
     return x, False, max_iterations
