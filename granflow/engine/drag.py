@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from granflow.engine.drag_kernels import add_held_force
+from granflow.engine.drag_kernels import add_held_force, model_forces, slip_speeds
 from granflow.interfaces import DragLaw, GasAtParticles
 
 #: the explicit, held drag must resolve the particles' relaxation: a coupling time above
@@ -79,16 +79,24 @@ def fluid_forces(law: DragLaw, gas: GasAtParticles, velocity: np.ndarray,
     ``-eps grad p`` in the gas already leaves out), the whole force in Model B (its gas
     has ``-grad p`` and ``eps rho g``)."""
     eps = np.asarray(gas.void_fraction, np.float64)
-    slip = gas.velocity - velocity
+    n = len(eps)
+    u = np.asarray(gas.velocity, np.float64)
     k = gas.drag_coefficient
     if k is None:
-        k = drag_coefficients(law, eps, np.sqrt((slip**2).sum(axis=1)), radius,
-                              gas.density, gas.viscosity, gas.model)
-    drag = k[:, None] * slip
+        slip = np.empty(n)
+        slip_speeds(n, u, velocity, slip)
+        k = drag_coefficients(law, eps, slip, radius, gas.density, gas.viscosity,
+                              gas.model)
     volume = (4.0 / 3.0 * math.pi) * radius**3
+    drag = np.empty((n, 3))
+    force = np.empty((n, 3))
+    # one pass (the numpy form's operations, in its order) instead of five temporaries
     if gas.model == "A":
-        return drag - volume[:, None] * gas.pressure_gradient, drag
-    force = drag - (gas.density * volume)[:, None] * gravity
+        model_forces(n, np.asarray(k, np.float64), u, velocity, volume,
+                     np.asarray(gas.pressure_gradient, np.float64), True, drag, force)
+        return force, drag
+    model_forces(n, np.asarray(k, np.float64), u, velocity, gas.density * volume,
+                 np.asarray(gravity, np.float64).reshape(1, 3), False, drag, force)
     return force, force
 
 

@@ -70,6 +70,8 @@ from .staggered_kernels import (
     UPWIND,
     VAN_LEER,
     WALL_SIDE,
+    cell_gradients,
+    cell_means,
     face_terms,
     face_velocities,
     momentum_terms,
@@ -533,8 +535,9 @@ class StaggeredGas:
 
     def _cell_means(self, face_values: np.ndarray) -> np.ndarray:
         """(nx, ny, nz, 3): per axis the mean of each cell's two faces."""
-        out = 0.5 * (face_values[self._cell_lo_face] + face_values[self._cell_hi_face])
-        return out.T.reshape(*self.grid.shape, 3)
+        out = np.empty((self._cell_lo_face.shape[1], 3))
+        cell_means(face_values, self._cell_lo_face, self._cell_hi_face, out)
+        return out.reshape(*self.grid.shape, 3)
 
     def cell_velocity(self) -> np.ndarray:
         """Interstitial velocity at cell centres (nx, ny, nz, 3): the mean of each cell's
@@ -551,11 +554,7 @@ class StaggeredGas:
         """grad p at cell centres (nx, ny, nz, 3): the mean of the gradients on a cell's
         two faces, or of the one face that has one (next to a wall or an inlet); zero
         along an axis one cell thick between walls."""
-        grad = self._face_gradient_all()
-        lo = grad[self._cell_lo_face]
-        hi = grad[self._cell_hi_face]
-        total = np.where(self._lo_known, lo, 0.0) + np.where(self._hi_known, hi, 0.0)
-        count = self._lo_known.astype(float) + self._hi_known
-        mean = np.where(count > 0, total / np.maximum(count, 1.0), 0.0)
-        out = np.where(self._periodic_axis, 0.5 * (lo + hi), mean)
-        return out.T.reshape(*self.grid.shape, 3)
+        out = np.empty((self._cell_lo_face.shape[1], 3))
+        cell_gradients(self._face_gradient_all(), self._cell_lo_face, self._cell_hi_face,
+                       self._lo_known, self._hi_known, self._periodic_axis[:, 0], out)
+        return out.reshape(*self.grid.shape, 3)

@@ -222,3 +222,29 @@ def momentum_terms(face_axis, free, face_u, face_flux, face_eps, neighbours, edg
         force[f] = mu * stress - rho * convected
         diagonal[f] = rho * outflow + mu * stress_weight
     return force, diagonal
+
+
+@_jit
+def cell_means(face_values, lo_face, hi_face, out):
+    """``out[c, a]`` = the mean of cell ``c``'s two faces along axis ``a`` of the
+    concatenated ``face_values`` (faces ``lo_face[a, c]``, ``hi_face[a, c]``)."""
+    for a in range(3):
+        for c in range(lo_face.shape[1]):
+            out[c, a] = 0.5 * (face_values[lo_face[a, c]] + face_values[hi_face[a, c]])
+
+
+@_jit
+def cell_gradients(face_gradient, lo_face, hi_face, lo_known, hi_known, periodic, out):
+    """``out[c, a]``: along a periodic axis the mean of cell ``c``'s two faces' gradient,
+    otherwise the mean over those of its two faces that have one (``lo_known``,
+    ``hi_known``), 0 where neither has."""
+    for a in range(3):
+        for c in range(lo_face.shape[1]):
+            lo = face_gradient[lo_face[a, c]]
+            hi = face_gradient[hi_face[a, c]]
+            if periodic[a]:
+                out[c, a] = 0.5 * (lo + hi)
+                continue
+            total = (lo if lo_known[a, c] else 0.0) + (hi if hi_known[a, c] else 0.0)
+            count = (1.0 if lo_known[a, c] else 0.0) + (1.0 if hi_known[a, c] else 0.0)
+            out[c, a] = total / max(count, 1.0) if count > 0 else 0.0

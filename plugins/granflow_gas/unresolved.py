@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from granflow.engine.drag import drag_coefficients
+from granflow.engine.drag_kernels import slip_speeds
 from granflow.engine.guard import InstabilityError
 from granflow.fields.grid import AXES
 from granflow.interfaces import FluidSolver, GasAtParticles, OutputDeclaration, PluginConfig
@@ -281,7 +282,8 @@ class UnresolvedGas(FluidSolver):
         eps_p = at_particles[:, 0]
         u_old = at_particles[:, 1:]
         velocity = st.velocity[:n]
-        slip = np.sqrt(((u_old - velocity) ** 2).sum(axis=1))
+        slip = np.empty(n)
+        slip_speeds(n, u_old, velocity, slip)
         k = drag_coefficients(sim.drag_law, eps_p, slip, st.radius[:n], cfg.density,
                               cfg.viscosity, cfg.model)
         # K and K v in one deposit (one smoothing pass): columns 0 and 1-3

@@ -118,6 +118,33 @@ def test_model_a_and_b_forces():
                                        rtol=1e-13)
 
 
+def test_drag_kernels_against_the_numpy_form():
+    """The slip speed and the model forces of one numba pass each against the numpy
+    expressions they replace (``sqrt(((u - v)**2).sum(1))``, ``K (u - v) - V grad p``,
+    ``K (u - v) - rho V g``), bit for bit, on random particles with a strided gas
+    velocity (a column slice, as the solvers hand it over)."""
+    from granflow.engine.drag_kernels import model_forces, slip_speeds
+
+    rng = np.random.default_rng(8)
+    n = 57
+    u = rng.normal(size=(n, 7))[:, 2:5]
+    v = rng.normal(size=(n, 3))
+    k = rng.random(n)
+    volume = rng.random(n) * 1e-6
+    grad_p = rng.normal(size=(n, 3)) * 1e3
+    gravity = np.array([0.0, 0.0, -9.81])
+    slip = np.empty(n)
+    slip_speeds(n, u, v, slip)
+    np.testing.assert_array_equal(slip, np.sqrt(((u - v) ** 2).sum(axis=1)))
+    drag, force = np.empty((n, 3)), np.empty((n, 3))
+    model_forces(n, k, u, v, volume, grad_p, True, drag, force)
+    np.testing.assert_array_equal(drag, k[:, None] * (u - v))
+    np.testing.assert_array_equal(force, k[:, None] * (u - v) - volume[:, None] * grad_p)
+    model_forces(n, k, u, v, 1.2 * volume, gravity.reshape(1, 3), False, drag, force)
+    np.testing.assert_array_equal(force, k[:, None] * (u - v)
+                                  - (1.2 * volume)[:, None] * gravity)
+
+
 def test_study_without_gas_pays_nothing(tmp_path):
     sim = _study(tmp_path, None, None, steps=3)
     assert sim.fluid_solver is None and sim.drag_law is None
