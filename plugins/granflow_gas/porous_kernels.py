@@ -1,4 +1,6 @@
-"""Numba kernel of the porous-bed model: the solid volume of spheres in each cell of a grid.
+"""Numba kernels of the porous-bed model: the solid volume of spheres in each cell of a
+grid, and the solver's passes over the cells (the 7-point matrix's pattern and values,
+each cell's speed; orchestration in :mod:`granflow_gas.porous_solver`).
 
 For a box cell ``[x0, x1] x [y0, y1] x [z0, z1]`` the volume of a sphere inside it is the
 height integral of the area of its horizontal discs inside the cell's rectangle

@@ -43,20 +43,24 @@ nonlinear equations with the new ``s`` is below ``tolerance``. In one dimension 
 given inlet velocity the first solve is exact.
 
 **Linear solves.** Each step solves a symmetric positive definite system (a Dirichlet
-outlet): directly (SuperLU) below ``DIRECT_LIMIT`` cells, otherwise by conjugate gradients
-preconditioned with a pyamg smoothed-aggregation hierarchy, started from the last step's
-pressure. The solves are inexact while the speeds are far from converged: each ends at
-``FORCING`` times the last nonlinear residual (at most ``LOOSEST_INNER``, at least
-``FORCING`` times ``tolerance``), so the early steps take a few CG iterations and only
-the last ones solve tightly. The grid's index arrays and the matrix's sparsity pattern
-are built once per grid shape, a step only fills the matrix's values; the hierarchy of
-the first matrix preconditions all later ones (they differ by ``s``, and a moved bed by
-its coefficients), and a :class:`PorousSolver` keeps it, and its last solution as the
-next start (speed and pressure), for the next solve, so a frozen or slowly moving bed
-pays the set-up once and few steps. It is rebuilt when CG needs more than
-``REBUILD_FACTOR`` times the iterations per decade of residual it took with a fresh one.
-Each result carries the wall and CPU seconds of its phases (``phase_seconds``,
-``phase_cpu_seconds``: ``coefficients``, ``assembly``, ``setup``, ``solve``).
+outlet): directly (SuperLU) below ``DIRECT_LIMIT`` cells, otherwise by conjugate
+gradients (the loop of :mod:`granflow_gas.pressure_solver`) preconditioned with one
+V-cycle of a smoothed-aggregation hierarchy built from pyamg's parts
+(:func:`porous_hierarchy` says where it differs from pyamg's defaults and why), started
+from the last step's pressure. The matrix's pattern, its values and each cell's speed for
+the next step are numba passes (:mod:`granflow_gas.porous_kernels`). The solves are
+inexact while the speeds are far from converged: each ends at ``FORCING`` times the last
+nonlinear residual (at most ``LOOSEST_INNER``, at least ``FORCING`` times ``tolerance``),
+so the early steps take a few CG iterations and only the last ones solve tightly. The
+grid's index arrays and the matrix's sparsity pattern are built once per grid shape, a
+step only fills the matrix's values; the hierarchy of the first matrix preconditions all
+later ones (they differ by ``s``, and a moved bed by its coefficients), and a
+:class:`PorousSolver` keeps it, and its last solution as the next start (speed and
+pressure), for the next solve, so a frozen or slowly moving bed pays the set-up once and
+few steps. It is rebuilt when CG needs more than ``REBUILD_FACTOR`` times the iterations
+per decade of residual it took with a fresh one. Each result carries the wall and CPU
+seconds of its phases (``phase_seconds``, ``phase_cpu_seconds``: ``coefficients``,
+``assembly``, ``setup``, ``solve``).
 """
 
 from __future__ import annotations
