@@ -286,18 +286,22 @@ class PorousSolver:
         speed[~bed.active.ravel()] = 0.0
         history_s: list[np.ndarray] = []
         history_f: list[np.ndarray] = []
+        # row i: history_f[i] @ history_f[j] for j <= i, each product computed once
+        history_gram: list[list[float]] = []
         last_s = last_f = None
         last_f_norm = math.inf
         linear_iterations: list[int] = []
         with clock("assembly"):
             A, g = self._matrix(bed, speed)
-            residual = float(np.linalg.norm(A @ p - rhs)) / rhs_norm
+            excess = A @ p - rhs
+            residual = float(np.linalg.norm(excess)) / rhs_norm
         converged = False
         it = 0
         while it < self.max_iterations:
             it += 1
             inner = min(LOOSEST_INNER, max(FORCING * residual, FORCING * self.tolerance))
-            p, lin_it = self._linear_solve(A, rhs, p, inner, clock)
+            # CG's first residual rhs - A p is the step's nonlinear one, -excess (exactly)
+            p, lin_it = self._linear_solve(A, rhs, p, inner, clock, -excess)
             linear_iterations.append(lin_it)
             with clock("assembly"):
                 new_speed = self._speeds(p, bed, g, speed)
@@ -306,16 +310,22 @@ class PorousSolver:
                 if f_norm > last_f_norm:        # a step that made things worse
                     history_s.clear()
                     history_f.clear()
+                    history_gram.clear()
                 elif last_f is not None:
                     history_s.append(speed - last_s)
                     history_f.append(f - last_f)
+                    history_gram.append([history_f[-1] @ old for old in history_f])
                     if len(history_s) > ANDERSON_DEPTH:
                         history_s.pop(0)
                         history_f.pop(0)
+                        history_gram.pop(0)
+                        for row in history_gram:
+                            row.pop(0)
                 last_s, last_f, last_f_norm = speed, f, f_norm
-                speed = self._anderson(speed, f, history_s, history_f)
+                speed = self._anderson(speed, f, history_s, history_f, history_gram)
                 A, g = self._matrix(bed, speed)
-                residual = float(np.linalg.norm(A @ p - rhs)) / rhs_norm
+                excess = A @ p - rhs
+                residual = float(np.linalg.norm(excess)) / rhs_norm
             if residual < self.tolerance:
                 converged = True
                 break
@@ -327,22 +337,23 @@ class PorousSolver:
         result.phase_cpu_seconds = clock.cpu
         return result
 
-    def _anderson(self, speed, f, history_s, history_f):
+    def _anderson(self, speed, f, history_s, history_f, history_gram):
         """The next speed field: ``s + w f`` corrected by the history's least-squares
         combination (Walker and Ni's form of Anderson mixing), kept >= 0."""
         w = self.relaxation
         step = w * f
         if history_f:
             # least squares min |f - dF gamma| by its normal equations: a few dot products
-            # of the history (an SVD of the n x m matrix cost 7 times more at 1e6 cells);
-            # nearly dependent directions are cut by ANDERSON_RCOND
+            # of the history (an SVD of the n x m matrix cost 7 times more at 1e6 cells),
+            # its Gram matrix kept from step to step (one new row a step); nearly
+            # dependent directions are cut by ANDERSON_RCOND
             m = len(history_f)
             gram = np.empty((m, m))
             projection = np.empty(m)
             for i in range(m):
                 projection[i] = history_f[i] @ f
                 for j in range(i + 1):
-                    gram[i, j] = gram[j, i] = history_f[i] @ history_f[j]
+                    gram[i, j] = gram[j, i] = history_gram[i][j]
             gamma = np.linalg.lstsq(gram, projection, rcond=ANDERSON_RCOND)[0]
             for k in range(m):
                 step -= gamma[k] * (history_s[k] + w * history_f[k])
@@ -463,7 +474,10 @@ class PorousSolver:
 
     # ------------------------------------------------------------------ linear solves
 
-    def _linear_solve(self, A, b, guess, rtol: float, clock: _PhaseClock):
+    def _linear_solve(self, A, b, guess, rtol: float, clock: _PhaseClock,
+                      start_residual: np.ndarray | None = None):
+        """``A x = b`` to ``rtol |b|`` from ``guess`` (whose residual ``b - A guess`` is
+        ``start_residual`` where given): (x, CG iterations)."""
         if A.shape[0] <= DIRECT_LIMIT:
             with clock("solve"):
                 return spla.spsolve(A.tocsc(), b), 0
@@ -472,7 +486,7 @@ class PorousSolver:
                 with clock("setup"):
                     self._build(A)
             with clock("solve"):
-                x, its, per_decade, ok = self._cg(A, b, guess, rtol)
+                x, its, per_decade, ok = self._cg(A, b, guess, rtol, start_residual)
             if ok and not self._fresh_per_decade:  # the first measurable solve since a build
                 self._fresh_per_decade = per_decade
             elif not ok or per_decade > REBUILD_FACTOR * self._fresh_per_decade:
@@ -488,14 +502,14 @@ class PorousSolver:
                                    f"{MAX_CG_ITERATIONS} CG iterations")
         return x, its
 
-    def _cg(self, A, b, guess, rtol: float):
+    def _cg(self, A, b, guess, rtol: float, start_residual: np.ndarray | None = None):
         """CG with the kept hierarchy from ``guess`` to ``rtol |b|``: (x, iterations,
         iterations per decade of residual reduction, converged)."""
         norms: list[float] = []
         levels, coarse = self._hierarchy.levels, self._hierarchy.coarse_solver
         x, ok, its = conjugate_gradients(A, b, guess, lambda r: v_cycle(levels, coarse, r),
                                          rtol * float(np.linalg.norm(b)),
-                                         MAX_CG_ITERATIONS, norms)
+                                         MAX_CG_ITERATIONS, norms, start_residual)
         r0, r1 = norms
         decades = math.log10(r0 / r1) if r0 > 0 and r1 > 0 else 0.0
         # 0: too little reduction to measure (a start already close to the answer)

@@ -105,12 +105,15 @@ class PressureSolver:
 
 def conjugate_gradients(matrix: sp.csr_matrix, rhs: np.ndarray, guess: np.ndarray,
                         preconditioner, target: float, max_iterations: int,
-                        norms: list[float] | None = None) -> tuple[np.ndarray, bool, int]:
+                        norms: list[float] | None = None,
+                        start_residual: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, bool, int]:
     """Preconditioned conjugate gradients from ``guess`` until the residual's norm is at
     most ``target``: (x, converged, iterations). ``norms``, if given, gets the initial
-    and the last residual's norm appended."""
+    and the last residual's norm appended; ``start_residual``, if given, is ``rhs -
+    matrix @ guess`` already computed by the caller (the solve overwrites it)."""
     x = np.array(guess, dtype=np.float64)
-    r = rhs - matrix @ x
+    r = rhs - matrix @ x if start_residual is None else start_residual
     norm = math.sqrt(float(r @ r))
     if norms is not None:
         norms.append(norm)
