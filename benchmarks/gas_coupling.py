@@ -20,6 +20,13 @@ pressure equation's preconditioner was built.
     python benchmarks/gas_coupling.py                 # 5 blocks of 1,000 steps each
     python benchmarks/gas_coupling.py --steps 200 --repeats 1    # a smoke test
     python benchmarks/gas_coupling.py --mapping divided
+    python benchmarks/gas_coupling.py --repeats 1 --breakdown 3000
+
+``--breakdown N`` runs N more DEM steps of the gas run with each piece of the CFD step
+timed where it is called (the mapping's update, void fraction, deposits and gathers, the
+drag law, the gas step and its pressure solve, the rest of the coupling step) and prints
+each piece's wall seconds per CFD step (median and mean over the CFD steps: the mean
+holds the preconditioner's rebuilds) and the held force's per DEM step between them.
 
 The machine may be shared: compare numbers measured in one invocation, or in two run back
 to back, not across days. On a loaded machine the DEM step stretches more than the
@@ -129,6 +136,91 @@ def median_seconds(call, sim: Simulation, repeats: int = 7) -> float:
     return float(np.median(times))
 
 
+PRESSURE_SOLVE = "  of it the pressure solve"
+#: the rows of the breakdown, in order (the mapping's deposits: K and K v, and the forces)
+BREAKDOWN_ROWS = ("mapping update", "mapping void_fraction", "mapping deposit",
+                  "mapping gather", "drag law", "gas step", PRESSURE_SOLVE,
+                  "the rest (glue, cell fields, forces)", "whole coupling step")
+
+
+class Breakdown:
+    """Wall time of the pieces of each CFD step, taken by wrapping the methods the
+    coupling step calls on its objects (the code itself is not changed)."""
+
+    def __init__(self, sim: Simulation) -> None:
+        solver = sim.fluid_solver
+        self._rebuilds = solver.gas.pressure_solver.rebuilds
+        self.steps: list[dict[str, float]] = []
+        self.held: list[float] = []
+        mapping, gas = solver.mapping, solver.gas
+        for name in ("update", "void_fraction", "deposit", "gather"):
+            self._wrap(mapping, name, f"mapping {name}")
+        self._wrap(sim.drag_law, "coefficient", "drag law")
+        self._wrap(gas, "step", "gas step")
+        self._wrap(gas.pressure_solver, "solve", PRESSURE_SOLVE)
+        self.pressure = gas.pressure_solver
+        self.solves: list[tuple[float, int, bool]] = []   # (seconds, CG iterations, rebuilt)
+        stages = list(forces.FORCE_STAGES)
+        i = next(k for k, st in enumerate(stages) if st.name == "drag")
+        inner = stages[i].run
+
+        def timed(sim_, reset_done):
+            coupling = sim_.force_step % solver.coupling_interval == 0
+            if coupling:
+                self.steps.append({})
+            t0 = time.perf_counter()
+            inner(sim_, reset_done)
+            elapsed = time.perf_counter() - t0
+            if coupling:
+                self.steps[-1]["whole coupling step"] = elapsed
+            else:
+                self.held.append(elapsed)
+
+        stages[i] = forces.ForceStage("drag", timed, stages[i].summary)
+        forces.FORCE_STAGES = tuple(stages)
+
+    def _wrap(self, owner, name: str, key: str) -> None:
+        method = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = method(*args, **kwargs)
+            elapsed = time.perf_counter() - t0
+            if self.steps:
+                step = self.steps[-1]
+                step[key] = step.get(key, 0.0) + elapsed
+            if key == PRESSURE_SOLVE:
+                self.solves.append((elapsed, self.pressure.iterations,
+                                    self.pressure.rebuilds > self._rebuilds))
+                self._rebuilds = self.pressure.rebuilds
+            return out
+
+        setattr(owner, name, timed)
+
+    def rows(self) -> list[list[str]]:
+        steps = self.steps[1:]       # the first may have begun before the wrapping
+        for st in steps:
+            st["the rest (glue, cell fields, forces)"] = st["whole coupling step"] - sum(
+                v for k, v in st.items() if k not in (PRESSURE_SOLVE, "whole coupling step"))
+        out = [["per CFD step (wall)", "median", "mean"]]
+        for key in BREAKDOWN_ROWS:
+            values = [st.get(key, 0.0) for st in steps]
+            out.append([key, f"{np.median(values) * 1e3:.3f} ms",
+                        f"{np.mean(values) * 1e3:.3f} ms"])
+        kept = [(t, it) for t, it, rebuilt in self.solves if not rebuilt]
+        fresh = [t for t, _, rebuilt in self.solves if rebuilt]
+        out.append(["pressure CG iterations, kept preconditioner",
+                    f"{np.median([it for _, it in kept]):.3g}",
+                    f"{np.mean([it for _, it in kept]):.3g}"])
+        out.append([f"pressure solves with a rebuild: {len(fresh)} of {len(self.solves)}",
+                    f"{np.median(fresh) * 1e3:.3f} ms" if fresh else "-",
+                    f"{np.mean(fresh) * 1e3:.3f} ms" if fresh else "-"])
+        out.append(["held force, per DEM step in between",
+                    f"{np.median(self.held) * 1e6:.2f} us",
+                    f"{np.mean(self.held) * 1e6:.2f} us"])
+        return out
+
+
 def spread(values: list[float]) -> str:
     """``median (min-max)`` of repeated measurements."""
     return f"{np.median(values):.3g} ({min(values):.3g}-{max(values):.3g})"
@@ -143,14 +235,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=int, default=100, help="DEM steps before measuring")
     ap.add_argument("--mapping", default="smoothed", choices=("divided", "smoothed"))
     ap.add_argument("--json", type=Path, help="write the results to this file")
+    ap.add_argument("--breakdown", type=int, default=0,
+                    help="then this many more DEM steps with the CFD step's pieces timed")
     args = ap.parse_args(argv)
     results: dict = {}
     work = Path(tempfile.mkdtemp())
     timer = StageTimer()
     for with_gas in (False, True):
         path = work / f"slot_{with_gas}.yaml"
+        extra = args.breakdown if with_gas else 0
         path.write_text(yaml.safe_dump(slot_study(
-            with_gas, args.mapping, args.warmup + args.repeats * args.steps)))
+            with_gas, args.mapping, args.warmup + args.repeats * args.steps + extra)))
         sim = Simulation.from_study(load_study(path))
         seconds_per_step(sim, args.warmup)
         blocks = []
@@ -166,6 +261,11 @@ def main(argv: list[str] | None = None) -> int:
             results["pressure_rebuilds"] = solver.gas.pressure_solver.rebuilds
             results["cfd_mapping_s"] = median_seconds(map_particles, sim)
             results["cfd_step_s"] = median_seconds(solver.gas_at_particles, sim)
+            if args.breakdown:
+                breakdown = Breakdown(sim)
+                for _ in range(args.breakdown):
+                    sim.step()
+                results["breakdown"] = breakdown.rows()
     gas = results["gas"]
     # the coupling against the rest of the gas run's step, per block
     share_wall = [b["coupling_wall"] / (b["wall"] - b["coupling_wall"]) for b in gas]
@@ -188,6 +288,8 @@ def main(argv: list[str] | None = None) -> int:
         ["  of it the mapping", f"{results['cfd_mapping_s']:.3g}", ""],
         ["pressure preconditioner builds", f"{results['pressure_rebuilds']}", ""],
     ]))
+    if "breakdown" in results:
+        print(table(results["breakdown"]))
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0
