@@ -147,6 +147,28 @@ def test_nonuniform_bed_conserves_mass_and_amg_matches_direct(monkeypatch):
     assert moved.converged and moved.picard_iterations < amg.picard_iterations
 
 
+def test_amg_path_with_solid_cells_and_a_flat_grid_matches_direct(monkeypatch):
+    """The solver's own smoothed-aggregation hierarchy (``porous_hierarchy``) on beds with
+    a fifth of the cells solid (rows of the identity in the matrix, aggregated with
+    nothing) and on a grid one cell thick, the flow along x and z: the same pressure drop
+    as the direct solve (1e-8; both stop at a nonlinear residual of 1e-10) and every
+    cell's net flow zero to 1e-8 of the inlet flow."""
+    rng = np.random.default_rng(21)
+    for shape, axis in (((12, 12, 20), 2), ((30, 1, 40), 0)):
+        eps = 0.35 + 0.1 * rng.random(shape)
+        eps[rng.random(shape) < 0.2] = 0.0
+        d = np.full(shape, 0.004)
+        direct = PorousSolver((0.006,) * 3, axis=axis, tolerance=1e-10).solve(
+            eps, d, 0.5, **AIR)
+        monkeypatch.setattr(porous_solver, "DIRECT_LIMIT", 0)
+        solver = PorousSolver((0.006,) * 3, axis=axis, tolerance=1e-10)
+        amg = solver.solve(eps, d, 0.5, **AIR)
+        monkeypatch.undo()
+        assert len(solver._hierarchy.levels) > 2
+        assert amg.converged and amg.mass_error < 1e-8
+        assert amg.pressure_drop == pytest.approx(direct.pressure_drop, rel=1e-8)
+
+
 def test_anderson_steps_reach_the_relaxed_picard_solution_sooner(monkeypatch):
     """The accelerated iteration has the plain relaxed Picard iteration's fixed point: on
     a random bed at particle Re ~ 400 both stop at 1e-10, their pressure drops agree to
