@@ -130,25 +130,6 @@ def seven_point_pattern(n0, n1, n2):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _axis_conductances(face_a, face_b, both, speed, scale, n0, n1, n2, axis, out):
-    """``out[f] = scale / (a_f + b_f (s_lo + s_hi))`` for the faces normal to ``axis``
-    (flat in the face grid's C order; 0 unless both cells take part)."""
-    m0 = n0 - 1 if axis == 0 else n0
-    m1 = n1 - 1 if axis == 1 else n1
-    m2 = n2 - 1 if axis == 2 else n2
-    step = n1 * n2 if axis == 0 else (n2 if axis == 1 else 1)
-    for i in range(m0):
-        for j in range(m1):
-            for k in range(m2):
-                f = (i * m1 + j) * m2 + k
-                lo = (i * n1 + j) * n2 + k
-                g = 0.0
-                if both[f]:
-                    g = scale / (face_a[f] + face_b[f] * (speed[lo] + speed[lo + step]))
-                out[f] = g
-
-
-@numba.njit(cache=True, error_model="numpy")
 def fill_matrix(face_a0, face_b0, both0, face_a1, face_b1, both1, face_a2, face_b2,
                 both2, speed, scale, outlet_area, outlet_half_h, alpha_mu, beta_rho,
                 outlet_open,
@@ -160,9 +141,6 @@ def fill_matrix(face_a0, face_b0, both0, face_a1, face_b1, both1, face_a2, face_
     y-, y+, z-, z+), plus, on an open outlet cell (``k = n2 - 1``), the outlet face's
     ``outlet_area / (outlet_half_h (alpha_mu + beta_rho s))``; 1 on a cell taking no
     part."""
-    _axis_conductances(face_a0, face_b0, both0, speed, scale[0], n0, n1, n2, 0, g0)
-    _axis_conductances(face_a1, face_b1, both1, speed, scale[1], n0, n1, n2, 1, g1)
-    _axis_conductances(face_a2, face_b2, both2, speed, scale[2], n0, n1, n2, 2, g2)
     s0 = n1 * n2
     slot = 0
     for i in range(n0):
@@ -171,6 +149,18 @@ def fill_matrix(face_a0, face_b0, both0, face_a1, face_b1, both1, face_a2, face_
                 c = (i * n1 + j) * n2 + k
                 f1 = (i * (n1 - 1) + j) * n2 + k      # the face to j + 1 (axis 1)
                 f2 = (i * n1 + j) * (n2 - 1) + k      # the face to k + 1 (axis 2)
+                # one pass: the faces to i + 1, j + 1, k + 1 here, the others were
+                # those of an earlier cell
+                if i < n0 - 1:
+                    g0[c] = (scale[0] / (face_a0[c] + face_b0[c] * (speed[c] + speed[c + s0]))
+                             if both0[c] else 0.0)
+                if j < n1 - 1:
+                    g1[f1] = (scale[1] / (face_a1[f1] + face_b1[f1]
+                                          * (speed[c] + speed[c + n2]))
+                              if both1[f1] else 0.0)
+                if k < n2 - 1:
+                    g2[f2] = (scale[2] / (face_a2[f2] + face_b2[f2] * (speed[c] + speed[c + 1]))
+                              if both2[f2] else 0.0)
                 diagonal = 0.0
                 if i > 0:
                     g = g0[c - s0]
