@@ -242,3 +242,17 @@ def cell_speeds(p, g0, g1, g2, area, outlet_half_h, alpha_mu, beta_rho, speed,
                 if k == 0 and inlet_open[i * n1 + j]:
                     u2 += 0.5 * inlet_face_velocity
                 out[c] = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def anderson_combination(speed, f, w, gamma, history_s, history_f, out):
+    """The Anderson step's next speed, ``max(s + w f - sum_k gamma_k (ds_k + w df_k), 0)``
+    per cell (``history_s``, ``history_f``: tuples of the history's differences), in one
+    pass, each term in the order of the numpy form (``PorousSolver._anderson``); a NaN
+    stays a NaN as under ``np.maximum``."""
+    for i in range(speed.size):
+        step = w * f[i]
+        for k in range(len(history_s)):
+            step -= gamma[k] * (history_s[k][i] + w * history_f[k][i])
+        v = speed[i] + step
+        out[i] = v if (v >= 0.0 or math.isnan(v)) else 0.0

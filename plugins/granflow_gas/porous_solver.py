@@ -76,7 +76,12 @@ from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
 from .pore_amg import AMG_SEED
-from .porous_kernels import cell_speeds, fill_matrix, seven_point_pattern
+from .porous_kernels import (
+    anderson_combination,
+    cell_speeds,
+    fill_matrix,
+    seven_point_pattern,
+)
 from .pressure_solver import conjugate_gradients
 
 #: below this many cells the linear systems are solved directly
@@ -355,8 +360,9 @@ class PorousSolver:
                 for j in range(i + 1):
                     gram[i, j] = gram[j, i] = history_gram[i][j]
             gamma = np.linalg.lstsq(gram, projection, rcond=ANDERSON_RCOND)[0]
-            for k in range(m):
-                step -= gamma[k] * (history_s[k] + w * history_f[k])
+            out = np.empty_like(speed)
+            anderson_combination(speed, f, w, gamma, tuple(history_s), tuple(history_f), out)
+            return out
         return np.maximum(speed + step, 0.0)
 
     # ------------------------------------------------------------------ pieces

@@ -281,6 +281,29 @@ def test_speed_kernel_against_the_numpy_velocity():
                                atol=1e-15 * oracle.max())
 
 
+def test_anderson_kernel_against_the_numpy_form():
+    """The Anderson step's one-pass combination against the numpy expression it replaces,
+    ``max(s + w f - sum_k gamma_k (ds_k + w df_k), 0)``, bit for bit, for 1 to 5
+    history entries, negative results clipped to 0."""
+    from granflow_gas.porous_kernels import anderson_combination
+
+    rng = np.random.default_rng(9)
+    n, w = 1000, 0.7
+    speed, f = rng.random(n), rng.normal(size=n)
+    for m in range(1, 6):
+        ds = [rng.normal(size=n) for _ in range(m)]
+        df = [rng.normal(size=n) for _ in range(m)]
+        gamma = rng.normal(size=m)
+        step = w * f
+        for k in range(m):
+            step -= gamma[k] * (ds[k] + w * df[k])
+        oracle = np.maximum(speed + step, 0.0)
+        got = np.empty(n)
+        anderson_combination(speed, f, w, gamma, tuple(ds), tuple(df), got)
+        assert 0 < np.count_nonzero(oracle) < n
+        np.testing.assert_array_equal(got, oracle)
+
+
 def test_closed_bed_is_refused():
     eps = np.full((2, 2, 4), 0.4)
     eps[:, :, 2] = 0.0
