@@ -43,20 +43,24 @@ nonlinear equations with the new ``s`` is below ``tolerance``. In one dimension 
 given inlet velocity the first solve is exact.
 
 **Linear solves.** Each step solves a symmetric positive definite system (a Dirichlet
-outlet): directly (SuperLU) below ``DIRECT_LIMIT`` cells, otherwise by conjugate gradients
-preconditioned with a pyamg smoothed-aggregation hierarchy, started from the last step's
-pressure. The solves are inexact while the speeds are far from converged: each ends at
-``FORCING`` times the last nonlinear residual (at most ``LOOSEST_INNER``, at least
-``FORCING`` times ``tolerance``), so the early steps take a few CG iterations and only
-the last ones solve tightly. The grid's index arrays and the matrix's sparsity pattern
-are built once per grid shape, a step only fills the matrix's values; the hierarchy of
-the first matrix preconditions all later ones (they differ by ``s``, and a moved bed by
-its coefficients), and a :class:`PorousSolver` keeps it, and its last solution as the
-next start (speed and pressure), for the next solve, so a frozen or slowly moving bed
-pays the set-up once and few steps. It is rebuilt when CG needs more than
-``REBUILD_FACTOR`` times the iterations per decade of residual it took with a fresh one.
-Each result carries the wall and CPU seconds of its phases (``phase_seconds``,
-``phase_cpu_seconds``: ``coefficients``, ``assembly``, ``setup``, ``solve``).
+outlet): directly (SuperLU) below ``DIRECT_LIMIT`` cells, otherwise by conjugate
+gradients (the loop of :mod:`granflow_gas.pressure_solver`) preconditioned with one
+V-cycle of a smoothed-aggregation hierarchy built from pyamg's parts
+(:func:`porous_hierarchy` says where it differs from pyamg's defaults and why), started
+from the last step's pressure. The matrix's pattern, its values and each cell's speed for
+the next step are numba passes (:mod:`granflow_gas.porous_kernels`). The solves are
+inexact while the speeds are far from converged: each ends at ``FORCING`` times the last
+nonlinear residual (at most ``LOOSEST_INNER``, at least ``FORCING`` times ``tolerance``),
+so the early steps take a few CG iterations and only the last ones solve tightly. The
+grid's index arrays and the matrix's sparsity pattern are built once per grid shape, a
+step only fills the matrix's values; the hierarchy of the first matrix preconditions all
+later ones (they differ by ``s``, and a moved bed by its coefficients), and a
+:class:`PorousSolver` keeps it, and its last solution as the next start (speed and
+pressure), for the next solve, so a frozen or slowly moving bed pays the set-up once and
+few steps. It is rebuilt when CG needs more than ``REBUILD_FACTOR`` times the iterations
+per decade of residual it took with a fresh one. Each result carries the wall and CPU
+seconds of its phases (``phase_seconds``, ``phase_cpu_seconds``: ``coefficients``,
+``assembly``, ``setup``, ``solve``).
 """
 
 from __future__ import annotations
@@ -71,8 +75,14 @@ import scipy.sparse.linalg as spla
 from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
-from .pore_amg import smoothed_aggregation
-from .porous_kernels import fill_axis_conductances
+from .pore_amg import AMG_SEED
+from .porous_kernels import (
+    anderson_combination,
+    cell_speeds,
+    fill_matrix,
+    seven_point_pattern,
+)
+from .pressure_solver import conjugate_gradients
 
 #: below this many cells the linear systems are solved directly
 DIRECT_LIMIT = 4_000
@@ -90,6 +100,11 @@ ANDERSON_DEPTH = 5
 #: ... and the singular values of its normal equations' matrix below this fraction of
 #: the largest that it drops (directions the history does not tell apart)
 ANDERSON_RCOND = 1e-10
+#: the AMG hierarchy: at most this many levels, the coarsest at most this many unknowns,
+#: the prolongator's Jacobi weight over the spectral radius (pyamg's defaults)
+AMG_MAX_LEVELS = 10
+AMG_MAX_COARSE = 10
+AMG_JACOBI_WEIGHT = 4.0 / 3.0
 #: the void fraction at and below which a cell is solid (no flow through it)
 SOLID_VOID_FRACTION = 1e-12
 
@@ -171,53 +186,23 @@ class _PhaseClock:
 @dataclass
 class _GridPattern:
     """What depends on the grid's shape only: per axis the slices of the low and the
-    high cell of each interior face, and the 7-point matrix's CSR pattern with, per CSR
-    slot, which of the values ``[-g_0, -g_1, -g_2 (low->high), the same (high->low),
-    diagonal]`` lands there."""
+    high cell of each interior face, and the 7-point matrix's CSR pattern
+    (:func:`~granflow_gas.porous_kernels.seven_point_pattern`)."""
 
     shape: tuple[int, int, int]
     lo: list[tuple[slice, ...]]
     hi: list[tuple[slice, ...]]
     indices: np.ndarray
     indptr: np.ndarray
-    source: np.ndarray
-    #: per axis the faces' low and high cells (flat), the CSR slots of (low, high) and
-    #: (high, low), and each cell's diagonal slot
-    lo_cells: list[np.ndarray] = field(default_factory=list)
-    hi_cells: list[np.ndarray] = field(default_factory=list)
-    slot_lo_hi: list[np.ndarray] = field(default_factory=list)
-    slot_hi_lo: list[np.ndarray] = field(default_factory=list)
-    slot_diagonal: np.ndarray | None = None
 
     @classmethod
     def build(cls, shape: tuple[int, int, int]) -> _GridPattern:
-        n = int(np.prod(shape))
-        idx = np.arange(n).reshape(shape)
-        lo_sl, hi_sl, lo_flat, hi_flat = [], [], [], []
+        lo_sl, hi_sl = [], []
         for ax in range(3):
-            lo = tuple(slice(0, -1) if a == ax else slice(None) for a in range(3))
-            hi = tuple(slice(1, None) if a == ax else slice(None) for a in range(3))
-            lo_sl.append(lo)
-            hi_sl.append(hi)
-            lo_flat.append(idx[lo].ravel())
-            hi_flat.append(idx[hi].ravel())
-        rows = np.concatenate(lo_flat + hi_flat + [idx.ravel()])
-        cols = np.concatenate(hi_flat + lo_flat + [idx.ravel()])
-        # no entry twice: the CSR conversion keeps each value, here its COO position + 1
-        order = sp.csr_matrix((np.arange(1, rows.size + 1, dtype=np.float64),
-                               (rows, cols)), shape=(n, n))
-        order.sort_indices()
-        source = order.data.astype(np.int64) - 1
-        # where each COO entry went: its CSR slot
-        slot = np.empty_like(source)
-        slot[source] = np.arange(source.size)
-        m = [f.size for f in lo_flat]
-        offsets = np.cumsum([0] + m + m)
-        return cls(shape, lo_sl, hi_sl, order.indices, order.indptr, source,
-                   lo_flat, hi_flat,
-                   [slot[offsets[a]:offsets[a + 1]] for a in range(3)],
-                   [slot[offsets[3 + a]:offsets[4 + a]] for a in range(3)],
-                   slot[offsets[6]:])
+            lo_sl.append(tuple(slice(0, -1) if a == ax else slice(None) for a in range(3)))
+            hi_sl.append(tuple(slice(1, None) if a == ax else slice(None) for a in range(3)))
+        indptr, indices = seven_point_pattern(*shape)
+        return cls(shape, lo_sl, hi_sl, indices, indptr)
 
 
 @dataclass
@@ -235,6 +220,19 @@ class _Bed:
     inlet_open: np.ndarray        # (n_a, n_b) bool: the active inlet cells
     outlet_open: np.ndarray       # (n_a, n_b) bool: the active outlet cells
     inlet_face_velocity: float    # through the open inlet cells [m/s]
+    # the same, flat (C order), for the kernels
+    active_flat: np.ndarray = field(init=False)
+    alpha_mu_flat: np.ndarray = field(init=False)
+    beta_rho_flat: np.ndarray = field(init=False)
+    inlet_open_flat: np.ndarray = field(init=False)
+    outlet_open_flat: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.active_flat = np.ascontiguousarray(self.active).reshape(-1)
+        self.alpha_mu_flat = np.ascontiguousarray(self.alpha_mu).reshape(-1)
+        self.beta_rho_flat = np.ascontiguousarray(self.beta_rho).reshape(-1)
+        self.inlet_open_flat = np.ascontiguousarray(self.inlet_open).reshape(-1)
+        self.outlet_open_flat = np.ascontiguousarray(self.outlet_open).reshape(-1)
 
 
 class PorousSolver:
@@ -293,36 +291,46 @@ class PorousSolver:
         speed[~bed.active.ravel()] = 0.0
         history_s: list[np.ndarray] = []
         history_f: list[np.ndarray] = []
+        # row i: history_f[i] @ history_f[j] for j <= i, each product computed once
+        history_gram: list[list[float]] = []
         last_s = last_f = None
         last_f_norm = math.inf
         linear_iterations: list[int] = []
         with clock("assembly"):
             A, g = self._matrix(bed, speed)
-            residual = float(np.linalg.norm(A @ p - rhs)) / rhs_norm
+            excess = A @ p - rhs
+            residual = float(np.linalg.norm(excess)) / rhs_norm
         converged = False
         it = 0
         while it < self.max_iterations:
             it += 1
             inner = min(LOOSEST_INNER, max(FORCING * residual, FORCING * self.tolerance))
-            p, lin_it = self._linear_solve(A, rhs, p, inner, clock)
+            # CG's first residual rhs - A p is the step's nonlinear one, -excess (exactly)
+            p, lin_it = self._linear_solve(A, rhs, p, inner, clock, -excess)
             linear_iterations.append(lin_it)
             with clock("assembly"):
-                new_speed = np.linalg.norm(self._cell_velocity(p, bed, g, speed), axis=1)
+                new_speed = self._speeds(p, bed, g, speed)
                 f = new_speed - speed
                 f_norm = float(np.linalg.norm(f))
                 if f_norm > last_f_norm:        # a step that made things worse
                     history_s.clear()
                     history_f.clear()
+                    history_gram.clear()
                 elif last_f is not None:
                     history_s.append(speed - last_s)
                     history_f.append(f - last_f)
+                    history_gram.append([history_f[-1] @ old for old in history_f])
                     if len(history_s) > ANDERSON_DEPTH:
                         history_s.pop(0)
                         history_f.pop(0)
+                        history_gram.pop(0)
+                        for row in history_gram:
+                            row.pop(0)
                 last_s, last_f, last_f_norm = speed, f, f_norm
-                speed = self._anderson(speed, f, history_s, history_f)
+                speed = self._anderson(speed, f, history_s, history_f, history_gram)
                 A, g = self._matrix(bed, speed)
-                residual = float(np.linalg.norm(A @ p - rhs)) / rhs_norm
+                excess = A @ p - rhs
+                residual = float(np.linalg.norm(excess)) / rhs_norm
             if residual < self.tolerance:
                 converged = True
                 break
@@ -334,25 +342,27 @@ class PorousSolver:
         result.phase_cpu_seconds = clock.cpu
         return result
 
-    def _anderson(self, speed, f, history_s, history_f):
+    def _anderson(self, speed, f, history_s, history_f, history_gram):
         """The next speed field: ``s + w f`` corrected by the history's least-squares
         combination (Walker and Ni's form of Anderson mixing), kept >= 0."""
         w = self.relaxation
         step = w * f
         if history_f:
             # least squares min |f - dF gamma| by its normal equations: a few dot products
-            # of the history (an SVD of the n x m matrix cost 7 times more at 1e6 cells);
-            # nearly dependent directions are cut by ANDERSON_RCOND
+            # of the history (an SVD of the n x m matrix cost 7 times more at 1e6 cells),
+            # its Gram matrix kept from step to step (one new row a step); nearly
+            # dependent directions are cut by ANDERSON_RCOND
             m = len(history_f)
             gram = np.empty((m, m))
             projection = np.empty(m)
             for i in range(m):
                 projection[i] = history_f[i] @ f
                 for j in range(i + 1):
-                    gram[i, j] = gram[j, i] = history_f[i] @ history_f[j]
+                    gram[i, j] = gram[j, i] = history_gram[i][j]
             gamma = np.linalg.lstsq(gram, projection, rcond=ANDERSON_RCOND)[0]
-            for k in range(m):
-                step -= gamma[k] * (history_s[k] + w * history_f[k])
+            out = np.empty_like(speed)
+            anderson_combination(speed, f, w, gamma, tuple(history_s), tuple(history_f), out)
+            return out
         return np.maximum(speed + step, 0.0)
 
     # ------------------------------------------------------------------ pieces
@@ -396,25 +406,25 @@ class PorousSolver:
         conductances per axis (flat)."""
         pat = self._pattern
         n = speed.size
-        if self._values is None or self._values.shape[0] != pat.source.size:
-            self._values = np.empty(pat.source.size)
-        data = self._values
-        diag = np.zeros(n)
-        g = []
-        for ax in range(3):
-            gf = np.empty(pat.lo_cells[ax].size)
-            fill_axis_conductances(bed.face_a[ax], bed.face_b[ax], bed.both[ax],
-                                   pat.lo_cells[ax], pat.hi_cells[ax], speed,
-                                   float(self.area[ax] / self.h[ax]), pat.slot_lo_hi[ax],
-                                   pat.slot_hi_lo[ax], data, diag, gf)
-            g.append(gf)
-        diag = diag.reshape(pat.shape)
-        diag[:, :, -1] += self._outlet_conductance(bed, speed)
-        # cells taking no part: p = 0 there (decoupled), reported as NaN
-        diag[~bed.active] = 1.0
-        data[pat.slot_diagonal] = diag.ravel()
-        A = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(n, n))
+        if self._values is None or self._values.shape[0] != pat.indices.size:
+            self._values = np.empty(pat.indices.size)
+        g = [np.empty(a.size) for a in bed.face_a]
+        fill_matrix(bed.face_a[0], bed.face_b[0], bed.both[0], bed.face_a[1], bed.face_b[1],
+                    bed.both[1], bed.face_a[2], bed.face_b[2], bed.both[2], speed,
+                    self.area / self.h, float(self.area[2]), float(0.5 * self.h[2]),
+                    bed.alpha_mu_flat, bed.beta_rho_flat, bed.outlet_open_flat,
+                    bed.active_flat, *pat.shape, self._values, *g)
+        A = sp.csr_matrix((self._values, pat.indices, pat.indptr), shape=(n, n))
         return A, g
+
+    def _speeds(self, p, bed: _Bed, g, speed) -> np.ndarray:
+        """Each cell's speed ``|u|`` of :meth:`_cell_velocity` (one numba pass)."""
+        out = np.empty(p.size)
+        cell_speeds(p, g[0], g[1], g[2], self.area, float(0.5 * self.h[2]),
+                    bed.alpha_mu_flat, bed.beta_rho_flat, speed, bed.outlet_open_flat,
+                    bed.inlet_open_flat, bed.inlet_face_velocity, bed.active_flat,
+                    *bed.active.shape, out)
+        return out
 
     def _fluxes(self, p, bed: _Bed, g):
         """Per axis, the volume flow [m^3/s] through each interior face, low to high
@@ -470,7 +480,10 @@ class PorousSolver:
 
     # ------------------------------------------------------------------ linear solves
 
-    def _linear_solve(self, A, b, guess, rtol: float, clock: _PhaseClock):
+    def _linear_solve(self, A, b, guess, rtol: float, clock: _PhaseClock,
+                      start_residual: np.ndarray | None = None):
+        """``A x = b`` to ``rtol |b|`` from ``guess`` (whose residual ``b - A guess`` is
+        ``start_residual`` where given): (x, CG iterations)."""
         if A.shape[0] <= DIRECT_LIMIT:
             with clock("solve"):
                 return spla.spsolve(A.tocsc(), b), 0
@@ -479,7 +492,7 @@ class PorousSolver:
                 with clock("setup"):
                     self._build(A)
             with clock("solve"):
-                x, its, per_decade, ok = self._cg(A, b, guess, rtol)
+                x, its, per_decade, ok = self._cg(A, b, guess, rtol, start_residual)
             if ok and not self._fresh_per_decade:  # the first measurable solve since a build
                 self._fresh_per_decade = per_decade
             elif not ok or per_decade > REBUILD_FACTOR * self._fresh_per_decade:
@@ -495,27 +508,115 @@ class PorousSolver:
                                    f"{MAX_CG_ITERATIONS} CG iterations")
         return x, its
 
-    def _cg(self, A, b, guess, rtol: float):
+    def _cg(self, A, b, guess, rtol: float, start_residual: np.ndarray | None = None):
         """CG with the kept hierarchy from ``guess`` to ``rtol |b|``: (x, iterations,
         iterations per decade of residual reduction, converged)."""
-        count = [0]
-
-        def _count(_):
-            count[0] += 1
-
-        r0 = float(np.linalg.norm(b - A @ guess))
-        x, info = spla.cg(A, b, x0=guess, rtol=rtol, maxiter=MAX_CG_ITERATIONS,
-                          M=self._hierarchy.aspreconditioner(), callback=_count)
-        r1 = float(np.linalg.norm(b - A @ x))
+        norms: list[float] = []
+        levels, coarse = self._hierarchy.levels, self._hierarchy.coarse_solver
+        x, ok, its = conjugate_gradients(A, b, guess, lambda r: v_cycle(levels, coarse, r),
+                                         rtol * float(np.linalg.norm(b)),
+                                         MAX_CG_ITERATIONS, norms, start_residual)
+        r0, r1 = norms
         decades = math.log10(r0 / r1) if r0 > 0 and r1 > 0 else 0.0
         # 0: too little reduction to measure (a start already close to the answer)
-        per_decade = count[0] / decades if decades > 0.5 else 0.0
-        return x, count[0], per_decade, info == 0
+        per_decade = its / decades if decades > 0.5 else 0.0
+        return x, its, per_decade, ok
 
     def _build(self, A):
         matrix = A.copy()
         matrix.eliminate_zeros()
-        self._hierarchy = smoothed_aggregation(matrix, "symmetric")
+        self._hierarchy = porous_hierarchy(matrix)
         self._hierarchy_size = A.shape[0]
         self._fresh_per_decade = None
         self.hierarchy_builds += 1
+
+
+def v_cycle(levels, coarse_solver, b: np.ndarray) -> np.ndarray:
+    """One V-cycle of a pyamg hierarchy (its ``levels`` and ``coarse_solver``) from
+    ``x = 0``: the preconditioner's ``M^-1 b``. It is what pyamg's ``aspreconditioner``
+    does, less the norms of the residual before and after the cycle that its ``solve``
+    computes (two products with the finest matrix, a quarter of a cycle)."""
+    if len(levels) == 1:
+        return coarse_solver(levels[0].A, b)
+    x = np.zeros_like(b)
+    _cycle(levels, coarse_solver, 0, x, b)
+    return x
+
+
+def _cycle(levels, coarse_solver, lvl: int, x: np.ndarray, b: np.ndarray) -> None:
+    level = levels[lvl]
+    level.presmoother(level.A, x, b)
+    coarse_b = level.R @ (b - level.A @ x)
+    if lvl == len(levels) - 2:
+        coarse_x = coarse_solver(levels[-1].A, coarse_b)
+    else:
+        coarse_x = np.zeros_like(coarse_b)
+        _cycle(levels, coarse_solver, lvl + 1, coarse_x, coarse_b)
+    x += level.P @ coarse_x
+    level.postsmoother(level.A, x, b)
+
+
+def porous_hierarchy(matrix: sp.csr_matrix):
+    """The smoothed-aggregation hierarchy (Vanek, Mandel and Brezina 1996) that
+    preconditions CG, built here from pyamg's parts with pyamg's default choices
+    (symmetric strength with threshold 0, standard aggregation, the constant as the
+    near-null space, the tentative prolongator smoothed by one Jacobi step weighted
+    ``4/3 / rho(D^-1 A)``, Galerkin coarse operators ``P^T A P`` down to 10 unknowns, a
+    pseudo-inverse on the coarsest), except where that was measured to cost without
+    helping, on the first matrix of 10^6 cells (``benchmarks/gas_frozen_bed.py
+    --porous-cells 1e6 --porous-random-field``):
+
+    * ``rho(D^-1 A)`` of the finest matrix is its Gershgorin bound (the largest row sum
+      of ``|A| / a_ii``: 2 for this weakly diagonally dominant M-matrix, where pyamg's
+      Arnoldi estimate gave 1.994; a bound, so the Jacobi step stays a smoother), the
+      coarser ones pyamg's estimate (there the bound is loose: 2.12 against 1.31);
+    * no candidate improvement (the constant is the near-null space of a pressure
+      Laplacian as it is);
+    * all operators CSR (pyamg keeps the coarse ones as BSR with 1 x 1 blocks, whose
+      Gauss-Seidel sweeps and products are about twice as slow);
+    * one forward Gauss-Seidel sweep before the coarse correction and one backward after
+      (a symmetric V-cycle, as CG needs), where pyamg sweeps both ways twice: 18 CG
+      iterations to 1e-8 instead of 14, at half the smoothing.
+
+    Set-up 1.9 s against 2.8-4.7 s for pyamg's with the same choices, 18 CG iterations
+    either way (CPU seconds, loaded 2-core machine). Reproducible: numpy's global
+    generator, which pyamg's estimate draws its start vector from, is seeded meanwhile
+    (as :mod:`granflow_gas.pore_amg` explains)."""
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.aggregation.tentative import fit_candidates
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+    from pyamg.strength import symmetric_strength_of_connection
+    from pyamg.util.linalg import approximate_spectral_radius
+
+    levels = []
+    A = sp.csr_matrix(matrix)
+    candidates = np.ones((A.shape[0], 1))
+    # the legacy global generator on purpose: pyamg's estimate draws from it
+    saved = np.random.get_state()  # noqa: NPY002
+    try:
+        np.random.seed(AMG_SEED)  # noqa: NPY002
+        while len(levels) < AMG_MAX_LEVELS - 1 and A.shape[0] > AMG_MAX_COARSE:
+            strength = symmetric_strength_of_connection(A, theta=0.0)
+            aggregates, _ = standard_aggregation(strength)
+            if aggregates.shape[1] in (0, A.shape[0]):   # nothing left to coarsen
+                break
+            tentative, candidates = fit_candidates(aggregates, candidates)
+            jacobi = sp.diags(1.0 / A.diagonal()) @ A
+            radius = (float(abs(jacobi).sum(axis=1).max()) if not levels
+                      else approximate_spectral_radius(jacobi))
+            tentative = sp.csr_matrix(tentative)
+            P = sp.csr_matrix(tentative - (AMG_JACOBI_WEIGHT / radius) * (jacobi @ tentative))
+            level = MultilevelSolver.Level()
+            level.A, level.P, level.R = A, P, sp.csr_matrix(P.T)
+            levels.append(level)
+            A = sp.csr_matrix(level.R @ A @ P)
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+    coarsest = MultilevelSolver.Level()
+    coarsest.A = A
+    levels.append(coarsest)
+    hierarchy = MultilevelSolver(levels, coarse_solver="pinv")
+    change_smoothers(hierarchy, ("gauss_seidel", {"sweep": "forward"}),
+                     ("gauss_seidel", {"sweep": "backward"}))
+    return hierarchy
