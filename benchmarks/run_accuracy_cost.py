@@ -10,8 +10,8 @@ Five variants of the same steps, in one process, on the same state:
 * ``fused``: the law's ledger kernels sum the dissipated power by mechanism and the
   sampled figures in the contact pass itself (granflow.engine.contact_energy_kernels):
   what a study with ``run.energy_ledger: true`` pays;
-* ``fused_f64``: the same with the previous full-step velocities the kick-drift pass
-  keeps for it in double precision (the layout before they were single precision,
+* ``fused_f64``: the same with the half kicks the kick-drift pass keeps for it in double
+  precision (the layout before they were single precision,
   granflow.engine.accuracy._PREVIOUS_DTYPE);
 * ``ledger``: the separate pass over the contacts every step (what a study with the
   ``frictional_work`` analysis and without ``run.energy_ledger`` pays).
@@ -33,8 +33,8 @@ against ``without`` as the median of each round's ratio with the range of the ro
 ``--parts`` times the fused ledger's parts alone on the same two states (the law's
 ledger pair and wall kernels against its plain ones, the pair kernel also with
 double-precision rows and with every partner's row at one address, i.e. without their
-cache misses; the kick-drift pass without and with keeping the rows; the bookkeeping
-after the kick).
+cache misses; the kick-drift pass without and with keeping the rows of half kicks; the
+bookkeeping after the kick).
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float]]:
     """CPU seconds of the fused ledger's parts alone on the state now (``--parts``): the
     law's plain and ledger pair kernels over the whole neighbour list on one thread, its
     plain and ledger wall kernels, the step's kick-drift pass without and with keeping
-    the full-step velocities (single precision, and double as before), and the step's
+    the half kicks (single precision, and double as before), and the step's
     ledger bookkeeping after the kick; each call on the same outputs, its history
     restored before the clock starts, alternating, the median of ``repeats`` rounds."""
     import numpy as np
@@ -159,7 +159,7 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float]]:
                wall_force, np.zeros(stats))
 
     plain_v = (st.velocity, st.angular_velocity)
-    # the step's kick-drift pass, without and with keeping the full-step velocities, on
+    # the step's kick-drift pass, without and with keeping the half kicks, on
     # copies of the particle arrays (a tiny dt: they barely move from call to call)
     n_live = st.n
     moving = [a.copy() for a in (st.position, st.velocity, st.angular_velocity, st.force,

@@ -33,13 +33,14 @@ it:
   sums each contact's dissipated power in its own contact pass, where the damping and
   sliding forces are at hand, per thread chunk
   (:mod:`granflow.engine.contact_energy_kernels`, the fused ledger), with the full-step
-  velocities extrapolated from the step before (kept by the step's kick-drift pass, in
+  velocities extrapolated from the step before (the half-step velocities plus each
+  particle's half kick of the step, kept by the step's kick-drift pass as it kicks, in
   single precision: :data:`_PREVIOUS_DTYPE`), so the balance stays second order in dt
   while the velocities are smooth from step to step: about +7 % of a step on P1 early in
-  its settling and +16 % on a dense bed of its size with double-precision rows
-  (``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the pair kernel's
-  gather of each partner's previous velocities and the powers' arithmetic), less with
-  single-precision rows on the dense bed, not free, hence not on by default. A velocity
+  its settling and +16 % on a dense bed of its size (``benchmarks/run_accuracy_cost.py``;
+  the kick-drift pass's keeping and, most of it on the dense bed, the pair kernel's
+  gather of each partner's row, not the powers' arithmetic), not free, hence not on by
+  default. A velocity
   that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
@@ -77,15 +78,16 @@ _SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic
             "at_limit_sampled", "samples", "pair_tangential_elastic",
             "wall_tangential_elastic", "pair_tangential_work", "wall_tangential_work")
 
-#: the per-particle field holding the full-step velocities and angular velocities of the
-#: step before (the fused ledger's estimate of the next full step starts from them), kept
-#: by the step's kick-drift pass before its half kick
-_PREVIOUS = "ledger_full_step_velocities"
+#: the per-particle field holding each particle's half kick of the step, v(t+dt/2) - v(t)
+#: and w likewise (the fused ledger's estimate of the full step adds it to the half-step
+#: velocities once more), written by the step's kick-drift pass as it kicks (with rigid
+#: bodies, whose drift moves their members after that pass, it keeps v(t) and
+#: :meth:`RunAccuracy.fused_inputs` takes the difference)
+_PREVIOUS = "ledger_half_kicks"
 #: ... held in single precision: the kick-drift pass writes the rows of every particle each
 #: step and the pair kernel reads each partner's at random, and at 24 B a row instead of
-#: 48 both cost less. The rounding moves a velocity by at most 2^-24 of itself, so each
-#: contact's estimated full-step surface velocity by 6e-8 of the speeds, and the ledger's
-#: powers by 6e-8 of the forces' power: far below the extrapolation's O(dt^2) error
+#: 48 both cost less. The rounding moves a kick by at most 2^-24 of itself (with rigid
+#: bodies, 2^-24 of the speeds), far below the extrapolation's O(dt^2) error
 _PREVIOUS_DTYPE = np.float32
 
 
@@ -228,19 +230,23 @@ class RunAccuracy:
                 setattr(sim, stats, np.zeros(cek.LEDGER_STATS))
 
     def velocities_to_keep(self, st: Any) -> np.ndarray | None:
-        """For the step's kick-drift pass: the array that receives the full-step velocities
-        and angular velocities before its half kick (the fused ledger), else None."""
+        """For the step's kick-drift pass: the array that receives each particle's half
+        kick (the fused ledger; see :data:`_PREVIOUS`), else None."""
         return getattr(st, _PREVIOUS) if self.fused else None
 
     def fused_inputs(self, sim: Any, rows: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """For the contacts stage: (full-step velocities and angular velocities after the
-        last kick (rows, 6), parameters with the ledger's columns) of the ``rows`` rows
-        (particles and ghosts) for the law's ledger kernels; None when the plain kernels
-        run."""
+        """For the contacts stage: (half kicks of the step (rows, 6), parameters with the
+        ledger's columns) of the ``rows`` rows (particles and ghosts) for the law's
+        ledger kernels; None when the plain kernels run."""
         if not (self.fused and self.started):
             return None
         st = sim.state
         prev = getattr(st, _PREVIOUS)
+        if sim.extensions:  # the kick-drift pass kept v(t); the bodies' drift is done
+            n = st.n
+            for first, now in ((0, st.velocity), (3, st.angular_velocity)):
+                kept = prev[:n, first:first + 3]
+                np.subtract(now[:n], kept, out=kept, casting="same_kind")
         pbc = sim.periodic
         if pbc is not None and pbc.n_ghosts:  # a ghost moves as its original
             prev[st.n:rows] = prev[pbc.origin]
@@ -363,7 +369,7 @@ class RunAccuracy:
         return self.ledger
 
     def particles_inserted(self, sim: Any, rows: slice) -> None:
-        # (the fused ledger's full-step velocities: kept by the coming kick-drift)
+        # (the fused ledger's half kicks: written by the coming kick-drift)
         kinetic, potential = kinetic_and_potential(sim, rows)
         self.inserted_kinetic += kinetic
         self.inserted_potential += potential

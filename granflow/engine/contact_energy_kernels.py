@@ -227,16 +227,16 @@ def empty_terms() -> np.ndarray:
 # does the work F_n . v_n with the full-step v_n = v_(n-1/2) + a_n dt / 2, which the pass
 # cannot know yet (a_n needs every contact's force). It takes instead
 #
-#     v_n ~ v_(n-1/2) + (v_(n-1/2) - v_(n-1))       (the half kick of the step before)
+#     v_n ~ v_(n-1/2) + (v_(n-1/2) - v_(n-1)) = v_(n-1/2) + a_(n-1) dt / 2
 #
-# per particle (``prev``: the full-step velocities v_(n-1) and angular velocities, one
-# row of six per particle so that a contact reads one row of each particle, in single
-# precision in a run (24 B a row: granflow.engine.accuracy._PREVIOUS_DTYPE; the kernels
-# take double too), kept by the step's kick-drift pass before its half kick
-# (granflow.engine.integrate_kernels), gathered beside the half-step ones), off by
-# (a_n - a_(n-1)) dt / 2 = O(dt^2): each step's power is off by O(dt^2) relative, so the
-# balance stays second order in dt (the single-precision rows add at most 2^-24 of the
-# speeds to each estimated surface velocity). Each contact's powers are added to its
+# per particle, the half kick of this step's kick-drift pass (``prev``: v_(n-1/2) -
+# v_(n-1) and the angular one, one row of six per particle so that a contact reads one
+# row of each particle, in single precision in a run (24 B a row:
+# granflow.engine.accuracy._PREVIOUS_DTYPE; the kernels take double too), written by that
+# pass as it kicks (granflow.engine.integrate_kernels), gathered beside the half-step
+# velocities), off by (a_n - a_(n-1)) dt / 2 = O(dt^2): each step's power is off by
+# O(dt^2) relative, so the balance stays second order in dt (the single-precision rows
+# round each kick by at most 2^-24 of itself). Each contact's powers are added to its
 # batch slot's sums in the output rows (the vector loop stores only there), which are
 # added over the slots at the end of the kernel call, per thread chunk, into the chunk's
 # ``stats[4:11]``: no two threads add to the same sums.
@@ -367,17 +367,17 @@ def sum_powers(o):
 
 
 @numba.njit(inline="always", error_model="numpy")
-def wall_powers(k, i, nx, ny, nz, ai, delta, vx, vy, vz, vel, omega, prev, radius,
-                wc_wall_vel, fn, kn, ftx, fty, ftz, wc_hist, inv_q, kt_per_kn, mu, sums):
+def wall_powers(k, i, nx, ny, nz, ai, delta, vx, vy, vz, prev, radius, wc_wall_vel, fn,
+                kn, ftx, fty, ftz, wc_hist, inv_q, kt_per_kn, mu, sums):
     """``sums`` (normal damping, tangential, tangential damping, wall input power [W],
     overlap / radius, loaded, at the limit) plus wall contact k's (``v`` the half-step
-    surface velocity relative to the wall)."""
-    dwx = omega[i, 0] - prev[i, 3]
-    dwy = omega[i, 1] - prev[i, 4]
-    dwz = omega[i, 2] - prev[i, 5]
-    ux = vx + (vel[i, 0] - prev[i, 0]) - ai * (dwy * nz - dwz * ny)
-    uy = vy + (vel[i, 1] - prev[i, 1]) - ai * (dwz * nx - dwx * nz)
-    uz = vz + (vel[i, 2] - prev[i, 2]) - ai * (dwx * ny - dwy * nx)
+    surface velocity relative to the wall, ``prev[i]`` the particle's half kick)."""
+    dwx = prev[i, 3]
+    dwy = prev[i, 4]
+    dwz = prev[i, 5]
+    ux = vx + prev[i, 0] - ai * (dwy * nz - dwz * ny)
+    uy = vy + prev[i, 1] - ai * (dwz * nx - dwx * nz)
+    uz = vz + prev[i, 2] - ai * (dwx * ny - dwy * nx)
     pn, pt, pd = _powers(nx, ny, nz, delta, ux, uy, uz, fn, kn, ftx, fty, ftz,
                          wc_hist[k, 0], wc_hist[k, 1], wc_hist[k, 2], inv_q, kt_per_kn)
     wall_input = ((fn * nx + ftx) * wc_wall_vel[k, 0] + (fn * ny + fty) * wc_wall_vel[k, 1]

@@ -86,21 +86,37 @@ def _reset_forces(n, force, torque, mass, gravity, flags):
 
 
 @numba.njit(inline="always")
+def _keep_half_kick(i, h, force, torque, inv_mass, inv_inertia, keep):
+    """keep[i] = (h F/m, h T/I) of particle i: the half kick about to be added, which the
+    energy ledger's contact kernels extrapolate with (granflow.engine.contact_energy_kernels)."""
+    a = h * inv_mass[i]
+    b = h * inv_inertia[i]
+    for c in range(3):
+        keep[i, c] = a * force[i, c]
+        keep[i, 3 + c] = b * torque[i, c]
+
+
+@numba.njit(inline="always")
 def _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags,
                       mass, gravity, pos_at_build, keep):
     """Kick-drift, the force reset of the coming force pass and the largest squared
     displacement since the last neighbour build, in one pass over the particles (each
     pass streams the particle arrays from memory: one instead of three measured 0.16 ->
     0.11 ms on P1's 19,360 spheres). Only for a step with no extension that moves
-    particles after the drift (see Simulation.step). ``keep`` as in :func:`_kick_drift`
-    (in this pass, which reads the velocities anyway, rather than one of its own)."""
+    particles after the drift (see Simulation.step). ``keep`` (rows, 6), unless None,
+    receives each particle's half kick h F/m, h T/I (zeros where it is fixed), the
+    difference v(t+dt/2) - v(t) (in this pass, which computes it anyway: the ledger
+    kernels then read it instead of subtracting a kept v(t) from the velocities)."""
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     best = 0.0
     for i in numba.prange(n):
-        if keep is not None:
-            _keep_one(i, vel, omega, keep)
         if not (flags[i] & 3):
+            if keep is not None:  # a compile-time branch: None is its own type
+                _keep_half_kick(i, 0.5 * dt, force, torque, inv_mass, inv_inertia, keep)
             _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia)
+        elif keep is not None:
+            for c in range(6):
+                keep[i, c] = 0.0
         _reset_one(i, force, torque, mass, gx, gy, gz, flags)
         best = max(best, displacement_sq(i, pos, pos_at_build))
     return best
@@ -216,7 +232,9 @@ def kick_drift(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, fla
 def kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags,
                      mass, gravity, pos_at_build, keep=None) -> float:
     """:func:`kick_drift`, then :func:`reset_forces`; returns the largest squared
-    displacement from ``pos_at_build`` (the neighbour list's check), all in one pass."""
+    displacement from ``pos_at_build`` (the neighbour list's check), all in one pass.
+    ``keep`` (rows, 6), if given, receives each particle's half kick v(t+dt/2) - v(t),
+    w likewise (unlike :func:`kick_drift`'s, which receives v(t) and w(t))."""
     fn = _kick_drift_reset_parallel if _threaded(n) else _kick_drift_reset_serial
     return fn(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, mass,
               gravity, pos_at_build, keep)

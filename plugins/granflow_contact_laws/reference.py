@@ -256,9 +256,10 @@ def ledger_pair(contact, form, row_start, col, pos, vel, omega, prev, radius,
     """The ledger pair kernel (``contact``: :func:`hertz_mindlin_contact` or
     :func:`linear_contact`; ``form`` the law's spring-dashpot form; ``params`` with the
     ledger's columns after the law's five): the plain kernel's results, and in
-    ``stats[4:11]`` the powers at the full-step velocities estimated as ``vel + (vel -
-    prev[:, :3])`` (angular likewise, ``prev[:, 3:]``) and the sampled sums."""
-    dvel, domega = vel - prev[:, :3], omega - prev[:, 3:]
+    ``stats[4:11]`` the powers at the full-step velocities estimated as ``vel +
+    prev[:, :3]`` (angular likewise, ``prev[:, 3:]``: each particle's half kick) and the
+    sampled sums."""
+    dvel, domega = prev[:, :3], prev[:, 3:]
     law_params = params[:, :, :5]
     sums = np.zeros(6)  # powers (3), overlap / radius, loaded, at the limit
     hist_in = hist.copy()
@@ -295,7 +296,7 @@ def ledger_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_norma
                 wall_force, stats) -> None:
     """The ledger wall kernel: the plain one's results, and in ``stats[4:11]`` the powers
     (``stats[7]`` the moving walls' input F . v_wall) and the sampled sums."""
-    dvel, domega = vel - prev[:, :3], omega - prev[:, 3:]
+    dvel, domega = prev[:, :3], prev[:, 3:]
     law_params = params[:, :, :5]
     sums = np.zeros(7)
     hist_in = wc_hist.copy()

@@ -105,14 +105,22 @@ def test_fused_kick_drift_reset_equals_the_three_passes(passes):
 
 
 def test_kick_drift_keeps_the_velocities_before_its_half_kick(passes):
-    """With ``keep`` (the fused energy ledger's full-step velocities), both kick-drift
-    passes copy every particle's v and w before the half kick, frozen ones too, and
+    """With ``keep`` (the fused energy ledger's rows), the fused kick-drift-reset pass
+    writes every particle's half kick h F/m, h T/I (zeros for a particle it does not
+    kick: frozen, or a rigid body's member), the plain kick-drift pass (with rigid bodies,
+    whose drift comes after it) every particle's v and w before the half kick; both
     otherwise change nothing: bit for bit the results without it."""
     pos, vel, omega, force, torque, mass, inertia, flags = state()
     dt, g = 1e-3, np.array([0.0, -1.0, -9.81])
     n = len(mass)
-    expected_keep = np.hstack([vel, omega])
+    h = 0.5 * dt
+    kicked = (flags & 3) == 0
+    assert 0 < kicked.sum() < n
+    half_kicks = np.where(kicked[:, None], np.hstack([(h * (1 / mass))[:, None] * force,
+                                                      (h * (1 / inertia))[:, None] * torque]),
+                          0.0)
     for fused_reset in (False, True):
+        expected_keep = half_kicks if fused_reset else np.hstack([vel, omega])
         plain = [a.copy() for a in (pos, vel, omega, force, torque)]
         kept = [a.copy() for a in (pos, vel, omega, force, torque)]
         keep = np.full((n + 3, 6), -1.0)  # rows beyond n (ghosts) left alone

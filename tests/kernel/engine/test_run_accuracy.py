@@ -440,3 +440,33 @@ def test_ledger_leaves_the_trajectory_bit_identical(write_study, make):
     assert fused.contact_count > 20  # the contacts were exercised
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(plain.pair_fn, fused.pair_fn)
+
+
+def test_fused_ledger_takes_the_half_kick_after_an_extensions_drift(write_study):
+    """With an extension (rigid bodies move their members after the kick-drift pass) that
+    pass keeps v(t), and the contacts stage takes each particle's half kick as v(t+dt/2) -
+    v(t) after the extension's drift; without one the pass writes the half kick itself.
+    With an extension that moves nothing both must give the same dissipation by
+    mechanism: to rounding, since the kept rows are single precision (a kick taken as a
+    difference of rounded speeds is off by 2^-24 = 6e-8 of the speeds, a small part of
+    each step's power; measured 3e-11 of what was dissipated, allowed 1e-8)."""
+
+    class Still:
+        def drift(self, sim: Simulation) -> None:
+            pass
+
+        def kick(self, sim: Simulation) -> None:
+            pass
+
+    runs = []
+    for extension in (False, True):
+        sim = Simulation.from_study(load_study(write_study(falling_bed(0.2,
+                                                                       duration=0.025))))
+        if extension:
+            sim.extensions.append(Still())
+        sim.run()
+        assert sim.accuracy.fused
+        runs.append(sim.accuracy.dissipated_by_mechanism())
+    total = runs[0].sum()
+    assert total > 1e-4  # the bed formed
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-8 * total)

@@ -37,9 +37,9 @@ def test_ledger_kernels_match_reference(law_cls, config, contact):
     rng = np.random.default_rng(4)
     n = len(s["radius"])
     m = len(s["col"])
-    dvel = rng.normal(0.0, 0.05, (n, 3))  # the half kick of the step before
+    dvel = rng.normal(0.0, 0.05, (n, 3))  # the half kick of the step
     domega = rng.normal(0.0, 50.0, (n, 3))
-    prev = np.hstack([s["vel"] - dvel, s["omega"] - domega])
+    prev = np.hstack([dvel, domega])
 
     def pair_args():
         return [s["row_start"], s["col"], s["pos"], s["vel"], s["omega"], prev,
