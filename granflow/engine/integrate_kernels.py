@@ -86,14 +86,24 @@ def _reset_forces(n, force, torque, mass, gravity, flags):
 
 
 @numba.njit(inline="always")
-def _keep_half_kick(i, h, force, torque, inv_mass, inv_inertia, keep):
-    """keep[i] = (h F/m, h T/I) of particle i: the half kick about to be added, which the
-    energy ledger's contact kernels extrapolate with (granflow.engine.contact_energy_kernels)."""
+def _kick_drift_keep_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                         keep):
+    """:func:`_kick_drift_one`, the half kick (h F/m, h T/I) also into keep[i]: what the
+    energy ledger's contact kernels extrapolate with
+    (granflow.engine.contact_energy_kernels). Each kick is computed once and added as
+    _half_kick adds it (the same velocities, bit for bit)."""
+    h = 0.5 * dt
     a = h * inv_mass[i]
     b = h * inv_inertia[i]
     for c in range(3):
-        keep[i, c] = a * force[i, c]
-        keep[i, 3 + c] = b * torque[i, c]
+        dv = a * force[i, c]
+        dw = b * torque[i, c]
+        keep[i, c] = dv
+        keep[i, 3 + c] = dw
+        vel[i, c] += dv
+        omega[i, c] += dw
+    for c in range(3):
+        pos[i, c] += dt * vel[i, c]
 
 
 @numba.njit(inline="always")
@@ -111,9 +121,12 @@ def _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inert
     best = 0.0
     for i in numba.prange(n):
         if not (flags[i] & 3):
-            if keep is not None:  # a compile-time branch: None is its own type
-                _keep_half_kick(i, 0.5 * dt, force, torque, inv_mass, inv_inertia, keep)
-            _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia)
+            if keep is None:  # a compile-time branch: None is its own type
+                _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass,
+                                inv_inertia)
+            else:
+                _kick_drift_keep_one(i, dt, pos, vel, omega, force, torque, inv_mass,
+                                     inv_inertia, keep)
         elif keep is not None:
             for c in range(6):
                 keep[i, c] = 0.0
