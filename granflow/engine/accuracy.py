@@ -36,11 +36,11 @@ it:
   velocities extrapolated from the step before (the half-step velocities plus each
   particle's half kick of the step, kept by the step's kick-drift pass as it kicks, in
   single precision: :data:`_PREVIOUS_DTYPE`), so the balance stays second order in dt
-  while the velocities are smooth from step to step: about +7 % of a step on P1 early in
-  its settling and +16 % on a dense bed of its size (``benchmarks/run_accuracy_cost.py``;
-  the kick-drift pass's keeping and, most of it on the dense bed, the pair kernel's
-  gather of each partner's row, not the powers' arithmetic), not free, hence not on by
-  default. A velocity
+  while the velocities are smooth from step to step: about +4 % of a step on P1 early in
+  its settling and +16 % on a dense bed of its size (the parts of
+  ``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the wall kernel and,
+  most of it on the dense bed, the pair kernel's gather of each partner's row, not the
+  powers' arithmetic), not free, hence not on by default. A velocity
   that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass

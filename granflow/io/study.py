@@ -106,9 +106,9 @@ class Run(_Strict):
         False, description="split the energy balance's dissipation by mechanism from its "
         "residual every step, in the contact law's own pass (laws with ledger kernels: "
         "hertz_mindlin, linear_spring_dashpot), the full-step velocities extrapolated "
-        "from the step before; about +7 to +9 % of a step on P1 early in its settling and "
-        "+16 to +24 % on a dense bed of its size (benchmarks/run_accuracy_cost.py, quiet "
-        "and loaded machine), hence off by default. Without it the analysis "
+        "from the step before; about +4 % of a step on P1 early in its settling and +16 % "
+        "on a dense bed of its size (the parts of benchmarks/run_accuracy_cost.py, loaded "
+        "machine), hence off by default. Without it the analysis "
         "frictional_work takes a separate pass with the exact velocities (+40 to +160 %)")
 
     @_model_validator(mode="after")
