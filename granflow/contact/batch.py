@@ -9,17 +9,25 @@ touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, and 
 indices (below) took it to 1.6 ms, of which finding the touching pairs takes 0.31,
 gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39.
 
-1. :func:`touching_pairs` walks the neighbour rows once, writes the indices of touching
-   pairs into a compact list without branching, sets ``fn_out``/``kn_out`` to zero and
-   zeroes the history of every pair that does not touch (multiplying by 0 or 1, again
-   without a branch).
-2. For each batch of up to :data:`BATCH` touching pairs, :func:`gather` copies what the
-   law needs into a structure-of-arrays scratch ``a`` (``a[FIELD * BATCH + b]``), the
-   law's batch function computes the forces of the batch from ``a`` into ``o`` in a loop
-   with no calls and no stores but to ``o`` (so it vectorises: branches must be written
-   as conditional expressions and the kernel compiled with ``error_model="numpy"``), and
-   :func:`scatter` adds them to the particles and stores history, ``fn_out``, ``kn_out``
-   and the deepest contact.
+1. :func:`walk_batch` walks the neighbour rows from where the last batch ended until it
+   has found :data:`BATCH` touching pairs: it writes their indices, their centre distance
+   vector, radii and history into a structure-of-arrays scratch ``a``
+   (``a[FIELD * BATCH + b]``) without branching (every pair is written into the next
+   free slot, which advances only when it touches), and sets ``fn_out``/``kn_out`` and
+   the history of every pair it passes to zero.
+2. :func:`gather_rest` copies the rest of what the law needs (velocities, masses,
+   parameters) into ``a``, the law's batch function computes the forces of the batch
+   from ``a`` into ``o`` in a loop with no calls and no stores but to ``o`` (so it
+   vectorises: branches must be written as conditional expressions and the kernel
+   compiled with ``error_model="numpy"``), and :func:`scatter` adds them to the
+   particles and stores the new history, ``fn_out``, ``kn_out`` and the deepest contact.
+
+Walking a batch at a time, rather than finding every touching pair of the list first
+(:func:`touching_pairs`, then :func:`gather` batch by batch: what the fused energy
+ledger's kernels still do), reads each partner's position and each pair's history once,
+and the scatter writes history, ``fn_out`` and ``kn_out`` while the walk's lines are still
+in the cache: bit-identical forces, and the kernel 9 % faster on the dense P1 bed
+(``python benchmarks/p1_dense_parts.py --ab``, 30 rounds, loaded 2-core machine).
 
 Forces equal those of a one-pass loop to rounding (the same operations; each particle's
 contributions are summed in the same order).
@@ -254,6 +262,100 @@ def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, t
 
 
 @numba.njit(inline="always", error_model="numpy")
+def walk_batch(row, pair, row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
+               touch_i, a):
+    """The next batch of touching pairs, from row ``row``, pair ``pair`` on: the pass of
+    :func:`touching_pairs` and the first part of :func:`gather` in one, while each
+    partner's row and the pairs' history are in the cache.
+
+    Writes up to :data:`BATCH` touching pairs' (pair, row) into ``touch_k``/``touch_i``
+    and their centre distance vector, radii and history into the scratch ``a`` (the rows
+    :func:`gather_rest` does not fill); clears ``fn_out``/``kn_out`` and the history of
+    every pair it passes (the scatter writes the touching pairs' new history). Returns
+    ``(row, pair, count)``: where the next batch starts and how many pairs this one holds
+    (fewer than BATCH: the rows are done).
+    """
+    n_rows = row_start.shape[0] - 1
+    width = hist.shape[1]
+    count = _u(0)
+    while row < n_rows:
+        i = _u(row)
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        ri = radius[i]
+        end = row_start[i + _u(1)]
+        while pair < end:
+            k = _u(pair)
+            j = _u(col[k])
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            rj = radius[j]
+            d2 = dx * dx + dy * dy + dz * dz
+            rsum = ri + rj
+            touches = (d2 < rsum * rsum) & (d2 > 0.0)
+            # always written into the next free slot, kept only when the count advances:
+            # no branch
+            a[_DX + count] = dx
+            a[_DX + _S + count] = dy
+            a[_DX + _u(2) * _S + count] = dz
+            a[_RI + count] = ri
+            a[_RJ + count] = rj
+            if width == 3:  # the common tangential spring, unrolled
+                a[_H0 + count] = hist[k, 0]
+                a[_H0 + _S + count] = hist[k, 1]
+                a[_H0 + _u(2) * _S + count] = hist[k, 2]
+                hist[k, 0] = 0.0
+                hist[k, 1] = 0.0
+                hist[k, 2] = 0.0
+            else:
+                for c in range(width):
+                    uc = _u(c)
+                    a[_H0 + uc * _S + count] = hist[k, uc]
+                    hist[k, uc] = 0.0
+            fn_out[k] = 0.0
+            kn_out[k] = 0.0
+            touch_k[count] = k
+            touch_i[count] = i
+            count += _u(touches)
+            pair += 1
+            if count == _S:  # the batch is full (taken once a batch: predicted)
+                return row, pair, np.int64(count)
+        row += 1
+    return row, pair, np.int64(count)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a):
+    """What :func:`walk_batch` left to gather of a batch: velocity difference, angular
+    velocities, contact masses and the material pair's parameters."""
+    n_par = params.shape[2]
+    single = params.shape[0] == 1
+    for slot in range(n_batch):
+        b, k, i, j = _slot_indices(0, slot, touch_k, touch_i, col)
+        for c in range(3):
+            uc = _u(c)
+            row = uc * _S + b
+            a[_VX + row] = vel[i, uc] - vel[j, uc]
+            a[_WIX + row] = omega[i, uc]
+            a[_WJX + row] = omega[j, uc]
+        a[_MI + b] = mass[i]
+        a[_MJ + b] = mass[j]
+        if not single:
+            ma = _u(material[i])
+            mb = _u(material[j])
+            for c in range(n_par):
+                a[_P0 + _u(c) * _S + b] = params[ma, mb, _u(c)]
+    if single:  # one material: the same parameters for the whole batch
+        for c in range(n_par):
+            value = params[0, 0, c]
+            row = _P0 + _u(c) * _S
+            for slot in range(n_batch):
+                a[row + _u(slot)] = value
+
+
+@numba.njit(inline="always", error_model="numpy")
 def _slot_indices(first, slot, touch_k, touch_i, col):
     """Batch slot b, pair k, row i and partner j of touching pair ``first + slot``, all
     unsigned."""
@@ -474,6 +576,13 @@ def scratch(row_start):
             np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def batch_scratch():
+    """One batch's (pair, row) lists and the scratch a, o of :func:`walk_batch`."""
+    return (np.empty(BATCH, np.uint64), np.empty(BATCH, np.uint64),
+            np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
+
+
 @numba.njit(cache=True, nogil=True)
 def clear_rows(n, buffer):
     """buffer[:n] = 0: a thread's private force buffer, cleared by that thread (from a
@@ -510,14 +619,16 @@ from granflow.contact.batch import (
     RI,
     RJ,
     add_wall_contact,
+    batch_scratch,
     clear_rows,
     clear_wall_contact,
-    gather,
+    gather_rest,
     pair_geometry,
     scatter,
     scratch,
     store_result,
     touching_pairs,
+    walk_batch,
     wall_geometry,
     write_stats,
 )
@@ -527,17 +638,23 @@ from granflow.contact.batch import (
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
         dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = scratch(row_start)
-    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
-                             touch_i)
+    touch_k, touch_i, a, o = batch_scratch()
+    row = 0
+    pair = row_start[0]
+    n_touch = 0
     deepest = (0.0, -1, -1)
-    for first in range(0, n_touch, BATCH):
-        n_batch = min(BATCH, n_touch - first)
-        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
-               material, params, hist, a)
+    while True:
+        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
+                                        fn_out, kn_out, touch_k, touch_i, a)
+        if n_batch == 0:
+            break
+        gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a)
         law_batch(n_batch, a, o, dt)
-        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
+        n_touch += n_batch
+        if n_batch < BATCH:
+            break
     write_stats(stats, n_touch, deepest)
 
 

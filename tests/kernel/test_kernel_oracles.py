@@ -292,6 +292,58 @@ def test_touching_pairs_matches_oracle(width):
     assert not fn.any() and not kn.any()
 
 
+@pytest.mark.parametrize("width", [0, 2, 3])
+@pytest.mark.parametrize("first_row", [0, 37])
+def test_walk_batch_matches_oracle(width, first_row):
+    """The batched walk of the skeleton's pair kernel against plain Python: batch after
+    batch of at most BATCH touching pairs in row order (a batch may end inside a row),
+    each pair's centre distance vector, radii and history in the scratch, every passed
+    pair's history, fn and kn cleared; also from a chunk's row_start (the rows before
+    ``first_row`` empty, the first pair not 0). Bit-for-bit: the same values copied."""
+    rng = np.random.default_rng(100 + width + first_row)
+    n = 160
+    pos = rng.uniform(0.0, 0.02, (n, 3))  # about half the listed pairs touch
+    pos[7] = pos[3]  # coincident centres: no normal, not touching
+    radius = rng.uniform(0.004, 0.008, n)
+    rows = [sorted(rng.choice(n, rng.integers(0, 8), replace=False)) for _ in range(n)]
+    rows[3].append(7)
+    full = np.zeros(n + 1, np.int64)
+    full[1:] = np.cumsum([len(r) for r in rows])
+    row_start = np.maximum(full, full[first_row])  # a chunk: rows before first_row empty
+    col = np.array([j for r in rows for j in r], np.int64)
+    m = len(col)
+    hist = rng.normal(size=(m, width))
+    old_hist = hist.copy()
+    fn, kn = rng.normal(size=m), rng.normal(size=m)
+    expected = []
+    for i in range(n):
+        for k in range(row_start[i], row_start[i + 1]):
+            d = pos[i] - pos[col[k]]
+            d2 = float((d**2).sum())
+            if 0.0 < d2 < (radius[i] + radius[col[k]]) ** 2:
+                expected.append((k, i, *d, radius[i], radius[col[k]], *old_hist[k]))
+    touch_k, touch_i, a, _ = cb.batch_scratch()
+    s = cb.BATCH
+    got, sizes = [], []
+    row, pair = 0, row_start[0]
+    while True:
+        row, pair, count = cb.walk_batch(row, pair, row_start, col, pos, radius, hist, fn,
+                                         kn, touch_k, touch_i, a)
+        sizes.append(count)
+        for b in range(count):
+            got.append((int(touch_k[b]), int(touch_i[b]),
+                        *(a[(cb.DX + c) * s + b] for c in range(3)), a[cb.RI * s + b],
+                        a[cb.RJ * s + b], *(a[(cb.H0 + c) * s + b] for c in range(width))))
+        if count < s:
+            break
+    assert 2 * s < len(expected) < m - s, "several batches, both kinds of pair"
+    assert sizes[:-1] == [s] * (len(sizes) - 1) and sizes[-1] < s
+    assert got == expected
+    passed = slice(row_start[0], row_start[n])
+    assert not hist[passed].any() and not fn[passed].any() and not kn[passed].any()
+    np.testing.assert_array_equal(hist[: row_start[0]], old_hist[: row_start[0]])
+
+
 @pytest.mark.parametrize("width", [0, 1, 3, 5])
 def test_carry_history_matches_oracle(width):
     """The rebuild's carry-over against plain Python: a pair continued in the same order

@@ -1,0 +1,341 @@
+"""Where a dense P1 step goes, on one thread: the step's phases and the pair contact
+kernel's parts.
+
+The dense bed is P1 (``studies/p1_box_settle/box_settle.yaml``) after its 15,000 settle
+steps, kept in a restart file (``--state``, written on the first call; later calls load
+it, so each run times the same bed). Then, on that bed:
+
+* **step phases**: ``--steps`` steps timed phase by phase (the fused kick-drift pass,
+  the contact search update, each force stage, the closing kick, the guard and the
+  accuracy figures), CPU time of the process, per step;
+* **kernel parts**: the Hertz-Mindlin pair kernel over the whole neighbour list, and its
+  passes cumulatively (the batched walk; + the rest of the gather; + the law's vector
+  loop; the whole kernel, i.e. + the scatter), each call on the same inputs with the
+  history restored before the clock starts, rounds alternating in order, ``--repeats``
+  rounds; the part of each pass is the difference of the cumulative medians;
+* with ``--ab`` instead: the pair kernel against the two-pass kernel it replaced (every
+  touching pair found first, then gathered batch by batch; what the fused ledger kernels
+  still run): the largest relative difference of their outputs, and their CPU times.
+
+    python benchmarks/p1_dense_parts.py                    # 200 steps, 30 rounds
+    python benchmarks/p1_dense_parts.py --state p1_dense.npz --steps 300
+
+CPU time: on a shared machine other work moves it least; compare numbers of one
+invocation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import granflow  # noqa: E402, F401, I001  (before numba: its threading-layer order)
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granflow.contact.batch import (  # noqa: E402
+    BATCH,
+    batch_scratch,
+    gather,
+    gather_rest,
+    scatter,
+    scratch,
+    touching_pairs,
+    walk_batch,
+)
+
+STUDY = ROOT / "studies" / "p1_box_settle" / "box_settle.yaml"
+SETTLE_STEPS = 15000
+
+
+def build():
+    from granflow.engine.simulation import Simulation
+    from granflow.io.study import load_study
+
+    return Simulation.from_study(load_study(STUDY, ["output=null", "run.steps=1000000"]))
+
+
+def dense_bed(state: Path):
+    """The simulation at the dense bed: from ``state`` if it exists, else settled now and
+    saved there."""
+    from granflow.engine.checkpoint import load_checkpoint, save_checkpoint
+
+    sim = build()
+    if state.exists():
+        load_checkpoint(sim, state)
+    else:
+        t0 = time.perf_counter()
+        sim.total_steps = SETTLE_STEPS
+        sim.run()
+        print(f"settled {SETTLE_STEPS} steps in {time.perf_counter() - t0:.0f} s; "
+              f"state saved to {state}")
+        save_checkpoint(sim, state)
+    sim.total_steps = 10**9
+    return sim
+
+
+# ---- the step's phases -------------------------------------------------------------
+
+
+class PhaseClock:
+    """Wraps functions so that each call's CPU time is added to its phase."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def wrap(self, name: str, fn):
+        self.seconds.setdefault(name, 0.0)
+
+        def timed(*args, **kwargs):
+            t0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[name] += time.process_time() - t0
+
+        return timed
+
+
+def time_phases(sim, steps: int) -> tuple[float, dict[str, float]]:
+    from granflow.engine import forces, guard, simulation
+
+    clock = PhaseClock()
+    saved = (simulation.kick_drift_reset, simulation.kick, forces.update_contact_search,
+             forces.FORCE_STAGES, guard.check, sim.accuracy.after_step)
+    simulation.kick_drift_reset = clock.wrap("kick-drift-reset pass", saved[0])
+    simulation.kick = clock.wrap("closing kick", saved[1])
+    forces.update_contact_search = clock.wrap("contact search update", saved[2])
+    forces.FORCE_STAGES = tuple(
+        forces.ForceStage(s.name, clock.wrap(f"stage {s.name}", s.run), s.summary)
+        for s in saved[3])
+    guard.check = clock.wrap("guard", saved[4])
+    sim.accuracy.after_step = clock.wrap("accuracy figures", saved[5])
+    try:
+        for _ in range(3):
+            sim.step()  # compiled / warm
+        for name in clock.seconds:
+            clock.seconds[name] = 0.0
+        t0 = time.process_time()
+        for _ in range(steps):
+            sim.step()
+        total = time.process_time() - t0
+    finally:
+        (simulation.kick_drift_reset, simulation.kick, forces.update_contact_search,
+         forces.FORCE_STAGES, guard.check) = saved[:5]
+        sim.accuracy.after_step = saved[5]
+    return total / steps, {k: v / steps for k, v in clock.seconds.items()}
+
+
+# ---- the pair kernel's parts ---------------------------------------------------------
+
+
+def law_batch_of(kernel):
+    """The law's batch function the skeleton's pair kernel calls."""
+    return kernel.py_func.__globals__["law_batch"]
+
+
+def make_part_kernels(law_batch):
+    """Kernels running the pair kernel's passes cumulatively: the batched walk; + the
+    rest of the gather; + the law's vector loop (the whole kernel adds the scatter)."""
+
+    @numba.njit(inline="always", error_model="numpy")
+    def passes(upto, row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+               hist, fn_out, kn_out):
+        touch_k, touch_i, a, o = batch_scratch()
+        row = 0
+        pair = row_start[0]
+        acc = 0.0  # read from the scratch: keeps the passes from being dropped
+        while True:
+            row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
+                                            fn_out, kn_out, touch_k, touch_i, a)
+            if n_batch == 0:
+                break
+            if upto >= 1:
+                gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material,
+                            params, a)
+            if upto >= 2:
+                law_batch(n_batch, a, o, dt)
+                acc += o[0]
+            acc += a[n_batch - 1]
+            if n_batch < BATCH:
+                break
+        return acc
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk(row_start, col, pos, vel, omega, radius, mass, material, params, dt, hist,
+             fn_out, kn_out, force, torque):
+        return passes(0, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk_gather(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+                    hist, fn_out, kn_out, force, torque):
+        return passes(1, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk_gather_law(row_start, col, pos, vel, omega, radius, mass, material, params,
+                        dt, hist, fn_out, kn_out, force, torque):
+        return passes(2, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    return walk, walk_gather, walk_gather_law
+
+
+def make_two_pass_kernel(law_batch):
+    """The pair kernel as it was before :func:`granflow.contact.batch.walk_batch` (and as
+    the ledger kernels still run): every touching pair found in one pass over the whole
+    list, then gathered, computed and scattered batch by batch."""
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def two_pass(row_start, col, pos, vel, omega, radius, mass, material, params, dt, hist,
+                 fn_out, kn_out, force, torque, stats):
+        touch_k, touch_i, a, o = scratch(row_start)
+        n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out,
+                                 touch_k, touch_i)
+        deepest = (0.0, -1, -1)
+        for first in range(0, n_touch, BATCH):
+            n_batch = min(BATCH, n_touch - first)
+            gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
+                   material, params, hist, a)
+            law_batch(n_batch, a, o, dt)
+            deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out,
+                              kn_out, force, torque, deepest)
+        stats[0] = n_touch
+        stats[1] = deepest[0]
+        stats[2] = deepest[1]
+        stats[3] = deepest[2]
+
+    return two_pass
+
+
+def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest |a - b| over the largest |b| of the array (per column for 2-D)."""
+    scale = np.abs(b).max(axis=0)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    return float((np.abs(a - b) / scale).max())
+
+
+def compare_kernels(sim, repeats: int) -> None:
+    """The law's pair kernel against the two-pass kernel on the dense bed: outputs and
+    CPU time, rounds alternating (``--ab``)."""
+    from granflow.engine.forces import pair_parameters
+
+    st, nl, law = sim.state, sim.neighbours, type(sim.contact_law)
+    n, m = st.position.shape[0], nl.n_pairs
+    history = nl.history["contact"]
+    params = pair_parameters(sim)
+    two_pass = make_two_pass_kernel(law_batch_of(law.pair_kernel))
+    outputs = {}
+    for name, kernel in (("kernel", law.pair_kernel), ("two-pass", two_pass)):
+        hist = history.copy()
+        out = (hist, np.zeros(m), np.zeros(m), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4))
+        def call(kernel=kernel, out=out):
+            kernel(nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity,
+                   st.radius, st.contact_mass, st.material, params, sim.dt, *out)
+        outputs[name] = (out, call)
+    for out, call in outputs.values():
+        out[0][:] = history
+        for x in out[3:5]:
+            x[:] = 0.0
+        call()
+    new, old = outputs["kernel"][0], outputs["two-pass"][0]
+    print("kernel against the two-pass kernel, largest relative difference:")
+    for what, idx in (("history", 0), ("fn", 1), ("kn", 2), ("force", 3), ("torque", 4)):
+        print(f"  {what:8s} {relative_difference(new[idx], old[idx]):.2e}")
+    print(f"  stats    {new[5]} vs {old[5]}")
+    seconds: dict[str, list[float]] = {k: [] for k in outputs}
+    order = list(outputs.items())
+    for r in range(repeats):
+        for name, (out, call) in order if r % 2 == 0 else order[::-1]:
+            out[0][:] = history
+            t0 = time.process_time()
+            call()
+            seconds[name].append(time.process_time() - t0)
+    ratios = [a / b for a, b in zip(seconds["kernel"], seconds["two-pass"], strict=True)]
+    for name, v in seconds.items():
+        print(f"  {name:9s} {1e6 * statistics.median(v):7.0f} us  "
+              f"({1e6 * min(v):.0f} .. {1e6 * max(v):.0f})")
+    print(f"  kernel / two-pass: median {statistics.median(ratios):.3f} "
+          f"({min(ratios):.3f} .. {max(ratios):.3f}), {repeats} rounds")
+
+
+def time_parts(sim, repeats: int) -> dict[str, tuple[float, float, float]]:
+    from granflow.engine.forces import pair_parameters
+
+    st, nl, law = sim.state, sim.neighbours, type(sim.contact_law)
+    n, m = st.position.shape[0], nl.n_pairs
+    history = nl.history["contact"]
+    hist = history.copy()
+    fn_out, kn_out = np.zeros(m), np.zeros(m)
+    force, torque = np.zeros((n, 3)), np.zeros((n, 3))
+    params = pair_parameters(sim)
+    args = (nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity, st.radius,
+            st.contact_mass, st.material, params, sim.dt, hist, fn_out, kn_out, force,
+            torque)
+    walk, walk_gather, walk_gather_law = make_part_kernels(law_batch_of(law.pair_kernel))
+    calls = {
+        "batched walk": lambda: walk(*args),
+        "+ gather_rest": lambda: walk_gather(*args),
+        "+ law": lambda: walk_gather_law(*args),
+        "whole kernel": lambda: law.pair_kernel(*args, np.zeros(4)),
+    }
+    seconds: dict[str, list[float]] = {k: [] for k in calls}
+    for call in calls.values():
+        hist[:] = history
+        call()
+    order = list(calls.items())
+    for r in range(repeats):
+        for name, call in order if r % 2 == 0 else order[::-1]:
+            hist[:] = history
+            t0 = time.process_time()
+            call()
+            seconds[name].append(time.process_time() - t0)
+    return {k: (statistics.median(v), min(v), max(v)) for k, v in seconds.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--state", type=Path, default=ROOT / "out" / "p1_dense_state.npz",
+                        help="restart file of the dense bed (written if missing)")
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--ab", action="store_true",
+                        help="only the pair kernel against the two-pass kernel")
+    args = parser.parse_args(argv)
+    numba.set_num_threads(1)
+    args.state.parent.mkdir(parents=True, exist_ok=True)
+    sim = dense_bed(args.state)
+    nl = sim.neighbours
+    print(f"dense P1 bed: {sim.state.n} spheres, {nl.n_pairs} listed pairs, step "
+          f"{sim.step_count}; one thread, CPU time")
+    if args.ab:
+        compare_kernels(sim, args.repeats)
+        return 0
+    parts = time_parts(sim, args.repeats)
+    print("pair kernel over the whole list, us (median, range):")
+    previous = 0.0
+    for name, (median, low, high) in parts.items():
+        print(f"  {name:18s} {1e6 * median:8.0f}  ({1e6 * low:.0f} .. {1e6 * high:.0f})  "
+              f"this pass {1e6 * (median - previous):6.0f}")
+        previous = median
+    builds = nl.builds
+    per_step, phases = time_phases(sim, args.steps)
+    print(f"step phases, us per step (mean of {args.steps} steps, {nl.builds - builds} "
+          f"neighbour builds; a step {1e6 * per_step:.0f} us, "
+          f"{sim.state.n / per_step / 1e6:.2f} M particle-steps/s CPU):")
+    for name, s in phases.items():
+        print(f"  {name:28s} {1e6 * s:8.0f}  {100 * s / per_step:5.1f} %")
+    rest = per_step - sum(phases.values())
+    print(f"  {'rest (loop, operations)':28s} {1e6 * rest:8.0f}  {100 * rest / per_step:5.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
