@@ -107,7 +107,8 @@ def time_phases(sim, steps: int) -> tuple[float, dict[str, float]]:
 
     clock = PhaseClock()
     saved = (simulation.kick_drift_reset, simulation.kick, forces.update_contact_search,
-             forces.FORCE_STAGES, guard.check, sim.accuracy.after_step)
+             forces.FORCE_STAGES, guard.check, sim.accuracy.after_step, forces.wall_contacts,
+             forces.detect_walls, forces.wall_work)
     simulation.kick_drift_reset = clock.wrap("kick-drift-reset pass", saved[0])
     simulation.kick = clock.wrap("closing kick", saved[1])
     forces.update_contact_search = clock.wrap("contact search update", saved[2])
@@ -116,6 +117,17 @@ def time_phases(sim, steps: int) -> tuple[float, dict[str, float]]:
         for s in saved[3])
     guard.check = clock.wrap("guard", saved[4])
     sim.accuracy.after_step = clock.wrap("accuracy figures", saved[5])
+    # inside the contacts stage (on one thread after the pair kernel)
+    forces.wall_contacts = clock.wrap("  of which wall contacts", saved[6])
+    forces.detect_walls = clock.wrap("    of which wall detection", saved[7])
+    forces.wall_work = clock.wrap("    of which wall work", saved[8])
+    law_class = type(sim.contact_law)
+    wall_kernel = law_class.__dict__["wall_kernel"]
+    law_class.wall_kernel = staticmethod(clock.wrap("    of which the wall kernel",
+                                                    wall_kernel.__func__))
+    sim.wall_history.begin = clock.wrap("    of which wall history begin",
+                                        sim.wall_history.begin)
+    sim.wall_history.end = clock.wrap("    of which wall history end", sim.wall_history.end)
     try:
         for _ in range(3):
             sim.step()  # compiled / warm
@@ -129,6 +141,9 @@ def time_phases(sim, steps: int) -> tuple[float, dict[str, float]]:
         (simulation.kick_drift_reset, simulation.kick, forces.update_contact_search,
          forces.FORCE_STAGES, guard.check) = saved[:5]
         sim.accuracy.after_step = saved[5]
+        forces.wall_contacts, forces.detect_walls, forces.wall_work = saved[6:]
+        law_class.wall_kernel = wall_kernel
+        del sim.wall_history.begin, sim.wall_history.end
     return total / steps, {k: v / steps for k, v in clock.seconds.items()}
 
 
@@ -146,7 +161,7 @@ def make_part_kernels(law_batch):
 
     @numba.njit(inline="always", error_model="numpy")
     def passes(upto, row_start, col, pos, vel, omega, radius, mass, material, params, dt,
-               hist, fn_out, kn_out):
+               hist, fn_out, kn_out, force, torque):
         touch_k, touch_i, a, o = batch_scratch()
         row = 0
         pair = row_start[0]
@@ -158,7 +173,7 @@ def make_part_kernels(law_batch):
                 break
             if upto >= 1:
                 gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material,
-                            params, a)
+                            params, a, force, torque)
             if upto >= 2:
                 law_batch(n_batch, a, o, dt)
                 acc += o[0]
@@ -171,19 +186,19 @@ def make_part_kernels(law_batch):
     def walk(row_start, col, pos, vel, omega, radius, mass, material, params, dt, hist,
              fn_out, kn_out, force, torque):
         return passes(0, row_start, col, pos, vel, omega, radius, mass, material, params,
-                      dt, hist, fn_out, kn_out)
+                      dt, hist, fn_out, kn_out, force, torque)
 
     @numba.njit(nogil=True, error_model="numpy")
     def walk_gather(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
                     hist, fn_out, kn_out, force, torque):
         return passes(1, row_start, col, pos, vel, omega, radius, mass, material, params,
-                      dt, hist, fn_out, kn_out)
+                      dt, hist, fn_out, kn_out, force, torque)
 
     @numba.njit(nogil=True, error_model="numpy")
     def walk_gather_law(row_start, col, pos, vel, omega, radius, mass, material, params,
                         dt, hist, fn_out, kn_out, force, torque):
         return passes(2, row_start, col, pos, vel, omega, radius, mass, material, params,
-                      dt, hist, fn_out, kn_out)
+                      dt, hist, fn_out, kn_out, force, torque)
 
     return walk, walk_gather, walk_gather_law
 
@@ -332,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{sim.state.n / per_step / 1e6:.2f} M particle-steps/s CPU):")
     for name, s in phases.items():
         print(f"  {name:28s} {1e6 * s:8.0f}  {100 * s / per_step:5.1f} %")
-    rest = per_step - sum(phases.values())
+    rest = per_step - sum(v for k, v in phases.items() if not k.startswith(" "))
     print(f"  {'rest (loop, operations)':28s} {1e6 * rest:8.0f}  {100 * rest / per_step:5.1f} %")
     return 0
 
