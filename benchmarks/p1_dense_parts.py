@@ -15,7 +15,9 @@ it, so each run times the same bed). Then, on that bed:
   rounds; the part of each pass is the difference of the cumulative medians;
 * with ``--ab`` instead: the pair kernel against the two-pass kernel it replaced (every
   touching pair found first, then gathered batch by batch; what the fused ledger kernels
-  still run): the largest relative difference of their outputs, and their CPU times.
+  still run): the largest relative difference of their outputs, their CPU times, and
+  whole steps with each (``--steps`` steps a round from the restart, ``--repeats`` / 3
+  rounds, at least 5).
 
     python benchmarks/p1_dense_parts.py                    # 200 steps, 30 rounds
     python benchmarks/p1_dense_parts.py --state p1_dense.npz --steps 300
@@ -42,6 +44,7 @@ import numpy as np  # noqa: E402
 from granflow.contact.batch import (  # noqa: E402
     BATCH,
     batch_scratch,
+    fill_parameters,
     gather,
     gather_rest,
     scatter,
@@ -163,6 +166,7 @@ def make_part_kernels(law_batch):
     def passes(upto, row_start, col, pos, vel, omega, radius, mass, material, params, dt,
                hist, fn_out, kn_out, force, torque):
         touch_k, touch_i, a, o = batch_scratch()
+        fill_parameters(params, a)
         row = 0
         pair = row_start[0]
         acc = 0.0  # read from the scratch: keeps the passes from being dropped
@@ -281,6 +285,40 @@ def compare_kernels(sim, repeats: int) -> None:
           f"({min(ratios):.3f} .. {max(ratios):.3f}), {repeats} rounds")
 
 
+def compare_steps(sim, state: Path, steps: int, repeats: int) -> None:
+    """Whole steps with the law's pair kernel against the same with the two-pass kernel,
+    each round from the restart ``state``, rounds alternating (``--ab``)."""
+    from granflow.engine.checkpoint import load_checkpoint
+
+    law_class = type(sim.contact_law)
+    kernel = law_class.__dict__["pair_kernel"]
+    two_pass = staticmethod(make_two_pass_kernel(law_batch_of(law_class.pair_kernel)))
+    variants = {"kernel": kernel, "two-pass": two_pass}
+    seconds: dict[str, list[float]] = {k: [] for k in variants}
+    order = list(variants.items())
+    try:
+        for r in range(-1, repeats):  # round -1 untimed: compiled, caches warm
+            for name, variant in order if r % 2 == 0 else order[::-1]:
+                load_checkpoint(sim, state)
+                sim.total_steps = 10**9
+                law_class.pair_kernel = variant
+                t0 = time.process_time()
+                for _ in range(steps if r >= 0 else 2):
+                    sim.step()
+                if r >= 0:
+                    seconds[name].append((time.process_time() - t0) / steps)
+    finally:
+        law_class.pair_kernel = kernel
+    ratios = [a / b for a, b in zip(seconds["kernel"], seconds["two-pass"], strict=True)]
+    print(f"whole steps ({steps} a round from the restart), us a step:")
+    for name, v in seconds.items():
+        print(f"  {name:9s} {1e6 * statistics.median(v):7.0f} us  "
+              f"({1e6 * min(v):.0f} .. {1e6 * max(v):.0f}), "
+              f"{sim.state.n / statistics.median(v) / 1e6:.2f} M particle-steps/s CPU")
+    print(f"  kernel / two-pass: median {statistics.median(ratios):.3f} "
+          f"({min(ratios):.3f} .. {max(ratios):.3f}), {repeats} rounds")
+
+
 def time_parts(sim, repeats: int) -> dict[str, tuple[float, float, float]]:
     from granflow.engine.forces import pair_parameters
 
@@ -332,6 +370,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{sim.step_count}; one thread, CPU time")
     if args.ab:
         compare_kernels(sim, args.repeats)
+        compare_steps(sim, args.state, args.steps, max(5, args.repeats // 3))
         return 0
     parts = time_parts(sim, args.repeats)
     print("pair kernel over the whole list, us (median, range):")

@@ -364,8 +364,10 @@ def walk_batch(row, pair, row_start, col, pos, radius, hist, fn_out, kn_out, tou
 def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
                 force, torque):
     """What :func:`walk_batch` left to gather of a batch: velocity difference, angular
-    velocities, contact masses and the material pair's parameters; and the partners' rows
-    of ``force`` and ``torque`` asked for (:func:`prefetch_row`) for the scatter."""
+    velocities, contact masses and, with more than one material, the material pair's
+    parameters (one material: :func:`fill_parameters` has filled them once); and the
+    partners' rows of ``force`` and ``torque`` asked for (:func:`prefetch_row`) for the
+    scatter."""
     n_par = params.shape[2]
     single = params.shape[0] == 1
     for slot in range(n_batch):
@@ -385,11 +387,17 @@ def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, para
             mb = _u(material[j])
             for c in range(n_par):
                 a[_P0 + _u(c) * _S + b] = params[ma, mb, _u(c)]
-    if single:  # one material: the same parameters for the whole batch
-        for c in range(n_par):
+
+
+@numba.njit(inline="always", error_model="numpy")
+def fill_parameters(params, a):
+    """One material: its parameters into every slot of the scratch's parameter rows,
+    once a kernel call (no gather overwrites them)."""
+    if params.shape[0] == 1:
+        for c in range(params.shape[2]):
             value = params[0, 0, c]
             row = _P0 + _u(c) * _S
-            for slot in range(n_batch):
+            for slot in range(BATCH):
                 a[row + _u(slot)] = value
 
 
@@ -660,6 +668,7 @@ from granflow.contact.batch import (
     batch_scratch,
     clear_rows,
     clear_wall_contact,
+    fill_parameters,
     gather_rest,
     pair_geometry,
     scatter,
@@ -677,6 +686,7 @@ from granflow.contact.batch import (
 def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
         dt, hist, fn_out, kn_out, force, torque, stats):
     touch_k, touch_i, a, o = batch_scratch()
+    fill_parameters(params, a)
     row = 0
     pair = row_start[0]
     n_touch = 0
