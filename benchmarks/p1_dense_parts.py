@@ -6,8 +6,10 @@ steps, kept in a restart file (``--state``, written on the first call; later cal
 it, so each run times the same bed). Then, on that bed:
 
 * **step phases**: ``--steps`` steps timed phase by phase (the fused kick-drift pass,
-  the contact search update, each force stage, the closing kick, the guard and the
-  accuracy figures), CPU time of the process, per step;
+  the contact search update, each force stage, within the contacts stage the wall
+  contacts, the closing kick, the guard and the accuracy figures), CPU time of the
+  process, per step; with the law's pair kernel and with the two-pass kernel it replaced,
+  ``--phase-rounds`` rounds alternating, each from the restart;
 * **kernel parts**: the Hertz-Mindlin pair kernel over the whole neighbour list, and its
   passes cumulatively (the batched walk; + the rest of the gather; + the law's vector
   loop; the whole kernel, i.e. + the scatter), each call on the same inputs with the
@@ -19,8 +21,8 @@ it, so each run times the same bed). Then, on that bed:
   whole steps with each (``--steps`` steps a round from the restart, ``--repeats`` / 3
   rounds, at least 5).
 
-    python benchmarks/p1_dense_parts.py                    # 200 steps, 30 rounds
-    python benchmarks/p1_dense_parts.py --state p1_dense.npz --steps 300
+    python benchmarks/p1_dense_parts.py                    # 30 rounds; 6 x 200 steps
+    python benchmarks/p1_dense_parts.py --ab --repeats 45 --steps 100
 
 CPU time: on a shared machine other work moves it least; compare numbers of one
 invocation.
@@ -207,6 +209,48 @@ def make_part_kernels(law_batch):
     return walk, walk_gather, walk_gather_law
 
 
+def make_two_pass_part_kernels(law_batch):
+    """The two-pass kernel's passes cumulatively: the touching-pair walk over the whole
+    list; + the gather; + the law's vector loop (its whole kernel adds the scatter)."""
+
+    @numba.njit(inline="always", error_model="numpy")
+    def passes(upto, row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+               hist, fn_out, kn_out):
+        touch_k, touch_i, a, o = scratch(row_start)
+        n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out,
+                                 touch_k, touch_i)
+        acc = 0.0
+        for first in range(0, n_touch if upto >= 1 else 0, BATCH):
+            n_batch = min(BATCH, n_touch - first)
+            gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
+                   material, params, hist, a)
+            if upto >= 2:
+                law_batch(n_batch, a, o, dt)
+                acc += o[0]
+            acc += a[n_batch - 1]
+        return acc + n_touch
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk(row_start, col, pos, vel, omega, radius, mass, material, params, dt, hist,
+             fn_out, kn_out, force, torque):
+        return passes(0, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk_gather(row_start, col, pos, vel, omega, radius, mass, material, params, dt,
+                    hist, fn_out, kn_out, force, torque):
+        return passes(1, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def walk_gather_law(row_start, col, pos, vel, omega, radius, mass, material, params,
+                        dt, hist, fn_out, kn_out, force, torque):
+        return passes(2, row_start, col, pos, vel, omega, radius, mass, material, params,
+                      dt, hist, fn_out, kn_out)
+
+    return walk, walk_gather, walk_gather_law
+
+
 def make_two_pass_kernel(law_batch):
     """The pair kernel as it was before :func:`granflow.contact.batch.walk_batch` (and as
     the ledger kernels still run): every touching pair found in one pass over the whole
@@ -332,12 +376,19 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float, float]]:
     args = (nl.row_start, nl.col, st.position, st.velocity, st.angular_velocity, st.radius,
             st.contact_mass, st.material, params, sim.dt, hist, fn_out, kn_out, force,
             torque)
-    walk, walk_gather, walk_gather_law = make_part_kernels(law_batch_of(law.pair_kernel))
+    law_batch = law_batch_of(law.pair_kernel)
+    walk, walk_gather, walk_gather_law = make_part_kernels(law_batch)
+    old_walk, old_gather, old_law = make_two_pass_part_kernels(law_batch)
+    two_pass = make_two_pass_kernel(law_batch)
     calls = {
         "batched walk": lambda: walk(*args),
         "+ gather_rest": lambda: walk_gather(*args),
         "+ law": lambda: walk_gather_law(*args),
         "whole kernel": lambda: law.pair_kernel(*args, np.zeros(4)),
+        "two-pass: walk": lambda: old_walk(*args),
+        "+ gather": lambda: old_gather(*args),
+        "+ law ": lambda: old_law(*args),
+        "whole two-pass": lambda: two_pass(*args, np.zeros(4)),
     }
     seconds: dict[str, list[float]] = {k: [] for k in calls}
     for call in calls.values():
@@ -359,6 +410,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="restart file of the dense bed (written if missing)")
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--phase-rounds", type=int, default=6,
+                        help="rounds of --steps steps for the step phases (alternating)")
     parser.add_argument("--ab", action="store_true",
                         help="only the pair kernel against the two-pass kernel")
     args = parser.parse_args(argv)
@@ -373,22 +426,60 @@ def main(argv: list[str] | None = None) -> int:
         compare_steps(sim, args.state, args.steps, max(5, args.repeats // 3))
         return 0
     parts = time_parts(sim, args.repeats)
-    print("pair kernel over the whole list, us (median, range):")
+    print(f"pair kernel over the whole list, us (median, range; {args.repeats} rounds):")
     previous = 0.0
     for name, (median, low, high) in parts.items():
+        if name.startswith("two-pass"):
+            previous = 0.0
         print(f"  {name:18s} {1e6 * median:8.0f}  ({1e6 * low:.0f} .. {1e6 * high:.0f})  "
               f"this pass {1e6 * (median - previous):6.0f}")
         previous = median
-    builds = nl.builds
-    per_step, phases = time_phases(sim, args.steps)
-    print(f"step phases, us per step (mean of {args.steps} steps, {nl.builds - builds} "
-          f"neighbour builds; a step {1e6 * per_step:.0f} us, "
-          f"{sim.state.n / per_step / 1e6:.2f} M particle-steps/s CPU):")
-    for name, s in phases.items():
-        print(f"  {name:28s} {1e6 * s:8.0f}  {100 * s / per_step:5.1f} %")
-    rest = per_step - sum(v for k, v in phases.items() if not k.startswith(" "))
-    print(f"  {'rest (loop, operations)':28s} {1e6 * rest:8.0f}  {100 * rest / per_step:5.1f} %")
+    report_phases(sim, args.state, args.steps, args.phase_rounds)
     return 0
+
+
+def report_phases(sim, state: Path, steps: int, rounds: int) -> None:
+    """The step phases with the law's pair kernel and with the two-pass kernel, each
+    round from the restart, rounds alternating; medians over the rounds."""
+    from granflow.engine.checkpoint import load_checkpoint
+
+    law_class = type(sim.contact_law)
+    kernel = law_class.__dict__["pair_kernel"]
+    variants = {"kernel": kernel,
+                "two-pass": staticmethod(make_two_pass_kernel(law_batch_of(law_class.pair_kernel)))}
+    per_step: dict[str, list[float]] = {k: [] for k in variants}
+    phases: dict[str, dict[str, list[float]]] = {k: {} for k in variants}
+    builds: dict[str, int] = dict.fromkeys(variants, 0)
+    order = list(variants.items())
+    try:
+        for r in range(rounds):
+            for name, variant in order if r % 2 == 0 else order[::-1]:
+                load_checkpoint(sim, state)
+                sim.total_steps = 10**9
+                law_class.pair_kernel = variant
+                before = sim.neighbours.builds
+                step, parts = time_phases(sim, steps)
+                builds[name] += sim.neighbours.builds - before
+                per_step[name].append(step)
+                for phase, seconds in parts.items():
+                    phases[name].setdefault(phase, []).append(seconds)
+    finally:
+        law_class.pair_kernel = kernel
+    med = {k: statistics.median(v) for k, v in per_step.items()}
+    print(f"step phases, us a step (median of {rounds} rounds of {steps} steps from the "
+          f"restart; neighbour builds: {builds['kernel']} and {builds['two-pass']}):")
+    print(f"  {'':30s} {'kernel':>8s} {'':6s} {'two-pass':>8s}")
+    for phase in phases["kernel"]:
+        a = statistics.median(phases["kernel"][phase])
+        b = statistics.median(phases["two-pass"][phase])
+        if max(a, b) < 3e-6:
+            continue  # stages that do nothing in this study
+        print(f"  {phase:30s} {1e6 * a:8.0f} {100 * a / med['kernel']:5.1f}% "
+              f"{1e6 * b:8.0f} {100 * b / med['two-pass']:5.1f}%")
+    print(f"  {'whole step':30s} {1e6 * med['kernel']:8.0f} {'':6s} "
+          f"{1e6 * med['two-pass']:8.0f}   ratio {med['kernel'] / med['two-pass']:.3f}")
+    print(f"  {'M particle-steps/s (CPU)':30s} {sim.state.n / med['kernel'] / 1e6:8.2f} "
+          f"{'':6s} {sim.state.n / med['two-pass'] / 1e6:8.2f}")
 
 
 if __name__ == "__main__":
