@@ -6,8 +6,14 @@ touches is close to a coin toss, so a loop that tests and computes in one pass p
 branch misprediction on most pairs and cannot use vector instructions. Splitting it
 measured 1.5x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
 touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, and unsigned
-indices (below) took it to 1.6 ms, of which finding the touching pairs takes 0.31,
-gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39.
+indices (below) took it to 1.6 ms, of which finding the touching pairs took 0.31,
+gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39 (quiet
+machine). The batched walk, the partners' prefetch and the parameters filled once
+(below) then took the kernel to 0.81 of that two-pass kernel in the same process (2.02
+against 2.50 ms, loaded 2-core machine, ``python benchmarks/p1_dense_parts.py``, 30
+rounds): the batched walk 0.54 ms, the rest of the gather 0.70 (with the prefetches),
+the vector loop 0.24, the scatter 0.55; the two-pass kernel's walk 0.47, gather 0.90,
+vector loop 0.24, scatter 0.90.
 
 1. :func:`walk_batch` walks the neighbour rows from where the last batch ended until it
    has found :data:`BATCH` touching pairs: it writes their indices, their centre distance
@@ -27,7 +33,15 @@ Walking a batch at a time, rather than finding every touching pair of the list f
 ledger's kernels still do), reads each partner's position and each pair's history once,
 and the scatter writes history, ``fn_out`` and ``kn_out`` while the walk's lines are still
 in the cache: bit-identical forces, and the kernel 9 % faster on the dense P1 bed
-(``python benchmarks/p1_dense_parts.py --ab``, 30 rounds, loaded 2-core machine).
+(``python benchmarks/p1_dense_parts.py --ab``, 30 rounds, loaded 2-core machine). Asking
+for the partners' ``force`` and ``torque`` rows while gathering (:func:`prefetch_row`)
+took off another 13-17 %: the scatter's read-modify-writes of those rows had been a
+quarter of the kernel. Tried and not kept (no gain measured): one division for 1/d, R*
+and m*; prefetching the partners' velocity and position rows in the walk; keeping j in
+the walk instead of reading ``col`` again; summing i's forces in registers while i stays
+the same; no branch for the deepest contact; a Morton order of the particles (1.23x
+slower than P1's lattice order, whose partners lie within +-920 rows); the wall contacts
+in batches like the pairs (0.92 of the 62 us wall kernel: 0.2 % of a step).
 
 Forces equal those of a one-pass loop to rounding (the same operations; each particle's
 contributions are summed in the same order).
