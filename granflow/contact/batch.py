@@ -257,9 +257,11 @@ def prefetch_row(typingctx, array, index):
             strides=cgutils.unpack_tuple(builder, view.strides), layout=array_type.layout,
             inds=[row, zero], wraparound=False, boundscheck=False)
         i32 = ir.IntType(32)
+        # named like numba's own memcpy (p0i8 where LLVM's pointers are typed; a newer
+        # LLVM upgrades the name to its opaque-pointer p0)
         hint = cgutils.get_or_insert_function(
             builder.module, ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, i32, i32, i32]),
-            "llvm.prefetch.p0")
+            f"llvm.prefetch.{cgutils.voidptr_t.intrinsic_name}")
         # write intent, keep in all cache levels, data cache
         builder.call(hint, [builder.bitcast(pointer, cgutils.voidptr_t), i32(1), i32(3), i32(1)])
         return context.get_dummy_value()
