@@ -6,20 +6,42 @@ touches is close to a coin toss, so a loop that tests and computes in one pass p
 branch misprediction on most pairs and cannot use vector instructions. Splitting it
 measured 1.5x faster on the dense P1 bed (19,360 spheres, 82,000 listed pairs, 47,000
 touching; one core): 2.8 ms -> 1.9 ms per call of the Hertz-Mindlin kernel, and unsigned
-indices (below) took it to 1.6 ms, of which finding the touching pairs takes 0.31,
-gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39.
+indices (below) took it to 1.6 ms, of which finding the touching pairs took 0.31,
+gathering 0.37, the vector loop 0.46 and adding the forces to the particles 0.39 (quiet
+machine). The batched walk, the partners' prefetch and the parameters filled once
+(below) then took the kernel to 0.81 of that two-pass kernel in the same process (2.02
+against 2.50 ms, loaded 2-core machine, ``python benchmarks/p1_dense_parts.py``, 30
+rounds): the batched walk 0.54 ms, the rest of the gather 0.70 (with the prefetches),
+the vector loop 0.24, the scatter 0.55; the two-pass kernel's walk 0.47, gather 0.90,
+vector loop 0.24, scatter 0.90.
 
-1. :func:`touching_pairs` walks the neighbour rows once, writes the indices of touching
-   pairs into a compact list without branching, sets ``fn_out``/``kn_out`` to zero and
-   zeroes the history of every pair that does not touch (multiplying by 0 or 1, again
-   without a branch).
-2. For each batch of up to :data:`BATCH` touching pairs, :func:`gather` copies what the
-   law needs into a structure-of-arrays scratch ``a`` (``a[FIELD * BATCH + b]``), the
-   law's batch function computes the forces of the batch from ``a`` into ``o`` in a loop
-   with no calls and no stores but to ``o`` (so it vectorises: branches must be written
-   as conditional expressions and the kernel compiled with ``error_model="numpy"``), and
-   :func:`scatter` adds them to the particles and stores history, ``fn_out``, ``kn_out``
-   and the deepest contact.
+1. :func:`walk_batch` walks the neighbour rows from where the last batch ended until it
+   has found :data:`BATCH` touching pairs: it writes their indices, their centre distance
+   vector, radii and history into a structure-of-arrays scratch ``a``
+   (``a[FIELD * BATCH + b]``) without branching (every pair is written into the next
+   free slot, which advances only when it touches), and sets ``fn_out``/``kn_out`` and
+   the history of every pair it passes to zero.
+2. :func:`gather_rest` copies the rest of what the law needs (velocities, masses,
+   parameters) into ``a``, the law's batch function computes the forces of the batch
+   from ``a`` into ``o`` in a loop with no calls and no stores but to ``o`` (so it
+   vectorises: branches must be written as conditional expressions and the kernel
+   compiled with ``error_model="numpy"``), and :func:`scatter` adds them to the
+   particles and stores the new history, ``fn_out``, ``kn_out`` and the deepest contact.
+
+Walking a batch at a time, rather than finding every touching pair of the list first
+(:func:`touching_pairs`, then :func:`gather` batch by batch: what the fused energy
+ledger's kernels still do), reads each partner's position and each pair's history once,
+and the scatter writes history, ``fn_out`` and ``kn_out`` while the walk's lines are still
+in the cache: bit-identical forces, and the kernel 9 % faster on the dense P1 bed
+(``python benchmarks/p1_dense_parts.py --ab``, 30 rounds, loaded 2-core machine). Asking
+for the partners' ``force`` and ``torque`` rows while gathering (:func:`prefetch_row`)
+took off another 13-17 %: the scatter's read-modify-writes of those rows had been a
+quarter of the kernel. Tried and not kept (no gain measured): one division for 1/d, R*
+and m*; prefetching the partners' velocity and position rows in the walk; keeping j in
+the walk instead of reading ``col`` again; summing i's forces in registers while i stays
+the same; no branch for the deepest contact; a Morton order of the particles (1.23x
+slower than P1's lattice order, whose partners lie within +-920 rows); the wall contacts
+in batches like the pairs (0.92 of the 62 us wall kernel: 0.2 % of a step).
 
 Forces equal those of a one-pass loop to rounding (the same operations; each particle's
 contributions are summed in the same order).
@@ -95,6 +117,10 @@ from typing import Any
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 #: touching pairs per batch: long enough for the vector loop to amortise its set-up,
 #: short enough that the scratch (about 40 x 64 doubles) stays in the L1 cache
@@ -212,6 +238,38 @@ _FN, _KN, _DEPTH, _OH0 = _u(FN * BATCH), _u(KN * BATCH), _u(DEPTH * BATCH), _u(O
 _LDV, _LDWI, _LDWJ = _u(LEDGER_DV * BATCH), _u(LEDGER_DWI * BATCH), _u(LEDGER_DWJ * BATCH)
 
 
+@intrinsic
+def prefetch_row(typingctx, array, index):
+    """A hint to the processor that row ``index`` of the C-contiguous 2-D ``array`` is
+    about to be written (x86 ``prefetchw``; it changes no value). The scatter adds each
+    batch's forces to its partners' rows of ``force`` and ``torque``, scattered over the
+    arrays; asking for them while the batch is gathered lets the law's loop hide their
+    cache misses: measured 13-17 % off the Hertz-Mindlin pair kernel on the dense P1 bed,
+    bit-identical forces."""
+    sig = types.void(array, index)
+
+    def codegen(context, builder, signature, args):
+        array_type, index_type = signature.args
+        view = context.make_array(array_type)(context, builder, args[0])
+        row = context.cast(builder, args[1], index_type, types.intp)
+        zero = context.get_constant(types.intp, 0)
+        pointer = cgutils.get_item_pointer2(
+            context, builder, data=view.data, shape=cgutils.unpack_tuple(builder, view.shape),
+            strides=cgutils.unpack_tuple(builder, view.strides), layout=array_type.layout,
+            inds=[row, zero], wraparound=False, boundscheck=False)
+        i32 = ir.IntType(32)
+        # named like numba's own memcpy (p0i8 where LLVM's pointers are typed; a newer
+        # LLVM upgrades the name to its opaque-pointer p0)
+        hint = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, i32, i32, i32]),
+            f"llvm.prefetch.{cgutils.voidptr_t.intrinsic_name}")
+        # write intent, keep in all cache levels, data cache
+        builder.call(hint, [builder.bitcast(pointer, cgutils.voidptr_t), i32(1), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, touch_i):
     """Indices (pair, row) of the touching pairs of ``row_start``'s rows; returns how many.
@@ -252,6 +310,112 @@ def touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k, t
             touch_i[count] = row
             count += _u(touches)
     return np.int64(count)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def walk_batch(row, pair, row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
+               touch_i, a):
+    """The next batch of touching pairs, from row ``row``, pair ``pair`` on: the pass of
+    :func:`touching_pairs` and the first part of :func:`gather` in one, while each
+    partner's row and the pairs' history are in the cache.
+
+    Writes up to :data:`BATCH` touching pairs' (pair, row) into ``touch_k``/``touch_i``
+    and their centre distance vector, radii and history into the scratch ``a`` (the rows
+    :func:`gather_rest` does not fill); clears ``fn_out``/``kn_out`` and the history of
+    every pair it passes (the scatter writes the touching pairs' new history). Returns
+    ``(row, pair, count)``: where the next batch starts and how many pairs this one holds
+    (fewer than BATCH: the rows are done).
+    """
+    n_rows = row_start.shape[0] - 1
+    width = hist.shape[1]
+    count = _u(0)
+    while row < n_rows:
+        i = _u(row)
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        ri = radius[i]
+        end = row_start[i + _u(1)]
+        while pair < end:
+            k = _u(pair)
+            j = _u(col[k])
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            rj = radius[j]
+            d2 = dx * dx + dy * dy + dz * dz
+            rsum = ri + rj
+            touches = (d2 < rsum * rsum) & (d2 > 0.0)
+            # always written into the next free slot, kept only when the count advances:
+            # no branch
+            a[_DX + count] = dx
+            a[_DX + _S + count] = dy
+            a[_DX + _u(2) * _S + count] = dz
+            a[_RI + count] = ri
+            a[_RJ + count] = rj
+            if width == 3:  # the common tangential spring, unrolled
+                a[_H0 + count] = hist[k, 0]
+                a[_H0 + _S + count] = hist[k, 1]
+                a[_H0 + _u(2) * _S + count] = hist[k, 2]
+                hist[k, 0] = 0.0
+                hist[k, 1] = 0.0
+                hist[k, 2] = 0.0
+            else:
+                for c in range(width):
+                    uc = _u(c)
+                    a[_H0 + uc * _S + count] = hist[k, uc]
+                    hist[k, uc] = 0.0
+            fn_out[k] = 0.0
+            kn_out[k] = 0.0
+            touch_k[count] = k
+            touch_i[count] = i
+            count += _u(touches)
+            pair += 1
+            if count == _S:  # the batch is full (taken once a batch: predicted)
+                return row, pair, np.int64(count)
+        row += 1
+    return row, pair, np.int64(count)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
+                force, torque):
+    """What :func:`walk_batch` left to gather of a batch: velocity difference, angular
+    velocities, contact masses and, with more than one material, the material pair's
+    parameters (one material: :func:`fill_parameters` has filled them once); and the
+    partners' rows of ``force`` and ``torque`` asked for (:func:`prefetch_row`) for the
+    scatter."""
+    n_par = params.shape[2]
+    single = params.shape[0] == 1
+    for slot in range(n_batch):
+        b, k, i, j = _slot_indices(0, slot, touch_k, touch_i, col)
+        prefetch_row(force, j)
+        prefetch_row(torque, j)
+        for c in range(3):
+            uc = _u(c)
+            row = uc * _S + b
+            a[_VX + row] = vel[i, uc] - vel[j, uc]
+            a[_WIX + row] = omega[i, uc]
+            a[_WJX + row] = omega[j, uc]
+        a[_MI + b] = mass[i]
+        a[_MJ + b] = mass[j]
+        if not single:
+            ma = _u(material[i])
+            mb = _u(material[j])
+            for c in range(n_par):
+                a[_P0 + _u(c) * _S + b] = params[ma, mb, _u(c)]
+
+
+@numba.njit(inline="always", error_model="numpy")
+def fill_parameters(params, a):
+    """One material: its parameters into every slot of the scratch's parameter rows,
+    once a kernel call (no gather overwrites them)."""
+    if params.shape[0] == 1:
+        for c in range(params.shape[2]):
+            value = params[0, 0, c]
+            row = _P0 + _u(c) * _S
+            for slot in range(BATCH):
+                a[row + _u(slot)] = value
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -477,6 +641,13 @@ def scratch(row_start):
             np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def batch_scratch():
+    """One batch's (pair, row) lists and the scratch a, o of :func:`walk_batch`."""
+    return (np.empty(BATCH, np.uint64), np.empty(BATCH, np.uint64),
+            np.empty(N_INPUTS * BATCH), np.empty(N_OUTPUTS * BATCH))
+
+
 @numba.njit(cache=True, nogil=True)
 def clear_rows(n, buffer):
     """buffer[:n] = 0: a thread's private force buffer, cleared by that thread (from a
@@ -513,14 +684,17 @@ from granflow.contact.batch import (
     RI,
     RJ,
     add_wall_contact,
+    batch_scratch,
     clear_rows,
     clear_wall_contact,
-    gather,
+    fill_parameters,
+    gather_rest,
     pair_geometry,
     scatter,
     scratch,
     store_result,
     touching_pairs,
+    walk_batch,
     wall_geometry,
     write_stats,
 )
@@ -530,17 +704,25 @@ from granflow.contact.batch import (
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
         dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = scratch(row_start)
-    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
-                             touch_i)
+    touch_k, touch_i, a, o = batch_scratch()
+    fill_parameters(params, a)
+    row = 0
+    pair = row_start[0]
+    n_touch = 0
     deepest = (0.0, -1, -1)
-    for first in range(0, n_touch, BATCH):
-        n_batch = min(BATCH, n_touch - first)
-        gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass,
-               material, params, hist, a)
+    while True:
+        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
+                                        fn_out, kn_out, touch_k, touch_i, a)
+        if n_batch == 0:
+            break
+        gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
+                    force, torque)
         law_batch(n_batch, a, o, dt)
-        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
+        n_touch += n_batch
+        if n_batch < BATCH:
+            break
     write_stats(stats, n_touch, deepest)
 
 
