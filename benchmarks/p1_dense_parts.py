@@ -406,7 +406,10 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float, float]]:
 
 def _at_least_one(text: str) -> int:
     """A whole number >= 1 (argparse names the option and the value otherwise)."""
-    value = int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} is not a whole number >= 1")
     return value
