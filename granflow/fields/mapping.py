@@ -61,6 +61,9 @@ class ParticleMapping:
         self.weights = np.zeros((0, 1))
         #: cells whose void fraction was raised to min_void_fraction at the last update
         self.clipped_cells = 0
+        self._work: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._kappa: tuple[float, int, np.ndarray] | None = None  # (length, steps, kappa)
+        self._no_kappa = np.zeros(3)
 
     # ---------------------------------------------------------------- checks
     def check_cell_size(self, max_diameter: float) -> None:
@@ -118,16 +121,16 @@ class ParticleMapping:
     # ---------------------------------------------------------------- transfers
     def deposit(self, n: int, values: np.ndarray, out: np.ndarray) -> None:
         """Add particle values (n, w) to cells ``out`` (n_cells, w) with the weights,
-        smoothed when the method is ``smoothed``."""
-        add = np.zeros_like(out)
-        mk.deposit(n, self.cells, self.weights, np.ascontiguousarray(values), add)
-        if self.method == "smoothed":
-            add = self.smooth(add)
-        out += add
+        smoothed when the method is ``smoothed`` (one kernel call, work arrays kept)."""
+        added, change, open_cell = self._work_arrays(out.shape[1])
+        steps, kappa = self._smoothing()
+        mk.deposit_smoothed(n, self.cells, self.weights, np.ascontiguousarray(values), added,
+                            change, open_cell, self._open_fraction(), kappa, self.periodic,
+                            steps, out)
 
     def gather(self, n: int, cell_values: np.ndarray) -> np.ndarray:
         """Cell values (n_cells, w) at the first ``n`` particles (n, w)."""
-        out = np.zeros((n, cell_values.shape[1]))
+        out = np.empty((n, cell_values.shape[1]))  # the kernel sets every entry
         mk.gather(n, self.cells, self.weights, np.ascontiguousarray(cell_values), out)
         return out
 
@@ -136,19 +139,43 @@ class ParticleMapping:
         in it over its open volume; cells closed by the walls read 1 (no gas, no solid).
         A cell packed beyond ``1 - min_void_fraction`` (possible with centroid mapping or
         overlapping spheres) is raised to ``min_void_fraction`` and counted in
-        ``clipped_cells``."""
+        ``clipped_cells``. The deposit, its smoothing and the division are one kernel
+        call (:func:`granflow.fields.mapping_kernels.mapped_void_fraction`)."""
         g = self.grid
-        solid = np.zeros((g.n_cells, 1))
         volume = (4.0 / 3.0 * math.pi) * radius[:n] ** 3
-        self.deposit(n, volume[:, None], solid)
-        open_volume = g.open_fraction.ravel() * g.cell_volume
-        eps = np.ones(g.n_cells)
-        has_gas = open_volume > 0.0
-        eps[has_gas] = 1.0 - solid[has_gas, 0] / open_volume[has_gas]
-        low = eps < self.min_void_fraction
-        self.clipped_cells = int(low.sum())
-        eps[low] = self.min_void_fraction
+        added, change, open_cell = self._work_arrays(1)
+        steps, kappa = self._smoothing()
+        eps = np.empty(g.n_cells)  # a new array: callers keep it as the step's eps
+        self.clipped_cells = int(mk.mapped_void_fraction(
+            n, self.cells, self.weights, volume[:, None], added, change, open_cell,
+            self._open_fraction(), kappa, self.periodic, steps, g.cell_volume,
+            self.min_void_fraction, eps))
         return eps.reshape(g.shape)
+
+    def _work_arrays(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kernels' work arrays for ``width`` columns (nx, ny, nz, width) twice and
+        the open cells (nx, ny, nz), made once per width and kept."""
+        work = self._work.get(width)
+        if work is None:
+            shape = (*self.grid.shape, width)
+            work = (np.zeros(shape), np.zeros(shape), np.zeros(self.grid.shape, np.bool_))
+            self._work[width] = work
+        return work
+
+    def _smoothing(self) -> tuple[int, np.ndarray]:
+        """(steps, kappa per axis) of the smoothing; no steps unless ``smoothed``."""
+        if self.method != "smoothed":
+            return 0, self._no_kappa
+        if self._kappa is None or self._kappa[0] != self.smoothing_length:
+            steps, dtau = self.smoothing_steps()
+            kappa = np.ascontiguousarray(dtau / self.grid.spacing**2)
+            self._kappa = (self.smoothing_length, steps, kappa)
+        return self._kappa[1], self._kappa[2]
+
+    def _open_fraction(self) -> np.ndarray:
+        """The grid's open fraction as the kernels take it (read at every call: the walls
+        may cut the grid after the mapping is made)."""
+        return np.ascontiguousarray(self.grid.open_fraction, dtype=np.float64)
 
     # ---------------------------------------------------------------- smoothing
     def smoothing_steps(self) -> tuple[int, float]:

@@ -247,32 +247,117 @@ def diffuse(f, open_cell, kappa, periodic, steps):
     """``steps`` explicit diffusion steps of cell values ``f`` (nx, ny, nz, w) in place:
     across each face between two open cells a flux ``kappa[a] (f_lower - f_upper)``;
     none across walls, closed cells or non-periodic grid faces, so sums are kept."""
+    _diffusion_steps(f, np.zeros_like(f), open_cell, kappa, periodic, steps)
+
+
+@_jit
+def _diffusion_steps(f, change, open_cell, kappa, periodic, steps):
+    """:func:`diffuse` with its work array ``change`` (the shape of ``f``) given. Each
+    axis has its own loop over the faces (lower cell ``(i, j, m)`` in that order, the
+    wrapped face of a periodic axis last), so every cell's changes add up in the same
+    order whatever the axis."""
     nx, ny, nz, w = f.shape
-    shape = (nx, ny, nz)
-    change = np.zeros_like(f)
     for _ in range(steps):
         change[...] = 0.0
-        for a in range(3):
-            n = shape[a]
-            if n == 1:
-                continue
-            k = kappa[a]
-            for i in range(nx):
+        if nx > 1:
+            k = kappa[0]
+            last = nx if periodic[0] else nx - 1
+            for i in range(last):
+                ui = i + 1 if i + 1 < nx else 0
                 for j in range(ny):
                     for m in range(nz):
-                        idx = (i, j, m)[a]
-                        if idx == n - 1 and not periodic[a]:
-                            continue
-                        if a == 0:
-                            ui, uj, um = (i + 1) % nx, j, m
-                        elif a == 1:
-                            ui, uj, um = i, (j + 1) % ny, m
-                        else:
-                            ui, uj, um = i, j, (m + 1) % nz
-                        if not (open_cell[i, j, m] and open_cell[ui, uj, um]):
-                            continue
-                        for c in range(w):
-                            flux = k * (f[i, j, m, c] - f[ui, uj, um, c])
-                            change[i, j, m, c] -= flux
-                            change[ui, uj, um, c] += flux
+                        if open_cell[i, j, m] and open_cell[ui, j, m]:
+                            for c in range(w):
+                                flux = k * (f[i, j, m, c] - f[ui, j, m, c])
+                                change[i, j, m, c] -= flux
+                                change[ui, j, m, c] += flux
+        if ny > 1:
+            k = kappa[1]
+            last = ny if periodic[1] else ny - 1
+            for i in range(nx):
+                for j in range(last):
+                    uj = j + 1 if j + 1 < ny else 0
+                    for m in range(nz):
+                        if open_cell[i, j, m] and open_cell[i, uj, m]:
+                            for c in range(w):
+                                flux = k * (f[i, j, m, c] - f[i, uj, m, c])
+                                change[i, j, m, c] -= flux
+                                change[i, uj, m, c] += flux
+        if nz > 1:
+            k = kappa[2]
+            last = nz if periodic[2] else nz - 1
+            for i in range(nx):
+                for j in range(ny):
+                    for m in range(last):
+                        um = m + 1 if m + 1 < nz else 0
+                        if open_cell[i, j, m] and open_cell[i, j, um]:
+                            for c in range(w):
+                                flux = k * (f[i, j, m, c] - f[i, j, um, c])
+                                change[i, j, m, c] -= flux
+                                change[i, j, um, c] += flux
         f += change
+
+
+@_jit
+def _deposit_and_smooth(n, cells, weights, values, added, change, open_cell, open_fraction,
+                        kappa, periodic, steps):
+    """``added`` (nx, ny, nz, w): the particle values deposited on zeroed cells, then
+    ``steps`` diffusion steps (none for ``steps`` 0) between the open cells (open
+    fraction > 0; ``open_cell`` is its work array)."""
+    nx, ny, nz, w = added.shape
+    flat = added.reshape((nx * ny * nz, w))
+    flat[...] = 0.0
+    deposit(n, cells, weights, values, flat)
+    if steps > 0:
+        for i in range(nx):
+            for j in range(ny):
+                for m in range(nz):
+                    open_cell[i, j, m] = open_fraction[i, j, m] > 0.0
+        _diffusion_steps(added, change, open_cell, kappa, periodic, steps)
+    return flat
+
+
+@_jit
+def deposit_smoothed(n, cells, weights, values, added, change, open_cell, open_fraction,
+                     kappa, periodic, steps, out):
+    """``out[c, :] +=`` the particle values ``values`` (n, w) deposited with the weights
+    and diffused in ``steps`` steps (:func:`diffuse`; none for ``steps`` 0), in one pass
+    with the work arrays ``added``, ``change`` (nx, ny, nz, w) and ``open_cell`` (nx, ny,
+    nz): the operations of :func:`deposit` on zeros, :func:`diffuse` and the sum, in
+    their order."""
+    flat = _deposit_and_smooth(n, cells, weights, values, added, change, open_cell,
+                               open_fraction, kappa, periodic, steps)
+    for c in range(flat.shape[0]):
+        for j in range(flat.shape[1]):
+            out[c, j] += flat[c, j]
+
+
+@_jit
+def void_fractions(solid, open_fraction, cell_volume, min_void_fraction, eps):
+    """``eps[c]`` = 1 - solid[c] / (open_fraction[c] cell_volume) over the flat cells,
+    1 where no part of the cell is open, raised to ``min_void_fraction`` where below it.
+    Returns how many cells were raised."""
+    clipped = 0
+    for c in range(eps.shape[0]):
+        open_volume = open_fraction[c] * cell_volume
+        value = 1.0
+        if open_volume > 0.0:
+            value = 1.0 - solid[c] / open_volume
+        if value < min_void_fraction:
+            value = min_void_fraction
+            clipped += 1
+        eps[c] = value
+    return clipped
+
+
+@_jit
+def mapped_void_fraction(n, cells, weights, volume, added, change, open_cell, open_fraction,
+                         kappa, periodic, steps, cell_volume, min_void_fraction, eps):
+    """The particles' volumes ``volume`` (n, 1) deposited and diffused
+    (:func:`deposit_smoothed`) and the cells' void fractions from them
+    (:func:`void_fractions`) into ``eps`` (n_cells) in one pass. Returns how many cells
+    were raised to ``min_void_fraction``."""
+    solid = _deposit_and_smooth(n, cells, weights, volume, added, change, open_cell,
+                                open_fraction, kappa, periodic, steps)
+    return void_fractions(solid[:, 0], open_fraction.reshape(open_fraction.size), cell_volume,
+                          min_void_fraction, eps)

@@ -234,3 +234,114 @@ def test_diffusion_kernel_matches_oracle(periodic):
     steps, dtau = m.smoothing_steps()
     np.testing.assert_allclose(m.smooth(f), _smooth_oracle(grid, f, steps, dtau),
                                rtol=0, atol=1e-14)
+
+
+def _diffusion_loop_oracle(grid, values, steps, dtau):
+    """The diffusion as plain-Python loops over the faces, axis by axis (lower cells in
+    (i, j, m) order, a periodic axis's wrapped face last): the kernel's operations in its
+    order, so its results must match bit for bit."""
+    nx, ny, nz = grid.shape
+    w = values.shape[1]
+    f = values.reshape(nx, ny, nz, w).tolist()
+    open_cell = (grid.open_fraction > 0.0).tolist()
+    for _ in range(steps):
+        change = [[[[0.0] * w for _ in range(nz)] for _ in range(ny)] for _ in range(nx)]
+        for a in range(3):
+            n = grid.shape[a]
+            if n == 1:
+                continue
+            k = float(dtau / grid.spacing[a] ** 2)
+            for i in range(nx):
+                for j in range(ny):
+                    for m in range(nz):
+                        if (i, j, m)[a] == n - 1 and not grid.periodic[a]:
+                            continue
+                        up = [i, j, m]
+                        up[a] = (up[a] + 1) % n
+                        ui, uj, um = up
+                        if not (open_cell[i][j][m] and open_cell[ui][uj][um]):
+                            continue
+                        for c in range(w):
+                            flux = k * (f[i][j][m][c] - f[ui][uj][um][c])
+                            change[i][j][m][c] -= flux
+                            change[ui][uj][um][c] += flux
+        for i in range(nx):
+            for j in range(ny):
+                for m in range(nz):
+                    for c in range(w):
+                        f[i][j][m][c] += change[i][j][m][c]
+    return np.array(f).reshape(values.shape)
+
+
+@pytest.mark.parametrize("shape, periodic", [
+    ((6, 5, 4), (False, False, False)),
+    ((6, 5, 4), (True, False, True)),
+    ((6, 1, 4), (False, True, False)),
+    ((2, 3, 1), (True, True, True)),  # two cells along a periodic axis: both faces meet them
+])
+def test_diffusion_kernel_matches_the_plain_loop_bit_for_bit(shape, periodic):
+    grid = _grid(shape=shape, periodic=periodic)
+    grid.open_fraction[1, 0, 0] = 0.0
+    m = ParticleMapping(grid, "smoothed", smoothing_length=0.015)
+    f = np.random.default_rng(9).uniform(size=(grid.n_cells, 2))
+    steps, dtau = m.smoothing_steps()
+    np.testing.assert_array_equal(m.smooth(f), _diffusion_loop_oracle(grid, f, steps, dtau))
+
+
+def _void_fraction_oracle(grid, solid, min_void_fraction):
+    """The void fraction from the cells' solid volume (n_cells,) in numpy."""
+    open_volume = grid.open_fraction.ravel() * grid.cell_volume
+    eps = np.ones(grid.n_cells)
+    has_gas = open_volume > 0.0
+    eps[has_gas] = 1.0 - solid[has_gas] / open_volume[has_gas]
+    low = eps < min_void_fraction
+    eps[low] = min_void_fraction
+    return eps, int(low.sum())
+
+
+def test_void_fractions_kernel_matches_oracle():
+    """Partly open, closed and over-packed cells: the kernel's division and clipping
+    against numpy, bit for bit, and the count of raised cells."""
+    grid = _grid()
+    rng = np.random.default_rng(10)
+    grid.open_fraction[...] = rng.choice([0.0, 0.25, 1.0], size=grid.shape)
+    solid = rng.uniform(0.0, 1.2, grid.n_cells) * grid.cell_volume * grid.open_fraction.ravel()
+    eps = np.empty(grid.n_cells)
+    clipped = mk.void_fractions(solid, grid.open_fraction.ravel(), grid.cell_volume, 0.05, eps)
+    expected, expected_clipped = _void_fraction_oracle(grid, solid, 0.05)
+    np.testing.assert_array_equal(eps, expected)
+    assert clipped == expected_clipped > 0
+
+
+@pytest.mark.parametrize("method", ["centroid", "divided", "smoothed"])
+def test_one_pass_transfers_equal_deposit_then_smooth_bit_for_bit(method):
+    """deposit and void_fraction (one kernel call each, with kept work arrays) give the
+    bits of the separate passes: the deposit on zeros, the smoothing (``smooth``), the sum
+    into ``out`` and the numpy void fraction; called again, with fewer particles, other
+    widths in between and a cell closed after the mapping was made, they still do."""
+    grid = _grid(shape=(2, 2, 2)) if method == "centroid" else _grid(periodic=(True, False, False))
+    rng = np.random.default_rng(11)
+    m = ParticleMapping(grid, method, smoothing_length=0.01, min_void_fraction=0.6)
+
+    def separate(n, values, out):
+        add = np.zeros_like(out)
+        mk.deposit(n, m.cells, m.weights, values, add)
+        if method == "smoothed":
+            add = m.smooth(add)
+        return out + add
+
+    for n in (300, 120):
+        pos, r = _particles(rng, n, grid, radius=0.002, margin=0.0021)
+        m.update(n, pos, r)
+        for width in (4, 1, 3):
+            values = rng.normal(size=(n, width))
+            start = rng.normal(size=(grid.n_cells, width))
+            out = start.copy()
+            m.deposit(n, values, out)
+            np.testing.assert_array_equal(out, separate(n, values, start))
+        solid = separate(n, (4.0 / 3.0 * math.pi) * r[:, None] ** 3,
+                         np.zeros((grid.n_cells, 1)))[:, 0]
+        expected, clipped = _void_fraction_oracle(grid, solid, m.min_void_fraction)
+        np.testing.assert_array_equal(m.void_fraction(n, r).ravel(), expected)
+        assert m.clipped_cells == clipped
+        grid.open_fraction[0, 0, 0] = 0.0
