@@ -57,7 +57,9 @@ class ParticleMapping:
         self.inv_h = np.ascontiguousarray(1.0 / grid.spacing)
         self.shape = np.array(grid.shape, np.int64)
         self.periodic = np.ascontiguousarray(grid.periodic)
-        self.cells = np.zeros((0, 1), np.int64)
+        # cell numbers in 32 bits where they fit: half the memory the CFD step reads cold
+        self._cell_dtype = np.int32 if grid.n_cells < 2**31 else np.int64
+        self.cells = np.zeros((0, 1), self._cell_dtype)
         self.weights = np.zeros((0, 1))
         #: cells whose void fraction was raised to min_void_fraction at the last update
         self.clipped_cells = 0
@@ -96,14 +98,14 @@ class ParticleMapping:
         """The cells and weights of the first ``n`` particles at these positions."""
         if self.method == "centroid":
             if self.cells.shape[0] < n or self.cells.shape[1] != 1:
-                self.cells = np.zeros((max(n, 16), 1), np.int64)
+                self.cells = np.zeros((max(n, 16), 1), self._cell_dtype)
                 self.weights = np.ones((max(n, 16), 1))
             outside = mk.centroid_cells(n, position, self.lower, self.inv_h, self.shape,
                                         self.periodic, self.cells[:, 0])
             self.weights[:n, 0] = np.where(self.cells[:n, 0] >= 0, 1.0, 0.0)
         else:
             if self.cells.shape[0] < n or self.cells.shape[1] != mk.MAX_CELLS:
-                self.cells = np.zeros((max(n, 16), mk.MAX_CELLS), np.int64)
+                self.cells = np.zeros((max(n, 16), mk.MAX_CELLS), self._cell_dtype)
                 self.weights = np.zeros((max(n, 16), mk.MAX_CELLS))
             outside = mk.divided_cells(n, position, radius, self.unit_points, self.sorted_coords,
                                        self.pair_counts, self.lower,

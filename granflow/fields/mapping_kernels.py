@@ -234,7 +234,10 @@ def sample_point_tables(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for a in range(3):
         ranks[order[:, a], a] = np.arange(k)
     sorted_coords = np.ascontiguousarray(np.take_along_axis(points, order, axis=0).T)
-    pair_counts = np.zeros((3, k + 1, k + 1), np.int64)
+    # the smallest integer type that holds k (int16 for the 600 points: 2.2 MB, not 8.7,
+    # for a table divided_cells reads once per sphere, after the DEM steps evicted it)
+    dtype = np.int16 if k <= np.iinfo(np.int16).max else np.int64
+    pair_counts = np.zeros((3, k + 1, k + 1), dtype)
     for p, (a, b) in enumerate(((0, 1), (0, 2), (1, 2))):
         hits = np.zeros((k + 1, k + 1), np.int64)
         np.add.at(hits, (ranks[:, a], ranks[:, b]), 1)
