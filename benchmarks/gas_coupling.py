@@ -153,8 +153,9 @@ class Breakdown:
         self.steps: list[dict[str, float]] = []
         self.held: list[float] = []
         mapping, gas = solver.mapping, solver.gas
+        self._mapping_calls = 0  # mapping calls under way: a nested one is its caller's
         for name in ("update", "void_fraction", "deposit", "gather"):
-            self._wrap(mapping, name, f"mapping {name}")
+            self._wrap(mapping, name, f"mapping {name}", nested_in_mapping=True)
         self._wrap(sim.drag_law, "coefficient", "drag law")
         self._wrap(gas, "step", "gas step")
         self._wrap(gas.pressure_solver, "solve", PRESSURE_SOLVE)
@@ -179,12 +180,21 @@ class Breakdown:
         stages[i] = forces.ForceStage("drag", timed, stages[i].summary)
         forces.FORCE_STAGES = tuple(stages)
 
-    def _wrap(self, owner, name: str, key: str) -> None:
+    def _wrap(self, owner, name: str, key: str, nested_in_mapping: bool = False) -> None:
+        """Time ``owner.name`` into row ``key``; a mapping method called by another (a
+        void fraction by way of ``deposit``) counts in its caller's row only."""
         method = getattr(owner, name)
 
         def timed(*args, **kwargs):
+            if nested_in_mapping and self._mapping_calls:
+                return method(*args, **kwargs)
+            depth = 1 if nested_in_mapping else 0
+            self._mapping_calls += depth
             t0 = time.perf_counter()
-            out = method(*args, **kwargs)
+            try:
+                out = method(*args, **kwargs)
+            finally:
+                self._mapping_calls -= depth
             elapsed = time.perf_counter() - t0
             if self.steps:
                 step = self.steps[-1]
