@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import resource
@@ -159,3 +160,24 @@ def fmt(v: Any, spec: str = ".3g") -> str:
     except TypeError:
         return str(v)
     return format(v, spec)
+
+
+def whole_number(text: str, minimum: int) -> int:
+    """``text`` as a whole number >= ``minimum``, else argparse's error naming the value."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{value} is not a whole number >= {minimum}")
+    return value
+
+
+def at_least_one(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    return whole_number(text, 1)
+
+
+def at_least_zero(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    return whole_number(text, 0)

@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from _common import table
+from _common import at_least_one, at_least_zero, table
 
 from granflow.engine import forces
 from granflow.engine.simulation import Simulation
@@ -238,14 +238,14 @@ def spread(values: list[float]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=1000,
+    ap.add_argument("--steps", type=at_least_one, default=1000,
                     help="measured DEM steps per block (a multiple of 50: whole CFD steps)")
-    ap.add_argument("--repeats", type=int, default=5,
+    ap.add_argument("--repeats", type=at_least_one, default=5,
                     help="blocks of --steps measured one after the other in each run")
-    ap.add_argument("--warmup", type=int, default=100, help="DEM steps before measuring")
+    ap.add_argument("--warmup", type=at_least_zero, default=100, help="DEM steps before measuring")
     ap.add_argument("--mapping", default="smoothed", choices=("divided", "smoothed"))
     ap.add_argument("--json", type=Path, help="write the results to this file")
-    ap.add_argument("--breakdown", type=int, default=0,
+    ap.add_argument("--breakdown", type=at_least_zero, default=0,
                     help="then this many more DEM steps with the CFD step's pieces timed")
     args = ap.parse_args(argv)
     results: dict = {}

@@ -404,26 +404,17 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float, float]]:
     return {k: (statistics.median(v), min(v), max(v)) for k, v in seconds.items()}
 
 
-def _at_least_one(text: str) -> int:
-    """A whole number >= 1 (argparse names the option and the value otherwise)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not a whole number >= 1")
-    return value
-
-
 def main(argv: list[str] | None = None) -> int:
+    from _common import at_least_one  # the benchmarks' folder is on sys.path above
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--state", type=Path, default=ROOT / "out" / "p1_dense_state.npz",
                         help="restart file of the dense bed (written if missing)")
-    parser.add_argument("--steps", type=_at_least_one, default=200,
+    parser.add_argument("--steps", type=at_least_one, default=200,
                         help="steps a round of the step phases (200)")
-    parser.add_argument("--repeats", type=_at_least_one, default=30,
+    parser.add_argument("--repeats", type=at_least_one, default=30,
                         help="rounds of the pair kernel's parts (30)")
-    parser.add_argument("--phase-rounds", type=_at_least_one, default=6,
+    parser.add_argument("--phase-rounds", type=at_least_one, default=6,
                         help="rounds of --steps steps for the step phases (alternating)")
     parser.add_argument("--ab", action="store_true",
                         help="only the pair kernel against the two-pass kernel")
