@@ -78,7 +78,7 @@ import scipy.sparse.linalg as spla
 from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
-from .pore_amg import advection_amg, smoothed_aggregation
+from .pore_amg import advection_amg, csr_levels, smoothed_aggregation
 
 #: up to this many unknowns the coupled system is solved directly
 DIRECT_LIMIT = 6_000
@@ -558,12 +558,13 @@ class _CoupledSolver:
     def _iterative(self, K, b, A, G, D, guess):
         nu = A.shape[0]
         sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
-        a_amg = smoothed_aggregation(A, "symmetric") if sym else advection_amg(A)
+        a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
+            else advection_amg(A)
         if self._schur_of is not A:
             self._inv_diag = sp.diags(1.0 / A.diagonal())
             laplacian = (-(D @ self._inv_diag @ G)).tocsr()
             laplacian = 0.5 * (laplacian + laplacian.T)
-            self._schur = smoothed_aggregation(laplacian, "symmetric")
+            self._schur = csr_levels(smoothed_aggregation(laplacian, "symmetric"))
             self._schur_of = A
         # the commutator's middle factor, with this step's A (Navier-Stokes: A + C)
         commutator = (D @ self._inv_diag @ A @ self._inv_diag @ G).tocsr()
