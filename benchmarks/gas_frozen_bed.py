@@ -22,7 +22,9 @@ the spheres' field, which costs more than the solve at 1e6 cells).
 **pore** (``--pore-voxels N ...``): the ``pore_flow`` solve (MAC Stokes; with
 ``--navier-stokes`` Picard Navier-Stokes at the given particle Reynolds number) on about
 ``N`` voxels (box n x n x 2n, 8 voxels a sphere diameter). Reported: unknowns, time
-(assembly, AMG set-up and GMRES), GMRES iterations, the residual and the mass error.
+(assembly, AMG set-up and GMRES), GMRES iterations, the residual, the mass error, the peak
+memory and the CPU seconds of the solve's phases (``assembly``: the matrices; ``setup``:
+the AMG hierarchies and the pressure Laplacian; ``krylov``: GMRES with its preconditioner).
 
 **resolution** (``--resolution N ...``): the pore-resolved Stokes pressure gradient of one
 dense random bed at ``N`` voxels a sphere diameter. The bed: ``--spheres`` (30) spheres of
@@ -299,6 +301,8 @@ def pore_case(voxels: int, navier_stokes: bool, reynolds: float,
           f"picard {res.picard_iterations}  converged {res.converged}  dp "
           f"{res.pressure_drop:.4g} Pa  residual {res.residual:.1e}  mass "
           f"{res.mass_error:.1e}  peak memory {peak_memory_gib():.1f} GiB", flush=True)
+    print("        cpu per phase " + "  ".join(
+        f"{k} {v:.1f} s" for k, v in res.phase_cpu_seconds.items()), flush=True)
 
 
 def main() -> None:

@@ -69,13 +69,16 @@ repeats bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
+from scipy.linalg import solve_triangular
+from scipy.linalg.blas import daxpy, ddot
 from threadpoolctl import threadpool_limits
 
 from .pore_amg import advection_amg, csr_levels, smoothed_aggregation
@@ -126,6 +129,10 @@ class PoreFlowResult:
     picard_change: float = 0.0
     #: the convection scheme (``none``: Stokes)
     convection: str = "none"
+    #: CPU seconds of the solve's phases: ``assembly`` (the matrices, Picard steps'
+    #: convection included), ``setup`` (AMG hierarchies, the pressure Laplacian, the
+    #: direct factorisation), ``krylov`` (GMRES with its preconditioner applications)
+    phase_cpu_seconds: dict[str, float] = field(default_factory=dict)
 
     def layer_pressure(self) -> np.ndarray:
         """Mean pressure of each layer's flowing voxels [Pa]."""
@@ -461,30 +468,34 @@ class MacSystem:
         if convection not in CONVECTION_SCHEMES:
             raise ValueError(f"convection scheme {convection!r} is not one of "
                              f"{', '.join(CONVECTION_SCHEMES)}")
+        clock = time.process_time()
         A, rhs_u = self.viscous_blocks()
         G, D, rhs_m, rhs_c = self.pressure_blocks()
         solver = _CoupledSolver()
+        assembly = time.process_time() - clock
 
         def assemble(faces):
             Am, rhs_conv = A, 0.0
             if faces is not None:
                 C, rhs_conv = self.convection_block(faces, density, convection)
                 Am = A + C
-            K = sp.bmat([[Am, G], [D, None]], format="csr")
-            return K, np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c]), Am
+            return _SaddleSystem(Am, G, D), np.concatenate([rhs_u + rhs_m + rhs_conv,
+                                                            rhs_c])
 
-        K, b, Am = assemble(None)
-        x, iterations = solver.solve(K, b, Am, G, D, None)
+        system, b = assemble(None)
+        x, iterations = solver.solve(system, b, None)
         picard, converged, last_change = 1, True, 0.0
         if density:
             faces = self.face_velocities(x)
             while True:
-                K, b, Am = assemble(faces)
-                residual = float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+                clock = time.process_time()
+                system, b = assemble(faces)
+                assembly += time.process_time() - clock
+                residual = system.relative_residual(x, b)
                 converged = residual <= picard_tolerance
                 if converged or picard >= max_picard:
                     break
-                y, its = solver.solve(K, b, Am, G, D, x)
+                y, its = solver.solve(system, b, x)
                 x = x + relaxation * (y - x)
                 iterations += its
                 picard += 1
@@ -495,10 +506,11 @@ class MacSystem:
                 last_change = change / top if top > 0.0 else 0.0
                 faces = new_faces
         else:
-            residual = float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+            residual = system.relative_residual(x, b)
         result = self._result(x, residual, iterations, picard)
         result.converged, result.picard_change = converged, last_change
         result.convection = convection if density else "none"
+        result.phase_cpu_seconds = {"assembly": assembly, **solver.phase_cpu_seconds}
         return result
 
     def face_velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -534,6 +546,83 @@ class MacSystem:
             picard_iterations=picard, unknowns=self.n_unknowns)
 
 
+class _SaddleSystem:
+    """The coupled matrix ``[[A, G], [D, 0]]`` kept as its blocks: its products with a
+    vector from theirs (an assembled copy would hold every entry a second time: about
+    1 GiB on 4e6 voxels)."""
+
+    def __init__(self, A, G, D) -> None:
+        self.A, self.G, self.D = A, G, D
+        self.n_velocity = A.shape[0]
+        self.size = A.shape[0] + D.shape[0]
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        u, p = x[:self.n_velocity], x[self.n_velocity:]
+        return np.concatenate([self.A @ u + self.G @ p, self.D @ u])
+
+    def relative_residual(self, x: np.ndarray, b: np.ndarray) -> float:
+        return float(np.linalg.norm(self.matvec(x) - b) / np.linalg.norm(b))
+
+    def assembled(self):
+        return sp.bmat([[self.A, self.G], [self.D, None]], format="csc")
+
+
+def right_preconditioned_gmres(matvec, precondition, residual: np.ndarray, target: float,
+                               restart: int, max_iterations: int):
+    """The correction ``z`` with ``|residual - K z| <= target`` by restarted GMRES on
+    ``K M``, ``z = M y`` (``matvec``: K, ``precondition``: M); returns ``(z, iterations,
+    met)``. Right-preconditioned, so the stopping test is on the true residual (checked
+    again, recomputed, at the end of each cycle).
+
+    Orthogonalisation by modified Gram-Schmidt as scipy's GMRES does it, but with BLAS's
+    in-place ``daxpy``: scipy's ``w -= h * v`` makes a temporary vector for every basis
+    vector at every step (on 1e6 voxels 10 of the 39 s in GMRES). Measured on 42 steps of
+    2.8e6 unknowns: 3.0-3.2 s CPU in place against 4.2-7.0 s with the temporaries (and
+    4.6-5.0 s for classical Gram-Schmidt done twice with numpy's matrix products)."""
+    size = len(residual)
+    correction = np.zeros(size)
+    total = 0
+    r = residual
+    while True:
+        beta = float(np.linalg.norm(r))
+        if beta <= target:
+            return correction, total, True
+        if total >= max_iterations:
+            return correction, total, False
+        basis = np.empty((restart + 1, size))
+        hessenberg = np.zeros((restart + 1, restart))
+        cosines, sines = np.zeros(restart), np.zeros(restart)
+        rhs = np.zeros(restart + 1)
+        rhs[0] = beta
+        basis[0] = r / beta
+        steps = 0
+        for j in range(restart):
+            w = matvec(precondition(basis[j]))
+            for k in range(j + 1):      # modified Gram-Schmidt, w updated in place
+                hessenberg[k, j] = ddot(basis[k], w)
+                w = daxpy(basis[k], w, a=-hessenberg[k, j])
+            norm_w = float(np.linalg.norm(w))
+            hessenberg[j + 1, j] = norm_w
+            for k in range(j):          # the earlier rotations on the new column
+                a, b = hessenberg[k, j], hessenberg[k + 1, j]
+                hessenberg[k, j] = cosines[k] * a + sines[k] * b
+                hessenberg[k + 1, j] = -sines[k] * a + cosines[k] * b
+            a, b = hessenberg[j, j], hessenberg[j + 1, j]
+            radius = math.hypot(a, b)
+            cosines[j], sines[j] = (a / radius, b / radius) if radius > 0.0 else (1.0, 0.0)
+            hessenberg[j, j], hessenberg[j + 1, j] = radius, 0.0
+            rhs[j + 1] = -sines[j] * rhs[j]
+            rhs[j] = cosines[j] * rhs[j]
+            steps, total = j + 1, total + 1
+            if abs(rhs[j + 1]) <= target or norm_w == 0.0 or total >= max_iterations:
+                break
+            basis[j + 1] = w / norm_w
+        y = solve_triangular(hessenberg[:steps, :steps], rhs[:steps])
+        correction += precondition(y @ basis[:steps])
+        del basis
+        r = residual - matvec(correction)
+
+
 class _CoupledSolver:
     """Direct below DIRECT_LIMIT unknowns, else GMRES with the block preconditioner.
 
@@ -548,55 +637,58 @@ class _CoupledSolver:
     def __init__(self) -> None:
         self._schur = None
         self._schur_of = None
+        self.phase_cpu_seconds = {"setup": 0.0, "krylov": 0.0}
 
-    def solve(self, K, b, A, G, D, guess):
-        if K.shape[0] <= DIRECT_LIMIT:
-            return spla.spsolve(K.tocsc(), b), 0
+    def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
+        if system.size <= DIRECT_LIMIT:
+            clock = time.process_time()
+            x = spla.spsolve(system.assembled(), b)
+            self.phase_cpu_seconds["setup"] += time.process_time() - clock
+            return x, 0
         with threadpool_limits(limits=1):
-            return self._iterative(K, b, A, G, D, guess)
+            return self._iterative(system, b, guess)
 
-    def _iterative(self, K, b, A, G, D, guess):
+    def _iterative(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
+        clock = time.process_time()
+        A, G, D = system.A, system.G, system.D
         nu = A.shape[0]
         sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
         a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
             else advection_amg(A)
         if self._schur_of is not A:
-            self._inv_diag = sp.diags(1.0 / A.diagonal())
-            laplacian = (-(D @ self._inv_diag @ G)).tocsr()
+            self._inv_diag = 1.0 / A.diagonal()
+            laplacian = (-(D @ sp.diags(self._inv_diag) @ G)).tocsr()
             laplacian = 0.5 * (laplacian + laplacian.T)
             self._schur = csr_levels(smoothed_aggregation(laplacian, "symmetric"))
             self._schur_of = A
-        # the commutator's middle factor, with this step's A (Navier-Stokes: A + C)
-        commutator = (D @ self._inv_diag @ A @ self._inv_diag @ G).tocsr()
+        inv_diag = self._inv_diag
         a_pre = a_amg.aspreconditioner()
         l_pre = self._schur.aspreconditioner()
 
+        def commutator(p):
+            # D Q^-1 A Q^-1 G p, with this step's A (Navier-Stokes: A + C), as four
+            # products: the assembled product holds more entries than A (and costs 0.6 s
+            # to form on 2.6e5 voxels against 4 ms a product)
+            return D @ (inv_diag * (A @ (inv_diag * (G @ p))))
+
         def apply(r):
-            xp = -(l_pre @ (commutator @ (l_pre @ r[nu:])))
+            xp = -(l_pre @ commutator(l_pre @ r[nu:]))
             xu = a_pre @ (r[:nu] - G @ xp)
             return np.concatenate([xu, xp])
 
+        self.phase_cpu_seconds["setup"] += time.process_time() - clock
+        clock = time.process_time()
         # right preconditioning for the correction from the last iterate: GMRES then
         # minimises the true residual, so its stopping test is the one asked for (left
         # preconditioned from a near-converged Picard iterate, scipy's GMRES met its
         # preconditioned test but not the true one and stalled until maxiter)
-        x0 = np.zeros(K.shape[0]) if guess is None else guess
-        r0 = b - K @ x0
+        x0 = np.zeros(system.size) if guess is None else guess
+        r0 = b - system.matvec(x0)
         target = GMRES_TOLERANCE * float(np.linalg.norm(b))
-        r0_norm = float(np.linalg.norm(r0))
-        if r0_norm <= target:
-            return x0, 0
-        KM = spla.LinearOperator(K.shape, matvec=lambda v: K @ apply(v))
-        count = [0]
-
-        def _count(_):
-            count[0] += 1
-
-        y, info = spla.gmres(KM, r0, rtol=target / r0_norm, atol=0.0,
-                             restart=GMRES_RESTART,
-                             maxiter=GMRES_MAX_ITERATIONS // GMRES_RESTART + 1,
-                             callback=_count, callback_type="pr_norm")
-        if info != 0:
-            raise RuntimeError(f"the pore-flow solve did not converge ({count[0]} GMRES "
+        correction, iterations, met = right_preconditioned_gmres(
+            system.matvec, apply, r0, target, GMRES_RESTART, GMRES_MAX_ITERATIONS)
+        self.phase_cpu_seconds["krylov"] += time.process_time() - clock
+        if not met:
+            raise RuntimeError(f"the pore-flow solve did not converge ({iterations} GMRES "
                                "iterations)")
-        return x0 + apply(y), count[0]
+        return x0 + correction, iterations
