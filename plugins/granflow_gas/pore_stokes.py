@@ -479,8 +479,9 @@ class MacSystem:
             if faces is not None:
                 C, rhs_conv = self.convection_block(faces, density, convection)
                 Am = A + C
-            return _SaddleSystem(Am, G, D), np.concatenate([rhs_u + rhs_m + rhs_conv,
-                                                            rhs_c])
+            # the viscous operator alone is symmetric by construction (a test checks it)
+            return _SaddleSystem(Am, G, D, symmetric=True if faces is None else None), \
+                np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c])
 
         system, b = assemble(None)
         x, iterations = solver.solve(system, b, None)
@@ -551,8 +552,10 @@ class _SaddleSystem:
     vector from theirs (an assembled copy would hold every entry a second time: about
     1 GiB on 4e6 voxels)."""
 
-    def __init__(self, A, G, D) -> None:
+    def __init__(self, A, G, D, symmetric: bool | None = None) -> None:
         self.A, self.G, self.D = A, G, D
+        #: A is symmetric (True), not (False), or to be found out (None)
+        self.symmetric = symmetric
         self.n_velocity = A.shape[0]
         self.size = A.shape[0] + D.shape[0]
 
@@ -652,7 +655,10 @@ class _CoupledSolver:
         clock = time.process_time()
         A, G, D = system.A, system.G, system.D
         nu = A.shape[0]
-        sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
+        sym = system.symmetric
+        if sym is None:
+            # (on 4e6 voxels the test makes four temporary matrices of A's size)
+            sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
         a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
             else advection_amg(A)
         if self._schur_of is not A:

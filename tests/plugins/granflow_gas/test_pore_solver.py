@@ -68,6 +68,19 @@ def test_csr_levels_keep_the_hierarchy():
                                rtol=1e-12, atol=0)
 
 
+@pytest.mark.parametrize("inlet", ["velocity", "pressure"])
+@pytest.mark.parametrize("walls", [(True, True), (False, True)])
+def test_viscous_operator_is_symmetric(inlet, walls):
+    """The Stokes momentum matrix is exactly symmetric (the solver relies on it to pick
+    symmetric smoothed aggregation without testing): through a bed with either inlet and
+    with no-slip and free-slip side walls."""
+    fluid, h = bed_fluid(10)
+    given = {"inlet_velocity": 0.01} if inlet == "velocity" else {"inlet_pressure": 1.0}
+    A, _ = MacSystem(fluid, h, MU, side_walls=walls, **given).viscous_blocks()
+    assert A.shape[0] > 1000
+    assert abs(A - A.T).max() == 0.0
+
+
 def test_solve_reports_its_phases(monkeypatch):
     """The iterative path reports the CPU seconds of assembly, set-up and GMRES (each
     positive, their sum within the process's CPU time of the solve); the direct path's
