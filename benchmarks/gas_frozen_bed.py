@@ -302,7 +302,8 @@ def pore_case(voxels: int, navier_stokes: bool, reynolds: float,
           f"{res.pressure_drop:.4g} Pa  residual {res.residual:.1e}  mass "
           f"{res.mass_error:.1e}  peak memory {peak_memory_gib():.1f} GiB", flush=True)
     print("        cpu per phase " + "  ".join(
-        f"{k} {v:.1f} s" for k, v in res.phase_cpu_seconds.items()), flush=True)
+        f"{k} {v:.1f} s" for k, v in getattr(res, "phase_cpu_seconds", {}).items())
+        + f"  AMG set-ups {getattr(res, 'hierarchy_builds', '-')}", flush=True)
 
 
 def main() -> None:

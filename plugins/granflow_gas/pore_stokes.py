@@ -92,6 +92,11 @@ GMRES_TOLERANCE = 1e-9
 GMRES_RESTART = 60
 GMRES_MAX_ITERATIONS = 2000
 
+#: a Picard step solves with the AMG hierarchies (and Q) built at an earlier step while
+#: GMRES converges with them within this factor of the iterations of the first solve with
+#: them; past that they are rebuilt from the step's matrix and GMRES goes on from there
+REUSE_GROWTH = 1.5
+
 #: the convection schemes: first-order upwind, and second-order central and QUICK by
 #: deferred correction on the upwind matrix
 ConvectionScheme = Literal["upwind", "central", "quick", "van_leer"]
@@ -133,6 +138,8 @@ class PoreFlowResult:
     #: convection included), ``setup`` (AMG hierarchies, the pressure Laplacian, the
     #: direct factorisation), ``krylov`` (GMRES with its preconditioner applications)
     phase_cpu_seconds: dict[str, float] = field(default_factory=dict)
+    #: AMG set-ups (of the momentum matrix with the pressure Laplacian; 0: direct)
+    hierarchy_builds: int = 0
 
     def layer_pressure(self) -> np.ndarray:
         """Mean pressure of each layer's flowing voxels [Pa]."""
@@ -512,6 +519,7 @@ class MacSystem:
         result.converged, result.picard_change = converged, last_change
         result.convection = convection if density else "none"
         result.phase_cpu_seconds = {"assembly": assembly, **solver.phase_cpu_seconds}
+        result.hierarchy_builds = solver.hierarchy_builds
         return result
 
     def face_velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -629,17 +637,25 @@ def right_preconditioned_gmres(matvec, precondition, residual: np.ndarray, targe
 class _CoupledSolver:
     """Direct below DIRECT_LIMIT unknowns, else GMRES with the block preconditioner.
 
-    The least-squares commutator's weight ``Q = diag(A)`` and the AMG hierarchy of its
-    pressure Laplacian ``L`` follow the momentum matrix: with convection (a Picard step)
-    both are rebuilt from that step's ``A + C``. Kept at the Stokes diagonal, the
-    preconditioner degraded as the iterate moved away from Stokes flow, and GMRES did not
-    converge within 2000 iterations at a particle Reynolds number of 20 (8 voxels a
-    diameter, the dense bed of ``benchmarks/gas_frozen_bed.py --resolution``), where the
-    rebuilt one takes 20-25."""
+    The least-squares commutator's weight ``Q = diag(A)`` and the AMG hierarchies of the
+    momentum matrix and of the pressure Laplacian ``L`` follow the momentum matrix: with
+    convection (a Picard step) they are built from a step's ``A + C`` and kept for the
+    next steps while GMRES converges with them within ``REUSE_GROWTH`` times the
+    iterations of the solve they were built for (the commutator's middle ``A`` is always
+    the step's own). Kept at the Stokes diagonal for good, the preconditioner degraded as
+    the iterate moved away from Stokes flow, and GMRES did not converge within 2000
+    iterations at a particle Reynolds number of 20 (8 voxels a diameter, the dense bed of
+    ``benchmarks/gas_frozen_bed.py --resolution``), where the rebuilt one takes 20-25.
+    Rebuilt at every step, the set-ups were 68 % of the CPU time of a Picard solve at a
+    particle Reynolds number of 150 (``--pore-voxels 2e4 --navier-stokes --reynolds
+    150``: 46 of 67 s)."""
 
     def __init__(self) -> None:
-        self._schur = None
-        self._schur_of = None
+        #: the momentum matrix's and the pressure Laplacian's V-cycles and Q^-1, as built
+        #: for the last matrix they were built from
+        self._hierarchy: tuple | None = None
+        self._fresh_iterations = 0     # GMRES iterations of the first solve with them
+        self.hierarchy_builds = 0
         self.phase_cpu_seconds = {"setup": 0.0, "krylov": 0.0}
 
     def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
@@ -649,27 +665,50 @@ class _CoupledSolver:
             self.phase_cpu_seconds["setup"] += time.process_time() - clock
             return x, 0
         with threadpool_limits(limits=1):
-            return self._iterative(system, b, guess)
+            reuse = (self._hierarchy is not None and system.symmetric is None
+                     and not self._hierarchy[3])
+            if not reuse:
+                self._build(system)
+            limit = int(REUSE_GROWTH * self._fresh_iterations) + 1 if reuse \
+                else GMRES_MAX_ITERATIONS
+            x, iterations, met = self._iterative(system, b, guess, limit)
+            if not met and reuse:
+                # the kept hierarchies no longer do: build anew, go on from where it stopped
+                self._build(system)
+                x, more, met = self._iterative(system, b, x, GMRES_MAX_ITERATIONS)
+                iterations, reuse = iterations + more, False
+                self._fresh_iterations = more
+            elif not reuse:
+                self._fresh_iterations = iterations
+            if not met:
+                raise RuntimeError(f"the pore-flow solve did not converge ({iterations} "
+                                   "GMRES iterations)")
+            return x, iterations
 
-    def _iterative(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
+    def _build(self, system: _SaddleSystem) -> None:
+        """The V-cycles of ``A`` and of ``L = -D Q^-1 G`` (``Q = diag(A)``)."""
         clock = time.process_time()
         A, G, D = system.A, system.G, system.D
-        nu = A.shape[0]
         sym = system.symmetric
         if sym is None:
             # (on 4e6 voxels the test makes four temporary matrices of A's size)
             sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
         a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
             else advection_amg(A)
-        if self._schur_of is not A:
-            self._inv_diag = 1.0 / A.diagonal()
-            laplacian = (-(D @ sp.diags(self._inv_diag) @ G)).tocsr()
-            laplacian = 0.5 * (laplacian + laplacian.T)
-            self._schur = csr_levels(smoothed_aggregation(laplacian, "symmetric"))
-            self._schur_of = A
-        inv_diag = self._inv_diag
-        a_pre = a_amg.aspreconditioner()
-        l_pre = self._schur.aspreconditioner()
+        inv_diag = 1.0 / A.diagonal()
+        laplacian = (-(D @ sp.diags(inv_diag) @ G)).tocsr()
+        laplacian = 0.5 * (laplacian + laplacian.T)
+        l_amg = csr_levels(smoothed_aggregation(laplacian, "symmetric"))
+        self._hierarchy = (a_amg.aspreconditioner(), l_amg.aspreconditioner(), inv_diag,
+                           sym)
+        self.hierarchy_builds += 1
+        self.phase_cpu_seconds["setup"] += time.process_time() - clock
+
+    def _iterative(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
+                   max_iterations: int):
+        A, G, D = system.A, system.G, system.D
+        nu = A.shape[0]
+        a_pre, l_pre, inv_diag, _ = self._hierarchy
 
         def commutator(p):
             # D Q^-1 A Q^-1 G p, with this step's A (Navier-Stokes: A + C), as four
@@ -682,7 +721,6 @@ class _CoupledSolver:
             xu = a_pre @ (r[:nu] - G @ xp)
             return np.concatenate([xu, xp])
 
-        self.phase_cpu_seconds["setup"] += time.process_time() - clock
         clock = time.process_time()
         # right preconditioning for the correction from the last iterate: GMRES then
         # minimises the true residual, so its stopping test is the one asked for (left
@@ -692,9 +730,6 @@ class _CoupledSolver:
         r0 = b - system.matvec(x0)
         target = GMRES_TOLERANCE * float(np.linalg.norm(b))
         correction, iterations, met = right_preconditioned_gmres(
-            system.matvec, apply, r0, target, GMRES_RESTART, GMRES_MAX_ITERATIONS)
+            system.matvec, apply, r0, target, GMRES_RESTART, max_iterations)
         self.phase_cpu_seconds["krylov"] += time.process_time() - clock
-        if not met:
-            raise RuntimeError(f"the pore-flow solve did not converge ({iterations} GMRES "
-                               "iterations)")
-        return x0 + correction, iterations
+        return x0 + correction, iterations, met

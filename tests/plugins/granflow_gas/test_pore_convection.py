@@ -274,9 +274,10 @@ def test_bad_scheme_or_relaxation_is_refused(kwargs, message):
 
 def test_iterative_navier_stokes_matches_direct_and_repeats(monkeypatch):
     """The GMRES path of a Navier-Stokes solve (AIR multigrid on the momentum matrix with
-    convection, the Schur approximation rebuilt each step) at Re 20 on the 40-sphere bed:
-    the direct path's pressure drop (1e-6, both converged to a residual of 1e-8), and the
-    same bits when solved again."""
+    convection, the hierarchies kept from step to step while GMRES converges with them in
+    1.5 times the iterations it took when they were built) at Re 20 on the 40-sphere bed:
+    the direct path's pressure drop (1e-6, both converged to a residual of 1e-8), fewer
+    set-ups than Picard steps, and the same bits when solved again."""
     import granflow_gas.pore_stokes as pore_stokes
 
     fluid, h = bed_fluid(10)
@@ -287,6 +288,8 @@ def test_iterative_navier_stokes_matches_direct_and_repeats(monkeypatch):
     first, again = (MacSystem(fluid, h, MU, inlet_velocity=u).solve(
         density=1.204, picard_tolerance=1e-8, max_picard=100) for _ in range(2))
     assert direct.converged and first.converged and first.iterations > 0
+    assert 2 <= first.hierarchy_builds < first.picard_iterations
+    assert direct.hierarchy_builds == 0
     assert first.pressure_drop == pytest.approx(direct.pressure_drop, rel=1e-6)
     assert again.pressure_drop == first.pressure_drop
     for a, b in zip(first.velocity, again.velocity, strict=True):
