@@ -56,8 +56,9 @@ by GMRES with a block upper-triangular preconditioner: one pyamg V-cycle on
     S^-1 ~ -L^-1 (D Q^-1 A Q^-1 G) L^-1,   L = -D Q^-1 G,   Q = diag(A)
 
 with one V-cycle for each ``L^-1`` (``L`` is an SPD pressure Laplacian weighted by the
-pores' local viscous resistance; with convection ``Q`` and ``L`` are rebuilt each Picard
-step, and ``A + C`` gets AIR multigrid, :mod:`granflow_gas.pore_amg`). On a dense
+pores' local viscous resistance; with convection ``Q`` and ``L`` are built from a Picard
+step's ``A + C``, which gets AIR multigrid (:mod:`granflow_gas.pore_amg`), and kept for
+the next steps while GMRES converges with them, see ``REUSE_GROWTH``). On a dense
 random bed (``python benchmarks/gas_frozen_bed.py --resolution 8 12 16 24 32``) GMRES took
 29, 31, 33, 40 and 41 iterations at 8 to 32 voxels a diameter; the plain ``L^-1`` alone
 (a SIMPLE-type Schur approximation, left-preconditioned) took 82, 82, 92, 110 and 128.
