@@ -56,8 +56,9 @@ by GMRES with a block upper-triangular preconditioner: one pyamg V-cycle on
     S^-1 ~ -L^-1 (D Q^-1 A Q^-1 G) L^-1,   L = -D Q^-1 G,   Q = diag(A)
 
 with one V-cycle for each ``L^-1`` (``L`` is an SPD pressure Laplacian weighted by the
-pores' local viscous resistance; with convection ``Q`` and ``L`` are rebuilt each Picard
-step, and ``A + C`` gets AIR multigrid, :mod:`granflow_gas.pore_amg`). On a dense
+pores' local viscous resistance; with convection ``Q`` and ``L`` are built from a Picard
+step's ``A + C``, which gets AIR multigrid (:mod:`granflow_gas.pore_amg`), and kept for
+the next steps while GMRES converges with them, see ``REUSE_GROWTH``). On a dense
 random bed (``python benchmarks/gas_frozen_bed.py --resolution 8 12 16 24 32``) GMRES took
 29, 31, 33, 40 and 41 iterations at 8 to 32 voxels a diameter; the plain ``L^-1`` alone
 (a SIMPLE-type Schur approximation, left-preconditioned) took 82, 82, 92, 110 and 128.
@@ -69,16 +70,19 @@ repeats bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
+from scipy.linalg import solve_triangular
+from scipy.linalg.blas import daxpy, ddot
 from threadpoolctl import threadpool_limits
 
-from .pore_amg import advection_amg, smoothed_aggregation
+from .pore_amg import advection_amg, csr_levels, smoothed_aggregation
 
 #: up to this many unknowns the coupled system is solved directly
 DIRECT_LIMIT = 6_000
@@ -88,6 +92,11 @@ GMRES_TOLERANCE = 1e-9
 #: 30-40 iterations, so they rarely restart)
 GMRES_RESTART = 60
 GMRES_MAX_ITERATIONS = 2000
+
+#: a Picard step solves with the AMG hierarchies (and Q) built at an earlier step while
+#: GMRES converges with them within this factor of the iterations of the first solve with
+#: them; past that they are rebuilt from the step's matrix and GMRES goes on from there
+REUSE_GROWTH = 1.5
 
 #: the convection schemes: first-order upwind, and second-order central and QUICK by
 #: deferred correction on the upwind matrix
@@ -126,6 +135,12 @@ class PoreFlowResult:
     picard_change: float = 0.0
     #: the convection scheme (``none``: Stokes)
     convection: str = "none"
+    #: CPU seconds of the solve's phases: ``assembly`` (the matrices, Picard steps'
+    #: convection included), ``setup`` (AMG hierarchies, the pressure Laplacian, the
+    #: direct factorisation), ``krylov`` (GMRES with its preconditioner applications)
+    phase_cpu_seconds: dict[str, float] = field(default_factory=dict)
+    #: AMG set-ups (of the momentum matrix with the pressure Laplacian; 0: direct)
+    hierarchy_builds: int = 0
 
     def layer_pressure(self) -> np.ndarray:
         """Mean pressure of each layer's flowing voxels [Pa]."""
@@ -461,30 +476,35 @@ class MacSystem:
         if convection not in CONVECTION_SCHEMES:
             raise ValueError(f"convection scheme {convection!r} is not one of "
                              f"{', '.join(CONVECTION_SCHEMES)}")
+        clock = time.process_time()
         A, rhs_u = self.viscous_blocks()
         G, D, rhs_m, rhs_c = self.pressure_blocks()
         solver = _CoupledSolver()
+        assembly = time.process_time() - clock
 
         def assemble(faces):
             Am, rhs_conv = A, 0.0
             if faces is not None:
                 C, rhs_conv = self.convection_block(faces, density, convection)
                 Am = A + C
-            K = sp.bmat([[Am, G], [D, None]], format="csr")
-            return K, np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c]), Am
+            # the viscous operator alone is symmetric by construction (a test checks it)
+            return _SaddleSystem(Am, G, D, symmetric=True if faces is None else None), \
+                np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c])
 
-        K, b, Am = assemble(None)
-        x, iterations = solver.solve(K, b, Am, G, D, None)
+        system, b = assemble(None)
+        x, iterations = solver.solve(system, b, None)
         picard, converged, last_change = 1, True, 0.0
         if density:
             faces = self.face_velocities(x)
             while True:
-                K, b, Am = assemble(faces)
-                residual = float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+                clock = time.process_time()
+                system, b = assemble(faces)
+                assembly += time.process_time() - clock
+                residual = system.relative_residual(x, b)
                 converged = residual <= picard_tolerance
                 if converged or picard >= max_picard:
                     break
-                y, its = solver.solve(K, b, Am, G, D, x)
+                y, its = solver.solve(system, b, x)
                 x = x + relaxation * (y - x)
                 iterations += its
                 picard += 1
@@ -495,10 +515,12 @@ class MacSystem:
                 last_change = change / top if top > 0.0 else 0.0
                 faces = new_faces
         else:
-            residual = float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+            residual = system.relative_residual(x, b)
         result = self._result(x, residual, iterations, picard)
         result.converged, result.picard_change = converged, last_change
         result.convection = convection if density else "none"
+        result.phase_cpu_seconds = {"assembly": assembly, **solver.phase_cpu_seconds}
+        result.hierarchy_builds = solver.hierarchy_builds
         return result
 
     def face_velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -534,68 +556,181 @@ class MacSystem:
             picard_iterations=picard, unknowns=self.n_unknowns)
 
 
+class _SaddleSystem:
+    """The coupled matrix ``[[A, G], [D, 0]]`` kept as its blocks: its products with a
+    vector from theirs (an assembled copy would hold every entry a second time: about
+    1 GiB on 4e6 voxels)."""
+
+    def __init__(self, A, G, D, symmetric: bool | None = None) -> None:
+        self.A, self.G, self.D = A, G, D
+        #: A is symmetric (True), not (False), or to be found out (None)
+        self.symmetric = symmetric
+        self.n_velocity = A.shape[0]
+        self.size = A.shape[0] + D.shape[0]
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        u, p = x[:self.n_velocity], x[self.n_velocity:]
+        return np.concatenate([self.A @ u + self.G @ p, self.D @ u])
+
+    def relative_residual(self, x: np.ndarray, b: np.ndarray) -> float:
+        return float(np.linalg.norm(self.matvec(x) - b) / np.linalg.norm(b))
+
+    def assembled(self):
+        return sp.bmat([[self.A, self.G], [self.D, None]], format="csc")
+
+
+def right_preconditioned_gmres(matvec, precondition, residual: np.ndarray, target: float,
+                               restart: int, max_iterations: int):
+    """The correction ``z`` with ``|residual - K z| <= target`` by restarted GMRES on
+    ``K M``, ``z = M y`` (``matvec``: K, ``precondition``: M); returns ``(z, iterations,
+    met)``. Right-preconditioned, so the stopping test is on the true residual (checked
+    again, recomputed, at the end of each cycle).
+
+    Orthogonalisation by modified Gram-Schmidt as scipy's GMRES does it, but with BLAS's
+    in-place ``daxpy``: scipy's ``w -= h * v`` makes a temporary vector for every basis
+    vector at every step (on 1e6 voxels 10 of the 39 s in GMRES). Measured on 42 steps of
+    2.8e6 unknowns: 3.0-3.2 s CPU in place against 4.2-7.0 s with the temporaries (and
+    4.6-5.0 s for classical Gram-Schmidt done twice with numpy's matrix products)."""
+    size = len(residual)
+    correction = np.zeros(size)
+    total = 0
+    r = residual
+    while True:
+        beta = float(np.linalg.norm(r))
+        if beta <= target:
+            return correction, total, True
+        if total >= max_iterations:
+            return correction, total, False
+        basis = np.empty((restart + 1, size))
+        hessenberg = np.zeros((restart + 1, restart))
+        cosines, sines = np.zeros(restart), np.zeros(restart)
+        rhs = np.zeros(restart + 1)
+        rhs[0] = beta
+        basis[0] = r / beta
+        steps = 0
+        for j in range(restart):
+            w = matvec(precondition(basis[j]))
+            for k in range(j + 1):      # modified Gram-Schmidt, w updated in place
+                hessenberg[k, j] = ddot(basis[k], w)
+                w = daxpy(basis[k], w, a=-hessenberg[k, j])
+            norm_w = float(np.linalg.norm(w))
+            hessenberg[j + 1, j] = norm_w
+            for k in range(j):          # the earlier rotations on the new column
+                a, b = hessenberg[k, j], hessenberg[k + 1, j]
+                hessenberg[k, j] = cosines[k] * a + sines[k] * b
+                hessenberg[k + 1, j] = -sines[k] * a + cosines[k] * b
+            a, b = hessenberg[j, j], hessenberg[j + 1, j]
+            radius = math.hypot(a, b)
+            cosines[j], sines[j] = (a / radius, b / radius) if radius > 0.0 else (1.0, 0.0)
+            hessenberg[j, j], hessenberg[j + 1, j] = radius, 0.0
+            rhs[j + 1] = -sines[j] * rhs[j]
+            rhs[j] = cosines[j] * rhs[j]
+            steps, total = j + 1, total + 1
+            if abs(rhs[j + 1]) <= target or norm_w == 0.0 or total >= max_iterations:
+                break
+            basis[j + 1] = w / norm_w
+        y = solve_triangular(hessenberg[:steps, :steps], rhs[:steps])
+        correction += precondition(y @ basis[:steps])
+        del basis
+        r = residual - matvec(correction)
+
+
 class _CoupledSolver:
     """Direct below DIRECT_LIMIT unknowns, else GMRES with the block preconditioner.
 
-    The least-squares commutator's weight ``Q = diag(A)`` and the AMG hierarchy of its
-    pressure Laplacian ``L`` follow the momentum matrix: with convection (a Picard step)
-    both are rebuilt from that step's ``A + C``. Kept at the Stokes diagonal, the
-    preconditioner degraded as the iterate moved away from Stokes flow, and GMRES did not
-    converge within 2000 iterations at a particle Reynolds number of 20 (8 voxels a
-    diameter, the dense bed of ``benchmarks/gas_frozen_bed.py --resolution``), where the
-    rebuilt one takes 20-25."""
+    The least-squares commutator's weight ``Q = diag(A)`` and the AMG hierarchies of the
+    momentum matrix and of the pressure Laplacian ``L`` follow the momentum matrix: with
+    convection (a Picard step) they are built from a step's ``A + C`` and kept for the
+    next steps while GMRES converges with them within ``REUSE_GROWTH`` times the
+    iterations of the solve they were built for (the commutator's middle ``A`` is always
+    the step's own). Kept at the Stokes diagonal for good, the preconditioner degraded as
+    the iterate moved away from Stokes flow, and GMRES did not converge within 2000
+    iterations at a particle Reynolds number of 20 (8 voxels a diameter, the dense bed of
+    ``benchmarks/gas_frozen_bed.py --resolution``), where the rebuilt one takes 20-25.
+    Rebuilt at every step, the set-ups were 68 % of the CPU time of a Picard solve at a
+    particle Reynolds number of 150 (``--pore-voxels 2e4 --navier-stokes --reynolds
+    150``: 46 of 67 s)."""
 
     def __init__(self) -> None:
-        self._schur = None
-        self._schur_of = None
+        #: the momentum matrix's and the pressure Laplacian's V-cycles and Q^-1, as built
+        #: for the last matrix they were built from
+        self._hierarchy: tuple | None = None
+        self._fresh_iterations = 0     # GMRES iterations of the first solve with them
+        self.hierarchy_builds = 0
+        self.phase_cpu_seconds = {"setup": 0.0, "krylov": 0.0}
 
-    def solve(self, K, b, A, G, D, guess):
-        if K.shape[0] <= DIRECT_LIMIT:
-            return spla.spsolve(K.tocsc(), b), 0
+    def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
+        if system.size <= DIRECT_LIMIT:
+            clock = time.process_time()
+            x = spla.spsolve(system.assembled(), b)
+            self.phase_cpu_seconds["setup"] += time.process_time() - clock
+            return x, 0
         with threadpool_limits(limits=1):
-            return self._iterative(K, b, A, G, D, guess)
+            reuse = (self._hierarchy is not None and system.symmetric is None
+                     and not self._hierarchy[3])
+            if not reuse:
+                self._build(system)
+            limit = int(REUSE_GROWTH * self._fresh_iterations) + 1 if reuse \
+                else GMRES_MAX_ITERATIONS
+            x, iterations, met = self._iterative(system, b, guess, limit)
+            if not met and reuse:
+                # the kept hierarchies no longer do: build anew, go on from where it stopped
+                self._build(system)
+                x, more, met = self._iterative(system, b, x, GMRES_MAX_ITERATIONS)
+                iterations, reuse = iterations + more, False
+                self._fresh_iterations = more
+            elif not reuse:
+                self._fresh_iterations = iterations
+            if not met:
+                raise RuntimeError(f"the pore-flow solve did not converge ({iterations} "
+                                   "GMRES iterations)")
+            return x, iterations
 
-    def _iterative(self, K, b, A, G, D, guess):
+    def _build(self, system: _SaddleSystem) -> None:
+        """The V-cycles of ``A`` and of ``L = -D Q^-1 G`` (``Q = diag(A)``)."""
+        clock = time.process_time()
+        A, G, D = system.A, system.G, system.D
+        sym = system.symmetric
+        if sym is None:
+            # (on 4e6 voxels the test makes four temporary matrices of A's size)
+            sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
+        a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
+            else advection_amg(A)
+        inv_diag = 1.0 / A.diagonal()
+        laplacian = (-(D @ sp.diags(inv_diag) @ G)).tocsr()
+        laplacian = 0.5 * (laplacian + laplacian.T)
+        l_amg = csr_levels(smoothed_aggregation(laplacian, "symmetric"))
+        self._hierarchy = (a_amg.aspreconditioner(), l_amg.aspreconditioner(), inv_diag,
+                           sym)
+        self.hierarchy_builds += 1
+        self.phase_cpu_seconds["setup"] += time.process_time() - clock
+
+    def _iterative(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
+                   max_iterations: int):
+        A, G, D = system.A, system.G, system.D
         nu = A.shape[0]
-        sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
-        a_amg = smoothed_aggregation(A, "symmetric") if sym else advection_amg(A)
-        if self._schur_of is not A:
-            self._inv_diag = sp.diags(1.0 / A.diagonal())
-            laplacian = (-(D @ self._inv_diag @ G)).tocsr()
-            laplacian = 0.5 * (laplacian + laplacian.T)
-            self._schur = smoothed_aggregation(laplacian, "symmetric")
-            self._schur_of = A
-        # the commutator's middle factor, with this step's A (Navier-Stokes: A + C)
-        commutator = (D @ self._inv_diag @ A @ self._inv_diag @ G).tocsr()
-        a_pre = a_amg.aspreconditioner()
-        l_pre = self._schur.aspreconditioner()
+        a_pre, l_pre, inv_diag, _ = self._hierarchy
+
+        def commutator(p):
+            # D Q^-1 A Q^-1 G p, with this step's A (Navier-Stokes: A + C), as four
+            # products: the assembled product holds more entries than A (and costs 0.6 s
+            # to form on 2.6e5 voxels against 4 ms a product)
+            return D @ (inv_diag * (A @ (inv_diag * (G @ p))))
 
         def apply(r):
-            xp = -(l_pre @ (commutator @ (l_pre @ r[nu:])))
+            xp = -(l_pre @ commutator(l_pre @ r[nu:]))
             xu = a_pre @ (r[:nu] - G @ xp)
             return np.concatenate([xu, xp])
 
+        clock = time.process_time()
         # right preconditioning for the correction from the last iterate: GMRES then
         # minimises the true residual, so its stopping test is the one asked for (left
         # preconditioned from a near-converged Picard iterate, scipy's GMRES met its
         # preconditioned test but not the true one and stalled until maxiter)
-        x0 = np.zeros(K.shape[0]) if guess is None else guess
-        r0 = b - K @ x0
+        x0 = np.zeros(system.size) if guess is None else guess
+        r0 = b - system.matvec(x0)
         target = GMRES_TOLERANCE * float(np.linalg.norm(b))
-        r0_norm = float(np.linalg.norm(r0))
-        if r0_norm <= target:
-            return x0, 0
-        KM = spla.LinearOperator(K.shape, matvec=lambda v: K @ apply(v))
-        count = [0]
-
-        def _count(_):
-            count[0] += 1
-
-        y, info = spla.gmres(KM, r0, rtol=target / r0_norm, atol=0.0,
-                             restart=GMRES_RESTART,
-                             maxiter=GMRES_MAX_ITERATIONS // GMRES_RESTART + 1,
-                             callback=_count, callback_type="pr_norm")
-        if info != 0:
-            raise RuntimeError(f"the pore-flow solve did not converge ({count[0]} GMRES "
-                               "iterations)")
-        return x0 + apply(y), count[0]
+        correction, iterations, met = right_preconditioned_gmres(
+            system.matvec, apply, r0, target, GMRES_RESTART, max_iterations)
+        self.phase_cpu_seconds["krylov"] += time.process_time() - clock
+        return x0 + correction, iterations, met
