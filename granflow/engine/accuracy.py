@@ -481,7 +481,8 @@ class RunAccuracy:
         f = self.figures(sim)
         has_form, _ = self.form_of(sim)
         lines = [f"overlap / radius: largest {f['max_overlap_fraction']:.3g} (any step), "
-                 f"mean {f['mean_overlap_fraction']:.3g} (contacts at {f['sampling']}); "
+                 f"mean {_mean_overlap(f['mean_overlap_fraction'])} (contacts at "
+                 f"{f['sampling']}); "
                  f"dt = {f['dt_rayleigh_fraction']:.3g} Rayleigh time, "
                  f"{f['dt_contact_time_fraction']:.3g} contact time"]
         if has_form:
@@ -530,6 +531,10 @@ class RunAccuracy:
 
 def _percent(share: float) -> str:
     return "n/a (no loaded contacts)" if not math.isfinite(share) else f"{100 * share:.3g} %"
+
+
+def _mean_overlap(fraction: float) -> str:
+    return "n/a (no contacts)" if not math.isfinite(fraction) else f"{fraction:.3g}"
 
 
 def _signed_relative(value: float) -> str:

@@ -283,6 +283,20 @@ def test_cli_summary_and_attributes(tmp_path, two_sphere_data, write_study):
             assert f"accuracy_{name}" in ds.attrs, name
 
 
+def test_summary_without_contacts_says_so(write_study, two_sphere_data):
+    """Spheres that never touch (the impact stopped before the spheres meet): the summary
+    says there were no contacts instead of printing NaN for the mean overlap and the
+    Coulomb share."""
+    data = impact(two_sphere_data)
+    data["run"] = {"dt": 1e-7, "steps": 5}
+    sim = run_study(write_study, data)
+    assert sim.accuracy.touching_sampled == 0
+    text = "\n".join(sim.accuracy.summary_lines(sim))
+    assert "nan" not in text.lower()
+    assert "mean n/a (no contacts)" in text
+    assert "n/a (no loaded contacts)" in text
+
+
 def test_ledger_refused_for_a_law_without_its_form():
     class Law:
         def type_name(self):
