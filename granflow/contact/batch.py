@@ -385,6 +385,15 @@ def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, para
     parameters (one material: :func:`fill_parameters` has filled them once); and the
     partners' rows of ``force`` and ``torque`` asked for (:func:`prefetch_row`) for the
     scatter."""
+    gather_rest_and_kicks(n_batch, touch_k, touch_i, col, vel, omega, None, mass, material,
+                          params, a, force, torque)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def gather_rest_and_kicks(n_batch, touch_k, touch_i, col, vel, omega, prev, mass, material,
+                          params, a, force, torque):
+    """:func:`gather_rest`; with ``prev`` (the fused energy ledger's half kicks, as in
+    :func:`gather_pairs`) also the kicks' ledger rows, in the same loop."""
     n_par = params.shape[2]
     single = params.shape[0] == 1
     for slot in range(n_batch):
@@ -397,6 +406,10 @@ def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, para
             a[_VX + row] = vel[i, uc] - vel[j, uc]
             a[_WIX + row] = omega[i, uc]
             a[_WJX + row] = omega[j, uc]
+            if prev is not None:  # a compile-time branch: None is its own type
+                a[_LDV + row] = prev[i, uc] - prev[j, uc]
+                a[_LDWI + row] = prev[i, _u(3) + uc]
+                a[_LDWJ + row] = prev[j, _u(3) + uc]
         a[_MI + b] = mass[i]
         a[_MJ + b] = mass[j]
         if not single:
@@ -775,9 +788,9 @@ def {prefix}_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_
 #: parameters with the ledger's columns appended
 LEDGER_SKELETON = '''
 
-from granflow.contact.batch import gather_pairs
+from granflow.contact.batch import gather_rest_and_kicks
 from granflow.engine.contact_energy_kernels import (
-    ledger_scratch,
+    ledger_batch_scratch,
     store_pair_powers,
     sum_powers,
     wall_powers,
@@ -802,17 +815,25 @@ def law_ledger_batch(n_batch, a, o, dt):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def {prefix}_ledger_pair_kernel(row_start, col, pos, vel, omega, prev,
         radius, mass, material, params, dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = ledger_scratch(row_start)
-    n_touch = touching_pairs(row_start, col, pos, radius, hist, fn_out, kn_out, touch_k,
-                             touch_i)
+    touch_k, touch_i, a, o = ledger_batch_scratch()
+    fill_parameters(params, a)
+    row = 0
+    pair = row_start[0]
+    n_touch = 0
     deepest = (0.0, -1, -1)
-    for first in range(0, n_touch, BATCH):
-        n_batch = min(BATCH, n_touch - first)
-        gather_pairs(first, n_batch, touch_k, touch_i, col, pos, vel, omega, prev, radius,
-                     mass, material, params, hist, a)
+    while True:  # the plain pair kernel's batched walk, with the half kicks gathered too
+        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
+                                        fn_out, kn_out, touch_k, touch_i, a)
+        if n_batch == 0:
+            break
+        gather_rest_and_kicks(n_batch, touch_k, touch_i, col, vel, omega, prev, mass,
+                              material, params, a, force, torque)
         law_ledger_batch(n_batch, a, o, dt)
-        deepest = scatter(first, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
+        n_touch += n_batch
+        if n_batch < BATCH:
+            break
     write_stats(stats, n_touch, deepest)
     write_powers(stats, sum_powers(o), 0.0)
 

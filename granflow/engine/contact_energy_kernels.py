@@ -254,7 +254,7 @@ LEDGER_STATS = 11
 N_LEDGER_PARAMETERS = 3
 
 # scratch rows after granflow.contact.batch's: the half kick's part of the velocities
-# (inputs: batch.LEDGER_DV ..., gathered by batch.gather_pairs), the powers and counts
+# (inputs: batch.LEDGER_DV ..., gathered by batch.gather_rest_and_kicks), the powers and counts
 # (outputs)
 _LDV, _LDWI, _LDWJ = batch.LEDGER_DV, batch.LEDGER_DWI, batch.LEDGER_DWJ
 N_LEDGER_INPUTS = batch.N_LEDGER_INPUTS
@@ -281,14 +281,12 @@ def ledger_parameters(form: np.ndarray, params: np.ndarray) -> np.ndarray | None
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def ledger_scratch(row_start):
-    """Touching-pair index lists and the (wider) batch scratch of a ledger kernel, its
-    sums' rows cleared (see :func:`store_pair_powers`)."""
-    n_rows = row_start.shape[0] - 1
-    span = row_start[n_rows] - row_start[0]
+def ledger_batch_scratch():
+    """One batch's (pair, row) lists and the (wider) scratch of a ledger kernel's batched
+    walk (:func:`granflow.contact.batch.walk_batch`), its sums' rows cleared."""
     o = np.empty(N_LEDGER_OUTPUTS * batch.BATCH)
     o[_LPN * batch.BATCH:] = 0.0
-    return (np.empty(span + 1, np.int32), np.empty(span + 1, np.int32),
+    return (np.empty(batch.BATCH, np.uint64), np.empty(batch.BATCH, np.uint64),
             np.empty(N_LEDGER_INPUTS * batch.BATCH), o)
 
 
