@@ -392,8 +392,10 @@ def gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, para
 @numba.njit(inline="always", error_model="numpy")
 def gather_rest_and_kicks(n_batch, touch_k, touch_i, col, vel, omega, prev, mass, material,
                           params, a, force, torque):
-    """:func:`gather_rest`; with ``prev`` (the fused energy ledger's half kicks, as in
-    :func:`gather_pairs`) also the kicks' ledger rows, in the same loop."""
+    """:func:`gather_rest`; with ``prev`` (rows, 6: each particle's half kick of the step,
+    v(t+dt/2) - v(t), and w likewise: the fused energy ledger's) also the ledger rows
+    (:data:`LEDGER_DV` ...: the difference of i's and j's kicks, and i's and j's angular
+    ones), in the same loop (a second loop would load each pair's indices again)."""
     n_par = params.shape[2]
     single = params.shape[0] == 1
     for slot in range(n_batch):
@@ -442,20 +444,10 @@ def _slot_indices(first, slot, touch_k, touch_i, col):
 @numba.njit(inline="always", error_model="numpy")
 def gather(first, n_batch, touch_k, touch_i, col, pos, vel, omega, radius, mass, material,
            params, hist, a):
-    gather_pairs(first, n_batch, touch_k, touch_i, col, pos, vel, omega, None, radius, mass,
-                 material, params, hist, a)
-
-
-@numba.njit(inline="always", error_model="numpy")
-def gather_pairs(first, n_batch, touch_k, touch_i, col, pos, vel, omega, prev, radius, mass,
-                 material, params, hist, a):
-    """:func:`gather`; with ``prev`` (rows, 6: each particle's half kick of this step,
-    v(t+dt/2) - v(t) and w likewise, the fused energy ledger's) also the half kicks into
-    the ledger rows (:data:`LEDGER_DV` ...: the difference of i's and j's, and i's and
-    j's angular ones), in the same loop (a second loop over the batch loads each pair's
-    indices again). The rows hold the kicks themselves rather than v(t): one read of
-    each row and no subtraction from the velocities (measured 35 % off what the ledger
-    adds to the dense bed's pair kernel)."""
+    """Everything the law needs of touching pairs ``first`` .. ``first + n_batch`` into
+    the batch scratch ``a``, in one loop: the two-pass kernel's gather (the pair kernels
+    now walk the rows a batch at a time, :func:`walk_batch` and :func:`gather_rest`; kept
+    for the benchmark that sets the two side by side, ``benchmarks/p1_dense_parts.py``)."""
     n_par = params.shape[2]
     width = hist.shape[1]
     single = params.shape[0] == 1
@@ -468,10 +460,6 @@ def gather_pairs(first, n_batch, touch_k, touch_i, col, pos, vel, omega, prev, r
             a[_VX + row] = vel[i, uc] - vel[j, uc]
             a[_WIX + row] = omega[i, uc]
             a[_WJX + row] = omega[j, uc]
-            if prev is not None:  # a compile-time branch: None is its own type
-                a[_LDV + row] = prev[i, uc] - prev[j, uc]
-                a[_LDWI + row] = prev[i, _u(3) + uc]
-                a[_LDWJ + row] = prev[j, _u(3) + uc]
         a[_RI + b] = radius[i]
         a[_RJ + b] = radius[j]
         a[_MI + b] = mass[i]
