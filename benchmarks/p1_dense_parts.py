@@ -80,6 +80,7 @@ def dense_bed(state: Path):
         sim.run()
         print(f"settled {SETTLE_STEPS} steps in {time.perf_counter() - t0:.0f} s; "
               f"state saved to {state}")
+        state.parent.mkdir(parents=True, exist_ok=True)
         save_checkpoint(sim, state)
     sim.total_steps = 10**9
     return sim

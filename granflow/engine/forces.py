@@ -40,6 +40,7 @@ import numpy as np
 
 from granflow.engine.drag import drag_stage
 from granflow.engine.integrate_kernels import reset_forces
+from granflow.engine.wall_kernels import gather_candidates, to_particle_index
 from granflow.interfaces import Operation, WallContacts
 
 #: cost of the wall contacts in listed pairs' worth of work, to balance the threads:
@@ -358,6 +359,9 @@ def wall_candidates(sim: Any) -> None:
                 break
             probe.allocate(2 * needed)
         sim.candidates.append(np.unique(probe.particle[: probe.count]))
+    # what detect_walls gathers the candidates' positions and radii into each step
+    sim.candidate_buffers = [(np.empty((len(c), 3)), np.empty(len(c)))
+                             for c in sim.candidates]
 
 
 def detect_walls(sim: Any) -> WallContacts:
@@ -372,10 +376,12 @@ def detect_walls(sim: Any) -> WallContacts:
                 needed = wall.detect(st.n, st.position, st.radius, wc)
             else:
                 cand = sim.candidates[w]
+                cand_position, cand_radius = sim.candidate_buffers[w]
+                gather_candidates(cand, st.position, st.radius, cand_position, cand_radius)
                 start = wc.count
-                needed = wall.detect(len(cand), st.position[cand], st.radius[cand], wc)
+                needed = wall.detect(len(cand), cand_position, cand_radius, wc)
                 if needed <= wc.capacity:
-                    wc.particle[start:needed] = cand[wc.particle[start:needed]]
+                    to_particle_index(wc.particle, start, needed, cand)
             if needed > wc.capacity:
                 break
         if needed <= wc.capacity:

@@ -394,3 +394,22 @@ def test_carry_history_matches_oracle(width):
     former = np.where((src >= 0)[:, None], sign[:, None] * old[np.maximum(src, 0)], 0.0)
     assert np.array_equal(new, former, equal_nan=True)
     assert np.array_equal(np.signbit(new), np.signbit(former))
+
+
+def test_wall_candidate_gather_and_index_map_match_numpy():
+    """The wall stage's candidate gather equals numpy's row indexing, and the map back
+    to particle indices equals cand[...] (exact: copies and integer indexing)."""
+    from granflow.engine import wall_kernels as wk
+
+    pos = RNG.normal(size=(50, 3))
+    radius = RNG.uniform(0.1, 0.2, 50)
+    cand = np.sort(RNG.choice(50, 17, replace=False)).astype(np.int64)
+    out_pos, out_radius = np.empty((17, 3)), np.empty(17)
+    wk.gather_candidates(cand, pos, radius, out_pos, out_radius)
+    np.testing.assert_array_equal(out_pos, pos[cand])
+    np.testing.assert_array_equal(out_radius, radius[cand])
+    particle = np.array([7, 3, 0, 16, 5, 9], dtype=np.int64)  # 2 earlier contacts first
+    expected = particle.copy()
+    expected[2:5] = cand[particle[2:5]]
+    wk.to_particle_index(particle, 2, 5, cand)
+    np.testing.assert_array_equal(particle, expected)
