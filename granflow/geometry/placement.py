@@ -26,7 +26,6 @@ from typing import Any
 
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from granflow.plugin.contracts import InsertionContext, ParticleBatch, Wall
 
@@ -246,6 +245,8 @@ def clear_of(existing: ParticleBatch | None, points: np.ndarray,
     clear = np.ones(len(points), dtype=bool)
     if existing is None or len(existing) == 0 or len(points) == 0:
         return clear
+    from scipy.spatial import cKDTree  # here: its import is 0.3 s of every CLI start
+
     reach = float(radius.max()) + float(existing.radius.max())
     near = cKDTree(points).sparse_distance_matrix(cKDTree(existing.position), reach,
                                                   output_type="ndarray")

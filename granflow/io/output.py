@@ -29,15 +29,17 @@ from datetime import datetime, timezone
 from enum import IntEnum
 from pathlib import Path
 from types import TracebackType
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import netCDF4
 import numpy as np
 import numpy.typing as npt
-import xarray as xr
 
 from granflow import __version__
 from granflow.interfaces import OutputDeclaration, OutputDimension, OutputVariable, Rows
+
+if TYPE_CHECKING:  # xarray only reads files back (describe): its import is 0.4 s of a start
+    import xarray as xr
 
 __all__ = ["SCHEMA", "VECTOR_VARIABLES", "RemovalReason", "TrajectoryWriter", "describe"]
 
@@ -1098,6 +1100,8 @@ def describe(path: str | os.PathLike[str]) -> str:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
+    import xarray as xr
+
     try:
         ds = xr.open_dataset(path, decode_timedelta=False)
     except (OSError, ValueError) as exc:

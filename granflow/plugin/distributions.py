@@ -19,7 +19,6 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
-from scipy.special import ndtr, ndtri
 
 from granflow.plugin.fields import NonNegative, Positive
 
@@ -130,6 +129,8 @@ class NormalSize(_Size):
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         if self.std == 0.0:
             return np.full(n, self._to_radius(self.mean))
+        from scipy.special import ndtr, ndtri  # here: 0.15 s of every start otherwise
+
         a = ndtr(-self.cap * self.mean / self.std)
         b = ndtr(self.cap * self.mean / self.std)
         values = self.mean + self.std * ndtri(rng.uniform(a, b, n))

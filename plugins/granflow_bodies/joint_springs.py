@@ -95,7 +95,6 @@ from typing import Any, Literal
 import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from scipy.spatial import cKDTree
 
 from granflow.interfaces import (
     Bond,
@@ -401,6 +400,8 @@ class JointSprings(Bond):
                                    "(-1: none)")
             except ValueError as exc:
                 raise StudyError(f"bonds: joint_springs.body_field: {exc}") from None
+        from scipy.spatial import cKDTree  # here: 0.3 s of every start otherwise
+
         soft_body = 0
         for lay in soft:
             name = names[lay.material]

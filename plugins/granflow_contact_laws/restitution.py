@@ -81,8 +81,6 @@ from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 Model = Literal["hertz", "linear"]
 
@@ -150,6 +148,8 @@ def solve_collision(model: Model, c: float) -> NondimensionalCollision:
             f = xp + c * v
         return [v, -max(f, 0.0)]
 
+    from scipy.integrate import solve_ivp  # here: 0.12 s of every CLI start otherwise
+
     # the undamped Hertz contact lasts 3.218, the linear one pi; 20 is ample
     sol = solve_ivp(rhs, (0.0, 20.0 + 20.0 * c), [0.0, 1.0], method="DOP853",
                     events=(release, turning), rtol=_RTOL, atol=_ATOL)
@@ -178,6 +178,8 @@ def _calibrate(model: Model, e: float) -> float:
         hi *= 2.0
         if hi > 1e6:
             raise ValueError(f"restitution {e} too small to calibrate")
+    from scipy.optimize import brentq
+
     return float(brentq(miss, 0.0, hi, xtol=1e-13, rtol=1e-13))
 
 
