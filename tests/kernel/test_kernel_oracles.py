@@ -143,11 +143,14 @@ def test_kick_flags_an_infinite_position_with_zero_gravity(passes):
     gravity is zero must still show (0 x inf is NaN)."""
     pos, vel, omega, force, torque, mass, inertia, flags = state()
     out = np.zeros(6)
-    pos[5, 0] = np.inf
+    # a particle the sums include (a rigid body's member, flag 2, is the bodies' kick's
+    # to check; which particles are members depends on the generator's state so far)
+    k = int(np.flatnonzero((flags & 2) == 0)[0])
+    pos[k, 0] = np.inf
     ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
             1 / inertia, flags, np.array([0.0, 0.0, -9.81]), out)
     assert out[5] == 1
-    pos[5, 0] = 0.0
+    pos[k, 0] = 0.0
     ik.kick(len(mass), 0.0, pos, vel, omega, force, torque, mass, inertia, 1 / mass,
             1 / inertia, flags, np.zeros(3), out)
     assert out[5] == 0
