@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -663,6 +664,21 @@ def sweep(
 def version() -> None:
     """Print the granflow version."""
     typer.echo(__version__)
+
+
+def _listing_on_one_line(typer_app: typer.Typer) -> None:
+    """The command listing of ``--help`` shows each command's first paragraph; given as
+    the docstring's lines it kept their line breaks (a sentence cut in the middle)."""
+    for info in typer_app.registered_commands:
+        if info.short_help is None and info.callback is not None:
+            doc = inspect.getdoc(info.callback) or ""
+            info.short_help = " ".join(doc.split("\n\n")[0].split())
+    for group in typer_app.registered_groups:
+        if group.typer_instance is not None:
+            _listing_on_one_line(group.typer_instance)
+
+
+_listing_on_one_line(app)
 
 
 def main() -> None:

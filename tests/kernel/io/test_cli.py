@@ -409,3 +409,20 @@ def test_resume_refuses_a_changed_study(resume_study, tmp_path):
                     "--set", "run.steps=320")
     text = assert_clean_failure(result)
     assert "different study text" in text
+
+
+def test_command_listing_gives_each_command_one_unbroken_paragraph():
+    """``granflow --help`` lists each command with its docstring's first paragraph on
+    one line (the docstring's own line breaks had cut sentences in the listing)."""
+    import inspect
+
+    from granflow import cli
+
+    infos = list(cli.app.registered_commands)
+    for group in cli.app.registered_groups:
+        infos += group.typer_instance.registered_commands
+    assert len(infos) > 10
+    for info in infos:
+        first = inspect.getdoc(info.callback).split("\n\n")[0]
+        assert info.short_help == " ".join(first.split()), info.callback.__name__
+        assert "\n" not in info.short_help
