@@ -193,6 +193,7 @@ def _colours(traj: Trajectory, name: str, values: np.ndarray) -> tuple[Any, Any,
 def section_figure(traj: Trajectory, colour_by: str, request: PlotRequest) -> Any:
     """The vertical section (see the module notes)."""
     from matplotlib.collections import EllipseCollection, LineCollection
+    from matplotlib.ticker import MaxNLocator
 
     traj.check_quantity(colour_by)
     t = traj.frame_index(request.time)
@@ -220,6 +221,10 @@ def section_figure(traj: Trajectory, colour_by: str, request: PlotRequest) -> An
     ax.set_xlim(lo[other], hi[other])
     ax.set_ylim(lo[2], hi[2])
     ax.set_aspect("equal")
+    # a narrow column drawn to scale is a narrow axis: as many ticks as labels like
+    # "-0.0025" fit side by side (about 0.75 inch each; the axes are ~5.4 inch tall)
+    drawn = min(4.6, 5.4 * (hi[other] - lo[other]) / max(hi[2] - lo[2], 1e-300))
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=max(1, int(drawn / 0.75))))
     ax.set_xlabel(f"{'xyz'[other]} [m]")
     ax.set_ylabel("z [m]")
     units, long_name = traj.describe_quantity(colour_by)

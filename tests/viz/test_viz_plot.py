@@ -108,6 +108,31 @@ def test_section_cuts_circles_and_walls(small_trajectory: Path) -> None:
         assert np.abs(seg[:, :, 1] - 0.05).max() < TOL
 
 
+
+@pytest.mark.parametrize("width", [0.0095, 0.01, 0.1], ids=["narrower", "narrow", "wide"])
+def test_section_tick_labels_do_not_overlap(tmp_path: Path, width: float) -> None:
+    """A tall narrow column drawn to scale (seed 003's 1 cm column) keeps its x tick
+    labels apart (matplotlib's default ticks had printed them over each other)."""
+    from viz_helpers import write_trajectory
+
+    half = width / 2
+    box = {"type": "box", "name": "box", "material": "steel",
+           "lower": [-half, -half, -0.005], "upper": [half, half, 0.025], "open_top": True}
+    grain = {0: (0, 0.00125, [(0.0, 0.0, 0.002)], (0.0, 0.0, 0.0))}
+    path = write_trajectory(tmp_path / "column.nc", grain, [0.0], walls=[box])
+    with Trajectory(path) as traj:
+        fig = section_figure(traj, "material", PlotRequest(time=0.0, axis="y"))
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        lo, hi = ax.get_xlim()
+        boxes = [label.get_window_extent() for tick, label in
+                 zip(ax.get_xticks(), ax.get_xticklabels(), strict=True)
+                 if lo <= tick <= hi and label.get_text()]
+        assert len(boxes) >= 2
+        for a, b in zip(boxes, boxes[1:], strict=False):
+            assert a.x1 < b.x0, (a, b)
+
+
 def test_profiles_of_a_particle_quantity_and_of_an_analysis(tmp_path: Path,
                                                           small_trajectory: Path) -> None:
     with Trajectory(small_trajectory) as traj:
