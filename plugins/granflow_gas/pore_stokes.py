@@ -104,12 +104,30 @@ ConvectionScheme = Literal["upwind", "central", "quick", "van_leer"]
 CONVECTION_SCHEMES: tuple[str, ...] = ("upwind", "central", "quick", "van_leer")
 #: the velocity under-relaxation of the Picard (Oseen) iteration
 PICARD_RELAXATION = 0.7
+#: Anderson acceleration of the relaxed Picard map: how many earlier steps the next
+#: iterate combines (0: plain relaxed Picard)
+ANDERSON_DEPTH = 5
+#: nearly dependent directions of the Anderson least-squares problem are cut at this
+#: relative singular value of its normal equations
+ANDERSON_RCOND = 1e-10
+#: Newton steps on the upwind part are tried once the relative nonlinear residual is
+#: below this (further from the solution they overshoot; each is kept only if it
+#: reduces the residual, else a Picard step is taken)
+NEWTON_START = 1e-2
+#: a Picard step's linear solve stops at this fraction of the current nonlinear residual
+#: (an inexact solve: the outer iteration does not gain from solving each linearised
+#: system far below the error that the linearisation itself leaves)
+FORCING = 0.01
 
 _FACE = ndimage.generate_binary_structure(3, 1)
 
 
 class ClosedBedError(ValueError):
     """No gas path links the inlet to the outlet."""
+
+
+class LinearSolveError(RuntimeError):
+    """GMRES did not reach its tolerance within GMRES_MAX_ITERATIONS."""
 
 
 @dataclass
@@ -141,6 +159,14 @@ class PoreFlowResult:
     phase_cpu_seconds: dict[str, float] = field(default_factory=dict)
     #: AMG set-ups (of the momentum matrix with the pressure Laplacian; 0: direct)
     hierarchy_builds: int = 0
+    #: the relative nonlinear residual at each Picard iterate (empty: Stokes; a Newton
+    #: step that did not reduce it repeats its iterate's value)
+    picard_residuals: list[float] = field(default_factory=list)
+    #: the accepted Newton steps among the linear solves
+    newton_steps: int = 0
+    #: a Navier-Stokes step's GMRES did not converge: the iteration stopped there (not
+    #: converged) with the last iterate
+    linear_solve_failed: bool = False
 
     def layer_pressure(self) -> np.ndarray:
         """Mean pressure of each layer's flowing voxels [Pa]."""
@@ -394,6 +420,81 @@ class MacSystem:
                           shape=(self.n_velocity, self.n_velocity))
         return C, rhs
 
+    def upwind_jacobian_block(self, faces: tuple[np.ndarray, np.ndarray, np.ndarray],
+                              density: float):
+        """The part of the Jacobian of the scaled first-order upwind convection that the
+        Picard matrix leaves out: ``W`` with ``W_ik = rho h / mu sum_sides phi_side d
+        out_side / d u_k``, the transported (upwind) value ``phi`` of each side of face
+        i's control volume times the derivative of its outward advecting velocity with
+        respect to the face unknowns it is interpolated from (weights 1/2). With the
+        Picard matrix ``C`` about the same faces, ``C + W`` is the Jacobian of ``N(u) =
+        C(u) u - rhs(u)`` (upwind), away from the sides whose flux changes sign.
+
+        The upwind value of a side: the face itself where the flux leaves, else the
+        neighbour face (an unknown, the given inflow at a velocity inlet, the face itself
+        beyond the outlet or a pressure inlet, 0 at a solid or wall)."""
+        scale = density * self.h / self.mu
+        rows, cols, vals = [], [], []
+        for c in range(3):
+            F = np.nonzero(self.act[c])
+            row = self.num[c][F]
+            here = faces[c][F]
+            for d in range(3):
+                for s in (-1, 1):
+                    out = self._side_flux(faces, c, d, s, F) * s
+                    N = list(F)
+                    N[d] = F[d] + s
+                    inr = (N[d] >= 0) & (N[d] < self.face_shape[c][d])
+                    Nin = tuple(n[inr] for n in N)
+                    entering = np.zeros(len(row))      # the value carried in
+                    unknown = np.zeros(len(row), dtype=bool)
+                    unknown[inr] = self.act[c][Nin]
+                    entering[unknown] = faces[c][tuple(n[unknown] for n in N)]
+                    if c == 2 and d == 2:
+                        entering[~inr] = here[~inr]    # beyond the outlet / pressure inlet
+                        if s < 0 and self.velocity_inlet:
+                            at_in = inr & ~unknown & (N[2] == 0)
+                            entering[at_in] = self.known_inlet[F[0][at_in], F[1][at_in]]
+                    phi = np.where(out > 0, here, entering)
+                    for weight, column in self._side_flux_stencil(c, d, s, F):
+                        ok = column >= 0
+                        rows.append(row[ok])
+                        cols.append(column[ok])
+                        vals.append(scale * s * weight[ok] * phi[ok])
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                      np.concatenate(cols))),
+                             shape=(self.n_velocity, self.n_velocity))
+
+    def _side_flux_stencil(self, c: int, d: int, s: int, F: tuple[np.ndarray, ...]):
+        """The face unknowns that :meth:`_side_flux` interpolates the advecting velocity
+        from, as ``(weight, unknown number)`` pairs of arrays over F (number -1: not an
+        unknown, a given or zero value)."""
+        n = [np.asarray(x) for x in F]
+        if d == c:
+            own = self.num[c][tuple(n)]
+            b = list(n)
+            b[c] = n[c] + s
+            inb = (b[c] >= 0) & (b[c] < self.face_shape[c][c])
+            other = np.full(len(own), -1, dtype=np.int64)
+            other[inb] = self.num[c][tuple(x[inb] for x in b)]
+            weight_own = np.full(len(own), 0.5)
+            if c == 2:      # beyond the outlet / pressure inlet: the same velocity
+                weight_own[~inb] = 1.0
+            return [(weight_own, own), (np.full(len(own), 0.5), other)]
+        pairs = []
+        for shift in (-1, 0):
+            e = list(n)
+            e[c] = n[c] + shift
+            if s > 0:
+                e[d] = n[d] + 1
+            ok = np.ones(len(n[0]), dtype=bool)
+            for ax in range(3):
+                ok &= (e[ax] >= 0) & (e[ax] < self.face_shape[d][ax])
+            number = np.full(len(n[0]), -1, dtype=np.int64)
+            number[ok] = self.num[d][tuple(x[ok] for x in e)]
+            pairs.append((np.full(len(n[0]), 0.5), number))
+        return pairs
+
     def _high_order_correction(self, field: np.ndarray, c: int, d: int, s: int,
                                F: tuple[np.ndarray, ...], out: np.ndarray,
                                scheme: ConvectionScheme) -> np.ndarray:
@@ -461,21 +562,34 @@ class MacSystem:
 
     def solve(self, density: float | None = None, picard_tolerance: float = 1e-6,
               max_picard: int = 60, convection: ConvectionScheme = "quick",
-              relaxation: float = PICARD_RELAXATION) -> PoreFlowResult:
+              relaxation: float = PICARD_RELAXATION, anderson_depth: int = ANDERSON_DEPTH,
+              forcing: float | None = FORCING, newton: bool = True) -> PoreFlowResult:
         """The steady state (Stokes, or Navier-Stokes with ``density``).
 
         Navier-Stokes: from the Stokes solution, Picard (Oseen) steps, each the linear
-        system with the convection about the current iterate ``x`` solved for ``y`` and
-        ``x <- x + relaxation (y - x)`` (under-relaxation, velocity and pressure
-        together: a blend of two divergence-free fields stays divergence-free). The
-        iteration stops when the relative residual of the full nonlinear equations at
-        ``x`` (the system assembled about ``x`` itself, deferred correction included) is
-        below ``picard_tolerance``, or after ``max_picard`` linear solves."""
+        system with the convection about the current iterate ``x`` solved for ``y``; the
+        relaxed Picard map is ``x + relaxation (y - x)`` (velocity and pressure together:
+        an affine blend of divergence-free fields stays divergence-free), and the next
+        iterate is its Anderson-accelerated combination with the last ``anderson_depth``
+        steps (``0``: the plain relaxed Picard step). Each linear solve stops at
+        ``forcing`` times the current nonlinear residual (an inexact solve; ``None``: at
+        ``GMRES_TOLERANCE`` of ``|b|`` every time). The iteration stops when the relative
+        residual of the full nonlinear equations at ``x`` (the system assembled about
+        ``x`` itself, deferred correction included) is below ``picard_tolerance``, or
+        after ``max_picard`` linear solves."""
         if not 0.0 < relaxation <= 1.0:
             raise ValueError(f"relaxation {relaxation!r} is not in (0, 1]")
         if convection not in CONVECTION_SCHEMES:
             raise ValueError(f"convection scheme {convection!r} is not one of "
                              f"{', '.join(CONVECTION_SCHEMES)}")
+        if isinstance(anderson_depth, bool) or not isinstance(anderson_depth, int) \
+                or anderson_depth < 0:
+            raise ValueError(f"anderson_depth {anderson_depth!r} is not an integer >= 0")
+        if not isinstance(newton, bool):
+            raise ValueError(f"newton {newton!r} is not True or False")
+        if forcing is not None and not 0.0 < forcing < 1.0:
+            raise ValueError(f"forcing {forcing!r} is not in (0, 1) (or None: every linear "
+                             "solve to GMRES_TOLERANCE)")
         clock = time.process_time()
         A, rhs_u = self.viscous_blocks()
         G, D, rhs_m, rhs_c = self.pressure_blocks()
@@ -494,26 +608,83 @@ class MacSystem:
         system, b = assemble(None)
         x, iterations = solver.solve(system, b, None)
         picard, converged, last_change = 1, True, 0.0
+        residuals: list[float] = []
+        newton_steps, linear_failed = 0, False
         if density:
             faces = self.face_velocities(x)
+            mixing = AndersonMixing(anderson_depth, relaxation)
+            clock = time.process_time()
+            system, b = assemble(faces)
+            assembly += time.process_time() - clock
+            residual = system.relative_residual(x, b)
+            # Newton steps are tried below this nonlinear residual (lowered after a
+            # Newton step that did not reduce it)
+            newton_start = NEWTON_START if newton else 0.0
             while True:
+                residuals.append(residual)
+                converged = residual <= picard_tolerance
+                if converged or picard >= max_picard:
+                    break
+                grew = len(residuals) > 1 and residual > residuals[-2]
+                if grew:
+                    # the last step made the nonlinear residual grow: start the history
+                    # again from this iterate (a relaxed Picard step next), and solve
+                    # this step fully (inexact steps of a Picard map that does not
+                    # contract, at a limit cycle, let the iterate run away to overflow)
+                    mixing.clear()
+                tolerance = GMRES_TOLERANCE if forcing is None or grew \
+                    else max(forcing * residual, GMRES_TOLERANCE)
+                if residual < newton_start:
+                    clock = time.process_time()
+                    W = self.upwind_jacobian_block(faces, density)
+                    jacobian = _SaddleSystem(system.A + W, G, D, amg_matrix=system.A)
+                    shifted = b.copy()
+                    shifted[:self.n_velocity] += W @ x[:self.n_velocity]
+                    assembly += time.process_time() - clock
+                    # (A + C + W) y = b + W x: the Newton step y - x on the residual at x
+                    try:
+                        y, its = solver.solve(jacobian, shifted, x, tolerance)
+                    except LinearSolveError:
+                        y, its = None, GMRES_MAX_ITERATIONS   # taken as no descent
+                    iterations += its
+                    picard += 1
+                    if y is not None:
+                        clock = time.process_time()
+                        trial_faces = self.face_velocities(y)
+                        trial_system, trial_b = assemble(trial_faces)
+                        assembly += time.process_time() - clock
+                        trial_residual = trial_system.relative_residual(y, trial_b)
+                        if trial_residual < residual:
+                            mixing.clear()      # its history is of Picard steps
+                            last_change = _relative_change(trial_faces, faces)
+                            x, faces, system, b = y, trial_faces, trial_system, trial_b
+                            residual = trial_residual
+                            newton_steps += 1
+                            continue
+                    # not a descent (or its GMRES failed): a Picard step from x instead,
+                    # and Newton again only once the residual is well below this one
+                    newton_start = 0.1 * residual
+                    residuals.append(residual)
+                    if picard >= max_picard:
+                        break
+                try:
+                    y, its = solver.solve(system, b, x, tolerance)
+                except LinearSolveError:
+                    # the state is the last iterate, its residual the one recorded
+                    linear_failed = True
+                    break
+                clock = time.process_time()
+                x = mixing.next_iterate(x, y - x)
+                assembly += time.process_time() - clock
+                iterations += its
+                picard += 1
+                new_faces = self.face_velocities(x)
+                last_change = _relative_change(new_faces, faces)
+                faces = new_faces
                 clock = time.process_time()
                 system, b = assemble(faces)
                 assembly += time.process_time() - clock
                 residual = system.relative_residual(x, b)
-                converged = residual <= picard_tolerance
-                if converged or picard >= max_picard:
-                    break
-                y, its = solver.solve(system, b, x)
-                x = x + relaxation * (y - x)
-                iterations += its
-                picard += 1
-                new_faces = self.face_velocities(x)
-                change = max(float(np.abs(nf - f).max()) for nf, f in
-                             zip(new_faces, faces, strict=True))
-                top = max(float(np.abs(nf).max()) for nf in new_faces)
-                last_change = change / top if top > 0.0 else 0.0
-                faces = new_faces
         else:
             residual = system.relative_residual(x, b)
         result = self._result(x, residual, iterations, picard)
@@ -521,6 +692,9 @@ class MacSystem:
         result.convection = convection if density else "none"
         result.phase_cpu_seconds = {"assembly": assembly, **solver.phase_cpu_seconds}
         result.hierarchy_builds = solver.hierarchy_builds
+        result.picard_residuals = residuals
+        result.newton_steps = newton_steps
+        result.linear_solve_failed = linear_failed
         return result
 
     def face_velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -556,13 +730,76 @@ class MacSystem:
             picard_iterations=picard, unknowns=self.n_unknowns)
 
 
+def _relative_change(new_faces, faces) -> float:
+    """The largest velocity change over the largest new velocity."""
+    change = max(float(np.abs(nf - f).max()) for nf, f in zip(new_faces, faces, strict=True))
+    top = max(float(np.abs(nf).max()) for nf in new_faces)
+    return change / top if top > 0.0 else 0.0
+
+
+class AndersonMixing:
+    """Anderson acceleration of a relaxed fixed-point map (Walker & Ni 2011, SIAM J.
+    Numer. Anal. 49, 1715, with mixing ``relaxation``): from the iterate ``x`` and the
+    map's step ``f = y - x`` (``y`` the map's value, unrelaxed), the next iterate
+
+        x + w f - (dX + w dF) gamma,   gamma = argmin |f - dF gamma|,
+
+    with ``dX``, ``dF`` the differences of the last ``depth`` iterates and steps and ``w``
+    the relaxation. With no history (``depth`` 0, or just cleared) it is the relaxed
+    step ``x + w f``. The coefficients of the iterates it combines sum to one, so
+    affine constraints every ``y`` meets (the discrete continuity equation) hold at the
+    combination too."""
+
+    def __init__(self, depth: int, relaxation: float) -> None:
+        self.depth = depth
+        self.relaxation = relaxation
+        self._dx: list[np.ndarray] = []
+        self._df: list[np.ndarray] = []
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def clear(self) -> None:
+        """Forget the history (the next step is the relaxed one)."""
+        self._dx.clear()
+        self._df.clear()
+        self._last = None
+
+    def next_iterate(self, x: np.ndarray, f: np.ndarray) -> np.ndarray:
+        w = self.relaxation
+        if self.depth > 0 and self._last is not None:
+            self._dx.append(x - self._last[0])
+            self._df.append(f - self._last[1])
+            if len(self._dx) > self.depth:
+                self._dx.pop(0)
+                self._df.pop(0)
+        self._last = (x, f) if self.depth > 0 else None
+        nxt = x + w * f
+        if self._df:
+            # least squares by its normal equations: m (m + 1) / 2 dot products of the
+            # history (an SVD of the n x m matrix costs far more on 1e7 unknowns)
+            m = len(self._df)
+            gram = np.empty((m, m))
+            projection = np.empty(m)
+            for i in range(m):
+                projection[i] = ddot(self._df[i], f)
+                for j in range(i + 1):
+                    gram[i, j] = gram[j, i] = ddot(self._df[i], self._df[j])
+            gamma = np.linalg.lstsq(gram, projection, rcond=ANDERSON_RCOND)[0]
+            for g, dx, df in zip(gamma, self._dx, self._df, strict=True):
+                nxt = daxpy(dx, nxt, a=-g)
+                nxt = daxpy(df, nxt, a=-w * g)
+        return nxt
+
+
 class _SaddleSystem:
     """The coupled matrix ``[[A, G], [D, 0]]`` kept as its blocks: its products with a
     vector from theirs (an assembled copy would hold every entry a second time: about
     1 GiB on 4e6 voxels)."""
 
-    def __init__(self, A, G, D, symmetric: bool | None = None) -> None:
+    def __init__(self, A, G, D, symmetric: bool | None = None, amg_matrix=None) -> None:
         self.A, self.G, self.D = A, G, D
+        #: the momentum matrix the preconditioner is built from (a Newton step's: the
+        #: Picard matrix, an M-matrix AIR is made for, not the Jacobian)
+        self.amg_matrix = A if amg_matrix is None else amg_matrix
         #: A is symmetric (True), not (False), or to be found out (None)
         self.symmetric = symmetric
         self.n_velocity = A.shape[0]
@@ -635,6 +872,13 @@ def right_preconditioned_gmres(matvec, precondition, residual: np.ndarray, targe
         r = residual - matvec(correction)
 
 
+def _decades(residual: np.ndarray, target: float) -> float:
+    """Decades from ``|residual|`` down to ``target`` (at least 0.1: a solve that starts
+    at its target still counts as a little work)."""
+    norm = float(np.linalg.norm(residual))
+    return max(math.log10(norm / target), 0.1) if norm > 0.0 and target > 0.0 else 0.1
+
+
 class _CoupledSolver:
     """Direct below DIRECT_LIMIT unknowns, else GMRES with the block preconditioner.
 
@@ -655,11 +899,14 @@ class _CoupledSolver:
         #: the momentum matrix's and the pressure Laplacian's V-cycles and Q^-1, as built
         #: for the last matrix they were built from
         self._hierarchy: tuple | None = None
-        self._fresh_iterations = 0     # GMRES iterations of the first solve with them
+        #: GMRES iterations per decade of residual reduction of the first solve with them
+        self._fresh_rate = 0.0
         self.hierarchy_builds = 0
         self.phase_cpu_seconds = {"setup": 0.0, "krylov": 0.0}
 
-    def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None):
+    def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
+              tolerance: float = GMRES_TOLERANCE):
+        """``x`` with ``|b - K x| <= tolerance |b|`` (direct: exact), from ``guess``."""
         if system.size <= DIRECT_LIMIT:
             clock = time.process_time()
             x = spla.spsolve(system.assembled(), b)
@@ -670,26 +917,33 @@ class _CoupledSolver:
                      and not self._hierarchy[3])
             if not reuse:
                 self._build(system)
-            limit = int(REUSE_GROWTH * self._fresh_iterations) + 1 if reuse \
+            clock = time.process_time()
+            x0 = np.zeros(system.size) if guess is None else guess
+            target = tolerance * float(np.linalg.norm(b))
+            r0 = b - system.matvec(x0)
+            self.phase_cpu_seconds["krylov"] += time.process_time() - clock
+            decades = _decades(r0, target)
+            limit = int(REUSE_GROWTH * self._fresh_rate * decades) + 1 if reuse \
                 else GMRES_MAX_ITERATIONS
-            x, iterations, met = self._iterative(system, b, guess, limit)
+            x, iterations, met = self._iterative(system, x0, r0, target, limit)
             if not met and reuse:
                 # the kept hierarchies no longer do: build anew, go on from where it stopped
                 self._build(system)
-                x, more, met = self._iterative(system, b, x, GMRES_MAX_ITERATIONS)
+                r = b - system.matvec(x)      # (GMRES's last true residual: one product)
+                x, more, met = self._iterative(system, x, r, target, GMRES_MAX_ITERATIONS)
                 iterations, reuse = iterations + more, False
-                self._fresh_iterations = more
+                self._fresh_rate = more / _decades(r, target)
             elif not reuse:
-                self._fresh_iterations = iterations
+                self._fresh_rate = iterations / decades
             if not met:
-                raise RuntimeError(f"the pore-flow solve did not converge ({iterations} "
-                                   "GMRES iterations)")
+                raise LinearSolveError(f"the pore-flow solve did not converge ({iterations} "
+                                       "GMRES iterations)")
             return x, iterations
 
     def _build(self, system: _SaddleSystem) -> None:
         """The V-cycles of ``A`` and of ``L = -D Q^-1 G`` (``Q = diag(A)``)."""
         clock = time.process_time()
-        A, G, D = system.A, system.G, system.D
+        A, G, D = system.amg_matrix, system.G, system.D
         sym = system.symmetric
         if sym is None:
             # (on 4e6 voxels the test makes four temporary matrices of A's size)
@@ -705,8 +959,8 @@ class _CoupledSolver:
         self.hierarchy_builds += 1
         self.phase_cpu_seconds["setup"] += time.process_time() - clock
 
-    def _iterative(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
-                   max_iterations: int):
+    def _iterative(self, system: _SaddleSystem, x0: np.ndarray, r0: np.ndarray,
+                   target: float, max_iterations: int):
         A, G, D = system.A, system.G, system.D
         nu = A.shape[0]
         a_pre, l_pre, inv_diag, _ = self._hierarchy
@@ -727,9 +981,6 @@ class _CoupledSolver:
         # minimises the true residual, so its stopping test is the one asked for (left
         # preconditioned from a near-converged Picard iterate, scipy's GMRES met its
         # preconditioned test but not the true one and stalled until maxiter)
-        x0 = np.zeros(system.size) if guess is None else guess
-        r0 = b - system.matvec(x0)
-        target = GMRES_TOLERANCE * float(np.linalg.norm(b))
         correction, iterations, met = right_preconditioned_gmres(
             system.matvec, apply, r0, target, GMRES_RESTART, max_iterations)
         self.phase_cpu_seconds["krylov"] += time.process_time() - clock
