@@ -71,7 +71,7 @@ from scipy.optimize import curve_fit
 from scipy.spatial import cKDTree
 
 from granflow_gas.pore_analysis import voxelise
-from granflow_gas.pore_stokes import CONVECTION_SCHEMES, MacSystem
+from granflow_gas.pore_stokes import ANDERSON_DEPTH, CONVECTION_SCHEMES, FORCING, MacSystem
 from granflow_gas.porous_grid import cell_fields
 from granflow_gas.porous_solver import PorousSolver
 
@@ -277,33 +277,114 @@ def porous_case(cells: int, random_field: bool = False) -> None:
                 + f"  CG per step {r.linear_iterations}", flush=True)
 
 
-def pore_case(voxels: int, navier_stokes: bool, reynolds: float,
-              scheme: str = "quick") -> None:
-    n = max(4, round((voxels / 2) ** (1 / 3)))
-    shape = (n, n, 2 * n)
-    h = 1e-3
-    d = 8 * h
+#: Natsui et al.'s gas-flow case (seed 000, section 2.5): 1 mm voxels, inflow 0.1 m/s,
+#: 100:100:400 cells, lumps of ~23 mm volume-equivalent diameter (ores 22.6-23.4 mm, cokes
+#: 21.1-26.8 mm, Table 1)
+NATSUI_VOXEL, NATSUI_INFLOW, NATSUI_DIAMETER_VOXELS, NATSUI_ASPECT = 1e-3, 0.1, 23, 4
+#: the Natsui-like bed's solid fraction: a random dense packing of spheres (void fraction
+#: 0.45 on the voxels). The paper gives its beds' void fraction only in a figure (Fig. 10);
+#: lumps of coke and ore in a box 4.3 diameters wide pack at about 0.45-0.5, so this is
+#: the dense end (narrower pores, faster pore flow: not an easier case). 0.58 does not
+#: pack in the narrow boxes of the small grids (1e5 voxels: 29 mm wide).
+NATSUI_SOLID_FRACTION = 0.55
+
+
+def dense_box_bed(box: np.ndarray, diameter: float, solid_fraction: float,
+                  seed: int = 1) -> np.ndarray:
+    """Sphere centres filling the periodic box ``box`` [m] at ``solid_fraction``: drawn at
+    random, then every overlapping pair pushed apart along its line of centres (each by
+    half the overlap and 1 % more) until none overlaps by more than 1e-9 d."""
+    rng = np.random.default_rng(seed)
+    count = max(1, round(solid_fraction * np.prod(box) / (np.pi / 6 * diameter**3)))
+    pos = rng.random((count, 3)) * box
+    for _ in range(100_000):
+        pairs = cKDTree(pos, boxsize=box).query_pairs(diameter * (1 - 1e-9),
+                                                     output_type="ndarray")
+        if len(pairs) == 0:
+            return pos
+        gap = pos[pairs[:, 1]] - pos[pairs[:, 0]]
+        gap -= box * np.round(gap / box)
+        dist = np.linalg.norm(gap, axis=1)
+        push = (0.505 * (diameter - dist) / np.maximum(dist, 1e-12 * diameter))[:, None] * gap
+        np.add.at(pos, pairs[:, 1], push)
+        np.add.at(pos, pairs[:, 0], -push)
+        pos %= box
+    raise RuntimeError(f"no overlap-free bed at solid fraction {solid_fraction}")
+
+
+def pore_bed(voxels: int, bed: str, diameter_voxels: int, aspect: int,
+             solid_fraction: float) -> tuple[np.ndarray, float, float]:
+    """Gas voxels of 1 mm with 2 gas layers before and after the bed, spheres of
+    ``diameter_voxels`` voxels; the sphere diameter [m] and the bed's void fraction on
+    the voxels.
+
+    ``lattice`` (the case as it was first measured): a bed of n x n x aspect n voxels,
+    ``voxels`` about n^3 aspect, each sphere at random in its cube of a simple cubic
+    lattice of 1.2 diameters (solid fraction 0.30). ``dense``: n x n x aspect n voxels
+    in all, the gas layers included (Natsui's 100:100:400 at 4e6), a random dense
+    packing at ``solid_fraction`` in the bed's box made periodic (the spheres that cross
+    a side wall are cut by it, as the box's walls cut Natsui's lumps)."""
+    n = max(4, round((voxels / aspect) ** (1 / 3)))
+    shape = (n, n, aspect * n - (4 if bed == "dense" else 0))
+    h = NATSUI_VOXEL
+    d = diameter_voxels * h
     upper = np.array(shape) * h
-    pos = random_spheres(d / 2, upper)
-    count = len(pos)
+    if bed == "lattice":
+        pos = random_spheres(d / 2, upper)
+        solid = voxelise(pos, np.full(len(pos), d / 2), np.zeros(3), h, shape)
+    else:
+        pos = dense_box_bed(upper, d, solid_fraction)
+        shifts = np.stack(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij"), -1).reshape(-1, 3)
+        images = (pos[None] + shifts[:, None] * upper).reshape(-1, 3)
+        solid = voxelise(images, np.full(len(images), d / 2), np.zeros(3), h, shape)
+    void = float(1.0 - solid.mean())
+    gas = np.ones((n, n, 2), bool)
+    return np.concatenate([gas, ~solid, gas], axis=2), d, void
+
+
+def parse_variant(text: str) -> tuple[int, float | None, bool]:
+    """``DEPTH:FORCING:STEPS``: the Anderson depth, the linear solves' forcing (``none``:
+    each to GMRES_TOLERANCE) and ``newton`` (Newton steps on the upwind part near the
+    solution) or ``picard`` (Picard steps only). ``0:none:picard`` is the plain relaxed
+    Picard iteration as it was first measured."""
+    depth, forcing, steps = (text.split(":") + ["", ""])[:3]
+    if steps not in ("", "newton", "picard"):
+        raise SystemExit(f"--picard-variants {text!r}: the steps are 'newton' or 'picard'")
+    return (int(depth), None if forcing in ("", "none") else float(forcing),
+            steps != "picard")
+
+
+def pore_case(voxels: int, navier_stokes: bool, reynolds: float | None,
+              scheme: str = "quick", bed: str = "lattice", diameter_voxels: int = 8,
+              aspect: int = 2, inflow: float | None = None,
+              solid_fraction: float = NATSUI_SOLID_FRACTION,
+              variant: tuple[int, float | None, bool] = (ANDERSON_DEPTH, FORCING, True)
+              ) -> None:
     t0, c0 = time.perf_counter(), time.process_time()
-    fluid = ~voxelise(pos, np.full(count, d / 2), np.zeros(3), h, shape)
-    fluid = np.concatenate([np.ones((n, n, 2), bool), fluid, np.ones((n, n, 2), bool)],
-                           axis=2)
-    u = reynolds * AIR_VISCOSITY / (AIR_DENSITY * d)
+    fluid, d, void = pore_bed(voxels, bed, diameter_voxels, aspect, solid_fraction)
+    h, nu = NATSUI_VOXEL, AIR_VISCOSITY / AIR_DENSITY
+    u = inflow if inflow is not None else reynolds * nu / d
     system = MacSystem(fluid, h, AIR_VISCOSITY, inlet_velocity=u)
+    depth, forcing, newton = variant
     res = system.solve(density=AIR_DENSITY if navier_stokes else None, convection=scheme,
-                       max_picard=100)
+                       max_picard=100, anderson_depth=depth, forcing=forcing, newton=newton)
     t1, c1 = time.perf_counter(), time.process_time()
-    kind = f"NS {scheme} Re {reynolds:g}" if navier_stokes else "Stokes"
-    print(f"pore    voxels {fluid.size:>9,d}  unknowns {res.unknowns:>9,d}  {kind}  "
-          f"time {t1 - t0:7.2f} s (cpu {c1 - c0:7.2f} s)  GMRES {res.iterations}  "
+    kind = (f"NS {scheme} Re_p {u * d / nu:.4g} (cell {u * h / nu:.3g}) anderson {depth} "
+            f"forcing {forcing} newton {newton} ({res.newton_steps} steps)") \
+        if navier_stokes else "Stokes"
+    print(f"pore    {bed} {diameter_voxels} voxels/d  void {void:.3f}  voxels "
+          f"{fluid.size:>9,d} {fluid.shape}  unknowns {res.unknowns:>9,d}  u0 {u:.4g} m/s  "
+          f"{kind}  time {t1 - t0:7.2f} s (cpu {c1 - c0:7.2f} s)  GMRES {res.iterations}  "
           f"picard {res.picard_iterations}  converged {res.converged}  dp "
-          f"{res.pressure_drop:.4g} Pa  residual {res.residual:.1e}  mass "
+          f"{res.pressure_drop:.6g} Pa  residual {res.residual:.1e}  mass "
           f"{res.mass_error:.1e}  peak memory {peak_memory_gib():.1f} GiB", flush=True)
     print("        cpu per phase " + "  ".join(
         f"{k} {v:.1f} s" for k, v in getattr(res, "phase_cpu_seconds", {}).items())
         + f"  AMG set-ups {getattr(res, 'hierarchy_builds', '-')}", flush=True)
+    if navier_stokes:
+        print("        residuals " + " ".join(f"{r:.1e}" for r in res.picard_residuals),
+              flush=True)
+        print(f"        GMRES per step {res.step_iterations}", flush=True)
 
 
 def main() -> None:
@@ -315,6 +396,24 @@ def main() -> None:
     parser.add_argument("--navier-stokes", action="store_true")
     parser.add_argument("--reynolds", type=float, nargs="+", default=[1.0],
                         help="particle Reynolds number(s) of the pore solve")
+    parser.add_argument("--pore-bed", choices=["lattice", "dense"], default="lattice",
+                        help="pore solve's bed: the lattice bed (void 0.70) or a random "
+                             "dense packing (void 0.45)")
+    parser.add_argument("--diameter-voxels", type=int, default=8,
+                        help="sphere diameter of the pore solve's bed in 1 mm voxels")
+    parser.add_argument("--aspect", type=int, default=2,
+                        help="pore solve's box n x n x (aspect n)")
+    parser.add_argument("--inflow", type=float, default=None,
+                        help="pore solve's inflow velocity [m/s] (instead of --reynolds)")
+    parser.add_argument("--natsui", action="store_true",
+                        help="Natsui's case: --pore-bed dense --diameter-voxels 23 "
+                             "--aspect 4 --inflow 0.1")
+    parser.add_argument("--picard-variants", nargs="+", default=None,
+                        help="nonlinear solver(s) of the pore Navier-Stokes solve, "
+                             "DEPTH:FORCING each (Anderson depth, linear-solve forcing; "
+                             "0:none: plain relaxed Picard, linear solves to 1e-9)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="pore solves: repeat the variants this many times, alternating")
     parser.add_argument("--convection", nargs="+", default=["quick"],
                         choices=list(CONVECTION_SCHEMES),
                         help="convection scheme(s) of the Navier-Stokes solves")
@@ -336,10 +435,19 @@ def main() -> None:
         walled_lattice_case(args.walled_lattice)
     for cells in args.porous_cells:
         porous_case(int(cells), args.porous_random_field)
+    if args.natsui:
+        args.pore_bed, args.diameter_voxels = "dense", NATSUI_DIAMETER_VOXELS
+        args.aspect, args.inflow = NATSUI_ASPECT, NATSUI_INFLOW
+    variants = [parse_variant(v) for v in args.picard_variants] if args.picard_variants \
+        else [(ANDERSON_DEPTH, FORCING, True)]
     for voxels in args.pore_voxels:
-        for reynolds in args.reynolds:
+        for reynolds in args.reynolds if args.inflow is None else [None]:
             for scheme in args.convection if args.navier_stokes else ["quick"]:
-                pore_case(int(voxels), args.navier_stokes, reynolds, scheme)
+                for _ in range(args.rounds):
+                    for variant in variants if args.navier_stokes else variants[:1]:
+                        pore_case(int(voxels), args.navier_stokes, reynolds, scheme,
+                                  args.pore_bed, args.diameter_voxels, args.aspect,
+                                  args.inflow, variant=variant)
 
 
 if __name__ == "__main__":

@@ -164,6 +164,8 @@ class PoreFlowResult:
     picard_residuals: list[float] = field(default_factory=list)
     #: the accepted Newton steps among the linear solves
     newton_steps: int = 0
+    #: GMRES iterations of each Navier-Stokes linear solve (Newton tries included)
+    step_iterations: list[int] = field(default_factory=list)
     #: a Navier-Stokes step's GMRES did not converge: the iteration stopped there (not
     #: converged) with the last iterate
     linear_solve_failed: bool = False
@@ -610,6 +612,7 @@ class MacSystem:
         picard, converged, last_change = 1, True, 0.0
         residuals: list[float] = []
         newton_steps, linear_failed = 0, False
+        step_iterations: list[int] = []
         if density:
             faces = self.face_velocities(x)
             mixing = AndersonMixing(anderson_depth, relaxation)
@@ -647,6 +650,7 @@ class MacSystem:
                     except LinearSolveError:
                         y, its = None, GMRES_MAX_ITERATIONS   # taken as no descent
                     iterations += its
+                    step_iterations.append(its)
                     picard += 1
                     if y is not None:
                         clock = time.process_time()
@@ -677,6 +681,7 @@ class MacSystem:
                 x = mixing.next_iterate(x, y - x)
                 assembly += time.process_time() - clock
                 iterations += its
+                step_iterations.append(its)
                 picard += 1
                 new_faces = self.face_velocities(x)
                 last_change = _relative_change(new_faces, faces)
@@ -694,6 +699,7 @@ class MacSystem:
         result.hierarchy_builds = solver.hierarchy_builds
         result.picard_residuals = residuals
         result.newton_steps = newton_steps
+        result.step_iterations = step_iterations
         result.linear_solve_failed = linear_failed
         return result
 
