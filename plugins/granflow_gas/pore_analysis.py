@@ -81,10 +81,8 @@ from granflow.interfaces import (
 from granflow.io.study import StudyError
 from granflow.plugin.fields import Positive, PositiveInt
 
-from .pore_bodies import close_bodies
 from .pore_kernels import voxelise_centres_inside, voxelise_sphere_centres
-from .pore_stokes import PICARD_RELAXATION, ClosedBedError, ConvectionScheme, MacSystem
-from .pore_voids import connected_effective, mdct, sweep_effective
+from .pore_options import PICARD_RELAXATION, ConvectionScheme
 from .porous_grid import AXES, FlowAxis, GasProperties, InletVelocity, grid_shape
 
 
@@ -106,6 +104,7 @@ def voxelise(position: np.ndarray, radius: np.ndarray, lower: np.ndarray, h: flo
                              "of each sphere, and the state analysed carries none; use "
                              "cell_centre or sphere_centre")
         body = np.asarray(body, dtype=np.int64).reshape(-1)
+        from .pore_bodies import close_bodies  # scipy.ndimage and .spatial: when used
         return close_bodies(solid, position, radius, body, lower, float(h))
     return solid
 
@@ -250,6 +249,10 @@ class PoreFlow(Analysis):
         return body
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
+        # the solver's modules import scipy's sparse, linalg and ndimage: not at start-up
+        from .pore_stokes import ClosedBedError, MacSystem
+        from .pore_voids import connected_effective, mdct, sweep_effective
+
         cfg = self.config
         bed = self.fluid(view)
         if self._last_solid is not None and np.array_equal(bed, self._last_solid):

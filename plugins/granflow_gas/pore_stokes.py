@@ -72,7 +72,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -83,6 +82,7 @@ from scipy.linalg.blas import daxpy, ddot
 from threadpoolctl import threadpool_limits
 
 from .pore_amg import advection_amg, csr_levels, smoothed_aggregation
+from .pore_options import CONVECTION_SCHEMES, PICARD_RELAXATION, ConvectionScheme
 
 #: up to this many unknowns the coupled system is solved directly
 DIRECT_LIMIT = 6_000
@@ -98,12 +98,6 @@ GMRES_MAX_ITERATIONS = 2000
 #: them; past that they are rebuilt from the step's matrix and GMRES goes on from there
 REUSE_GROWTH = 1.5
 
-#: the convection schemes: first-order upwind, and second-order central and QUICK by
-#: deferred correction on the upwind matrix
-ConvectionScheme = Literal["upwind", "central", "quick", "van_leer"]
-CONVECTION_SCHEMES: tuple[str, ...] = ("upwind", "central", "quick", "van_leer")
-#: the velocity under-relaxation of the Picard (Oseen) iteration
-PICARD_RELAXATION = 0.7
 #: Anderson acceleration of the relaxed Picard map: how many earlier steps the next
 #: iterate combines (0: plain relaxed Picard)
 ANDERSON_DEPTH = 5

@@ -52,9 +52,7 @@ from granflow.interfaces import (
 from granflow.plugin.fields import NonNegative, Positive, PositiveInt
 from granflow_analyses.solid_volume import SolidVolumeRule, particle_solid_volume
 
-from .pore_stokes import layer_mean_pressure
 from .porous_grid import AXES, FlowAxis, GasProperties, InletVelocity, cell_fields
-from .porous_solver import ImpermeableBedError, PorousSolver, ergun_pressure_drop
 
 
 class PorousBedFlow(Analysis):
@@ -87,6 +85,8 @@ class PorousBedFlow(Analysis):
         self.shape = tuple(int(c) for c in config.cells)
         self.spacing = (hi - lo) / np.array(self.shape)
         self.axis = AXES[config.axis]
+        # scipy.sparse, pyamg: imported by the analysis that uses them, not at start-up
+        from .porous_solver import PorousSolver
         self.solver = PorousSolver(self.spacing, self.axis, tolerance=config.tolerance)
         self._last_void: np.ndarray | None = None
         self._last_record: dict[str, Any] | None = None
@@ -131,6 +131,9 @@ class PorousBedFlow(Analysis):
                            self.shape, volume)
 
     def compute(self, view: ParticleView) -> dict[str, Any]:
+        from .pore_stokes import layer_mean_pressure
+        from .porous_solver import ImpermeableBedError, ergun_pressure_drop
+
         void, diameter = self.fields(view)
         if (self._last_void is not None and self._last_record is not None
                 and float(np.abs(void - self._last_void).max())

@@ -28,11 +28,12 @@ they were (the fluidisation validation is sensitive to them at the 1e-12 level).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyamg
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
+
+if TYPE_CHECKING:   # scipy.sparse is imported by the solve that uses it, not at start-up
+    import scipy.sparse as sp
 
 #: grids up to this many cells precondition with an exact factorisation, larger ones AMG
 DIRECT_CELLS = 20_000
@@ -62,6 +63,8 @@ class PressureSolver:
         """A preconditioner from ``matrix``: its factors, or an AMG hierarchy."""
         self.rebuilds += 1
         if matrix.shape[0] <= self.direct_cells:
+            import scipy.sparse.linalg as spla
+
             try:
                 factors = spla.splu(matrix.tocsc(), permc_spec="MMD_AT_PLUS_A")
             except RuntimeError as err:  # "Factor is exactly singular"
@@ -70,6 +73,8 @@ class PressureSolver:
                     "no outlet and no inlet to set its pressure?)") from err
             self.preconditioner = factors.solve
         else:
+            import pyamg  # here, not at start-up: most runs never build a hierarchy
+
             hierarchy = pyamg.smoothed_aggregation_solver(matrix, symmetry="symmetric")
             self.preconditioner = hierarchy.aspreconditioner(cycle="V").matvec
 

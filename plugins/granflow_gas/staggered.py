@@ -56,9 +56,9 @@ Cells the walls close (``open_fraction`` 0) hold no gas: their faces are walls.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from granflow.fields.grid import CellGrid
 
@@ -77,6 +77,9 @@ from .staggered_kernels import (
     momentum_terms,
     pressure_system,
 )
+
+if TYPE_CHECKING:   # scipy.sparse is imported where the grid is built, not at start-up
+    import scipy.sparse as sp
 
 #: the convection schemes a study may ask for, and the kernel's code of each
 CONVECTION_SCHEMES = {"none": NO_CONVECTION, "upwind": UPWIND, "van_leer": VAN_LEER}
@@ -157,6 +160,8 @@ class StaggeredGas:
         wrapped pair). Drag coefficients and sources go to faces by the same map: a
         face takes half of each cell beside it, and a boundary face a whole cell, so that
         what the faces take sums to what the cells hold."""
+        import scipy.sparse as sp
+
         g = self.grid
         n = g.shape[a]
         face_index = np.arange(int(np.prod(self._face_shape(a)))).reshape(self._face_shape(a))
@@ -231,6 +236,8 @@ class StaggeredGas:
     def _build_pattern(self) -> None:
         """The pressure equation's sparsity pattern and where each face's conductance
         and flux go in it (in the faces of all three axes, concatenated)."""
+        import scipy.sparse as sp
+
         g = self.grid
         shape = g.shape
         index = np.arange(g.n_cells).reshape(shape)
@@ -324,6 +331,8 @@ class StaggeredGas:
         C order), so that a step and the cell fields are a few whole-array operations
         and not a loop over the axes: each face's axis, area and gravity component, the
         cells beside it for its gradient, each cell's low and high face per axis."""
+        import scipy.sparse as sp
+
         g = self.grid
         sizes = [int(np.prod(s)) for s in self._face_shapes]
         self._face_offsets = np.cumsum([0] + sizes)

@@ -10,7 +10,6 @@ tied to one field.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from granflow.interfaces import InsertionContext, ParticleBatch
 
@@ -30,6 +29,8 @@ def first_overlap(position: np.ndarray, radius: np.ndarray,
     particle i against existing particle j, reported as ``(i, -1 - j, overlap)``. The
     searches use k-d trees, so 10^5 particles take well under a second.
     """
+    from scipy.spatial import cKDTree  # here: the CLI's start-up does not pay for it
+
     n = len(radius)
     if n == 0:
         return None

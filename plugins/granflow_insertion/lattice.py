@@ -19,11 +19,11 @@ keep a gap of 1 % of their diameter (2 x max radius x 1.01 without jitter).
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy.spatial import cKDTree
 
 from granflow.geometry.placement import clear_of, inside_walls, material_index
 from granflow.geometry.regions import FillRegion
@@ -53,22 +53,22 @@ def _layer_height(packing: Packing) -> float:
     return 1.0 if packing == "simple_cubic" else float(np.sqrt(2.0 / 3.0))
 
 
+@cache   # once per packing, when first asked for (not at import)
 def _neighbour_vectors(packing: Packing) -> np.ndarray:
     """Site-to-site vectors up to twice the spacing (spacing 1), from A and B sites."""
     layers = [np.column_stack([_layer(packing, k, 7, 7), np.full(49, k * _layer_height(packing))])
               for k in range(6)]
     sites = np.vstack(layers)
+    from scipy.spatial import cKDTree  # here: the CLI's start-up does not pay for it
+
     pairs = cKDTree(sites).query_pairs(2.0 + 1e-9, output_type="ndarray")
     return sites[pairs[:, 1]] - sites[pairs[:, 0]]
-
-
-_NEIGHBOURS = {p: _neighbour_vectors(p) for p in ("simple_cubic", "hcp")}
 
 
 def closest_jittered(packing: Packing, spacing: float, jitter: float) -> float:
     """A lower bound on the distance of two sites once each moved by up to ``jitter``
     per axis: for a site-to-site vector d with unit n, |d + e| >= |d| - 2 jitter |n|_1."""
-    d = _NEIGHBOURS[packing]
+    d = _neighbour_vectors(packing)
     length = np.linalg.norm(d, axis=1)
     l1 = np.abs(d).sum(axis=1) / length
     return float(np.min(spacing * length - 2.0 * jitter * l1))
@@ -76,7 +76,7 @@ def closest_jittered(packing: Packing, spacing: float, jitter: float) -> float:
 
 def default_spacing(packing: Packing, max_radius: float, jitter: float) -> float:
     """Smallest spacing keeping jittered spheres of ``max_radius`` 1.01 diameters apart."""
-    d = _NEIGHBOURS[packing]
+    d = _neighbour_vectors(packing)
     length = np.linalg.norm(d, axis=1)
     l1 = np.abs(d).sum(axis=1) / length
     return float(np.max((2.0 * max_radius * 1.01 + 2.0 * jitter * l1) / length))
