@@ -73,9 +73,11 @@ class PressureSolver:
                     "no outlet and no inlet to set its pressure?)") from err
             self.preconditioner = factors.solve
         else:
-            import pyamg  # here, not at start-up: most runs never build a hierarchy
+            # reproducible (pyamg draws from numpy's global generator otherwise), and
+            # imported here: most runs never build a hierarchy
+            from .pore_amg import csr_levels, smoothed_aggregation
 
-            hierarchy = pyamg.smoothed_aggregation_solver(matrix, symmetry="symmetric")
+            hierarchy = csr_levels(smoothed_aggregation(matrix, symmetry="symmetric"))
             self.preconditioner = hierarchy.aspreconditioner(cycle="V").matvec
 
     def solve(self, matrix: sp.csr_matrix, rhs: np.ndarray, guess: np.ndarray) -> np.ndarray:

@@ -66,3 +66,20 @@ def test_a_singular_equation_is_refused():
     matrix = sp.csr_matrix(np.array([[1.0, -1.0], [-1.0, 1.0]]))
     with pytest.raises(RuntimeError, match="pressure equation is singular"):
         PressureSolver().solve(matrix, np.array([1.0, -1.0]), np.zeros(2))
+
+
+def test_an_amg_solve_is_the_same_whatever_the_global_generator_holds():
+    """pyamg draws its smoother's spectral-radius estimate from numpy's global generator:
+    a hierarchy built from whatever state it holds gives iterates that differ in the last
+    digits, and a resumed run would not repeat the one it continues. The solve is bit
+    for bit the same after any seed, and the caller's generator is left as it was."""
+    matrix = _laplacian(60, 50, np.random.default_rng(0), 0.5)
+    rhs = np.random.default_rng(1).normal(size=matrix.shape[0])
+    answers = []
+    for seed in (1, 2):
+        np.random.seed(seed)  # noqa: NPY002
+        state = np.random.get_state()[1].copy()  # noqa: NPY002
+        answers.append(PressureSolver(direct_cells=0).solve(matrix, rhs,
+                                                            np.zeros_like(rhs)))
+        np.testing.assert_array_equal(np.random.get_state()[1], state)  # noqa: NPY002
+    np.testing.assert_array_equal(answers[0], answers[1])
