@@ -25,6 +25,11 @@ the spheres' field, which costs more than the solve at 1e6 cells).
 (assembly, AMG set-up and GMRES), GMRES iterations, the residual, the mass error, the peak
 memory and the CPU seconds of the solve's phases (``assembly``: the matrices; ``setup``:
 the AMG hierarchies and the pressure Laplacian; ``krylov``: GMRES with its preconditioner).
+``--natsui``: Natsui's case instead (seed 000, section 2.5): a random dense bed (void
+fraction about 0.46 on the voxels) of spheres 23 voxels of 1 mm across, box n x n x 4n,
+inflow 0.1 m/s (particle Reynolds number about 150, cell Reynolds number 6.6); ``--pore-bed``,
+``--diameter-voxels``, ``--aspect`` and ``--inflow`` set its parts one by one, and
+``--picard-variants`` compares nonlinear solvers on the same bed.
 
 **resolution** (``--resolution N ...``): the pore-resolved Stokes pressure gradient of one
 dense random bed at ``N`` voxels a sphere diameter. The bed: ``--spheres`` (30) spheres of
@@ -350,8 +355,12 @@ def parse_variant(text: str) -> tuple[int, float | None, bool]:
     depth, forcing, steps = (text.split(":") + ["", ""])[:3]
     if steps not in ("", "newton", "picard"):
         raise SystemExit(f"--picard-variants {text!r}: the steps are 'newton' or 'picard'")
-    return (int(depth), None if forcing in ("", "none") else float(forcing),
-            steps != "picard")
+    try:
+        return (int(depth), None if forcing in ("", "none") else float(forcing),
+                steps != "picard")
+    except ValueError:
+        raise SystemExit(f"--picard-variants {text!r}: DEPTH:FORCING:STEPS, e.g. "
+                         "5:0.01:newton or 0:none:picard") from None
 
 
 def pore_case(voxels: int, navier_stokes: bool, reynolds: float | None,
@@ -410,8 +419,9 @@ def main() -> None:
                              "--aspect 4 --inflow 0.1")
     parser.add_argument("--picard-variants", nargs="+", default=None,
                         help="nonlinear solver(s) of the pore Navier-Stokes solve, "
-                             "DEPTH:FORCING each (Anderson depth, linear-solve forcing; "
-                             "0:none: plain relaxed Picard, linear solves to 1e-9)")
+                             "DEPTH:FORCING:STEPS each (Anderson depth; linear-solve "
+                             "forcing, 'none': each to 1e-9; 'newton' or 'picard'). "
+                             "0:none:picard: the plain relaxed Picard iteration")
     parser.add_argument("--rounds", type=int, default=1,
                         help="pore solves: repeat the variants this many times, alternating")
     parser.add_argument("--convection", nargs="+", default=["quick"],
