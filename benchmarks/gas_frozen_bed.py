@@ -105,26 +105,9 @@ def peak_memory_gib() -> float:
 def dense_periodic_bed(count: int, solid_fraction: float, diameter: float,
                        seed: int = 1) -> tuple[np.ndarray, float]:
     """``count`` sphere centres in a periodic cube of side ``a`` (solid fraction
-    ``solid_fraction``): drawn at random, then every overlapping pair pushed apart along
-    its line of centres (each by half the overlap and 1 % more) until none overlaps by
-    more than 1e-9 d. Returns the centres and ``a``."""
-    rng = np.random.default_rng(seed)
+    ``solid_fraction``), packed by :func:`dense_box_bed`. Returns the centres and ``a``."""
     side = (count * np.pi / 6 * diameter**3 / solid_fraction) ** (1 / 3)
-    box = np.full(3, side)
-    pos = rng.random((count, 3)) * box
-    for _ in range(100_000):
-        pairs = cKDTree(pos, boxsize=box).query_pairs(diameter * (1 - 1e-9),
-                                                     output_type="ndarray")
-        if len(pairs) == 0:
-            return pos, side
-        gap = pos[pairs[:, 1]] - pos[pairs[:, 0]]
-        gap -= box * np.round(gap / box)
-        dist = np.linalg.norm(gap, axis=1)
-        push = (0.505 * (diameter - dist) / np.maximum(dist, 1e-12 * diameter))[:, None] * gap
-        np.add.at(pos, pairs[:, 1], push)
-        np.add.at(pos, pairs[:, 0], -push)
-        pos %= box
-    raise RuntimeError(f"no overlap-free bed at solid fraction {solid_fraction}")
+    return dense_box_bed(np.full(3, side), diameter, count, seed), side
 
 
 def periodic_fluid(pos: np.ndarray, side: float, diameter: float, per_diameter: int,
@@ -294,13 +277,12 @@ NATSUI_VOXEL, NATSUI_INFLOW, NATSUI_DIAMETER_VOXELS, NATSUI_ASPECT = 1e-3, 0.1, 
 NATSUI_SOLID_FRACTION = 0.55
 
 
-def dense_box_bed(box: np.ndarray, diameter: float, solid_fraction: float,
+def dense_box_bed(box: np.ndarray, diameter: float, count: int,
                   seed: int = 1) -> np.ndarray:
-    """Sphere centres filling the periodic box ``box`` [m] at ``solid_fraction``: drawn at
-    random, then every overlapping pair pushed apart along its line of centres (each by
-    half the overlap and 1 % more) until none overlaps by more than 1e-9 d."""
+    """``count`` sphere centres filling the periodic box ``box`` [m]: drawn at random,
+    then every overlapping pair pushed apart along its line of centres (each by half the
+    overlap and 1 % more) until none overlaps by more than 1e-9 d."""
     rng = np.random.default_rng(seed)
-    count = max(1, round(solid_fraction * np.prod(box) / (np.pi / 6 * diameter**3)))
     pos = rng.random((count, 3)) * box
     for _ in range(100_000):
         pairs = cKDTree(pos, boxsize=box).query_pairs(diameter * (1 - 1e-9),
@@ -314,7 +296,8 @@ def dense_box_bed(box: np.ndarray, diameter: float, solid_fraction: float,
         np.add.at(pos, pairs[:, 1], push)
         np.add.at(pos, pairs[:, 0], -push)
         pos %= box
-    raise RuntimeError(f"no overlap-free bed at solid fraction {solid_fraction}")
+    solid = count * np.pi / 6 * diameter**3 / float(np.prod(box))
+    raise RuntimeError(f"no overlap-free bed of {count} spheres at solid fraction {solid:.3f}")
 
 
 def pore_bed(voxels: int, bed: str, diameter_voxels: int, aspect: int,
@@ -338,7 +321,8 @@ def pore_bed(voxels: int, bed: str, diameter_voxels: int, aspect: int,
         pos = random_spheres(d / 2, upper)
         solid = voxelise(pos, np.full(len(pos), d / 2), np.zeros(3), h, shape)
     else:
-        pos = dense_box_bed(upper, d, solid_fraction)
+        count = max(1, round(solid_fraction * np.prod(upper) / (np.pi / 6 * d**3)))
+        pos = dense_box_bed(upper, d, count)
         shifts = np.stack(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij"), -1).reshape(-1, 3)
         images = (pos[None] + shifts[:, None] * upper).reshape(-1, 3)
         solid = voxelise(images, np.full(len(images), d / 2), np.zeros(3), h, shape)
