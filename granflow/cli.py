@@ -395,7 +395,8 @@ def analyse(
     except (ValueError, OSError, PluginError) as exc:
         _fail(f"{trajectory}: {exc}" if str(trajectory) not in str(exc) else str(exc))
     for group, records in result["records"].items():
-        typer.echo(f"  {group}: {records} records")
+        why = result["empty"].get(group)
+        typer.echo(f"  {group}: {records} records" + (f" ({why})" if why else ""))
     typer.echo(f"wrote {result['path']}")
 
 

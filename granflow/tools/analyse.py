@@ -241,6 +241,30 @@ def analyse_trajectory(trajectory: str | Path, analyses: str | Path,
             ds.setncattr("history", f"{getattr(ds, 'history', '')}\n"
                          f"granflow analyse: groups {[a.group for a in found]} added from "
                          f"the frames of {trajectory.name}")
+        times = traj.times[traj.frames]
+        span = (f"{len(times)} frame{'s' if len(times) != 1 else ''} at t = "
+                f"{float(times.min()):.6g} ... {float(times.max()):.6g} s")
+        # why a group is empty: a schedule that takes none of the frames
+        empty = {s.name: (f"its 'when' {_when_text(a.config.when)} takes none of the "
+                          f"{span}")
+                 for a, trigger, s in streams if s.records == 0 and trigger is not None}
     finally:
         traj.close()
-    return {"path": out, "records": {s.name: s.records for _, _, s in streams}}
+    return {"path": out, "records": {s.name: s.records for _, _, s in streams},
+            "empty": empty}
+
+
+def _when_text(when: Any) -> str:
+    """A schedule as a study file writes it (``{kind: after, time: 0.95}``): its kind and
+    the fields that were given, nested schedules likewise."""
+    if isinstance(when, (list, tuple)):
+        return "[" + ", ".join(_when_text(w) for w in when) + "]"
+    if isinstance(when, dict):
+        return "{" + ", ".join(f"{k}: {_when_text(v)}" for k, v in when.items()) + "}"
+    if not hasattr(when, "model_fields_set"):
+        return str(when)
+    given = [name for name in type(when).model_fields if name in when.model_fields_set
+             and name != "kind"]
+    parts = ([f"kind: {when.kind}"] if hasattr(when, "kind") else []) + [
+        f"{name}: {_when_text(getattr(when, name))}" for name in given]
+    return "{" + ", ".join(parts) + "}"

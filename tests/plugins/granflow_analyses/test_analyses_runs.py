@@ -181,6 +181,22 @@ def test_granflow_analyse_gives_what_the_run_recorded(written, tmp_path):
     assert "already has a group 'bed_height'; give the analysis another name" in res.output
 
 
+def test_granflow_analyse_says_why_a_group_is_empty(written, tmp_path):
+    """An analysis whose schedule takes none of the frames (a run shorter than its
+    ``after``) writes an empty group, and the command says why beside the count."""
+    out, _ = written
+    spec = tmp_path / "late.yaml"
+    spec.write_text(yaml.safe_dump({"analyses": [
+        {"type": "bed_height", "name": "late", "when": {"kind": "after", "time": 10.0}},
+        {"type": "bed_height", "name": "all"}]}))
+    res = CliRunner().invoke(app, ["analyse", str(out), str(spec), "-o",
+                                   str(tmp_path / "late.nc")])
+    assert res.exit_code == 0, res.output
+    assert ("late: 0 records (its 'when' {kind: after, time: 10.0} takes none of the 6 "
+            "frames at t = 0 ... 0.004 s)") in res.output
+    assert "  all: 6 records\n" in res.output
+
+
 @pytest.mark.parametrize(("text", "message"), [
     ("analyses: [{type: bed_hight}]", "analyses[0].type: 'bed_hight' is not a valid type; "
                                      "valid:"),
