@@ -386,14 +386,33 @@ def analyse(
     """Run analyses on the frames of a written trajectory: a copy of it with their groups."""
     from granflow.io.study import StudyError
     from granflow.plugin.registry import PluginError
-    from granflow.tools.analyse import analyse_trajectory
+    from granflow.tools.analyse import analyse_trajectory, default_output
+
+    # Ctrl-C / SIGTERM stop between two frames (never inside an analysis' kernel): the
+    # output then holds every group's records of the frames done, a valid file
+    stopper = _StopBetweenSteps(None)
+    done = [0, 0]
+
+    def between_frames(k: int, n: int) -> None:
+        done[:] = [k, n]
+        stopper(None)
 
     try:
-        result = analyse_trajectory(trajectory, analyses, output)
+        with stopper:
+            result = analyse_trajectory(trajectory, analyses, output,
+                                        progress=between_frames)
     except StudyError as exc:
         _fail(str(exc))
     except (ValueError, OSError, PluginError) as exc:
         _fail(f"{trajectory}: {exc}" if str(trajectory) not in str(exc) else str(exc))
+    except KeyboardInterrupt:
+        target = output if output is not None else default_output(trajectory)
+        if done[1] == 0:
+            _fail(f"interrupted ({stopper.signal_name}) before the first frame was "
+                  "analysed", code=130)
+        _fail(f"interrupted ({stopper.signal_name}) after {done[0]} of {done[1]} frames: "
+              f"{target} holds their records (a valid file); run the command again to "
+              "analyse every frame", code=130)
     for group, records in result["records"].items():
         why = result["empty"].get(group)
         typer.echo(f"  {group}: {records} records" + (f" ({why})" if why else ""))

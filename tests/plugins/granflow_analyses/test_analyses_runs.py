@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import copy
 import csv
+import os
+import signal
 from pathlib import Path
 from typing import Literal
 
@@ -195,6 +197,33 @@ def test_granflow_analyse_says_why_a_group_is_empty(written, tmp_path):
     assert ("late: 0 records (its 'when' {kind: after, time: 10.0} takes none of the 6 "
             "frames at t = 0 ... 0.004 s)") in res.output
     assert "  all: 6 records\n" in res.output
+
+
+def test_granflow_analyse_stops_between_frames_on_ctrl_c(written, tmp_path, monkeypatch):
+    """SIGINT while the second frame is analysed: the command stops after that frame
+    (not inside the analysis), exits 130 saying how far it got, and the output is a
+    valid file holding the records of the frames done."""
+    out, _ = written
+    calls = []
+    compute = BedHeight.compute
+
+    def interrupted_on_the_second(self, view):
+        calls.append(view.step)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return compute(self, view)
+
+    monkeypatch.setattr(BedHeight, "compute", interrupted_on_the_second)
+    spec = tmp_path / "bh.yaml"
+    spec.write_text(yaml.safe_dump({"analyses": [{"type": "bed_height", "name": "bh"}]}))
+    target = tmp_path / "cut.nc"
+    res = CliRunner().invoke(app, ["analyse", str(out), str(spec), "-o", str(target)])
+    assert res.exit_code == 130, res.output
+    assert (f"interrupted (SIGINT) after 2 of 6 frames: {target} holds their records (a "
+            "valid file)") in res.output
+    assert len(calls) == 2
+    with xr.open_dataset(target, group="bh") as ds:
+        np.testing.assert_array_equal(ds["step"].values, [0, 20])
 
 
 @pytest.mark.parametrize(("text", "message"), [
