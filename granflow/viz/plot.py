@@ -107,8 +107,10 @@ def series_figure(traj: Trajectory, name: str) -> Any:
     time, values = time[done], values[done]
     lines = values.reshape(len(time), -1)
     if lines.shape[1] > MAX_LINES:
+        hint = (f"; --profile {name} draws it against height at one time"
+                if _slab_heights(group, dims[1]) is not None else "")
         raise VizError(f"{name!r} has {lines.shape[1]} values per record ({', '.join(dims[1:])}"
-                       f"): more than the {MAX_LINES} lines one picture draws")
+                       f"): more than the {MAX_LINES} lines one picture draws{hint}")
     labels = [""]
     for dim, size in zip(dims[1:], values.shape[1:], strict=True):
         entries = _entry_labels(traj, group, dim, size)

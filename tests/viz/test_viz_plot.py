@@ -162,6 +162,21 @@ def test_profiles_of_a_particle_quantity_and_of_an_analysis(tmp_path: Path,
         np.testing.assert_array_equal(fig.axes[0].lines[1].get_xdata(), by_material[:, 1])
 
 
+def test_a_series_of_too_many_slabs_points_to_the_profile(tmp_path: Path,
+                                                         small_trajectory: Path) -> None:
+    """A per-slab variable with more slabs than a picture's lines is refused as a series,
+    and the error names the profile that draws it."""
+    spec = tmp_path / "analyses.yaml"
+    spec.write_text("analyses:\n  - {type: void_fraction_profile, region: {lower: [0, 0, 0],"
+                    " upper: [0.1, 0.1, 0.2]}, thickness: 0.01, name: vf}\n")
+    analysed = analyse_trajectory(small_trajectory, spec, tmp_path / "analysed.nc")["path"]
+    with Trajectory(analysed) as traj, pytest.raises(
+            VizError, match=r"'vf/solid_fraction' has 20 values per record \(slab\): more "
+            r"than the 12 lines one picture draws; --profile vf/solid_fraction draws it "
+            r"against height at one time"):
+        series_figure(traj, "vf/solid_fraction")
+
+
 def test_plot_command_writes_the_default_pictures(tmp_path: Path,
                                                   small_trajectory: Path) -> None:
     result = cli("plot", small_trajectory, "-o", tmp_path / "png")
