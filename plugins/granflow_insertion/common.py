@@ -13,6 +13,8 @@ import numpy as np
 
 from granflow.interfaces import InsertionContext, ParticleBatch
 
+from .overlap_kernels import near_pairs
+
 #: overlaps up to this fraction of r_i + r_j count as touching (rounding in written files)
 TOUCH_TOLERANCE = 1e-9
 
@@ -27,25 +29,23 @@ def first_overlap(position: np.ndarray, radius: np.ndarray,
 
     Pairs within the new particles come first, ordered by (i, j) with i < j; then new
     particle i against existing particle j, reported as ``(i, -1 - j, overlap)``. The
-    searches use k-d trees, so 10^5 particles take well under a second.
+    near pairs come from a hashed cell grid (:func:`overlap_kernels.near_pairs`), so
+    10^5 particles take well under a second.
     """
-    from scipy.spatial import cKDTree  # here: the CLI's start-up does not pay for it
-
     n = len(radius)
     if n == 0:
         return None
-    tree = cKDTree(position)
-    r_max = float(radius.max())
-    pairs = tree.query_pairs(2.0 * r_max, output_type="ndarray")
+    position = np.ascontiguousarray(position, dtype=np.float64)
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    pairs = near_pairs(position, radius, position, radius, True)
     hit = _deepest_first(position, radius, position, radius, pairs)
     if hit is not None:
         return hit
     if existing is not None and len(existing) > 0:
-        other = cKDTree(existing.position)
-        reach = r_max + float(existing.radius.max())
-        near = tree.sparse_distance_matrix(other, reach, output_type="ndarray")
-        pairs = np.stack([near["i"], near["j"]], axis=1).astype(np.int64)
-        hit = _deepest_first(position, radius, existing.position, existing.radius, pairs)
+        other_position = np.ascontiguousarray(existing.position, dtype=np.float64)
+        other_radius = np.ascontiguousarray(existing.radius, dtype=np.float64)
+        pairs = near_pairs(position, radius, other_position, other_radius, False)
+        hit = _deepest_first(position, radius, other_position, other_radius, pairs)
         if hit is not None:
             return hit[0], -1 - hit[1], hit[2]
     return None
