@@ -33,7 +33,9 @@ rtol 1e-12) until the clamped force first vanishes. From then on the force stays
 the rebound speed is ``-x'`` at that instant and equals the obtained restitution.
 The obtained restitution falls monotonically from 1 at ``c = 0``; ``brentq`` finds the
 ``c`` that gives the requested ``e`` (to 1e-12 in ``c``). Results are cached per ``e``
-(``functools.lru_cache``), so each material pair costs one root-find per process.
+(``functools.lru_cache``) and kept between processes in a file beside the contact laws'
+generated kernels (:class:`_Store`): a run that asks for a restitution calibrated before
+neither imports scipy nor integrates.
 
 Two checks of the integration (both in the tests): the clamped linear oscillator has the
 closed form ``e = exp(-zeta t_r)`` with ``omega t_r = atan2(2 zeta omega, 2 zeta^2 - 1)``,
@@ -74,10 +76,16 @@ time; at the usual 2 % it holds for e >= 0.5 (Hertz) and e >= 0.7 (linear).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import importlib.metadata
+import json
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -116,14 +124,94 @@ def _signed_pow(x: float, p: float) -> float:
     return math.copysign(abs(x) ** p, x)
 
 
+#: the file beside the contact laws' generated kernels that keeps calibrations and
+#: collisions between processes (see :class:`_Store`)
+STORE_NAME = "restitution_calibrations.json"
+
+
+class _Store:
+    """Calibrations and nondimensional collisions kept between processes.
+
+    Each is a pure function of ``(model, e)`` or ``(model, c)``, this module's code and
+    scipy's integrator, so a run that asks for a restitution already calibrated by an
+    earlier run reads the numbers (floats written by ``repr``: the same to the bit)
+    instead of importing scipy and integrating again (0.6 s of a CLI start). The file
+    is keyed by a digest of this module and scipy's version; a missing, unreadable or
+    foreign file is ignored and rewritten, and a folder that cannot be written leaves
+    the numbers computed in every process, as before."""
+
+    def __init__(self) -> None:
+        self._entries: dict[str, Any] | None = None
+
+    @staticmethod
+    def path() -> Path:
+        from granflow.contact.batch import kernel_dir
+
+        return kernel_dir() / STORE_NAME
+
+    @staticmethod
+    @cache
+    def key() -> str:
+        h = hashlib.sha256(Path(__file__).read_bytes())
+        try:
+            h.update(importlib.metadata.version("scipy").encode())
+        except importlib.metadata.PackageNotFoundError:
+            pass
+        return h.hexdigest()
+
+    def _load(self) -> dict[str, Any]:
+        if self._entries is None:
+            self._entries = {}
+            try:
+                data = json.loads(self.path().read_text())
+                if isinstance(data, dict) and data.get("key") == self.key() \
+                        and isinstance(data.get("entries"), dict):
+                    self._entries = data["entries"]
+            except (OSError, ValueError):
+                pass
+        return self._entries
+
+    def get(self, name: str) -> Any:
+        return self._load().get(name)
+
+    def put(self, name: str, value: Any) -> None:
+        entries = self._load()
+        entries[name] = value
+        path = self.path()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps({"key": self.key(), "entries": entries}))
+            os.replace(tmp, path)  # atomic: a process reading beside this one sees either
+        except OSError:
+            pass
+
+
+_store = _Store()
+
+
 @lru_cache(maxsize=4096)
 def solve_collision(model: Model, c: float) -> NondimensionalCollision:
-    """Integrate the clamped nondimensional collision with damping coefficient ``c``."""
+    """Integrate the clamped nondimensional collision with damping coefficient ``c``
+    (or read it from the store of an earlier process)."""
     if c < 0.0:
         raise ValueError(f"damping coefficient must be >= 0, got {c}")
-    hertz = model == "hertz"
-    if not hertz and model != "linear":
+    if model not in ("hertz", "linear"):
         raise ValueError(f"unknown model {model!r}")
+    name = f"collision {model} {float(c)!r}"
+    kept = _store.get(name)
+    if isinstance(kept, dict):
+        try:
+            return NondimensionalCollision(**{k: float(v) for k, v in kept.items()})
+        except (TypeError, ValueError):
+            pass
+    collision = _integrate_collision(model, float(c))
+    _store.put(name, dataclasses.asdict(collision))
+    return collision
+
+
+def _integrate_collision(model: Model, c: float) -> NondimensionalCollision:
+    hertz = model == "hertz"
 
     def release(t: float, y: np.ndarray) -> float:
         # sign of the unclamped force (Hertz: divided by x^{1/4} > 0); crossing zero
@@ -169,7 +257,16 @@ def _calibrate(model: Model, e: float) -> float:
         raise ValueError(f"restitution must be in (0, 1], got {e}")
     if e == 1.0:
         return 0.0
+    name = f"calibration {model} {e!r}"
+    kept = _store.get(name)
+    if isinstance(kept, float):
+        return kept
+    c = _root_find(model, e)
+    _store.put(name, c)
+    return c
 
+
+def _root_find(model: Model, e: float) -> float:
     def miss(c: float) -> float:
         return solve_collision(model, c).restitution - e
 
