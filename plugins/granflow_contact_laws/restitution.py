@@ -35,7 +35,7 @@ The obtained restitution falls monotonically from 1 at ``c = 0``; ``brentq`` fin
 ``c`` that gives the requested ``e`` (to 1e-12 in ``c``). Results are cached per ``e``
 (``functools.lru_cache``) and kept between processes in a file beside the contact laws'
 generated kernels (:class:`_Store`): a run that asks for a restitution calibrated before
-neither imports scipy nor integrates.
+imports neither scipy.integrate nor scipy.optimize, nor integrates.
 
 Two checks of the integration (both in the tests): the clamped linear oscillator has the
 closed form ``e = exp(-zeta t_r)`` with ``omega t_r = atan2(2 zeta omega, 2 zeta^2 - 1)``,
