@@ -407,6 +407,30 @@ class StaggeredGas:
         self._hi_known = np.stack(hi_known)
         self._periodic_axis = np.asarray(g.periodic, bool)[:, None]
 
+    def _inlet_codes(self, mask: np.ndarray, a: int, d: int,
+                     index: np.ndarray) -> np.ndarray:
+        """The code beyond an inlet face (normal to ``d``) of each face of axis ``a`` at
+        ``index``: ``INLET_SIDE`` where the inlet's ``mask`` covers a cell beside the
+        face's place on that boundary, ``WALL_SIDE`` elsewhere (the wall part of a
+        patched face: free-slip where the walls are)."""
+        g = self.grid
+        others = [b for b in range(3) if b != d]
+        near = []
+        for b in others:
+            i = index[b]
+            if b == a:  # a face index along its own axis: the cells on either side
+                low, high = i - 1, i
+                if g.periodic[a]:
+                    low, high = low % g.shape[a], high % g.shape[a]
+                near.append((np.clip(low, 0, g.shape[a] - 1), np.clip(high, 0, g.shape[a] - 1)))
+            else:
+                near.append((i, i))
+        covered = np.zeros(index[0].shape, bool)
+        for first in near[0]:
+            for second in near[1]:
+                covered |= mask[first, second]
+        return np.where(covered, INLET_SIDE, WALL_SIDE)
+
     def _build_momentum_stencil(self) -> None:
         """Per face, the faces of its axis at offsets -2, -1, +1, +2 along each axis
         (``(n_faces, 3, 4)``; a periodic axis wraps, its face n being face 0), or where
@@ -435,7 +459,10 @@ class StaggeredGas:
                         outside_code = WALL_SIDE  # never used
                     else:
                         inside = (position >= 0) & (position < extent)
-                        outside_code = codes[self.boundaries[d][0 if offset < 0 else 1].kind]
+                        boundary = self.boundaries[d][0 if offset < 0 else 1]
+                        outside_code = codes[boundary.kind]
+                        if boundary.kind == "inlet" and boundary.mask is not None:
+                            outside_code = self._inlet_codes(boundary.mask, a, d, index)
                     moved[d] = np.clip(position, 0, extent - 1)
                     faces = self._face_offsets[a] + np.ravel_multi_index(tuple(moved), shape)
                     found = np.where(inside, faces, outside_code).ravel()

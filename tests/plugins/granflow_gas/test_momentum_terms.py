@@ -33,7 +33,8 @@ def _oracle(gas: StaggeredGas, eps: np.ndarray, scheme: str, viscous: bool,
     the upwind face's velocity (van Leer: plus half the limiter psi(r) = (r + |r|) / (1
     + |r|) of the downwind difference). A wall beside: no-slip velocity 0 half a cell
     away (free-slip: no flux); an outlet: the face's own velocity, no viscous flux; an
-    inlet: velocity 0 half a cell away. Van Leer's correction is Sweby's, times 1 - C
+    inlet: velocity 0 half a cell away where its patch covers a cell beside the face's
+    place on it, a wall on the rest of that face. Van Leer's correction is Sweby's, times 1 - C
     (C = |eps u| dt / (eps h) at the side, eps the two faces' mean)."""
     g = gas.grid
     n = g.shape
@@ -72,8 +73,21 @@ def _oracle(gas: StaggeredGas, eps: np.ndarray, scheme: str, viscous: bool,
         if g.periodic[d]:
             j %= n[d]
         elif j < 0 or j > (n[d] if d == a else n[d] - 1):
-            kind = gas.boundaries[d][0 if offset < 0 else 1].kind
-            return {"wall": "wall", "outlet": "open", "inlet": "inlet"}[kind]
+            boundary = gas.boundaries[d][0 if offset < 0 else 1]
+            if boundary.kind == "inlet" and boundary.mask is not None:
+                # the inlet where its patch covers a cell beside the face's place on the
+                # boundary, a wall on the rest of that face
+                spots = []
+                for b in (b for b in range(3) if b != d):
+                    if b == a:
+                        cells = {(idx[a] - 1) % n[a], idx[a] % n[a]} if g.periodic[a] \
+                            else {max(idx[a] - 1, 0), min(idx[a], n[a] - 1)}
+                    else:
+                        cells = {idx[b]}
+                    spots.append(cells)
+                covered = any(boundary.mask[p, q] for p in spots[0] for q in spots[1])
+                return "inlet" if covered else "wall"
+            return {"wall": "wall", "outlet": "open", "inlet": "inlet"}[boundary.kind]
         idx[d] = j
         idx = tuple(idx)
         if d != a and gas._fixed[a][idx] and gas._given_flux[a][idx] == 0.0:
