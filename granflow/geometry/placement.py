@@ -27,6 +27,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from granflow.geometry.overlap_kernels import near_pairs
 from granflow.plugin.contracts import InsertionContext, ParticleBatch, Wall
 
 __all__ = ["CANDIDATES_PER_ROUND", "HOPELESS_FRACTION", "MAX_CELLS", "PlacementGrid",
@@ -245,11 +246,9 @@ def clear_of(existing: ParticleBatch | None, points: np.ndarray,
     clear = np.ones(len(points), dtype=bool)
     if existing is None or len(existing) == 0 or len(points) == 0:
         return clear
-    from scipy.spatial import cKDTree  # here: its import is 0.3 s of every CLI start
-
-    reach = float(radius.max()) + float(existing.radius.max())
-    near = cKDTree(points).sparse_distance_matrix(cKDTree(existing.position), reach,
-                                                  output_type="ndarray")
-    touching = near["v"] < radius[near["i"]] + existing.radius[near["j"]]
-    clear[near["i"][touching]] = False
+    # every pair closer than r_i + r_j overlaps: the near pairs are the overlaps
+    pairs = near_pairs(np.ascontiguousarray(points, dtype=np.float64),
+                       np.ascontiguousarray(radius, dtype=np.float64),
+                       existing.position, existing.radius, False)
+    clear[pairs[:, 0]] = False
     return clear

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from granflow.geometry.overlap_kernels import near_pairs
 from granflow.interfaces import InsertionContext, ParticleBatch
-
-from .overlap_kernels import near_pairs
 
 #: overlaps up to this fraction of r_i + r_j count as touching (rounding in written files)
 TOUCH_TOLERANCE = 1e-9
@@ -29,8 +28,9 @@ def first_overlap(position: np.ndarray, radius: np.ndarray,
 
     Pairs within the new particles come first, ordered by (i, j) with i < j; then new
     particle i against existing particle j, reported as ``(i, -1 - j, overlap)``. The
-    near pairs come from a hashed cell grid (:func:`overlap_kernels.near_pairs`), so
-    10^5 particles take well under a second.
+    near pairs come from a hashed cell grid
+    (:func:`granflow.geometry.overlap_kernels.near_pairs`), so 10^5 particles take well
+    under a second.
     """
     n = len(radius)
     if n == 0:

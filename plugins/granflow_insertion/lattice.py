@@ -25,6 +25,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from granflow.geometry.overlap_kernels import near_pairs
 from granflow.geometry.placement import clear_of, inside_walls, material_index
 from granflow.geometry.regions import FillRegion
 from granflow.interfaces import Insertion, InsertionContext, ParticleBatch, PluginConfig
@@ -59,9 +60,9 @@ def _neighbour_vectors(packing: Packing) -> np.ndarray:
     layers = [np.column_stack([_layer(packing, k, 7, 7), np.full(49, k * _layer_height(packing))])
               for k in range(6)]
     sites = np.vstack(layers)
-    from scipy.spatial import cKDTree  # here: the CLI's start-up does not pay for it
-
-    pairs = cKDTree(sites).query_pairs(2.0 + 1e-9, output_type="ndarray")
+    # the pairs closer than 2 + 1e-9: spheres of radius 1 + 5e-10 that overlap
+    reach = np.full(len(sites), 1.0 + 5e-10)
+    pairs = near_pairs(sites, reach, sites, reach, True)
     return sites[pairs[:, 1]] - sites[pairs[:, 0]]
 
 

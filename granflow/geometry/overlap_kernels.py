@@ -1,10 +1,12 @@
-"""Finding the sphere pairs that may overlap, for the insertions' overlap check.
+"""Finding the sphere pairs that may overlap, for placing particles: the insertions'
+overlap check (``granflow_insertion.common.first_overlap``), :func:`granflow.geometry.
+placement.clear_of` and the lattice's neighbour vectors.
 
 A hashed cell grid: the spheres of the second set sorted by the number of the cell
 (side: the largest radius of each set summed) their centre falls in; each sphere of the
 first set looks in its own and the 26 neighbouring cells by binary search of the sorted
-numbers. What a CLI start imported scipy's k-d tree for (0.38 s of every run of a study
-that places particles from a file), in a kernel loaded from numba's cache instead.
+numbers. What these imported scipy's k-d tree for (0.38 s of a CLI start), in a kernel
+loaded from numba's cache instead.
 """
 
 from __future__ import annotations
@@ -34,20 +36,18 @@ def near_pairs(pa, ra, pb, rb, same):
     the overlapping ones. ``same``: ``pa`` and ``pb`` are one set, and only ``i < j`` is
     listed. Pairs come ordered by ``i``, then by cell and sorted position of ``j``."""
     na, nb = pa.shape[0], pb.shape[0]
-    out = np.empty((0, 2), np.int64)
     if na == 0 or nb == 0:
-        return out
+        return np.empty((0, 2), np.int64)
     cell = ra.max() + rb.max()
     lo = np.empty(3)
     dims = np.empty(3, np.int64)
+    width = cell   # at least `cell` wide: wider along an axis whose count is capped
     for d in range(3):
         lo[d] = min(pa[:, d].min(), pb[:, d].min())
         span = max(pa[:, d].max(), pb[:, d].max()) - lo[d]
         dims[d] = min(int(span / cell) + 1, MAX_CELLS_PER_AXIS)
-    # cells at least `cell` wide (wider where the axis count was capped)
-    inv_cell = 1.0 / max(cell, (max(pa[:, 0].max(), pb[:, 0].max()) - lo[0]) / dims[0],
-                         (max(pa[:, 1].max(), pb[:, 1].max()) - lo[1]) / dims[1],
-                         (max(pa[:, 2].max(), pb[:, 2].max()) - lo[2]) / dims[2])
+        width = max(width, span / dims[d])
+    inv_cell = 1.0 / width
     keys_b = _cell_numbers(pb, lo, inv_cell, dims)
     order = np.argsort(keys_b, kind="mergesort")
     sorted_keys = keys_b[order]
