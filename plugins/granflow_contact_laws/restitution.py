@@ -210,7 +210,11 @@ def solve_collision(model: Model, c: float) -> NondimensionalCollision:
     return collision
 
 
+@lru_cache(maxsize=4096)
 def _integrate_collision(model: Model, c: float) -> NondimensionalCollision:
+    """The integration behind :func:`solve_collision`, without the store: the root-find's
+    trial collisions are needed in this process only (a later one reads the calibration
+    itself), so they are neither looked up nor written one file rewrite each."""
     hertz = model == "hertz"
 
     def release(t: float, y: np.ndarray) -> float:
@@ -268,7 +272,7 @@ def _calibrate(model: Model, e: float) -> float:
 
 def _root_find(model: Model, e: float) -> float:
     def miss(c: float) -> float:
-        return solve_collision(model, c).restitution - e
+        return _integrate_collision(model, c).restitution - e
 
     hi = 1.0
     while miss(hi) > 0.0:
