@@ -138,13 +138,14 @@ def rolling(sim: Any, reset_done: bool) -> None:
     n = st.n + (pbc.n_ghosts if pbc is not None else 0)
     wc = sim.wall_contacts
     rparams = rolling_parameters(sim)
+    ledger = sim.accuracy.ledger
+    # the torques before the pair and the wall kernels, for the power of what both add
+    before = st.torque[:n].copy() if ledger else None
     sim.chunks.run_pairs(
         type(rl).pair_kernel, nl.version, n, nl.row_start, nl.col,
         (st.position, st.angular_velocity, st.radius, st.mass, st.inertia,
          st.material, rparams, sim.dt, sim.pair_fn, sim.pair_kn,
          nl.history["rolling"]), (), st.force, st.torque, None, torque_only=True)
-    ledger = sim.accuracy.ledger
-    before = st.torque[:n].copy() if ledger else None  # for the rolling torques' power
     rhist = sim.wall_rolling_history.begin(wc, st.ids, sim.n_primitives)
     if wc.count:
         if wall_torque_due(sim):

@@ -364,6 +364,38 @@ def test_bed_residual_small_and_second_order_in_dt(write_study):
     assert 3.0 < residuals[0] / residuals[1] < 5.0
 
 
+def _bed_balance(write_study, fused: bool, rolling: str | None = None) -> dict:
+    data = falling_bed(0.2)
+    if rolling is not None:
+        data["interactions"][0]["rolling_friction"] = 0.3
+        data["rolling"] = {"type": rolling}
+    data["run"]["energy_ledger"] = fused
+    if not fused:
+        data["analyses"] = LEDGER
+    sim = run_study(write_study, data)
+    assert sim.accuracy.ledger and sim.accuracy.fused == fused
+    return sim.accuracy.energy_balance(sim)
+
+
+@pytest.mark.parametrize(("law", "fused"), [("constant_torque", False), ("epsd", False),
+                                            ("epsd", True)],
+                         ids=["constant_torque-separate", "epsd-separate", "epsd-fused"])
+def test_bed_balance_counts_rolling_resistance_between_particles(write_study, law, fused):
+    """The falling bed with rolling resistance (mu_r = 0.3): the rolling torques' power at
+    the particle contacts, as at the walls, is booked as rolling dissipation, so the
+    residual is what it is without rolling resistance, to 2e-3 of the input (measured:
+    +3.0e-3 with and +2.9e-3 without for the separate pass, -7.2e-3 and -7.1e-3 for the fused
+    ledger). The pair torques do most of the rolling work here (1.1 to 1.7 % of the
+    input): with only the wall torques booked, the residual grew by 0.9 % of the input.
+    Not the fused ledger with constant_torque: its spin jitter at rest flips each
+    particle's half kick from step to step, which the fused ledger's extrapolated
+    full-step velocities cannot follow (see granflow.engine.accuracy)."""
+    plain = _bed_balance(write_study, fused)
+    balance = _bed_balance(write_study, fused, law)
+    assert balance["dissipated_rolling"] > 5e-3 * balance["input"]
+    assert balance["residual_relative"] == pytest.approx(plain["residual_relative"],
+                                                         abs=2e-3)
+
 def test_fused_ledger_matches_the_separate_pass(write_study):
     """The same bed with the dissipation summed in the law's pass (run.energy_ledger:
     full-step velocities extrapolated from the step before) and by the separate pass of
