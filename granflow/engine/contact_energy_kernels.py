@@ -8,7 +8,7 @@ left behind (positions, velocities, the normal force ``fn`` and the shear displa
 ``TOUCHING``   contacts with overlap > 0
 ``OVERLAP_SUM``, ``OVERLAP_MAX``   overlap / smaller radius (a wall contact: / radius)
 ``LOADED``     contacts with fn > 0
-``AT_LIMIT``   loaded contacts at the Coulomb limit: kt |xi| >= (1 - COULOMB_TOLERANCE) mu fn
+``AT_LIMIT``   loaded contacts at the Coulomb limit: kt |xi| = mu fn to COULOMB_TOLERANCE
 ``ELASTIC_NORMAL``   U_n = Kn d^(q+1) / (q + 1)            [J]
 ``ELASTIC_TANGENTIAL``   U_t = kt |xi|^2 / 2               [J]
 ``POWER_NORMAL_DAMPING``   (fe - fn) vn                    [W]
@@ -65,10 +65,20 @@ N_TERMS = 11
 FORM_FIELDS = ("a_n", "b_n", "q", "a_t", "b_t", "c_n", "c_t", "mu")
 N_FORM = len(FORM_FIELDS)
 
-#: a contact is at the Coulomb limit when kt |xi| >= (1 - this) mu fn: the law truncates
-#: the spring to exactly mu fn / kt, and recomputing kt from the positions (the overlap to
-#: ~1e-12 relative, kt ~ sqrt(d)) moves the ratio by far less than this
+#: a contact is at the Coulomb limit when kt |xi| = mu fn to this (relative): the law
+#: truncates the spring to exactly mu fn / kt, and recomputing kt from the positions (the
+#: overlap to ~1e-12 relative, kt ~ sqrt(d)) moves the ratio by far less than this. Equal,
+#: not "at least": the law sticks while |-kt xi - ct vt| <= mu fn, so a sticking contact
+#: whose dashpot opposes its spring can hold kt |xi| above mu fn (taking it as sliding
+#: would drop its dashpot's work: a clump bed's residual of 1 % that did not shrink with dt)
 COULOMB_TOLERANCE = 1e-6
+
+
+@numba.njit(inline="always", error_model="numpy")
+def at_coulomb_limit(spring, limit):
+    """Whether a loaded contact's spring force ``kt |xi|`` equals its Coulomb limit
+    ``mu fn`` (both >= 0; either both squared or neither)."""
+    return abs(spring - limit) <= COULOMB_TOLERANCE * limit
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -120,7 +130,7 @@ def _add_contact(out, has_form, form, a, b, delta, depth, nx, ny, nz, vx, vy, vz
     out[POWER_NORMAL_DAMPING] += (fe - fn) * vn
     if fn <= 0.0:  # apart in the normal direction: the law applies no tangential force
         return 0.0, 0.0, 0.0
-    if kt * math.sqrt(h2) >= (1.0 - COULOMB_TOLERANCE) * mu * fn:
+    if at_coulomb_limit(kt * math.sqrt(h2), mu * fn):
         out[AT_LIMIT] += 1.0
         # truncated spring: Ft = -kt xi
         ftx = -kt * hx
@@ -314,10 +324,12 @@ def _loaded_and_at_limit(fn, kn, hx, hy, hz, kt_per_kn, mu):
     """(1 if loaded, 1 if at the Coulomb limit) as floats, the test of
     :func:`_add_contact` (:data:`COULOMB_TOLERANCE`)."""
     loaded = fn > 0.0
-    # squared (both sides >= 0): no square root in the vector loop
+    # squared: no square root in the vector loop (a relative tolerance on squares is
+    # twice that on the values, far below any sticking spring's distance from the limit)
     kt = kt_per_kn * kn
-    limit = (1.0 - COULOMB_TOLERANCE) * mu * fn
-    at_limit = loaded and kt * kt * (hx * hx + hy * hy + hz * hz) >= limit * limit
+    limit = mu * fn
+    at_limit = loaded and at_coulomb_limit(kt * kt * (hx * hx + hy * hy + hz * hz),
+                                           limit * limit)
     return (1.0 if loaded else 0.0), (1.0 if at_limit else 0.0)
 
 

@@ -245,7 +245,8 @@ def _contact_powers(form_ab: np.ndarray, delta: float, R: float, n: np.ndarray,
     ut = u - un * n
     damping_force = ft + kt * xi  # -ct vt while sticking; nothing at the limit
     loaded = fn > 0.0
-    at_limit = loaded and kt * np.linalg.norm(xi) >= (1.0 - 1e-6) * mu * fn
+    # at the limit: the spring truncated to mu fn (a sticking spring may exceed it)
+    at_limit = loaded and abs(kt * np.linalg.norm(xi) - mu * fn) <= 1e-6 * mu * fn
     return np.array([(fe - fn) * un, -float(ft @ ut), -float(damping_force @ ut),
                      float(loaded), float(at_limit)])
 

@@ -55,7 +55,7 @@ def oracle_contact(form_ab, delta, depth, normal, v_rel, v_rel_half, r_eff, m_ef
     if fn > 0:
         vt = v_rel - vn * normal
         vt_half = v_rel_half - float(v_rel_half @ normal) * normal
-        if kt * np.linalg.norm(xi) >= (1 - cek.COULOMB_TOLERANCE) * mu * fn:
+        if abs(kt * np.linalg.norm(xi) - mu * fn) <= cek.COULOMB_TOLERANCE * mu * fn:
             out[cek.AT_LIMIT] = 1
             ft = -kt * xi
         else:
@@ -220,3 +220,43 @@ def test_torque_power():
     torque, omega = rng.normal(size=(7, 3)), rng.normal(size=(7, 3))
     assert cek.torque_power(torque, omega) == pytest.approx(float((torque * omega).sum()),
                                                             rel=1e-13)
+
+
+def test_sticking_spring_above_the_limit_keeps_its_dashpot():
+    """The law sticks while |-kt xi - ct vt| <= mu fn, so a sticking contact whose
+    dashpot opposes its spring can hold kt |xi| above mu fn. The terms must take it as
+    sticking (the force the law applied, its dashpot's work dissipated), not as sliding
+    with Ft = -kt xi: that dropped the dashpot's work of such contacts, which clump beds
+    with friction and damping meet on every impact (a residual of about 1 % of the input
+    that did not shrink with dt)."""
+    from granflow_contact_laws.tangential import tangential_spring
+
+    form = hertz_form()
+    a_n, b_n, q, a_t, b_t, _, c_t, mu = form[0, 1]
+    radius, mass = np.array([0.005]), np.array([2e-3])
+    delta = 1e-5
+    fn = np.array([a_n * radius[0] ** b_n * delta ** q])
+    kt = a_t * radius[0] ** b_t * delta ** (q - 1)
+    ct = c_t * math.sqrt(kt * mass[0])
+    normal = np.array([[0.0, 0.0, 1.0]])
+    # the spring 2 % above the limit along +x, the tangential velocity against it
+    speed = 0.05 * mu * fn[0] / ct
+    vt = np.array([-speed, 0.0, 0.0])
+    dt = 1e-6
+    spring = np.array([1.02 * mu * fn[0] / kt, 0.0, 0.0])
+    old = spring - vt * dt
+    *updated, ftx, fty, ftz = tangential_spring(*old, *normal[0], *vt, kt, ct, mu * fn[0], dt)
+    ft = np.array([ftx, fty, ftz])
+    np.testing.assert_allclose(updated, spring, rtol=1e-12)
+    assert np.linalg.norm(ft) < mu * fn[0]  # the law stuck, its spring above mu fn
+    vel_half = np.array([vt])
+    vel = np.array([vt * 1.1])  # the full-step velocity: the dashpot's work is ct vt_half.v
+    omega = np.zeros((1, 3))
+    out = np.full(cek.N_TERMS, np.nan)
+    cek.wall_contact_terms(1, np.array([0]), np.array([1]), normal, np.array([delta]),
+                           np.zeros((1, 3)), vel_half, omega, vel, omega, radius, mass,
+                           np.array([0]), True, form, np.array([spring]), fn, out)
+    assert out[cek.AT_LIMIT] == 0.0
+    assert out[cek.POWER_TANGENTIAL] == pytest.approx(-float(ft @ vel[0]), rel=1e-12)
+    assert out[cek.POWER_TANGENTIAL_DAMPING] == pytest.approx(
+        ct * float(vt @ vel[0]), rel=1e-12)

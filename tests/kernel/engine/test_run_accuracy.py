@@ -396,6 +396,44 @@ def test_bed_balance_counts_rolling_resistance_between_particles(write_study, la
     assert balance["residual_relative"] == pytest.approx(plain["residual_relative"],
                                                          abs=2e-3)
 
+def _clumps_dropped(dt_fraction: float) -> dict:
+    """Six rigid clumps (coke_d, 6 mm) dropped 3 to 9 cm into the falling bed's box,
+    friction 0.5 and e = 0.5 everywhere, 0.15 s: impacts at about 1 m/s, the clumps
+    tumbling, sliding and coming to rest on the floor and on each other."""
+    coke = {"density": 1050.0, "youngs_modulus": 1e7, "poissons_ratio": 0.22}
+    data = falling_bed(dt_fraction, duration=0.15)
+    data["materials"] = {"glass": GRAIN, "coke": coke}
+    data["interactions"] = [{"materials": [a, b], "restitution": 0.5, "friction": 0.5}
+                            for a, b in (("glass", "glass"), ("glass", "coke"),
+                                         ("coke", "coke"))]
+    data["particles"] = [
+        {"type": "bodies", "material": "coke",
+         "template": {"kind": "builtin", "name": "coke_d"}, "count": 6,
+         "region": {"shape": "box", "lower": [0.005, 0.005, 0.03],
+                    "upper": [0.025, 0.025, 0.09]},
+         "size": {"kind": "constant", "diameter": 0.006}}]
+    data["integration"] = [{"type": "rigid_bodies"}]
+    data["run"]["energy_ledger"] = False
+    data["analyses"] = LEDGER
+    return data
+
+
+def test_clump_bed_residual_second_order_in_dt(write_study):
+    """Rigid clumps with friction and damping (the separate pass, exact full-step
+    velocities): the residual is the quadrature error, second order in dt (measured
+    1.14e-3, 2.94e-4 and 7.0e-5 of the input at 0.2, 0.1 and 0.05 Rayleigh times). It was
+    7e-3 to 9e-3 at every dt while sticking contacts whose dashpot opposed their spring
+    (kt |xi| above mu fn, the law's total force within it) were taken as sliding and
+    their dashpot's work dropped."""
+    residuals = []
+    for fraction in (0.2, 0.1):
+        sim = run_study(write_study, _clumps_dropped(fraction))
+        balance = sim.accuracy.energy_balance(sim)
+        assert balance["dissipated_wall_sliding"] > 0.05 * balance["input"]
+        residuals.append(balance["residual_relative"])
+    assert abs(residuals[0]) < 2e-3
+    assert 3.0 < residuals[0] / residuals[1] < 5.0
+
 def test_fused_ledger_matches_the_separate_pass(write_study):
     """The same bed with the dissipation summed in the law's pass (run.energy_ledger:
     full-step velocities extrapolated from the step before) and by the separate pass of
