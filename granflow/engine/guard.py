@@ -18,7 +18,12 @@ What the advice says depends on what tripped, so that it never contradicts itsel
   own stability bound at that overlap) is not a time-step problem: the contact is too soft
   for its load or the impact too hard, and the advice is a stiffer material, a gentler start,
   or a larger ``guard.max_overlap_fraction`` if the overlap is acceptable;
-* an overlap in a contact the time step does not resolve: a dt that would;
+* an overlap in a contact the time step does not resolve: a dt that would, unless the
+  contact is loaded rather than struck (its approach speed carries less than
+  ``QUASI_STATIC_FRACTION`` of the elastic energy the overlap holds, from the contact
+  law's spring-dashpot form): a smaller dt does not lower the overlap a load holds (a
+  servo lid pressing pellets of seed 004's soft materials stopped at 20 % with dt = 2e-5
+  s and again with the 1.1e-5 s the advice then asked for), so the advice is the load's;
 * non-finite values and energy growth: a smaller time step (or a softer contact, which
   raises the stable time step), and for energy, the operations that put energy in.
 """
@@ -33,6 +38,9 @@ import numpy as np
 RESOLVED_FRACTION = 0.1
 #: never advise a time step above this fraction of the Rayleigh time
 ADVISED_RAYLEIGH_FRACTION = 0.1
+#: a contact whose approach carries less kinetic energy (1/2 m* vn^2) than this fraction
+#: of the elastic energy its overlap holds is loaded, not struck
+QUASI_STATIC_FRACTION = 0.1
 
 
 class InstabilityError(RuntimeError):
@@ -105,15 +113,64 @@ def contact_bound(sim: Any, i: int, j: int, ratio: float) -> float:
                                                     overlap))
 
 
+def contact_loading(sim: Any, i: int, j: int, ratio: float) -> tuple[float, float] | None:
+    """(elastic force [N], approach kinetic energy / elastic energy) of the contact
+    between particle ``i`` and particle ``j`` (``j < 0``: wall ``-1 - j``) at the overlap
+    ``ratio`` x the smaller radius, from the contact law's spring-dashpot form (None for
+    a law without one, or a wall contact no longer listed)."""
+    accuracy = getattr(sim, "accuracy", None)
+    if accuracy is None:
+        return None
+    has_form, form = accuracy.form_of(sim)
+    if not has_form:
+        return None
+    st = sim.state
+    mass = getattr(st, "contact_mass", st.mass)
+    ri = float(st.radius[i])
+    if j >= 0:
+        rj = float(st.radius[j])
+        r_eff = ri * rj / (ri + rj)
+        m_eff = float(mass[i] * mass[j] / (mass[i] + mass[j]))
+        mj = int(st.material[j])
+        normal = st.position[i] - st.position[j]
+        normal = normal / np.linalg.norm(normal)
+        vn = float((st.velocity[i] - st.velocity[j]) @ normal)
+        overlap = ratio * min(ri, rj)
+    else:
+        wc = sim.wall_contacts
+        ks = np.flatnonzero(wc.particle[:wc.count] == i)
+        if not len(ks):
+            return None
+        k = int(ks[np.argmax(wc.overlap[ks])])
+        r_eff, m_eff = ri, float(mass[i])
+        mj = sim.walls[-1 - j].material_index
+        vn = float((st.velocity[i] - wc.wall_vel[k]) @ wc.normal[k])
+        overlap = ratio * ri
+    a_n, b_n, q = (float(x) for x in form[int(st.material[i]), mj, :3])
+    force = a_n * r_eff ** b_n * overlap ** q
+    elastic = force * overlap / (q + 1.0)
+    return force, 0.5 * m_eff * vn * vn / elastic
+
+
 def overlap_advice(sim: Any, i: int, j: int, ratio: float) -> str:
     crit = contact_bound(sim, i, j, ratio)
+    too_soft = ("raise the Young's modulus, start gentler (lower insertion speeds or "
+                "heights, run.impact_speed), or raise guard.max_overlap_fraction if an "
+                "overlap that deep is acceptable.")
     if sim.dt < RESOLVED_FRACTION * crit:
         return (f"The time step is not the cause: dt = {sim.dt:.4g} s resolves this "
                 f"contact (its stability bound at that overlap is {crit:.3g} s). The "
-                f"contact is too soft for its load or the impact too hard: raise the "
-                f"Young's modulus, start gentler (lower insertion speeds or heights, "
-                f"run.impact_speed), or raise guard.max_overlap_fraction if an overlap "
-                f"that deep is acceptable.")
+                f"contact is too soft for its load or the impact too hard: {too_soft}")
+    loading = contact_loading(sim, i, j, ratio)
+    if loading is not None and loading[1] < QUASI_STATIC_FRACTION:
+        force, kinetic = loading
+        return (f"The time step is not the cause: the contact is loaded, not struck (its "
+                f"approach carries {kinetic:.2g} of the elastic energy the overlap holds; "
+                f"the overlap takes an elastic force of {force:.3g} N, and a smaller dt "
+                f"does not lower the overlap a load holds). The contact is too soft for "
+                f"its load: raise the Young's modulus, lower the load (the pressure or "
+                f"weight on it), or raise guard.max_overlap_fraction if an overlap that "
+                f"deep is acceptable.")
     return (f"The time step does not resolve this contact: at that overlap its stability "
             f"bound is {crit:.3g} s, and a dt below {RESOLVED_FRACTION * crit:.3g} s would "
             f"resolve it (now {sim.dt:.4g} s).")

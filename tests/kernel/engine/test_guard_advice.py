@@ -3,6 +3,7 @@ contradicts itself (an overlap the time step resolves is not blamed on the time 
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -60,6 +61,36 @@ def test_overlap_the_time_step_does_not_resolve_asks_for_a_smaller_dt():
     text = diagnosis(fake_sim(dt=5e-7, bound=1e-6, overlap=0.35))
     assert "does not resolve" in text and "a dt below 1e-07 s" in text
     assert "not the cause" not in text and "Young's modulus" not in text
+
+
+def _with_form(sim, approach_speed: float):
+    """The fake sim with a Hertz-like spring-dashpot form (a_n R*^0.5 d^1.5) and particle
+    7 moving towards particle 9 at ``approach_speed``."""
+    form = np.zeros((1, 1, 8))
+    form[0, 0, :3] = (4.0 / 3.0 * 1e9, 0.5, 1.5)
+    sim.accuracy = SimpleNamespace(form_of=lambda sim: (True, form))
+    sim.state.contact_mass = sim.state.mass
+    sim.state.velocity[0, 0] = approach_speed
+    return sim
+
+
+def test_overlap_of_a_loaded_contact_is_not_blamed_on_the_time_step():
+    """dt is half the contact's bound (so by the bound alone a smaller dt would be asked
+    for), but the contact is at rest: an overlap a load holds does not shrink with dt
+    (seed 004's servo lid: 20 % at dt = 2e-5 s, and again at the 1.1e-5 s asked for)."""
+    text = diagnosis(_with_form(fake_sim(dt=5e-7, bound=1e-6, overlap=0.35), 0.0))
+    assert "not the cause" in text and "loaded, not struck" in text
+    # the elastic force at 35 % of the smaller radius: a_n sqrt(R*) d^1.5
+    force = 4.0 / 3.0 * 1e9 * math.sqrt(5e-4) * 3.5e-4 ** 1.5
+    assert f"{force:.3g} N" in text and "lower the load" in text
+    assert "does not resolve" not in text and "a dt below" not in text
+
+
+def test_overlap_of_a_struck_contact_still_asks_for_a_smaller_dt():
+    # 200 m/s: 1/2 m* v^2 = 0.1 J against 0.027 J held at that overlap
+    text = diagnosis(_with_form(fake_sim(dt=5e-7, bound=1e-6, overlap=0.35), 200.0))
+    assert "does not resolve" in text and "a dt below 1e-07 s" in text
+    assert "loaded, not struck" not in text
 
 
 def test_non_finite_values_ask_for_a_smaller_time_step():
