@@ -78,7 +78,9 @@ operations:
     # value (0, 250, 500, 1000 Pa below) by 0.7 s, when the descent starts: a lid pressing
     # at once towards 8 kPa drove into the top pellets at max_speed before the bed's
     # stress could answer (20 % overlaps at 0.6 s in both replicates)
-    pressure: {kind: ramp, start: 0.55, end: 0.7, from: 0.0, to: 1000.0}
+    # The study asks 500 Pa: at 1000 Pa two of the three seeds (4, 6) now stop by the
+    # overlap guard, a pellet loaded to 20 % by the lid (README: the rerun).
+    pressure: {kind: ramp, start: 0.55, end: 0.7, from: 0.0, to: 500.0}
     area: 0.01                # [m^2] the shaft's section
     # the bed under the lid: K ~ 2e4 N/m (the servo test's bed, 1.9e3 N/m, scaled by
     # E^(2/3), area and height), so gain 0.01 m/s/N gives tau = 1 / (gain K) ~ 5 ms (some
