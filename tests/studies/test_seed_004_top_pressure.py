@@ -67,7 +67,8 @@ def test_a_few_steps_run_with_the_lid_waiting_clear_of_the_bed(tmp_path):
 
 
 def test_the_charged_plate_presses_with_its_charge_and_keeps_reduced_materials():
-    """The plate and its charge weigh 25 + 1000 Pa over the 0.01 m^2 section; the layer
+    """The plate and its charge weigh 25 + 500 Pa over the 0.01 m^2 section (its sweep adds
+    a second portion: 1000 Pa, which stops seed 4 by the overlap guard); the layer
     pair, its materials and interactions are reduced.yaml's, the servo lid replaced."""
     plate_study = load_study(FOLDER / "charged_plate.yaml").model
     servo_study = load_study(FOLDER / "reduced.yaml").model
@@ -79,9 +80,9 @@ def test_the_charged_plate_presses_with_its_charge_and_keeps_reduced_materials()
     charge = next(op for op in plate_study.operations
                   if op.type == "charge_layers" and op.name == "charge")
     assert plate.mass * 9.81 / plate.area == pytest.approx(25.0, rel=1e-3)
-    # two portions of 500 Pa, charged once the plate rests on the pellets (~0.6 s)
+    # one portion of 500 Pa, charged once the plate rests on the pellets (~0.6 s)
     assert charge.layers[0].mass * 9.81 / plate.area == pytest.approx(500.0, rel=1e-3)
-    assert charge.repeat == 2 and charge.when.time == [0.62, 0.67]
+    assert charge.repeat == 1 and charge.when.time == [0.62]
     # the charge is frictionless against the walls and the plate: all its weight on it
     pair = next(i for i in plate_study.interactions if sorted(i.materials) == ["charge",
                                                                                "wall"])

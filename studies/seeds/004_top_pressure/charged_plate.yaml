@@ -8,7 +8,8 @@
 # crosses the gap at 0.3 m/s from 0.35 s, and once the pellets push on it (~0.59 s) it
 # moves under its weight, the charge's and the pellets' push, nothing else (no control
 # law). The charge: 10 mm spheres of a dense material charged on the plate in portions
-# of 500 Pa (0.51 kg over the 0.01 m^2 section) at 0.62 and 0.67 s: 1000 Pa (frictionless
+# of 500 Pa (0.51 kg over the 0.01 m^2 section) at 0.62 s (the study) and 0.67 s (its
+# sweep's second case): 500 or 1000 Pa (frictionless
 # against the walls and the plate, so all its weight reaches the plate; Table 2's wall
 # friction 1.0 would hang part of it on the walls); the plate's own 0.0255 kg adds 25 Pa.
 # The thesis drove its plate down at a given speed and charged material on it (Fig. 28);
@@ -99,8 +100,11 @@ operations:
     # a pellet 20 % into a coke lump at 0.70 s (seed 5; seed 4 ran through)
     layers:
       - {material: charge, mass: 0.5097, size: {kind: constant, diameter: 0.010}}
-    repeat: 2
-    when: {kind: at, time: [0.62, 0.67]}
+    # The study charges one portion (500 Pa): two (1000 Pa) stop seed 4 by the overlap
+    # guard, a pellet loaded to 20 % by the plate (0.97 s in the first measurement, 0.886 s
+    # with the current code); the sweep below runs both
+    repeat: 1
+    when: {kind: at, time: [0.62]}
     fill_fraction: 0.35
     name: charge
   - {type: mass_balance}
