@@ -795,9 +795,10 @@ class TrajectoryWriter:
         radius: npt.ArrayLike,
         mass: npt.ArrayLike,
         material: npt.ArrayLike,
-        inserted_at: float,
+        inserted_at: npt.ArrayLike,
     ) -> None:
-        """Record the static data of newly inserted particles (ids never seen before)."""
+        """Record the static data of newly inserted particles (ids never seen before);
+        ``inserted_at`` [s] one time for all or one a particle."""
         ids = _as_ids(ids)
         k = ids.size
         if k == 0:
@@ -809,6 +810,7 @@ class TrajectoryWriter:
         radius = _per_particle(radius, k, "radius", np.float64)
         mass = _per_particle(mass, k, "mass", np.float64)
         material = _per_particle(material, k, "material", np.int32)
+        inserted_at = _per_particle(inserted_at, k, "inserted_at", np.float64)
         if material.min() < 0 or material.max() >= len(self.material_names):
             raise ValueError(
                 f"material indices must be in [0, {len(self.material_names)}), "
@@ -833,7 +835,7 @@ class TrajectoryWriter:
         _write_rows(ds["radius"], ids, radius)
         _write_rows(ds["mass"], ids, mass)
         _write_rows(ds["material"], ids, material)
-        _write_rows(ds["inserted_at"], ids, np.full(k, float(inserted_at)))
+        _write_rows(ds["inserted_at"], ids, inserted_at)
 
     def mark_removed(self, ids: npt.ArrayLike, time: float, reason: int) -> None:
         """Record that particles left the simulation at ``time`` for ``reason``."""

@@ -63,6 +63,11 @@ class Recorder:
         self._analysis_triggers: list[tuple[Any, Any]] = []
         self._last_checkpoint = -np.inf
         self._held = 0
+        #: particles inserted since the file last received new particles: (ids, radius,
+        #: mass, material, time) batches, written together before the next frame (see
+        #: particles_added)
+        self._new_particles: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                        float]] = []
         #: records made before the file was opened (in ``attach``): (stream, time, step,
         #: values or a callable giving them), written after frame 0
         self._pending: list[tuple[RecordStream, float, int, Any]] = []
@@ -267,6 +272,7 @@ class Recorder:
                if self._analysis_due(sim, trig, sim.step_count, sim.time)]
         if not due:
             return False
+        self._write_new_particles()  # a record may hold a value per particle
         view = view or particle_view(sim)
         if view.contacts is None and any("contacts" in a.needs for a in due):
             view.contacts = live_contacts(sim)
@@ -291,6 +297,7 @@ class Recorder:
         # the torque is computed in the force pass of frame steps only: a frame written
         # at another step (by hand) has none
         fresh = sim.wall_torque_step == sim.step_count
+        self._write_new_particles()
         self.writer.write_frame(
             time=sim.time, step=sim.step_count, ids=st.live("ids"),
             position=position, velocity=st.live("velocity"),
@@ -335,13 +342,30 @@ class Recorder:
             self._held -= 1
 
     def particles_added(self, sim: Any, ids: np.ndarray, rows: slice) -> None:
+        """Keep the static data of particles inserted now (copies: a radius may change
+        later) for the file, which receives them before the next frame, removal, restart
+        file or the end: no frame refers to them before, so an interrupted file is whole
+        without them, and a feed inserting every few steps pays one write a frame instead
+        of one an insertion (3.7 ms each in studies/boundaries/silo_cycles.yaml, 9 % of
+        its run)."""
         if self.writer is not None and not self._held:
             st = sim.state
-            self.writer.add_particles(ids, st.radius[rows], st.mass[rows],
-                                      st.material[rows], sim.time)
+            self._new_particles.append((np.array(ids, np.int64), st.radius[rows].copy(),
+                                        st.mass[rows].copy(), st.material[rows].copy(),
+                                        float(sim.time)))
+
+    def _write_new_particles(self) -> None:
+        if not self._new_particles:
+            return
+        batches, self._new_particles = self._new_particles, []
+        ids, radius, mass, material = (np.concatenate([b[k] for b in batches])
+                                       for k in range(4))
+        times = np.concatenate([np.full(len(b[0]), b[4]) for b in batches])
+        self.writer.add_particles(ids, radius, mass, material, times)
 
     def particles_removed(self, sim: Any, ids: np.ndarray, reason: int) -> None:
         if self.writer is not None:
+            self._write_new_particles()
             self.writer.mark_removed(ids, sim.time, reason)
 
     # ------------------------------------------------------------------ restart files
@@ -371,12 +395,14 @@ class Recorder:
             return None
         from granflow.engine.checkpoint import save_checkpoint
 
+        self._write_new_particles()
         self.writer.sync()
         save_checkpoint(sim, path)
         return path
 
     def close(self, sim: Any) -> None:
         if self.writer is not None:
+            self._write_new_particles()
             accuracy = getattr(sim, "accuracy", None)
             if accuracy is not None:  # what is known of the run, also when interrupted
                 self.writer.dataset.setncatts(accuracy.attributes(sim))

@@ -369,3 +369,43 @@ def test_freeze_and_release_resume(tmp_path, monkeypatch):
                                          resumed_at=200)
     assert whole.operations[1].done
     assert_same_end(whole, again, tmp_path)
+
+
+def test_feed_particles_reach_the_file_once_a_frame_with_their_own_times(tmp_path,
+                                                                       monkeypatch):
+    """A feed inserting every 10 steps between frames 100 steps apart: the file receives
+    the new particles' static data in one write before each frame (not one an insertion:
+    3.7 ms each, 9 % of studies/boundaries/silo_cycles.yaml's run), each particle with
+    the time it was inserted at; run straight and interrupted between frames, the files
+    are the same."""
+    from granflow.io.output import TrajectoryWriter
+
+    calls = []
+    original = TrajectoryWriter.add_particles
+
+    def counting(self, ids, *args, **kwargs):
+        calls.append(len(ids))
+        return original(self, ids, *args, **kwargs)
+
+    monkeypatch.setattr(TrajectoryWriter, "add_particles", counting)
+    data = study(
+        particles=[fill(8, 0.0, 0.006)],
+        walls=box_walls() + [floor()],
+        operations=[beads_feed({"kind": "constant", "value": 0.2}, every_steps=10)],
+        steps=400, every=100)
+    whole, again = run_whole_and_resumed(tmp_path, monkeypatch, data, cut=250,
+                                         resumed_at=200)
+    inserted = whole.operations[0].inserted_count
+    assert inserted > 20
+    ds = xr.open_dataset(tmp_path / "whole" / "out.nc")
+    times = ds.inserted_at.values[8:]
+    steps = np.round(times / DT).astype(int)
+    np.testing.assert_allclose(times, steps * DT, rtol=1e-12)
+    assert (steps % 10 == 0).all() and len(np.unique(steps)) > 8  # their own times
+    # each of the three runs (straight, cut, resumed): the first particles, then one
+    # write a frame at most (measured 11 in all; one an insertion made 65)
+    frames = 400 // 100 + 1
+    assert len(calls) <= 3 * (1 + frames)
+    ds_again = xr.open_dataset(tmp_path / "cut" / "out.nc")
+    np.testing.assert_array_equal(ds_again.inserted_at.values, ds.inserted_at.values)
+    np.testing.assert_array_equal(ds_again.radius.values, ds.radius.values)
