@@ -346,8 +346,8 @@ class Recorder:
         later) for the file, which receives them before the next frame, removal, restart
         file or the end: no frame refers to them before, so an interrupted file is whole
         without them, and a feed inserting every few steps pays one write a frame instead
-        of one an insertion (3.7 ms each in studies/boundaries/silo_cycles.yaml, 9 % of
-        its run)."""
+        of one an insertion (studies/boundaries/silo_cycles.yaml: 748 writes in its first
+        second, 3.7 ms each under cProfile; 51 now)."""
         if self.writer is not None and not self._held:
             st = sim.state
             self._new_particles.append((np.array(ids, np.int64), st.radius[rows].copy(),

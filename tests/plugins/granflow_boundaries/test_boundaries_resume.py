@@ -374,8 +374,8 @@ def test_freeze_and_release_resume(tmp_path, monkeypatch):
 def test_feed_particles_reach_the_file_once_a_frame_with_their_own_times(tmp_path,
                                                                        monkeypatch):
     """A feed inserting every 10 steps between frames 100 steps apart: the file receives
-    the new particles' static data in one write before each frame (not one an insertion:
-    3.7 ms each, 9 % of studies/boundaries/silo_cycles.yaml's run), each particle with
+    the new particles' static data in one write before each frame (not one an insertion,
+    3.7 ms each under cProfile in studies/boundaries/silo_cycles.yaml), each particle with
     the time it was inserted at; run straight and interrupted between frames, the files
     are the same."""
     from granflow.io.output import TrajectoryWriter
