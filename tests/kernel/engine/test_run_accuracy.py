@@ -396,23 +396,31 @@ def test_bed_balance_counts_rolling_resistance_between_particles(write_study, la
     assert balance["residual_relative"] == pytest.approx(plain["residual_relative"],
                                                          abs=2e-3)
 
-def _clumps_dropped(dt_fraction: float) -> dict:
-    """Six rigid clumps (coke_d, 6 mm) dropped 3 to 9 cm into the falling bed's box,
-    friction 0.5 and e = 0.5 everywhere, 0.15 s: impacts at about 1 m/s, the clumps
-    tumbling, sliding and coming to rest on the floor and on each other."""
+def _with_clumps(data: dict, count: int, z_low: float) -> dict:
+    """``data`` (the falling bed) with ``count`` rigid coke clumps (coke_d, 6 mm) placed
+    between ``z_low`` and 9 cm over the box, friction 0.5 and e = 0.5 for every pair."""
     coke = {"density": 1050.0, "youngs_modulus": 1e7, "poissons_ratio": 0.22}
-    data = falling_bed(dt_fraction, duration=0.15)
     data["materials"] = {"glass": GRAIN, "coke": coke}
     data["interactions"] = [{"materials": [a, b], "restitution": 0.5, "friction": 0.5}
                             for a, b in (("glass", "glass"), ("glass", "coke"),
                                          ("coke", "coke"))]
-    data["particles"] = [
+    data["particles"].append(
         {"type": "bodies", "material": "coke",
-         "template": {"kind": "builtin", "name": "coke_d"}, "count": 6,
-         "region": {"shape": "box", "lower": [0.005, 0.005, 0.03],
+         "template": {"kind": "builtin", "name": "coke_d"}, "count": count,
+         "region": {"shape": "box", "lower": [0.005, 0.005, z_low],
                     "upper": [0.025, 0.025, 0.09]},
-         "size": {"kind": "constant", "diameter": 0.006}}]
+         "size": {"kind": "constant", "diameter": 0.006}})
     data["integration"] = [{"type": "rigid_bodies"}]
+    return data
+
+
+def _clumps_dropped(dt_fraction: float) -> dict:
+    """Six rigid clumps dropped 3 to 9 cm into the falling bed's box (no loose spheres),
+    0.15 s: impacts at about 1 m/s, the clumps tumbling, sliding and coming to rest on
+    the floor and on each other."""
+    data = falling_bed(dt_fraction, duration=0.15)
+    data["particles"] = []
+    data = _with_clumps(data, 6, 0.03)
     data["run"]["energy_ledger"] = False
     data["analyses"] = LEDGER
     return data
@@ -485,20 +493,7 @@ def _trajectory(write_study, data: dict, ledger: bool) -> tuple[Simulation, np.n
 def _bodies_bed() -> dict:
     """Three rigid clumps (the rigid_bodies extension sets its members' velocities after
     the kick-drift pass) dropped with loose spheres onto a floor."""
-    coke = {"density": 1050.0, "youngs_modulus": 1e7, "poissons_ratio": 0.22}
-    data = falling_bed(0.2, duration=0.025)
-    data["materials"] = {"glass": GRAIN, "coke": coke}
-    data["interactions"] = [{"materials": [a, b], "restitution": 0.5, "friction": 0.5}
-                            for a, b in (("glass", "glass"), ("glass", "coke"),
-                                         ("coke", "coke"))]
-    data["particles"].append(
-        {"type": "bodies", "material": "coke",
-         "template": {"kind": "builtin", "name": "coke_d"}, "count": 3,
-         "region": {"shape": "box", "lower": [0.005, 0.005, 0.06],
-                    "upper": [0.025, 0.025, 0.09]},
-         "size": {"kind": "constant", "diameter": 0.006}})
-    data["integration"] = [{"type": "rigid_bodies"}]
-    return data
+    return _with_clumps(falling_bed(0.2, duration=0.025), 3, 0.06)
 
 
 def _periodic_bed() -> dict:
