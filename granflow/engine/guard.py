@@ -94,23 +94,26 @@ def where(sim: Any) -> str:
     return f"at step {sim.step_count} (t = {sim.time:.6g} s)"
 
 
+def _contact(sim: Any, i: int, j: int, ratio: float,
+             mass: np.ndarray) -> tuple[float, float, int, float]:
+    """(R*, m*, material of the other side, overlap [m]) of the contact between particle
+    ``i`` and particle ``j`` (``j < 0``: wall ``-1 - j``) at the overlap ``ratio`` x the
+    smaller radius, m* from ``mass``."""
+    st = sim.state
+    ri = float(st.radius[i])
+    if j < 0:
+        return ri, float(mass[i]), sim.walls[-1 - j].material_index, ratio * ri
+    rj = float(st.radius[j])
+    return (ri * rj / (ri + rj), float(mass[i] * mass[j] / (mass[i] + mass[j])),
+            int(st.material[j]), ratio * min(ri, rj))
+
+
 def contact_bound(sim: Any, i: int, j: int, ratio: float) -> float:
     """Stability bound [s] of the contact between particle ``i`` and particle ``j``
     (``j < 0``: wall ``-1 - j``) at the overlap ``ratio`` x the smaller radius."""
-    st = sim.state
-    ri = st.radius[i]
-    if j >= 0:
-        rj = st.radius[j]
-        r_eff = ri * rj / (ri + rj)
-        m_eff = st.mass[i] * st.mass[j] / (st.mass[i] + st.mass[j])
-        mj = int(st.material[j])
-        overlap = ratio * min(ri, rj)
-    else:
-        r_eff, m_eff = ri, st.mass[i]
-        mj = sim.walls[-1 - j].material_index
-        overlap = ratio * ri
-    return float(sim.contact_law.critical_time_step(int(st.material[i]), mj, r_eff, m_eff,
-                                                    overlap))
+    r_eff, m_eff, mj, overlap = _contact(sim, i, j, ratio, sim.state.mass)
+    return float(sim.contact_law.critical_time_step(int(sim.state.material[i]), mj, r_eff,
+                                                    m_eff, overlap))
 
 
 def contact_loading(sim: Any, i: int, j: int, ratio: float) -> tuple[float, float] | None:
@@ -125,27 +128,19 @@ def contact_loading(sim: Any, i: int, j: int, ratio: float) -> tuple[float, floa
     if not has_form:
         return None
     st = sim.state
-    mass = getattr(st, "contact_mass", st.mass)
-    ri = float(st.radius[i])
     if j >= 0:
-        rj = float(st.radius[j])
-        r_eff = ri * rj / (ri + rj)
-        m_eff = float(mass[i] * mass[j] / (mass[i] + mass[j]))
-        mj = int(st.material[j])
         normal = st.position[i] - st.position[j]
         normal = normal / np.linalg.norm(normal)
         vn = float((st.velocity[i] - st.velocity[j]) @ normal)
-        overlap = ratio * min(ri, rj)
     else:
         wc = sim.wall_contacts
         ks = np.flatnonzero(wc.particle[:wc.count] == i)
         if not len(ks):
             return None
         k = int(ks[np.argmax(wc.overlap[ks])])
-        r_eff, m_eff = ri, float(mass[i])
-        mj = sim.walls[-1 - j].material_index
         vn = float((st.velocity[i] - wc.wall_vel[k]) @ wc.normal[k])
-        overlap = ratio * ri
+    r_eff, m_eff, mj, overlap = _contact(sim, i, j, ratio,
+                                         getattr(st, "contact_mass", st.mass))
     a_n, b_n, q = (float(x) for x in form[int(st.material[i]), mj, :3])
     force = a_n * r_eff ** b_n * overlap ** q
     elastic = force * overlap / (q + 1.0)
@@ -154,13 +149,13 @@ def contact_loading(sim: Any, i: int, j: int, ratio: float) -> tuple[float, floa
 
 def overlap_advice(sim: Any, i: int, j: int, ratio: float) -> str:
     crit = contact_bound(sim, i, j, ratio)
-    too_soft = ("raise the Young's modulus, start gentler (lower insertion speeds or "
-                "heights, run.impact_speed), or raise guard.max_overlap_fraction if an "
-                "overlap that deep is acceptable.")
     if sim.dt < RESOLVED_FRACTION * crit:
         return (f"The time step is not the cause: dt = {sim.dt:.4g} s resolves this "
                 f"contact (its stability bound at that overlap is {crit:.3g} s). The "
-                f"contact is too soft for its load or the impact too hard: {too_soft}")
+                f"contact is too soft for its load or the impact too hard: raise the "
+                f"Young's modulus, start gentler (lower insertion speeds or heights, "
+                f"run.impact_speed), or raise guard.max_overlap_fraction if an overlap "
+                f"that deep is acceptable.")
     loading = contact_loading(sim, i, j, ratio)
     if loading is not None and loading[1] < QUASI_STATIC_FRACTION:
         force, kinetic = loading
