@@ -24,6 +24,11 @@ What the advice says depends on what tripped, so that it never contradicts itsel
   law's spring-dashpot form): a smaller dt does not lower the overlap a load holds (a
   servo lid pressing pellets of seed 004's soft materials stopped at 20 % with dt = 2e-5
   s and again with the 1.1e-5 s the advice then asked for), so the advice is the load's;
+* a wall contact deeper than the particle's radius (its centre behind the wall's surface):
+  the particle came through the wall, which only a step that moves it a good part of its
+  radius (more than ``guard.max_overlap_fraction``) does, then the advice is a dt; or it
+  reached the back of a one-sided wall round an edge (an infinite plane or box face, the
+  far side of a container it left), then the advice is the geometry's;
 * non-finite values and energy growth: a smaller time step (or a softer contact, which
   raises the stable time step), and for energy, the operations that put energy in.
 """
@@ -148,6 +153,8 @@ def contact_loading(sim: Any, i: int, j: int, ratio: float) -> tuple[float, floa
 
 
 def overlap_advice(sim: Any, i: int, j: int, ratio: float) -> str:
+    if j < 0 and ratio > 1.0:
+        return behind_wall_advice(sim, i, j)
     crit = contact_bound(sim, i, j, ratio)
     if sim.dt < RESOLVED_FRACTION * crit:
         return (f"The time step is not the cause: dt = {sim.dt:.4g} s resolves this "
@@ -169,6 +176,30 @@ def overlap_advice(sim: Any, i: int, j: int, ratio: float) -> str:
     return (f"The time step does not resolve this contact: at that overlap its stability "
             f"bound is {crit:.3g} s, and a dt below {RESOLVED_FRACTION * crit:.3g} s would "
             f"resolve it (now {sim.dt:.4g} s).")
+
+
+def behind_wall_advice(sim: Any, i: int, j: int) -> str:
+    """The advice when the centre of particle ``i`` lies behind the surface of wall
+    ``-1 - j`` (an overlap above its radius): the time step is the cause only if a step
+    moves the particle a good part of its radius."""
+    st = sim.state
+    limit = sim.study.guard.max_overlap_fraction
+    travel = float(np.linalg.norm(st.velocity[i])) * sim.dt / float(st.radius[i])
+    head = (f"Its centre lies behind the surface of {sim.walls[-1 - j].describe_head()} "
+            f"(the overlap exceeds its radius): it came through the wall or reached the "
+            f"wall's back round an edge or an open end. ")
+    if travel > limit:
+        crit = contact_bound(sim, i, j, limit)
+        return (head + f"It moves {travel:.2g} radii a step, enough to pass through: a dt "
+                f"below {RESOLVED_FRACTION * crit:.3g} s would resolve its contacts (now "
+                f"{sim.dt:.4g} s).")
+    return (head + f"It moves {travel:.2g} radii a step, too little to pass through in a "
+            f"step: the time step is not the cause. The wall takes particles on one "
+            f"side only (planes and box faces are infinite; a cylinder or cone with no "
+            f"open end is closed): one that leaves the container, over an open top or "
+            f"past where the wall was meant to end, meets it from behind. Give the "
+            f"container the extent the particles need, remove what leaves (an outlet or "
+            f"remove_zone operation), or use a mesh wall, which is two-sided.")
 
 
 def dt_advice(sim: Any) -> str:

@@ -12,10 +12,20 @@ Primitives: 0 is the lateral surface, then the optional flat cap at length_min (
 and the one at length_max ("top"), numbered in that order.
 
 For a point whose foot on the generator line lies within the segment the distance is
-signed (positive inside), so a sphere whose centre has crossed the wall is pushed back
-in. Beyond an end the closest point is the rim circle. A rim contact is dropped when the
-same rim point already counts as the contact with the cap there, so a sphere at a capped
-rim gets one contact, not two, as on a mesh.
+signed (positive inside). A closed wall (every finite end capped or narrowed to a point)
+has an outside no particle can reach but through the wall, so a sphere whose centre has
+crossed it is pushed back in. A wall with an open end (a hopper's outlet, a silo's open
+top) is a thin sheet that particles may pass around: one that left through the open end
+and came back against the outside (a pile under a hopper, an overflow falling down a
+bin) touches the outside, pushed off outwards, as on a two-sided mesh. (A centre that
+crossed the sheet itself would have overlapped it by its whole radius first, which the
+stability guard does not let a run reach.) Beyond an end the closest point is the rim
+circle, from either side. A rim contact is dropped when the same rim point already counts
+as the contact with the cap there, so a sphere at a capped rim gets one contact, not two,
+as on a mesh.
+
+``signed_distance`` keeps telling the particles' side (the inside) from the outside, for
+the set-up check, insertion and the gas grid's cut cells.
 """
 
 from __future__ import annotations
@@ -112,11 +122,13 @@ def _cap(t, rho, end, r_end, sign):
 
 
 @numba.njit(cache=True)
-def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, motion, k, out):
+def axisym_kernel(n, pos, radius, a, e, u, geo, caps, two_sided, wall, material, prim0,
+                  motion, k, out):
     """Contacts of the first ``n`` spheres with the lateral surface and the caps.
 
     ``caps`` (2,) holds the local primitive ids of the caps at length_min / length_max,
     -1 where there is none. Slot 0 is the lateral surface, slots 1, 2 the caps.
+    ``two_sided``: an end is open, so a centre on the outside touches the outside.
     """
     pa, wa, ma, pra, nrm, ova, pt, wv, wo = out  # once, outside the loops
     slope = geo[_SLOPE]
@@ -130,6 +142,7 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
     rim = np.zeros(3, np.int64)   # slot 0: rim end (0 none, 1, 2); caps: 1 when at rim
     accepted = np.zeros(3, np.bool_)
     order = np.zeros(3, np.int64)
+    outward = np.zeros(3, np.bool_)  # touching from the outside (two-sided walls)
     prim = np.zeros(3, np.int64)
     prim[1] = caps[0]
     prim[2] = caps[1]
@@ -137,8 +150,9 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
         r = radius[i]
         t, rho, hx, hy, hz = _meridian(pos, i, a, e, u)
         d, tq[0], rq[0], rim[0] = _lateral(t, rho, geo)
-        dist[0] = d
-        active[0] = r - d > 0.0
+        outward[0] = two_sided and d < 0.0  # (a rim distance is never negative)
+        dist[0] = -d if outward[0] else d
+        active[0] = r - dist[0] > 0.0
         for s in range(1, 3):
             active[s] = False
             if caps[s - 1] >= 0:
@@ -146,9 +160,10 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
                 r_end = geo[_R0] if s == 1 else geo[_R1]
                 sign = 1.0 if s == 1 else -1.0
                 d, tq[s], rq[s], at_rim = _cap(t, rho, end, r_end, sign)
-                dist[s] = d
+                outward[s] = two_sided and d < 0.0
+                dist[s] = -d if outward[s] else d
                 rim[s] = 1 if at_rim else 0
-                active[s] = r - d > 0.0
+                active[s] = r - dist[s] > 0.0
         if not (active[0] or active[1] or active[2]):
             continue
         # the mesh rule: take candidates nearest first, drop one whose closest point lies
@@ -195,6 +210,8 @@ def axisym_kernel(n, pos, radius, a, e, u, geo, caps, wall, material, prim0, mot
                     nx = sign * e[0]
                     ny = sign * e[1]
                     nz = sign * e[2]
+                if outward[s]:
+                    nx, ny, nz = -nx, -ny, -nz
             else:
                 # at a rim the normal is the direction from the rim point to the centre
                 de = (t - tq[s]) / dist[s]
@@ -255,6 +272,9 @@ class _AxisymmetricWall(RecordedPose, KernelWall):
             next_id += 1
         self._caps = np.array(caps, dtype=np.int64)
         self._n_primitives = next_id
+        # an open end: finite, uncapped and wider than a point (see the module notes)
+        self._two_sided = any(math.isfinite(length) and not capped and radius > 0.0
+                              for length, capped, radius in ((l0, bottom, r0), (l1, top, r1)))
 
     @property
     def n_primitives(self) -> int:
@@ -262,7 +282,7 @@ class _AxisymmetricWall(RecordedPose, KernelWall):
 
     def _run(self, n, pos, radius, start, out):
         return axisym_kernel(n, pos, radius, self._a, self._e, self._u, self._geo,
-                             self._caps, self.index, self.material_index,
+                             self._caps, self._two_sided, self.index, self.material_index,
                              self.primitive_offset, self.motion, start, out)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
@@ -329,7 +349,9 @@ class _AxisymmetricWall(RecordedPose, KernelWall):
         caps = [f"cap at {at(t)}" for t, cap in ((l0, self._caps[0]), (l1, self._caps[1]))
                 if cap >= 0]
         ends = ", ".join(caps) if caps else "open ends"
-        return f"{self.describe_head()}: {extent}, {shape}, {ends}; particles inside"
+        outside = (" (and on the outside: particles that pass around an open end are "
+                   "pushed off it)") if self._two_sided else ""
+        return f"{self.describe_head()}: {extent}, {shape}, {ends}; particles inside{outside}"
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)

@@ -93,6 +93,35 @@ def test_overlap_of_a_struck_contact_still_asks_for_a_smaller_dt():
     assert "loaded, not struck" not in text
 
 
+def _behind_a_wall(speed: float) -> SimpleNamespace:
+    """Particle 7 140 % into wall 'floor' (its centre behind the surface), at ``speed``;
+    dt 5e-7 s is half the contact's bound (1e-6 s)."""
+    sim = fake_sim(dt=5e-7, bound=1e-6)
+    wall = SimpleNamespace(name="floor", material_index=0,
+                           describe_head=lambda: "wall 'floor' (plane, material steel)")
+    sim.walls = [wall]
+    sim.wall_stats = np.array([1.0, 1.4, 0, -1])
+    sim.state.velocity[0, 2] = -speed
+    return sim
+
+
+def test_a_slow_particle_behind_a_wall_is_not_blamed_on_the_time_step():
+    # 0.1 m/s moves it 5e-5 of its 1 mm radius a step: it went round the wall, not through
+    # (the particles that passed an open-ended hopper's outlet and came back against its
+    # outside stopped so, told to take a dt ten times smaller)
+    text = diagnosis(_behind_a_wall(0.1))
+    assert "wall 'floor'" in text and "behind the surface" in text
+    assert "not the cause" in text and "one side only" in text and "mesh" in text
+    assert "a dt below" not in text and "does not resolve" not in text
+
+
+def test_a_fast_particle_behind_a_wall_asks_for_a_smaller_dt():
+    # 1000 m/s: half its radius a step
+    text = diagnosis(_behind_a_wall(1000.0))
+    assert "behind the surface" in text and "0.5 radii a step" in text
+    assert "a dt below 1e-07 s" in text and "not the cause" not in text
+
+
 def test_non_finite_values_ask_for_a_smaller_time_step():
     text = diagnosis(fake_sim(dt=2e-6, bound=1e-6, nan=True))
     assert "non-finite" in text and "first particle 9" in text

@@ -443,6 +443,62 @@ def test_flat_mesh_floor_matches_plane(write_study, tmp_path, case):
     np.testing.assert_allclose(mesh[:, 6:], plane[:, 6:], rtol=0, atol=1e-10)
 
 
+@pytest.mark.parametrize("shape", ["cylinder", "cone"])
+def test_sphere_outside_an_open_wall_bounces_off_its_outside(write_study, shape):
+    # a sphere that passed around the open end of a bin (or came up against a hopper from
+    # the pile below it) meets the wall's outside: the contact must be the one a plane
+    # there gives. Before, the centre outside counted as crossed (overlap > radius) and
+    # the guard stopped the run, blaming dt. Radial motion in the x-z meridian keeps the
+    # closest point on the generator, so the outside of the cylinder is the plane x = R
+    # and the cone's is its tangent plane along the generator.
+    radius, big = 0.005, 0.05
+    soft = {"density": 2500.0, "youngs_modulus": 1.0e7, "poissons_ratio": 0.25}
+    if shape == "cylinder":
+        wall = {"type": "cylinder", "name": "bin", "material": "grain", "radius": big,
+                "axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                "length_min": 0.0, "length_max": 0.1}
+        normal = np.array([1.0, 0.0, 0.0])
+        start, velocity = [big + radius + 0.006, 0.0, 0.12], [-0.5, 0.0, -2.0]
+    else:  # a hopper widening upwards, 0.02 m at z = 0 to 0.05 m at z = 0.1
+        wall = {"type": "cone", "name": "hopper", "material": "grain", "radius_min": 0.02,
+                "radius_max": big, "axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                "length_min": 0.0, "length_max": 0.1}
+        normal = np.array([0.1, 0.0, -0.03]) / math.hypot(0.1, 0.03)
+        # (the surface recedes 0.6 m/s as the sphere falls: it touches at z = 0.05 m)
+        start, velocity = [big + 0.02, 0.0, 0.11], [-1.0, 0.0, -2.0]
+    # (each starts beyond the top end, free space, outside the rim, moving down and in)
+    point_on = [big, 0.0, 0.1]  # the rim's meridian point: on the outside's plane
+    trajectories = {}
+    for kind, w in (("open wall", wall),
+                    ("plane", {"type": "plane", "name": "outside", "material": "grain",
+                               "point": point_on, "normal": normal.tolist()})):
+        data = base_study("outside", {"grain": soft},
+                          [{"materials": ["grain", "grain"], "restitution": 0.6,
+                            "friction": 0.4}], walls=[w])
+        data["particles"] = [{"type": "explicit", "material": "grain", "radius": radius,
+                              "positions": [start], "velocities": [velocity]}]
+        data["run"] = {"dt": 2e-5, "steps": 2500}
+        sim = build(write_study, data)
+        rows, touching = [], 0
+        for _ in range(sim.total_steps):
+            sim.step()
+            st = sim.state
+            below_rim = st.position[0, 2] < 0.1 - radius
+            touching += sim.wall_contact_count if below_rim else 0
+            rows.append(np.concatenate([st.position[0], st.velocity[0],
+                                        st.angular_velocity[0]]))
+        trajectories[kind] = (np.array(rows), touching)
+    got, n_wall = trajectories["open wall"]
+    want, n_plane = trajectories["plane"]
+    assert n_plane > 20, "the sphere never touched the outside"
+    assert n_wall == n_plane
+    # while it meets the plane's part below the rim, and while free, the same to round-off
+    # of the closest point (1e-12 m of a 5 mm sphere); after the bounce it flies off
+    # outwards, away from the plane's continuation beyond the rim
+    np.testing.assert_allclose(got[:, :6], want[:, :6], rtol=0, atol=1e-12)
+    assert got[-1, 3:6] @ normal > 0.1, "it did not bounce off outwards"
+
+
 # --------------------------------------------------------------------------- (f) guard
 
 

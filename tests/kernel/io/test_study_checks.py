@@ -263,7 +263,8 @@ def test_a_swapped_cone_says_it_narrows():
     assert right.describe() == (
         "wall 'hopper' (cone, material steel): axis z (at x = 0, y = 0) from z = 0 to "
         "z = 0.3 m, radius 0.05 m at z = 0 -> 0.2 m at z = 0.3 (widens towards +z), open "
-        "ends; particles inside")
+        "ends; particles inside (and on the outside: particles that pass around an open "
+        "end are pushed off it)")
     assert "radius 0.2 m at z = 0 -> 0.05 m at z = 0.3 (narrows towards +z)" in (
         swapped.describe())
 
@@ -281,7 +282,8 @@ def test_an_axis_pointing_down_counts_in_world_coordinates():
 def test_cylinder_box_plane_descriptions():
     cyl = _wall(CylinderWall, axis_point=(0, 0, 0), axis=(0.6, 0, 0.8), radius=0.05)
     assert "axis along (0.6, 0, 0.8) through (0, 0, 0)" in cyl.describe()
-    assert "infinite, radius 0.05 m, open ends; particles inside" in cyl.describe()
+    # infinite: no end to pass around, so nothing is said of the outside
+    assert cyl.describe().endswith("infinite, radius 0.05 m, open ends; particles inside")
     box = _wall(BoxWall, lower=(0, 0, 0), upper=(0.2, 0.1, 0.5), open_top=True)
     assert box.describe().endswith(
         ": x from 0 to 0.2, y from 0 to 0.1, z from 0 to 0.5 m (0.2 x 0.1 x 0.5 m), open at "

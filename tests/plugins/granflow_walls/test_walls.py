@@ -181,8 +181,14 @@ def segment_closest_2d(q, p0, p1):
 
 
 def axisym_oracle(a, e, l0, l1, r0, r1, bottom, top, pos, radius):
-    """Contacts of a cylinder / frustum from the 2-D meridian picture, separately coded."""
+    """Contacts of a cylinder / frustum from the 2-D meridian picture, separately coded.
+
+    With an open end (finite, uncapped, of radius > 0) the wall is a sheet touched from
+    either side: a signed distance below zero (the centre outside) is a contact from the
+    outside, its normal turned. Closed, the centre outside is one to push back in."""
     a, e = np.asarray(a, float), np.asarray(e, float) / np.linalg.norm(e)
+    two_sided = ((not bottom and math.isfinite(l0) and r0 > 0)
+                 or (not top and math.isfinite(l1) and r1 > 0))
     caps = []
     if bottom:
         caps.append((len(caps) + 1, l0, r0, +1.0))
@@ -206,6 +212,8 @@ def axisym_oracle(a, e, l0, l1, r0, r1, bottom, top, pos, radius):
             q2 = np.array([tc, r0])
             if tc == t:
                 d, n = r0 - rho, -h
+                if two_sided and d < 0:
+                    d, n = -d, -n
             else:
                 d = float(np.linalg.norm(mer - q2))
                 n = (c - to3d(q2)) / d
@@ -217,6 +225,8 @@ def axisym_oracle(a, e, l0, l1, r0, r1, bottom, top, pos, radius):
             if 0.0 < s < 1.0:
                 d = float((mer - p0) @ n2)
                 n = n2[0] * e + n2[1] * h
+                if two_sided and d < 0:
+                    d, n = -d, -n
             else:
                 d = float(np.linalg.norm(mer - q2))
                 n = (c - to3d(q2)) / d
@@ -226,6 +236,8 @@ def axisym_oracle(a, e, l0, l1, r0, r1, bottom, top, pos, radius):
             q2 = np.array([end, min(rho, r_end)])
             if rho <= r_end:
                 d, n = sign * (t - end), sign * e
+                if two_sided and d < 0:
+                    d, n = -d, -n
             else:
                 d = float(np.linalg.norm(mer - q2))
                 n = (c - to3d(q2)) / d
