@@ -359,8 +359,14 @@ def pore_case(voxels: int, navier_stokes: bool, reynolds: float | None,
     u = inflow if inflow is not None else reynolds * nu / d
     system = MacSystem(fluid, h, AIR_VISCOSITY, inlet_velocity=u)
     depth, forcing, newton = variant
+    def progress(solves: int, residual: float, gmres: int) -> None:
+        # a solve on 1e5 voxels takes minutes: one line per nonlinear residual
+        print(f"        solve {solves:>3d}  residual {residual:.2e}  GMRES {gmres:>6d}  "
+              f"cpu {time.process_time() - c0:8.1f} s", flush=True)
+
     res = system.solve(density=AIR_DENSITY if navier_stokes else None, convection=scheme,
-                       max_picard=100, anderson_depth=depth, forcing=forcing, newton=newton)
+                       max_picard=100, anderson_depth=depth, forcing=forcing, newton=newton,
+                       progress=progress)
     t1, c1 = time.perf_counter(), time.process_time()
     kind = (f"NS {scheme} Re_p {u * d / nu:.4g} (cell {u * h / nu:.3g}) anderson {depth} "
             f"forcing {forcing} newton {newton} ({res.newton_steps} steps)") \

@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -559,7 +560,9 @@ class MacSystem:
     def solve(self, density: float | None = None, picard_tolerance: float = 1e-6,
               max_picard: int = 60, convection: ConvectionScheme = "quick",
               relaxation: float = PICARD_RELAXATION, anderson_depth: int = ANDERSON_DEPTH,
-              forcing: float | None = FORCING, newton: bool = True) -> PoreFlowResult:
+              forcing: float | None = FORCING, newton: bool = True,
+              progress: Callable[[int, float, int], None] | None = None
+              ) -> PoreFlowResult:
         """The steady state (Stokes, or Navier-Stokes with ``density``).
 
         Navier-Stokes: from the Stokes solution, Picard (Oseen) steps, each the linear
@@ -572,7 +575,9 @@ class MacSystem:
         ``GMRES_TOLERANCE`` of ``|b|`` every time). The iteration stops when the relative
         residual of the full nonlinear equations at ``x`` (the system assembled about
         ``x`` itself, deferred correction included) is below ``picard_tolerance``, or
-        after ``max_picard`` linear solves."""
+        after ``max_picard`` linear solves. ``progress(solves, residual, gmres)``, when
+        given, is called at each nonlinear residual: the linear solves so far, the
+        residual, the GMRES iterations so far (a solve on 1e5 voxels takes minutes)."""
         if not 0.0 < relaxation <= 1.0:
             raise ValueError(f"relaxation {relaxation!r} is not in (0, 1]")
         if convection not in CONVECTION_SCHEMES:
@@ -619,6 +624,8 @@ class MacSystem:
             newton_start = NEWTON_START if newton else 0.0
             while True:
                 residuals.append(residual)
+                if progress is not None:
+                    progress(picard, residual, iterations)
                 converged = residual <= picard_tolerance
                 if converged or picard >= max_picard:
                     break

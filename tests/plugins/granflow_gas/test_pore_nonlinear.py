@@ -175,8 +175,15 @@ def test_accelerated_iteration_cut_short_is_flagged():
     fluid, h = bed_fluid(10)
     u = 100 * MU / (RHO * 0.0024)
     system = MacSystem(fluid, h, MU, inlet_velocity=u)
-    cut = system.solve(density=RHO, convection="quick", max_picard=4)
+    seen = []
+    cut = system.solve(density=RHO, convection="quick", max_picard=4,
+                       progress=lambda *args: seen.append(args))
     assert cut.picard_iterations == 4 and not cut.converged
+    # the progress callback saw each nonlinear residual as it came, with the solves and
+    # GMRES iterations so far
+    assert [r for _, r, _ in seen] == cut.picard_residuals
+    assert [k for k, _, _ in seen] == list(range(1, len(seen) + 1))
+    assert seen[-1][2] <= cut.iterations
     assert cut.residual > 1e-6
     assert full_residual(system, cut, RHO, "quick") == pytest.approx(cut.residual,
                                                                       rel=1e-6)
