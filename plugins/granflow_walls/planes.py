@@ -154,7 +154,10 @@ class BoxWall(_PlanesWall):
     Its primitives are the inward faces -x, +x, -y, +y, -z, +z (local ids 0..5; the +z
     face is left out with ``open_top``). Faces are treated as infinite planes, which is
     exact for particles inside the box; a sphere in a corner gets one contact per face it
-    overlaps, as it should in a concave corner.
+    overlaps, as it should in a concave corner. Above an open top the side faces go on
+    upwards: a particle thrown higher than the rim stays within the box's walls and
+    nothing leaves over the rim (a scene where particles must, an overflowing bin, needs
+    a mesh wall, which ends at its edges and is two-sided).
     """
 
     summary = "axis-aligned box container (optionally open at +z)"
@@ -211,7 +214,8 @@ class BoxWall(_PlanesWall):
     def describe(self) -> str:
         lo, hi = self.bounds()
         size = " x ".join(self.number_text(s) for s in hi - lo)
-        top = ", open at the top (+z)" if self.config.open_top else ""
+        top = (", open at the top (+z; its side faces go on upwards)"
+               if self.config.open_top else "")
         return (f"{self.describe_head()}: {self.bounds_text(lo, hi)} ({size} m){top}; "
                 f"particles inside")
 
