@@ -404,6 +404,19 @@ MESH_CASES = {
 }
 
 
+def _one_sphere_run(sim: Simulation, counted=lambda st: True) -> tuple[np.ndarray, int]:
+    """Step ``sim`` to its end: particle 0's position, velocity and spin after each step
+    (rows of 9), and its wall contacts summed over the steps where ``counted(state)``."""
+    rows, touching = [], 0
+    for _ in range(sim.total_steps):
+        sim.step()
+        st = sim.state
+        touching += sim.wall_contact_count if counted(st) else 0
+        rows.append(np.concatenate([st.position[0], st.velocity[0],
+                                    st.angular_velocity[0]]))
+    return np.array(rows), touching
+
+
 @pytest.mark.parametrize("case", list(MESH_CASES))
 def test_flat_mesh_floor_matches_plane(write_study, tmp_path, case):
     _write_floor_stl(tmp_path / "floor.stl", 0.05)
@@ -421,15 +434,7 @@ def test_flat_mesh_floor_matches_plane(write_study, tmp_path, case):
                               "angular_velocities": [spin]}]
         data["gravity"] = [0.0, 0.0, -9.81]
         data["run"] = {"dt": 2e-5, "steps": 300}
-        sim = build(write_study, data)
-        rows, touching = [], 0
-        for _ in range(sim.total_steps):
-            sim.step()
-            touching += sim.wall_contact_count
-            st = sim.state
-            rows.append(np.concatenate([st.position[0], st.velocity[0],
-                                        st.angular_velocity[0]]))
-        trajectories[kind] = (np.array(rows), touching)
+        trajectories[kind] = _one_sphere_run(build(write_study, data))
     plane, n_plane = trajectories["plane"]
     mesh, n_mesh = trajectories["mesh"]
     assert n_plane > 40, "the sphere never bounced"
@@ -478,16 +483,8 @@ def test_sphere_outside_an_open_wall_bounces_off_its_outside(write_study, shape)
         data["particles"] = [{"type": "explicit", "material": "grain", "radius": radius,
                               "positions": [start], "velocities": [velocity]}]
         data["run"] = {"dt": 2e-5, "steps": 2500}
-        sim = build(write_study, data)
-        rows, touching = [], 0
-        for _ in range(sim.total_steps):
-            sim.step()
-            st = sim.state
-            below_rim = st.position[0, 2] < 0.1 - radius
-            touching += sim.wall_contact_count if below_rim else 0
-            rows.append(np.concatenate([st.position[0], st.velocity[0],
-                                        st.angular_velocity[0]]))
-        trajectories[kind] = (np.array(rows), touching)
+        trajectories[kind] = _one_sphere_run(
+            build(write_study, data), counted=lambda st: st.position[0, 2] < 0.1 - radius)
     got, n_wall = trajectories["open wall"]
     want, n_plane = trajectories["plane"]
     assert n_plane > 20, "the sphere never touched the outside"
