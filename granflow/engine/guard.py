@@ -27,8 +27,9 @@ What the advice says depends on what tripped, so that it never contradicts itsel
 * a wall contact deeper than the particle's radius (its centre behind the wall's surface):
   the particle came through the wall, which only a step that moves it a good part of its
   radius (more than ``guard.max_overlap_fraction``) does, then the advice is a dt; or it
-  reached the back of a one-sided wall round an edge (an infinite plane or box face, the
-  far side of a container it left), then the advice is the geometry's;
+  reached the back of a one-sided wall (an infinite plane; the open cylinders, cones and
+  boxes are touched from their outside) past where it was meant to end, then the advice
+  is the geometry's;
 * non-finite values and energy growth: a smaller time step (or a softer contact, which
   raises the stable time step), and for energy, the operations that put energy in.
 """
@@ -195,11 +196,11 @@ def behind_wall_advice(sim: Any, i: int, j: int) -> str:
                 f"{sim.dt:.4g} s).")
     return (head + f"It moves {travel:.2g} radii a step, too little to pass through in a "
             f"step: the time step is not the cause. The wall takes particles on one "
-            f"side only (planes and box faces are infinite; a cylinder or cone with no "
-            f"open end is closed): one that leaves the container, over an open top or "
-            f"past where the wall was meant to end, meets it from behind. Give the "
-            f"container the extent the particles need, remove what leaves (an outlet or "
-            f"remove_zone operation), or use a mesh wall, which is two-sided.")
+            f"side only (a plane is infinite; a closed box, cylinder or cone has no way "
+            f"round): a particle that leaves the scene past where a plane was meant to "
+            f"end meets it from behind. Give the walls the extent the particles need, "
+            f"remove what leaves (an outlet or remove_zone operation), or use a mesh "
+            f"wall, which ends at its edges and is two-sided.")
 
 
 def dt_advice(sim: Any) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -17,6 +18,7 @@ from ._common import (
     Vec3,
     check_direction,
     check_vector,
+    emit,
     move_points,
     perpendicular,
     rigid_motion,
@@ -26,20 +28,39 @@ from .surfaces import Domain, Mesh, box_faces, plane_patch
 
 
 @numba.njit(cache=True)
-def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion, k, out):
+def planes_kernel(n, pos, radius, points, normals, open_box, wall, material, prim0, motion,
+                  k, out):
     """Contacts of the first ``n`` spheres with the half-spaces behind each plane.
 
     Plane f passes through ``points[f]`` with unit ``normals[f]`` pointing to the particle
     side; its local primitive id is f. The distance is signed, so a sphere whose centre has
     crossed the plane is still pushed back (overlap > radius).
+
+    ``open_box`` (3,): the edge lengths of an open-top box whose five faces (-x, +x, -y,
+    +y, -z) the planes are, else empty. A centre inside the box's volume gets the plane
+    contacts (exact there: each foot lies on its face); one outside it meets the faces as
+    finite rectangles (:func:`_outside_open_box`).
     """
     pa, wa, ma, pra, nrm, ova, pt, wv, wo = out  # once, outside the loops
     m = points.shape[0]
+    finite = open_box.shape[0] == 3
     for i in range(n):
         r = radius[i]
         cx = pos[i, 0]
         cy = pos[i, 1]
         cz = pos[i, 2]
+        if finite:
+            inside = True
+            for f in range(m):
+                d = ((cx - points[f, 0]) * normals[f, 0] + (cy - points[f, 1]) * normals[f, 1]
+                     + (cz - points[f, 2]) * normals[f, 2])
+                if d < 0.0 or (f == 4 and d > open_box[2]):
+                    inside = False
+            if not inside:
+                k = _outside_open_box(i, r, cx, cy, cz, points, normals, open_box, wall,
+                                      material, prim0, motion, k, pa, wa, ma, pra, nrm, ova,
+                                      pt, wv, wo)
+                continue
         for f in range(m):
             nx = normals[f, 0]
             ny = normals[f, 1]
@@ -77,25 +98,126 @@ def planes_kernel(n, pos, radius, points, normals, wall, material, prim0, motion
     return k
 
 
+@numba.njit(cache=True)
+def _on_face(q, f, sizes, tol):
+    """Does the box-frame point ``q`` lie on face ``f`` (0..4: -x, +x, -y, +y, -z)?"""
+    axis = f // 2
+    level = 0.0 if f % 2 == 0 else sizes[axis]
+    if abs(q[axis] - level) > tol:
+        return False
+    for a in range(3):
+        if a != axis and (q[a] < -tol or q[a] > sizes[a] + tol):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _outside_open_box(i, r, cx, cy, cz, points, normals, sizes, wall, material, prim0,
+                      motion, k, pa, wa, ma, pra, nrm, ova, pt, wv, wo):
+    """Contacts of sphere ``i``, its centre outside the volume of an open-top box (above
+    the rim, or outside the box after leaving over it), with the five faces as finite
+    rectangles met from either side: the closest point of each face and the normal from
+    it to the centre; nearest first, a contact whose closest point lies on a face already
+    taken (an edge or corner point two faces share) is dropped, so a sphere on the rim or
+    at an outside edge gets one contact, as on a mesh. Returns the next contact index."""
+    lo = points[0]   # the lower corner (face -x passes through it)
+    tol = 1e-12 * (sizes[0] + sizes[1] + sizes[2])
+    # box-frame coordinates of the centre along the inward normals of faces 0, 2, 4
+    u = np.zeros(3)
+    for a in range(3):
+        u[a] = ((cx - lo[0]) * normals[2 * a, 0] + (cy - lo[1]) * normals[2 * a, 1]
+                + (cz - lo[2]) * normals[2 * a, 2])
+    q = np.zeros((5, 3))
+    dist = np.zeros(5)
+    order = np.zeros(5, np.int64)
+    m = 0
+    for f in range(5):
+        axis = f // 2
+        for a in range(3):
+            q[f, a] = min(max(u[a], 0.0), sizes[a])
+        q[f, axis] = 0.0 if f % 2 == 0 else sizes[axis]
+        dd = 0.0
+        for a in range(3):
+            dd += (u[a] - q[f, a]) ** 2
+        dist[f] = math.sqrt(dd)
+        if r - dist[f] > 0.0:
+            # insertion sort, nearest first (ties: the lower face id)
+            y = m
+            while y > 0 and dist[order[y - 1]] > dist[f]:
+                order[y] = order[y - 1]
+                y -= 1
+            order[y] = f
+            m += 1
+    taken = np.zeros(5, np.bool_)
+    for x in range(m):
+        f = order[x]
+        shared = False
+        for g in range(5):
+            if taken[g] and _on_face(q[f], g, sizes, tol):
+                shared = True
+        taken[f] = not shared
+    for f in range(5):  # (written in face order, as every wall writes its contacts)
+        if not taken[f]:
+            continue
+        # the point and the normal in world coordinates
+        px, py, pz = lo[0], lo[1], lo[2]
+        dx = dy = dz = 0.0
+        for a in range(3):
+            ex, ey, ez = normals[2 * a, 0], normals[2 * a, 1], normals[2 * a, 2]
+            px += q[f, a] * ex
+            py += q[f, a] * ey
+            pz += q[f, a] * ez
+            w = u[a] - q[f, a]
+            dx += w * ex
+            dy += w * ey
+            dz += w * ez
+        if dist[f] > tol:
+            nx, ny, nz = dx / dist[f], dy / dist[f], dz / dist[f]
+        else:  # the centre on the face: its inward normal
+            nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
+        k = emit(k, pa, wa, ma, pra, nrm, ova, pt, wv, wo, i, wall, material, prim0 + f,
+                 nx, ny, nz, r - dist[f], px, py, pz, motion)
+    return k
+
 class _PlanesWall(RecordedPose, KernelWall):
     """Shared state: plane points (m, 3) and inward unit normals (m, 3)."""
 
     _points: np.ndarray
     _normals: np.ndarray
+    #: the edge lengths of an open-top box (its faces finite beyond its volume), else empty
+    _open_box: np.ndarray = np.zeros(0)
 
     @property
     def n_primitives(self) -> int:
         return self._points.shape[0]
 
     def _run(self, n, pos, radius, start, out):
-        return planes_kernel(n, pos, radius, self._points, self._normals, self.index,
+        return planes_kernel(n, pos, radius, self._points, self._normals, self._open_box,
+                             self.index,
                              self.material_index, self.primitive_offset, self.motion,
                              start, out)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance to the planes, negative on the far side of one; above an open box's
+        rim is free space (positive: the distance to the nearest face, as a rectangle)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         d = np.einsum("kmj,mj->km", p[:, None, :] - self._points[None, :, :], self._normals)
-        return d.min(axis=1)
+        out = d.min(axis=1)
+        if self._open_box.shape[0] == 3:
+            sizes = self._open_box
+            # box-frame coordinates along the inward normals of faces -x, -y, -z
+            u = (p - self._points[0]) @ self._normals[[0, 2, 4]].T
+            above = u[:, 2] > sizes[2]
+            if above.any():
+                ua = u[above]
+                nearest = np.full(len(ua), np.inf)
+                for f in range(5):
+                    axis = f // 2
+                    q = np.clip(ua, 0.0, sizes)
+                    q[:, axis] = 0.0 if f % 2 == 0 else sizes[axis]
+                    nearest = np.minimum(nearest, np.linalg.norm(ua - q, axis=1))
+                out[above] = nearest
+        return out
 
     def move(self, displacement, rotation=None, origin=None) -> None:
         rot, o, d = rigid_motion(displacement, rotation, origin)
@@ -152,12 +274,12 @@ class BoxWall(_PlanesWall):
     """An axis-aligned box container, particles inside.
 
     Its primitives are the inward faces -x, +x, -y, +y, -z, +z (local ids 0..5; the +z
-    face is left out with ``open_top``). Faces are treated as infinite planes, which is
-    exact for particles inside the box; a sphere in a corner gets one contact per face it
-    overlaps, as it should in a concave corner. Above an open top the side faces go on
-    upwards: a particle thrown higher than the rim stays within the box's walls and
-    nothing leaves over the rim (a scene where particles must, an overflowing bin, needs
-    a mesh wall, which ends at its edges and is two-sided).
+    face is left out with ``open_top``). For a centre inside the box the faces are
+    infinite planes, which is exact there; a sphere in a corner gets one contact per face
+    it overlaps, as it should in a concave corner. A closed box pushes a centre that has
+    crossed a face back in. An open box's faces end at the rim: a centre outside its
+    volume (above the rim, or outside the box after leaving over it) meets them as finite
+    rectangles from either side, one contact at a shared edge, as on a two-sided mesh.
     """
 
     summary = "axis-aligned box container (optionally open at +z)"
@@ -200,6 +322,8 @@ class BoxWall(_PlanesWall):
                 normals.append(normal)
         self._points = np.array(points)
         self._normals = np.array(normals)
+        if config.open_top:
+            self._open_box = hi - lo
         # kept for bounds() after the box has been moved (rotated boxes stay boxes)
         self._corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                                   for z in (lo[2], hi[2])])
@@ -214,8 +338,8 @@ class BoxWall(_PlanesWall):
     def describe(self) -> str:
         lo, hi = self.bounds()
         size = " x ".join(self.number_text(s) for s in hi - lo)
-        top = (", open at the top (+z; its side faces go on upwards)"
-               if self.config.open_top else "")
+        top = (", open at the top (+z; particles that leave over the rim meet the "
+               "outside)" if self.config.open_top else "")
         return (f"{self.describe_head()}: {self.bounds_text(lo, hi)} ({size} m){top}; "
                 f"particles inside")
 

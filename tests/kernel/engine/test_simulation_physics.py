@@ -448,20 +448,27 @@ def test_flat_mesh_floor_matches_plane(write_study, tmp_path, case):
     np.testing.assert_allclose(mesh[:, 6:], plane[:, 6:], rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("shape", ["cylinder", "cone"])
+@pytest.mark.parametrize("shape", ["cylinder", "cone", "box"])
 def test_sphere_outside_an_open_wall_bounces_off_its_outside(write_study, shape):
     # a sphere that passed around the open end of a bin (or came up against a hopper from
-    # the pile below it) meets the wall's outside: the contact must be the one a plane
-    # there gives. Before, the centre outside counted as crossed (overlap > radius) and
-    # the guard stopped the run, blaming dt. Radial motion in the x-z meridian keeps the
-    # closest point on the generator, so the outside of the cylinder is the plane x = R
-    # and the cone's is its tangent plane along the generator.
+    # the pile below it, or fell over the rim of an open box) meets the wall's outside:
+    # the contact must be the one a plane there gives. Before, the centre outside counted
+    # as crossed (overlap > radius) and the guard stopped the run, blaming dt (the box
+    # refused a sphere above its rim beside it, its faces being infinite). Radial motion
+    # in the x-z meridian keeps the closest point on the generator, so the outside of the
+    # cylinder and of the box is the plane x = R and the cone's its tangent plane along
+    # the generator.
     radius, big = 0.005, 0.05
     soft = {"density": 2500.0, "youngs_modulus": 1.0e7, "poissons_ratio": 0.25}
     if shape == "cylinder":
         wall = {"type": "cylinder", "name": "bin", "material": "grain", "radius": big,
                 "axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
                 "length_min": 0.0, "length_max": 0.1}
+        normal = np.array([1.0, 0.0, 0.0])
+        start, velocity = [big + radius + 0.006, 0.0, 0.12], [-0.5, 0.0, -2.0]
+    elif shape == "box":  # open at the top: its +x face is the plane x = 0.05 m
+        wall = {"type": "box", "name": "bin", "material": "grain", "open_top": True,
+                "lower": [-big, -big, 0.0], "upper": [big, big, 0.1]}
         normal = np.array([1.0, 0.0, 0.0])
         start, velocity = [big + radius + 0.006, 0.0, 0.12], [-0.5, 0.0, -2.0]
     else:  # a hopper widening upwards, 0.02 m at z = 0 to 0.05 m at z = 0.1

@@ -287,7 +287,8 @@ def test_cylinder_box_plane_descriptions():
     box = _wall(BoxWall, lower=(0, 0, 0), upper=(0.2, 0.1, 0.5), open_top=True)
     assert box.describe().endswith(
         ": x from 0 to 0.2, y from 0 to 0.1, z from 0 to 0.5 m (0.2 x 0.1 x 0.5 m), open at "
-        "the top (+z; its side faces go on upwards); particles inside")
+        "the top (+z; particles that leave over the rim meet the outside); particles "
+        "inside")
     roof = _wall(PlaneWall, point=(0, 0, 2.0), normal=(0, 0, -3))
     assert roof.describe().endswith("normal (0, 0, -1); particles on the side the normal "
                                     "points to (z < 2)")

@@ -180,6 +180,42 @@ def segment_closest_2d(q, p0, p1):
     return p0 + s * w, s
 
 
+def open_box_oracle(lo, hi, pos, radius):
+    """Contacts of an open-top, axis-aligned box: the plane contacts for a centre inside
+    its volume; outside it, each of the five faces as a finite rectangle (the point of
+    the face nearest the centre by clamping to the rectangle), met from either side, with
+    the walls' rule for a point two faces share."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    faces = []  # (local id, fixed axis, level)
+    for axis in range(3):
+        for level in (lo[axis], hi[axis]):
+            if not (axis == 2 and level == hi[2]):
+                faces.append((len(faces), axis, level))
+    points = [np.where(np.arange(3) == ax, lv, lo) for _, ax, lv in faces]
+    normals = [np.eye(3)[ax] * (1.0 if lv == lo[ax] else -1.0) for _, ax, lv in faces]
+    rows = []
+    for i, (c, r) in enumerate(zip(pos, radius, strict=True)):
+        if np.all(c >= lo) and np.all(c <= hi):
+            rows += [(i, *row[1:]) for row in plane_oracle(points, normals, [c], [r])]
+            continue
+
+        def on_face(f, q):
+            _, ax, lv = faces[f]
+            inplane = np.clip(q, lo, hi)
+            inplane[ax] = lv
+            return float(np.linalg.norm(q - inplane))
+
+        cands = []
+        for f, ax, lv in faces:
+            q = np.clip(c, lo, hi)
+            q[ax] = lv
+            d = float(np.linalg.norm(c - q))
+            if r - d > 0:
+                cands.append((d, f, (c - q) / d, q))
+        rows += [(i, f, n, r - d, q) for d, f, n, q in dedup(cands, on_face, r)]
+    return rows
+
+
 def axisym_oracle(a, e, l0, l1, r0, r1, bottom, top, pos, radius):
     """Contacts of a cylinder / frustum from the 2-D meridian picture, separately coded.
 
@@ -349,6 +385,51 @@ def test_box_kernel_matches_oracle_and_corner_gets_one_contact_per_face():
 
 AXIS = (0.2, -0.3, 1.0)
 ORIGIN = (0.1, 0.2, -0.3)
+
+def test_open_box_outside_its_volume_matches_oracle():
+    # spheres inside, above the rim and all round the box: inside its volume the plane
+    # contacts, outside it the faces as finite rectangles (before, the side faces went on
+    # upwards and a centre outside counted as having crossed them)
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([-1.0, 0.0, 0.5]), np.array([1.0, 1.5, 2.0])
+    wall = make(BoxWall, lower=tuple(lo), upper=tuple(hi), open_top=True)
+    pos = rng.uniform(lo - 0.5, hi + 0.5, (3000, 3))
+    radius = rng.uniform(0.05, 0.4, 3000)
+    got = detect(wall, pos, radius)
+    want = as_contacts(open_box_oracle(lo, hi, pos, radius), wall)
+    outside = ~np.all((pos >= lo) & (pos <= hi), axis=1)
+    assert np.isin(np.flatnonzero(outside), got["particle"]).sum() > 300
+    assert_same_contacts(got, want)
+    # on the rim from above, at an outside edge and below the floor: one contact each
+    spheres = np.array([[0.0, 0.02, 2.05],        # on the -y rim
+                        [-1.05, -0.05, 1.0],      # at the outside -x/-y edge
+                        [1.05, 1.55, 2.05],       # over the +x/+y top corner
+                        [0.3, 0.7, 0.45]])        # under the floor
+    got = detect(wall, spheres, np.full(4, 0.1))
+    np.testing.assert_array_equal(got["particle"], [0, 1, 2, 3])
+    np.testing.assert_allclose(got["point"], [[0.0, 0.0, 2.0], [-1.0, 0.0, 1.0],
+                                              [1.0, 1.5, 2.0], [0.3, 0.7, 0.5]], atol=TOL)
+    np.testing.assert_allclose(got["normal"][3], [0.0, 0.0, -1.0], atol=TOL)
+
+
+def test_moved_open_box_keeps_its_contacts():
+    # a rigid motion of the box and the spheres moves the contacts with them
+    rng = np.random.default_rng(6)
+    lo, hi = np.array([-1.0, 0.0, 0.5]), np.array([1.0, 1.5, 2.0])
+    pos = rng.uniform(lo - 0.5, hi + 0.5, (800, 3))
+    radius = rng.uniform(0.05, 0.4, 800)
+    wall = make(BoxWall, lower=tuple(lo), upper=tuple(hi), open_top=True)
+    before = detect(wall, pos, radius)
+    rot = rigid(rng)
+    origin, shift = np.array([0.2, -0.3, 0.1]), np.array([0.5, 1.0, -2.0])
+    wall.move(shift, rot, origin)
+    moved = detect(wall, (pos - origin) @ rot.T + origin + shift, radius)
+    for f in ("particle", "primitive", "overlap"):
+        np.testing.assert_allclose(moved[f], before[f], atol=1e-12)
+    np.testing.assert_allclose(moved["normal"], before["normal"] @ rot.T, atol=1e-12)
+    np.testing.assert_allclose(moved["point"], (before["point"] - origin) @ rot.T + origin
+                               + shift, atol=1e-12)
+
 
 AXISYM_CASES = [
     # (cls, fields, (l0, l1, r0, r1))
@@ -728,6 +809,14 @@ def test_signed_distance(tmp_path):
     np.testing.assert_allclose(plane.signed_distance(p), [0.5, -0.25, 0.2, 0.5, 1.5], atol=TOL)
     np.testing.assert_allclose(box.signed_distance(p), [0.5, -0.25, 0.1, -1.0, -0.5],
                                atol=TOL)
+    # open at the top: above the rim is free space, the distance to the nearest rim edge
+    # (inside the footprint, 0.5 m up and 0.5 m in: hypot) or corner
+    open_box = make(BoxWall, lower=(0, 0, 0), upper=(1, 1, 1), open_top=True)
+    q = np.concatenate([p, [[1.2, 0.5, 1.1], [1.2, 1.3, 1.4], [0.5, 0.1, 1.0 + 1e-9]]])
+    np.testing.assert_allclose(open_box.signed_distance(q),
+                               [0.5, -0.25, 0.1, -1.0, math.hypot(0.5, 0.5),
+                                math.hypot(0.2, 0.1), math.sqrt(0.2**2 + 0.3**2 + 0.4**2),
+                                0.1], atol=1e-8)
     np.testing.assert_allclose(cyl.signed_distance(p), [0.5, -0.25, 0.1, -1.0, -0.5],
                                atol=TOL)
     # cone: radius 0.3 + 0.3 t; perpendicular distance to the slanted generator
