@@ -131,6 +131,7 @@ class _Progress:
     ETA_AFTER = 2.0
     WINDOW = 10.0
     LOG_EVERY = 10.0
+    BUSY_EVERY = 2.0
 
     def __init__(self, sim, stream=None) -> None:
         self.sim = sim
@@ -140,6 +141,7 @@ class _Progress:
         self.tty = self.stream.isatty()
         self._marks: list[tuple[float, int]] = [(self.t0, sim.step_count)]
         self._logged = -math.inf
+        self._busy_logged = -math.inf
         self._bar = None
         if self.tty:
             from rich.console import Console
@@ -174,6 +176,20 @@ class _Progress:
         ke = sum(sim.kinetic_energy)
         return (f"t = {sim.time:.4g} s  {rate:,.0f} steps/s  {eta}  {sim.state.n} particles"
                 f"  {sim.contact_count} contacts  KE {ke:.3g} J")
+
+    def busy(self, text: str) -> None:
+        """What a plugin busy for minutes inside a step says it is doing: beside the
+        status on a terminal, a line of its own in a log (at most one every
+        ``BUSY_EVERY`` seconds)."""
+        if self._bar is not None:
+            self._bar.update(self._task, description=f"{self.status(self.sim)}  ({text})",
+                             refresh=True)
+            return
+        now = time.perf_counter()
+        if now - self._busy_logged >= self.BUSY_EVERY:
+            self._busy_logged = now
+            self.stream.write(f"  {text}\n")
+            self.stream.flush()
 
     def __call__(self, sim) -> None:
         if self._bar is not None:
@@ -231,6 +247,7 @@ def run(
     typer.echo(f"{sim.state.n} particles, {len(sim.walls)} walls, {sim.total_steps} steps "
                f"of {sim.dt:.4g} s (setup incl. compilation {setup:.1f} s)", err=True)
     progress = None if quiet else _Progress(sim)
+    sim.on_busy = None if progress is None else progress.busy
     stop = _StopBetweenSteps(progress)
     try:
         with stop:
@@ -267,6 +284,7 @@ def run(
         f"{summary['contacts']} particle contacts, {summary['wall_contacts']} wall "
         f"contacts at the end; {summary['neighbour_builds']} neighbour builds")
     _accuracy_lines(sim)
+    _analysis_notes(sim.analyses)
     if summary["output"]:
         typer.echo(f"wrote {summary['output']}")
 
@@ -397,10 +415,19 @@ def analyse(
         done[:] = [k, n]
         stopper(None)
 
+    said = [-math.inf]
+
+    def busy(text: str) -> None:
+        # a pore-flow solve of minutes on one frame: a line now and then
+        now = time.perf_counter()
+        if now - said[0] >= _Progress.BUSY_EVERY:
+            said[0] = now
+            typer.echo(f"  frame {done[0] + 1}: {text}", err=True)
+
     try:
         with stopper:
             result = analyse_trajectory(trajectory, analyses, output,
-                                        progress=between_frames)
+                                        progress=between_frames, busy=busy)
     except StudyError as exc:
         _fail(str(exc))
     except (ValueError, OSError, PluginError) as exc:
@@ -416,6 +443,7 @@ def analyse(
     for group, records in result["records"].items():
         why = result["empty"].get(group)
         typer.echo(f"  {group}: {records} records" + (f" ({why})" if why else ""))
+    _analysis_notes(result["analyses"])
     typer.echo(f"wrote {result['path']}")
 
 
@@ -536,6 +564,11 @@ def accuracy(
 def _notes(lines: list[str]) -> None:
     for line in lines:
         typer.secho(f"note: {line}", fg=typer.colors.YELLOW, err=True)
+
+
+def _analysis_notes(analyses: list) -> None:
+    """Each analysis' notes on its records (``Analysis.notes``), each line once."""
+    _notes(list(dict.fromkeys(line for a in analyses for line in getattr(a, "notes", []))))
 
 
 @app.command()

@@ -103,6 +103,9 @@ class Simulation:
         self.output = Recorder()
         #: overlap, Coulomb share, dt fractions and the energy balance of the run
         self.accuracy = RunAccuracy()
+        #: who shows what a plugin busy for minutes inside a step is doing (the CLI's
+        #: progress display; see ParticleView.busy); None: nobody
+        self.on_busy: Callable[[str], None] | None = None
 
     # ------------------------------------------------------------------ setup
     @classmethod

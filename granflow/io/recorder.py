@@ -444,4 +444,5 @@ def particle_view(sim: Any) -> ParticleView:
         material_names=tuple(sim.materials.names), density=sim.materials.density,
         wall_names=tuple(w.name for w in sim.walls), wall_force=sim.wall_force,
         gravity=sim.gravity, inserted_at=st.live("inserted_at"), sim=sim,
-        body=st.live("body"), fields={name: st.live(name) for name in st.extra_fields})
+        body=st.live("body"), fields={name: st.live(name) for name in st.extra_fields},
+        busy=getattr(sim, "on_busy", None))

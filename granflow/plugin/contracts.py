@@ -25,7 +25,7 @@ Conventions shared by every kernel:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
@@ -819,6 +819,10 @@ class ParticleView:
     #: by name, (n,) or (n, width): during a run every registered field, after the fact
     #: those written to the trajectory (registered with ``units``)
     fields: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: for a computation of minutes (a pore-flow solve): ``busy(text)`` says what it is
+    #: doing now, one short line; the CLI shows it beside its progress (``granflow run``)
+    #: or as a line (``granflow analyse``). None: nobody listens
+    busy: Callable[[str], None] | None = None
 
     @property
     def n(self) -> int:
@@ -850,6 +854,10 @@ class Analysis(Plugin):
 
     def __init__(self, config: AnalysisConfig) -> None:
         self.config = config
+        #: what a user must be told about the records (a solve that stopped before its
+        #: tolerance): ``compute`` appends a line, ``granflow run`` and ``granflow
+        #: analyse`` print each once at their end
+        self.notes: list[str] = []
 
     @property
     def group(self) -> str:

@@ -192,10 +192,14 @@ def default_output(trajectory: Path) -> Path:
 
 def analyse_trajectory(trajectory: str | Path, analyses: str | Path,
                        output: str | Path | None = None,
-                       progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                       progress: Callable[[int, int], None] | None = None,
+                       busy: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the analyses of the file ``analyses`` on the frames of ``trajectory`` and write
     a copy of it with their groups to ``output`` (default :func:`default_output`).
-    Returns ``{"path": output, "records": {group: count}}``."""
+    ``progress(frames done, frames)`` after each frame; ``busy`` is what the frames'
+    views pass on (:attr:`ParticleView.busy`).
+    Returns ``{"path": output, "records": {group: count}, "empty": {group: why no
+    record}, "analyses": the analyses run (their ``notes``)}``."""
     trajectory = Path(trajectory)
     if not trajectory.is_file():
         raise ValueError(f"{trajectory}: no such file")
@@ -233,6 +237,7 @@ def analyse_trajectory(trajectory: str | Path, analyses: str | Path,
             ds.sync()
             for k, t in enumerate(traj.frames):
                 view = traj.view(int(t))
+                view.busy = busy
                 for a, trigger, stream in streams:
                     if trigger is None or trigger.fires(view.step, view.time, traj.dt):
                         stream.append(view.time, view.step, a.compute(view))
@@ -251,7 +256,7 @@ def analyse_trajectory(trajectory: str | Path, analyses: str | Path,
     finally:
         traj.close()
     return {"path": out, "records": {s.name: s.records for _, _, s in streams},
-            "empty": empty}
+            "empty": empty, "analyses": found}
 
 
 def _when_text(when: Any) -> str:

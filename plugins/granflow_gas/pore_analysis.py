@@ -265,10 +265,29 @@ class PoreFlow(Analysis):
                                inlet_velocity=cfg.superficial_velocity)
         except ClosedBedError:
             system = None       # a clogged bed: no flow, an infinite pressure drop
+        busy = view.busy
+        flow = "Navier-Stokes" if cfg.navier_stokes else "Stokes"
+        if busy is not None and system is not None:
+            busy(f"{self.group}: {flow} on {fluid.size:,} voxels ({system.n_unknowns:,} "
+                 f"unknowns)")
+
+        def progress(solves: int, residual: float, gmres: int) -> None:
+            busy(f"{self.group}: {flow} on {fluid.size:,} voxels, linear solve "
+                 f"{solves}, residual {residual:.1e} (to {cfg.picard_tolerance:g})")
+
         res = None if system is None else system.solve(
             density=cfg.gas.density if cfg.navier_stokes else None,
             picard_tolerance=cfg.picard_tolerance, max_picard=cfg.max_picard,
-            convection=cfg.convection, relaxation=cfg.relaxation)
+            convection=cfg.convection, relaxation=cfg.relaxation,
+            progress=None if busy is None else progress)
+        if res is not None and not res.converged:
+            why = ("a linear solve failed" if res.linear_solve_failed
+                   else f"raise max_picard (now {cfg.max_picard}) or picard_tolerance")
+            self.notes.append(
+                f"{self.group}: at t = {view.time:.6g} s the {flow} solve stopped at the "
+                f"residual {res.residual:.2g}, above its tolerance {cfg.picard_tolerance:g}"
+                f", after {res.picard_iterations} linear solves (the record says "
+                f"converged 0): {why}")
         connected = connected_effective(fluid)
         swept = sweep_effective(fluid)
         chosen = swept if cfg.mdct_voids == "sweep" else connected

@@ -58,3 +58,22 @@ def test_a_terminal_gets_a_rich_bar_redrawn_in_place() -> None:
     # the bar keeps its 20 cells on a terminal narrower than bar and text (80 columns
     # here): the text goes on below
     assert "━" * 20 in out
+
+
+def test_what_a_busy_plugin_says_shows_beside_the_status() -> None:
+    # a log: a line of its own, at most one every BUSY_EVERY seconds
+    log = io.StringIO()
+    progress = _Progress(fake_sim(0), stream=log)
+    for k in range(5):
+        progress.busy(f"pore_flow: linear solve {k + 1}")
+    assert log.getvalue() == "  pore_flow: linear solve 1\n"
+    progress.BUSY_EVERY = 0.0
+    progress.busy("pore_flow: linear solve 6")
+    assert log.getvalue().endswith("  pore_flow: linear solve 6\n")
+    # a terminal: beside the status on the bar's line
+    tty = FakeTerminal()
+    progress = _Progress(fake_sim(0), stream=tty)
+    progress.busy("pore_flow: linear solve 3")
+    progress.finish()
+    out = tty.getvalue()
+    assert "(pore_flow: linear solve 3)" in out and "1350 particles" in out

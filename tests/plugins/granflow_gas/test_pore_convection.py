@@ -324,6 +324,42 @@ def test_analysis_passes_the_scheme_and_names_bad_values():
         PoreFlow.Config(**base, relaxation=0.0)
 
 
+def test_analysis_says_what_its_solve_is_doing():
+    """A solve of minutes inside a run says where it is: ``pore_flow`` passes a line per
+    nonlinear residual to the view's ``busy`` (the CLI shows it), and with nobody
+    listening (``busy`` None) computes the same record."""
+    from test_porous_bed import random_bed, view_of
+
+    from granflow_gas import PoreFlow
+
+    pos = random_bed(40, 0.0012, [0, 0, 0], [0.01] * 3, seed=2)
+    config = PoreFlow.Config(type="pore_flow", region={"lower": [0, 0, 0],
+                                                         "upper": [0.01] * 3},
+                             voxel_size=0.001, superficial_velocity=0.05,
+                             navier_stokes=True)
+    lines: list[str] = []
+    records = []
+    for busy in (lines.append, None):
+        analysis = PoreFlow(config)
+        view = view_of(pos, np.full(40, 0.0012))
+        view.busy = busy
+        analysis.declare(view)
+        records.append(analysis.compute(view))
+    # what it is set to solve, then a line per nonlinear residual
+    assert len(lines) == 1 + records[0]["picard_iterations"]
+    assert lines[0].startswith("pore_flow: Navier-Stokes on ") and "unknowns)" in lines[0]
+    assert "linear solve 1," in lines[1] and "(to 1e-06)" in lines[-1]
+    assert records[0]["pressure_drop"] == records[1]["pressure_drop"]
+    assert analysis.notes == []  # converged: nothing to tell
+    # stopped short of its tolerance: a note for the user, beside the record's flag
+    short = PoreFlow(config.model_copy(update={"max_picard": 3}))
+    view = view_of(pos, np.full(40, 0.0012))
+    short.declare(view)
+    assert short.compute(view)["converged"] == 0
+    assert len(short.notes) == 1 and "stopped at the residual" in short.notes[0]
+    assert "after 3 linear solves" in short.notes[0] and "max_picard (now 3)" in short.notes[0]
+
+
 def test_upwind_numerical_viscosity_raises_the_pressure_drop():
     """Through the 40-sphere bed at Re 20 the first-order upwind solution has the higher
     pressure drop (its numerical viscosity |u| h / 2 acts like extra viscosity growing
