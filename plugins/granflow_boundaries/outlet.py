@@ -101,6 +101,22 @@ CIRCLE, RECTANGLE = 0, 1
 
 
 @numba.njit(cache=True)
+def mark_outflow(n, pos, radius, point, normal, drop, mask):
+    """``mask[i]`` = whether the centre of sphere i is more than ``radius[i] + drop``
+    below the plate (through ``point``, unit ``normal`` to the particles' side), for the
+    first ``n``; returns how many are. One pass, every step: the heights alone, not the
+    in-plane coordinates (which only the few removed need)."""
+    count = 0
+    for i in range(n):
+        d = ((pos[i, 0] - point[0]) * normal[0] + (pos[i, 1] - point[1]) * normal[1]
+             + (pos[i, 2] - point[2]) * normal[2])
+        below = d < -(radius[i] + drop)
+        mask[i] = below
+        count += below
+    return count
+
+
+@numba.njit(cache=True)
 def outlet_plane_kernel(n, pos, radius, point, normal, uax, vax, kinds, geom, is_open, wall,
                         material, prim0, motion, k, out):
     """Contacts of the first ``n`` spheres with a thin plate that has openings.
@@ -307,6 +323,16 @@ class OutletPlaneWall(BufferWall):
     def set_open(self, name: str, state: bool) -> None:
         self.is_open[self.opening_index(name)] = 1 if state else 0
 
+    @property
+    def plate_point(self) -> np.ndarray:
+        """A point of the plate now [m] (the configured point, moved with the wall)."""
+        return self._point
+
+    @property
+    def plate_normal(self) -> np.ndarray:
+        """The plate's unit normal now, towards the particles' side."""
+        return self._normal
+
     def plane_coordinates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                               np.ndarray]:
         """(d, u, v) of ``points`` (k, 3): height over the plate and in-plane coordinates."""
@@ -405,6 +431,8 @@ class Outlet(Operation):
         #: (time, mass) of every step that removed something
         self.events: list[tuple[float, float]] = []
         self._last_frame = (0.0, 0.0)
+        #: which particles are below the plate this step (grown as particles come)
+        self._mask = np.zeros(max(sim.state.n, 1024), dtype=np.bool_)
         self._stream = open_stream(sim, self, "outflow_" + plain_name(c.wall),
                                    *self._declaration(sim))
 
@@ -481,8 +509,12 @@ class Outlet(Operation):
         st = sim.state
         if st.n == 0:
             return
-        d, _, _ = wall.plane_coordinates(st.position[: st.n])
-        self._remove(sim, d < -(st.radius[: st.n] + c.drop))
+        if len(self._mask) < st.n:
+            self._mask = np.zeros(max(st.n, 2 * len(self._mask)), dtype=np.bool_)
+        mask = self._mask[: st.n]
+        if mark_outflow(st.n, st.position, st.radius, wall.plate_point, wall.plate_normal,
+                        float(c.drop), mask):
+            self._remove(sim, mask.copy())
 
     def _cut(self, sim: Any, closing: list[int]) -> None:
         st = sim.state

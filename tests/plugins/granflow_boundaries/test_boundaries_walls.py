@@ -166,6 +166,30 @@ def test_outlet_plane_moves_and_reports_wall_velocity():
     assert np.allclose(c["wall_vel"][0], [-1.9, 0.0, 0.0], atol=TOL)
 
 
+def test_outflow_marking_matches_the_heights():
+    """The outlet's every-step pass (``mark_outflow``) against its definition from the
+    wall's own plane coordinates: a centre more than r + drop below the plate, on a
+    tilted, moved plate (to round-off of the height: no sphere within 1e-12 m of it)."""
+    from granflow_boundaries.outlet import mark_outflow
+
+    rng = np.random.default_rng(8)
+    wall = OutletPlaneWall(OutletPlaneWall.Config(
+        type="outlet_plane", name="floor", material="steel", point=(0.1, -0.2, 0.3),
+        normal=(0.2, 0.1, 0.9)), Path("."))
+    wall.move(np.array([0.0, 0.05, -0.1]))
+    pos = rng.uniform(-1.0, 1.0, (2000, 3))
+    radius = rng.uniform(0.01, 0.2, 2000)
+    drop = 0.05
+    d, _, _ = wall.plane_coordinates(pos)
+    want = d < -(radius + drop)
+    assert np.abs(d + radius + drop).min() > 1e-12 and 100 < want.sum() < 1900
+    mask = np.ones(2010, dtype=np.bool_)  # longer than n: only the first n are written
+    count = mark_outflow(2000, pos, radius, wall.plate_point, wall.plate_normal, drop, mask)
+    assert count == want.sum()
+    np.testing.assert_array_equal(mask[:2000], want)
+    assert mask[2000:].all()
+
+
 def test_outlet_plane_config_errors():
     with pytest.raises(ValidationError, match="overlap"):
         OutletPlaneWall.Config(name="w", material="m", point=[0, 0, 0], normal=[0, 0, 1],
