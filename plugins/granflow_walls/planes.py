@@ -179,6 +179,7 @@ def _outside_open_box(i, r, cx, cy, cz, points, normals, sizes, wall, material, 
                  nx, ny, nz, r - dist[f], px, py, pz, motion)
     return k
 
+
 class _PlanesWall(RecordedPose, KernelWall):
     """Shared state: plane points (m, 3) and inward unit normals (m, 3)."""
 
