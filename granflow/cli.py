@@ -284,6 +284,9 @@ def run(
         f"{summary['contacts']} particle contacts, {summary['wall_contacts']} wall "
         f"contacts at the end; {summary['neighbour_builds']} neighbour builds")
     _accuracy_lines(sim)
+    hint = skin_advice(summary, sim.neighbours.skin, _largest_skin(sim))
+    if hint:
+        _notes([hint])
     _analysis_notes(sim.analyses)
     if summary["output"]:
         typer.echo(f"wrote {summary['output']}")
@@ -564,6 +567,40 @@ def accuracy(
 def _notes(lines: list[str]) -> None:
     for line in lines:
         typer.secho(f"note: {line}", fg=typer.colors.YELLOW, err=True)
+
+
+#: neighbour builds taking at least this share of the time loop earn a note on the skin
+BUILD_SHARE_NOTE = 0.15
+
+
+def _largest_skin(sim) -> float:
+    """The largest skin the study allows [m]: a periodic period must hold twice the ghost
+    reach, 2 x the largest radius + skin (infinite without periodic axes)."""
+    if sim.periodic is None:
+        return math.inf
+    return 0.5 * float(min(sim.periodic.length)) - (sim.ghost_reach - sim.neighbours.skin)
+
+
+def skin_advice(summary: dict, skin: float, largest: float = math.inf) -> str | None:
+    """A note when neighbour builds took a large share of the run's time loop: the skin
+    is small for how fast the particles move (a falling stream rebuilds every few steps),
+    and a larger one (up to ``largest``, what a periodic period allows) rebuilds less
+    often at the price of more listed pairs. None when the builds took less than
+    ``BUILD_SHARE_NOTE`` of it (or the run was too short to say)."""
+    builds, wall = summary.get("run_builds", 0), summary.get("wall_seconds", 0.0)
+    if builds < 50 or not wall > 1.0:
+        return None
+    share = summary.get("build_seconds", 0.0) / wall
+    if share < BUILD_SHARE_NOTE:
+        return None
+    head = (f"neighbour builds took {100 * share:.0f} % of the time loop ({builds} builds, "
+            f"one every {summary['steps'] / builds:.3g} steps, run.skin = {skin:.3g} m): "
+            f"the particles move fast for that skin. ")
+    if largest < 1.1 * skin:
+        return head + (f"The periodic period allows no larger skin (at most {largest:.3g} "
+                       f"m: twice the largest radius plus the skin must fit twice in it)")
+    return head + (f"A larger skin rebuilds less often but lists more pairs; compare a "
+                   f"short run with --set run.skin={min(2 * skin, largest):.3g}")
 
 
 def _analysis_notes(analyses: list) -> None:

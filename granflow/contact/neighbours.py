@@ -32,6 +32,9 @@ class NeighbourList:
         self.row_start = np.zeros(1, np.int64)
         self.col = np.zeros(0, np.int64)
         self.builds = 0
+        #: wall time [s] spent rebuilding (with the walls' candidates) in this process:
+        #: for the closing summary's advice on the skin, never for a result
+        self.build_seconds = 0.0
         #: changes whenever the pair list does (builds and re-indexing)
         self.version = 0
         #: name -> (m, width) per-pair arrays carried across rebuilds

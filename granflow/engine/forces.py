@@ -32,6 +32,7 @@ set it): ``"wall_torque"`` runs the wall kernel a second time to split each wall
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -74,12 +75,14 @@ def update_contact_search(sim: Any, max_displacement_sq: float | None) -> None:
     nl = sim.neighbours
     pbc = sim.periodic
     if nl.needs_build or nl.moved_too_far(st, max_displacement_sq):
+        started = time.perf_counter()
         if pbc is not None:
             # inserted or grown particles may need a deeper ghost layer
             reach = 2.0 * float(st.radius[: st.n].max(initial=0.0)) + nl.skin  # none yet: 0
             pbc.rebuild(st, max(reach, sim.ghost_reach))
         nl.build(st, pbc)
         wall_candidates(sim)
+        nl.build_seconds += time.perf_counter() - started
     elif pbc is not None:
         pbc.update(st)
 

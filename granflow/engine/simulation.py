@@ -294,6 +294,8 @@ class Simulation:
         t0 = _time.perf_counter()
         last = t0
         start_step = self.step_count
+        builds_before = self.neighbours.builds
+        build_seconds_before = self.neighbours.build_seconds
         particle_steps = 0
         try:
             while self.step_count < self.total_steps:
@@ -316,6 +318,9 @@ class Simulation:
             "contacts": self.contact_count,
             "wall_contacts": self.wall_contact_count,
             "neighbour_builds": self.neighbours.builds,
+            # this run's (since a resume: the part run now), for the advice on the skin
+            "run_builds": self.neighbours.builds - builds_before,
+            "build_seconds": self.neighbours.build_seconds - build_seconds_before,
             "output": str(self.output.path) if self.output.path else None,
         }
 

@@ -77,3 +77,24 @@ def test_what_a_busy_plugin_says_shows_beside_the_status() -> None:
     progress.finish()
     out = tty.getvalue()
     assert "(pore_flow: linear solve 3)" in out and "1350 particles" in out
+
+
+def test_a_run_whose_builds_dominate_gets_a_note_on_the_skin() -> None:
+    from granflow.cli import skin_advice
+
+    summary = {"steps": 25_000, "wall_seconds": 12.0, "run_builds": 3_600,
+               "build_seconds": 4.2}
+    note = skin_advice(summary, 0.0015)
+    assert note is not None and "took 35 % of the time loop" in note
+    assert "3600 builds, one every 6.94 steps, run.skin = 0.0015 m" in note
+    assert "--set run.skin=0.003" in note
+    # P1's share (244 builds, ~3 % of its loop), a run too short to say, a resumed
+    # run's few builds: no note
+    assert skin_advice({**summary, "build_seconds": 0.9}, 0.0015) is None
+    assert skin_advice({**summary, "wall_seconds": 0.5, "build_seconds": 0.4}, 0.0015) is None
+    assert skin_advice({**summary, "run_builds": 20}, 0.0015) is None
+    # a periodic period that allows no larger skin says so instead
+    note = skin_advice(summary, 0.001, largest=0.00105)
+    assert "allows no larger skin (at most 0.00105 m" in note and "--set" not in note
+    # (Adema's slot: 1 mm of the 1.2 mm its 6 cm period allows)
+    assert "--set run.skin=0.0012" in skin_advice(summary, 0.001, largest=0.0012)
