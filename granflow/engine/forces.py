@@ -362,10 +362,21 @@ def wall_candidates(sim: Any) -> None:
             if needed <= probe.capacity:
                 break
             probe.allocate(2 * needed)
-        sim.candidates.append(np.unique(probe.particle[: probe.count]))
+        sim.candidates.append(_distinct(probe.particle[: probe.count]))
     # what detect_walls gathers the candidates' positions and radii into each step
     sim.candidate_buffers = [(np.empty((len(c), 3)), np.empty(len(c)))
                              for c in sim.candidates]
+
+
+def _distinct(particles: np.ndarray) -> np.ndarray:
+    """The distinct particle indices of a wall's contacts, ascending. The built-in walls
+    write their contacts in particle order, so dropping repeats suffices (np.unique's
+    sort was a third of a build's wall candidates in a silo); another order is sorted."""
+    if len(particles) > 1 and not (particles[1:] >= particles[:-1]).all():
+        return np.unique(particles)
+    keep = np.ones(len(particles), dtype=bool)
+    keep[1:] = particles[1:] != particles[:-1]
+    return particles[keep]
 
 
 def detect_walls(sim: Any) -> WallContacts:

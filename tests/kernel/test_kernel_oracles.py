@@ -399,6 +399,18 @@ def test_carry_history_matches_oracle(width):
     assert np.array_equal(np.signbit(new), np.signbit(former))
 
 
+def test_wall_candidates_are_the_distinct_particles_in_any_order():
+    """A wall's candidates: its contacts' distinct particle indices ascending, as
+    np.unique gives them, whether the wall wrote its contacts in particle order (the
+    built-in walls: repeats dropped) or not (sorted)."""
+    from granflow.engine.forces import _distinct
+
+    ordered = np.sort(RNG.integers(0, 300, 400)).astype(np.int64)
+    shuffled = RNG.permutation(ordered)
+    for particles in (ordered, shuffled, ordered[:1], ordered[:0]):
+        np.testing.assert_array_equal(_distinct(particles), np.unique(particles))
+
+
 def test_wall_candidate_gather_and_index_map_match_numpy():
     """The wall stage's candidate gather equals numpy's row indexing, and the map back
     to particle indices equals cand[...] (exact: copies and integer indexing)."""
