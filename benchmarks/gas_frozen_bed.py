@@ -359,6 +359,7 @@ def pore_case(voxels: int, navier_stokes: bool, reynolds: float | None,
     u = inflow if inflow is not None else reynolds * nu / d
     system = MacSystem(fluid, h, AIR_VISCOSITY, inlet_velocity=u)
     depth, forcing, newton = variant
+
     def progress(solves: int, residual: float, gmres: int) -> None:
         # a solve on 1e5 voxels takes minutes: one line per nonlinear residual
         print(f"        solve {solves:>3d}  residual {residual:.2e}  GMRES {gmres:>6d}  "

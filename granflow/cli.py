@@ -119,6 +119,21 @@ class _StopBetweenSteps:
             self._previous = None
 
 
+class _Every:
+    """True at most once every ``seconds`` of wall time, the first time included: how
+    often a log gets a line."""
+
+    def __init__(self) -> None:
+        self._last = -math.inf
+
+    def due(self, seconds: float) -> bool:
+        now = time.perf_counter()
+        if now - self._last < seconds:
+            return False
+        self._last = now
+        return True
+
+
 class _Progress:
     """Simulated time, speed, ETA and what the bed is doing: on a terminal a rich
     progress bar refreshed in place, in a log (stderr not a terminal) one plain line per
@@ -140,8 +155,8 @@ class _Progress:
         self.step0 = sim.step_count
         self.tty = self.stream.isatty()
         self._marks: list[tuple[float, int]] = [(self.t0, sim.step_count)]
-        self._logged = -math.inf
-        self._busy_logged = -math.inf
+        self._log_line = _Every()
+        self._busy_line = _Every()
         self._bar = None
         if self.tty:
             from rich.console import Console
@@ -185,9 +200,7 @@ class _Progress:
             self._bar.update(self._task, description=f"{self.status(self.sim)}  ({text})",
                              refresh=True)
             return
-        now = time.perf_counter()
-        if now - self._busy_logged >= self.BUSY_EVERY:
-            self._busy_logged = now
+        if self._busy_line.due(self.BUSY_EVERY):
             self.stream.write(f"  {text}\n")
             self.stream.flush()
 
@@ -196,10 +209,8 @@ class _Progress:
             self._bar.update(self._task, completed=sim.step_count,
                              description=self.status(sim), refresh=True)
             return
-        now = time.perf_counter()
-        if now - self._logged < self.LOG_EVERY:
+        if not self._log_line.due(self.LOG_EVERY):
             return
-        self._logged = now
         frac = sim.step_count / max(sim.total_steps, 1)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
         self.stream.write(f"[{bar}] {100 * frac:5.1f} %  {self.status(sim)}\n")
@@ -418,13 +429,11 @@ def analyse(
         done[:] = [k, n]
         stopper(None)
 
-    said = [-math.inf]
+    busy_line = _Every()
 
     def busy(text: str) -> None:
         # a pore-flow solve of minutes on one frame: a line now and then
-        now = time.perf_counter()
-        if now - said[0] >= _Progress.BUSY_EVERY:
-            said[0] = now
+        if busy_line.due(_Progress.BUSY_EVERY):
             typer.echo(f"  frame {done[0] + 1}: {text}", err=True)
 
     try:

@@ -431,8 +431,6 @@ class Outlet(Operation):
         #: (time, mass) of every step that removed something
         self.events: list[tuple[float, float]] = []
         self._last_frame = (0.0, 0.0)
-        #: which particles are below the plate this step (grown as particles come)
-        self._mask = np.zeros(max(sim.state.n, 1024), dtype=np.bool_)
         self._stream = open_stream(sim, self, "outflow_" + plain_name(c.wall),
                                    *self._declaration(sim))
 
@@ -509,12 +507,10 @@ class Outlet(Operation):
         st = sim.state
         if st.n == 0:
             return
-        if len(self._mask) < st.n:
-            self._mask = np.zeros(max(st.n, 2 * len(self._mask)), dtype=np.bool_)
-        mask = self._mask[: st.n]
+        mask = np.empty(st.n, dtype=np.bool_)
         if mark_outflow(st.n, st.position, st.radius, wall.plate_point, wall.plate_normal,
                         float(c.drop), mask):
-            self._remove(sim, mask.copy())
+            self._remove(sim, mask)
 
     def _cut(self, sim: Any, closing: list[int]) -> None:
         st = sim.state
