@@ -6,7 +6,12 @@ Five variants of the same steps, in one process, on the same state:
   sampling and the force pipeline's ``energy_ledger`` stage) and the law's plain kernels:
   the step as it was before the figures existed;
 * ``figures``: the plain kernels, overlap, Coulomb share and elastic energy sampled at
-  the output frames (here every ``--every`` steps): what every run does by default;
+  the output frames (here every ``--every`` steps): what a run with
+  ``run.energy_balance: false`` does;
+* ``balance``: those figures and the energy balance's dissipated energy apart from its
+  residual (the law's balance kernels, the contact forces kept after the force pass and
+  their power at the full-step velocities after the kick): what every run does by
+  default;
 * ``fused``: the law's ledger kernels sum the dissipated power by mechanism and the
   sampled figures in the contact pass itself (granflow.engine.contact_energy_kernels):
   what a study with ``run.energy_ledger: true`` pays;
@@ -30,11 +35,11 @@ against ``without`` as the median of each round's ratio with the range of the ro
     python benchmarks/run_accuracy_cost.py --threads 1 --steps 200
     python benchmarks/run_accuracy_cost.py --threads 1 --parts --repeats 50
 
-``--parts`` times the fused ledger's parts alone on the same two states (the law's
-ledger pair and wall kernels against its plain ones, the pair kernel also with
-double-precision rows and with every partner's row at one address, i.e. without their
-cache misses; the kick-drift pass without and with keeping the rows of half kicks; the
-bookkeeping after the kick).
+``--parts`` times the fused ledger's and the balance's parts alone on the same two
+states (the law's balance and ledger pair and wall kernels against its plain ones, the
+ledger's pair kernel also with double-precision rows and with every partner's row at one
+address, i.e. without their cache misses; the kick-drift pass without and with keeping
+the rows of half kicks; the bookkeeping after the kick).
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-VARIANTS = ("without", "figures", "fused", "fused_f64", "ledger")
+VARIANTS = ("without", "figures", "balance", "fused", "fused_f64", "ledger")
 
 
 def set_variant(sim, variant: str, original_stages, original_after_step) -> None:
@@ -62,7 +67,8 @@ def set_variant(sim, variant: str, original_stages, original_after_step) -> None
         forces.FORCE_STAGES = original_stages
         sim.accuracy.after_step = original_after_step
     sim.accuracy.fused = variant.startswith("fused")
-    sim.accuracy.ledger = variant != "without" and variant != "figures"
+    sim.accuracy.ledger = variant not in ("without", "figures", "balance")
+    sim.accuracy.balance = variant == "balance"
     sim.accuracy.ledger_from_step = sim.step_count
 
 
@@ -129,6 +135,7 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float]]:
     n, m = st.position.shape[0], nl.n_pairs
     params = pair_parameters(sim)
     ledger_params = sim.accuracy._ledger_params
+    balance_params = sim.accuracy._balance_params
     prev = getattr(st, accuracy._PREVIOUS)
     prev_f64 = prev.astype(np.float64)
     # every particle's row at the same address: the ledger's arithmetic without the
@@ -180,7 +187,11 @@ def time_parts(sim, repeats: int) -> dict[str, tuple[float, float]]:
                                                      ledger_params, 11),
         "pair kernel, ledger one row": lambda: pair_call(pair, (*plain_v, prev_one_row),
                                                          ledger_params, 11),
+        "pair kernel, balance": lambda: pair_call(law.balance_kernels[0], plain_v,
+                                                  balance_params, 6),
         "wall kernel, plain": lambda: wall_call(law.wall_kernel, plain_v, params, 4),
+        "wall kernel, balance": lambda: wall_call(law.balance_kernels[2], plain_v,
+                                                  balance_params, 6),
         "wall kernel, ledger": lambda: wall_call(wall, (*plain_v, prev), ledger_params, 11),
         "bookkeeping after the kick": lambda: sim.accuracy.after_kick(sim),
     }
@@ -206,7 +217,9 @@ def report_parts(name: str, sim, parts: dict[str, tuple[float, float]]) -> None:
           "contacts; the parts alone, CPU us, median and least:")
     for part, (median, least) in parts.items():
         print(f"  {part:28s} {1e6 * median:8.1f} {1e6 * least:8.1f}")
-    for with_ledger, plain in (("pair kernel, ledger", "pair kernel, plain"),
+    for with_ledger, plain in (("pair kernel, balance", "pair kernel, plain"),
+                               ("wall kernel, balance", "wall kernel, plain"),
+                               ("pair kernel, ledger", "pair kernel, plain"),
                                ("pair kernel, ledger f64", "pair kernel, plain"),
                                ("pair kernel, ledger one row", "pair kernel, plain"),
                                ("wall kernel, ledger", "wall kernel, plain"),
@@ -233,6 +246,16 @@ def report(name: str, sim, timed: tuple[dict[str, float], dict[str, list[float]]
           f"{1e3 * per_step['frame_sample']:.3f} ms")
 
 
+def _with_balance(sim):
+    """``sim`` (set up with the fused ledger) able to run the balance variant too."""
+    from granflow.engine import contact_energy_kernels as cek
+
+    _, form = sim.accuracy.form_of(sim)
+    params = sim.contact_law.pair_parameters()
+    sim.accuracy._balance_params = cek.balance_parameters(form, params)
+    return sim
+
+
 def p1_state(settle: int):
     from granflow.engine.simulation import Simulation
     from granflow.io.study import load_study
@@ -242,7 +265,7 @@ def p1_state(settle: int):
                                            "box_settle.yaml", ["run.energy_ledger=true"]))
     for _ in range(settle):
         sim.step()
-    return sim
+    return _with_balance(sim)
 
 
 def dense_state(tmp: Path):
@@ -257,7 +280,7 @@ def dense_state(tmp: Path):
     scaling.compress(sim, scaling.OVERLAP)
     for _ in range(50):  # the first neighbour build and the squeeze's transient
         sim.step()
-    return sim
+    return _with_balance(sim)
 
 
 def main(argv: list[str] | None = None) -> int:

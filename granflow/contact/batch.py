@@ -875,6 +875,112 @@ def {prefix}_ledger_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_norm
 '''
 
 
+#: the balance kernels beside the three (rendered for a law given as one scalar force
+#: function): the same passes that also sum the trapezoidal work into each contact's
+#: elastic normal spring over the step into ``stats[4]`` and, at walls, the moving walls'
+#: input power into ``stats[5]`` (granflow.engine.contact_energy_kernels: every run's
+#: energy balance), given the parameters with the balance's columns appended
+BALANCE_SKELETON = '''
+
+from granflow.engine.contact_energy_kernels import (
+    STAT_BALANCE_WALL_INPUT,
+    STAT_ELASTIC_WORK,
+    add_elastic_work,
+    balance_batch_scratch,
+    pair_elastic_work,
+    store_elastic_work,
+    sum_elastic_work,
+    wall_balance,
+)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def law_balance_batch(n_batch, a, o, dt):
+    s = BATCH
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        fn, kn, ftx, fty, ftz{h_out} = law_force(
+            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
+        work = pair_elastic_work(a, b, delta, kn, a[(P0 + {n_par}) * s + b],
+                                 a[(P0 + {n_par1}) * s + b], dt)
+{h_store}        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
+                     delta / min(a[RI * s + b], a[RJ * s + b]))
+        store_elastic_work(o, b, work)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def {prefix}_balance_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material,
+        params, dt, hist, fn_out, kn_out, force, torque, stats):
+    touch_k, touch_i, a, o, sums = balance_batch_scratch()
+    fill_parameters(params, a)
+    row = 0
+    pair = row_start[0]
+    n_touch = 0
+    deepest = (0.0, -1, -1)
+    while True:  # the plain pair kernel's batched walk
+        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
+                                        fn_out, kn_out, touch_k, touch_i, a)
+        if n_batch == 0:
+            break
+        gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
+                    force, torque)
+        law_balance_batch(n_batch, a, o, dt)
+        add_elastic_work(n_batch, o, sums)
+        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+                          force, torque, deepest)
+        n_touch += n_batch
+        if n_batch < BATCH:
+            break
+    write_stats(stats, n_touch, deepest)
+    stats[STAT_ELASTIC_WORK] = sum_elastic_work(sums)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def {prefix}_balance_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass,
+        material, params, dt, hist, fn_out, kn_out, force, torque, buffer_force,
+        buffer_torque, n, chunk_stats):
+    for t in numba.prange(row_starts.shape[0]):
+        if t == 0:
+            {prefix}_balance_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,
+                material, params, dt, hist, fn_out, kn_out, force, torque, chunk_stats[0])
+        else:
+            clear_rows(n, buffer_force[t - 1])
+            clear_rows(n, buffer_torque[t - 1])
+            {prefix}_balance_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass,
+                material, params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
+                buffer_torque[t - 1], chunk_stats[t])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def {prefix}_balance_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal,
+        wc_overlap, wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params,
+        dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
+    touching = 0
+    deepest = (0.0, -1, -1)
+    sums = (0.0, 0.0)
+    for k in range(n_wc):
+        if wc_overlap[k] <= 0.0:
+            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
+            continue
+        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
+            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
+        a = material[i]
+        b = wc_material[k]
+        fn, kn, ftx, fty, ftz = law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
+                                         radius[i], mass[i], params, a, b, dt)
+        sums = wall_balance(k, nx, ny, nz, delta, vx, vy, vz, fn, kn, ftx, fty, ftz,
+                            wc_wall_vel, params[a, b, {n_par}], params[a, b, {n_par1}], dt,
+                            sums)
+        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
+                                   fty, ftz, radius, wc_fn, wc_kn, force, torque,
+                                   wall_force, deepest)
+        touching += 1
+    write_stats(stats, touching, deepest)
+    stats[STAT_ELASTIC_WORK] = sums[0]
+    stats[STAT_BALANCE_WALL_INPUT] = sums[1]
+'''
+
+
 #: ``law_batch`` and ``law_wall`` of a law given as one scalar force function (filled in by
 #: ``contact_law_kernels`` with the law's history and parameter slots)
 FORCE_FUNCTIONS = '''from {module} import {force} as law_force
@@ -912,6 +1018,18 @@ def _ledger_kernels(prefix: str, parameters: int) -> str:
         h_in="".join(f"a[{_row('H0', c)}], " for c in range(3)),
         p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
         h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in range(3)))
+
+
+def _balance_kernels(prefix: str, history: int, parameters: int) -> str:
+    """The text of the balance kernels around a scalar force function (see
+    :data:`BALANCE_SKELETON`)."""
+    h = range(history)
+    return BALANCE_SKELETON.format(
+        prefix=prefix, n_par=parameters, n_par1=parameters + 1,
+        h_out="".join(f", h{c}" for c in h),
+        h_in="".join(f"a[{_row('H0', c)}], " for c in h),
+        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
+        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h))
 
 
 def _force_functions(module: str, force: str, history: int, parameters: int) -> str:
@@ -973,7 +1091,8 @@ def _write_if_changed(path: Path, text: str) -> bool:
 def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | None = None,
                         *, force: Callable | None = None, history: int = 0,
                         parameters: int = 0, prefix: str | None = None,
-                        with_ledger: bool = False) -> tuple[Any, ...]:
+                        with_ledger: bool = False,
+                        with_balance: bool = False) -> tuple[Any, ...]:
     """``(pair_kernel, threaded_pair_kernel, wall_kernel)`` of a contact law (see the
     module notes), compiled and cached like any ``cache=True`` kernel: from its scalar
     ``force`` function with ``history`` history slots and ``parameters`` parameters, or
@@ -983,7 +1102,11 @@ def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | 
     ``with_ledger``: a fourth item, the law's ``ledger_kernels`` (pair, threaded, wall:
     the same passes that also sum each contact's dissipated power, :data:`LEDGER_SKELETON`),
     rendered for a scalar ``force`` with the three-slot tangential spring as its history;
-    None for any other law."""
+    None for any other law. ``with_balance``: one more item after those, the law's
+    ``balance_kernels`` (pair, threaded, wall: the same passes that also sum the work
+    into the elastic normal springs for every run's energy balance,
+    :data:`BALANCE_SKELETON`), rendered for a scalar ``force``; None for a law given as
+    ``law_batch`` and ``law_wall``."""
     if force is not None:
         if law_batch is not None or law_wall is not None:
             raise TypeError("contact_law_kernels: give force, or law_batch and law_wall, "
@@ -1015,6 +1138,8 @@ def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | 
                            digest=hashlib.sha256(law_file.read_bytes()).hexdigest())
     if force is not None and history == HISTORY_SLOTS:
         text += _ledger_kernels(prefix, parameters)
+    if force is not None:
+        text += _balance_kernels(prefix, history, parameters)
     # one file per law module location: two checkouts of a law do not rewrite each other's
     stem = f"{prefix}_{hashlib.sha256(str(law_file).encode()).hexdigest()[:12]}"
     path = kernel_dir() / f"{stem}.py"
@@ -1038,8 +1163,12 @@ def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | 
         # refuses a wider history_width at registration (a check in the kernel would change
         # its compiled code)
         kernel.max_history_width = HISTORY_SLOTS
-    if not with_ledger:
-        return kernels
-    ledger = (tuple(getattr(generated, f"{prefix}_ledger_{kind}_kernel") for kind in kinds)
-              if force is not None and history == HISTORY_SLOTS else None)
-    return (*kernels, ledger)
+    extra: list[Any] = []
+    if with_ledger:
+        extra.append(tuple(getattr(generated, f"{prefix}_ledger_{kind}_kernel")
+                           for kind in kinds)
+                     if force is not None and history == HISTORY_SLOTS else None)
+    if with_balance:
+        extra.append(tuple(getattr(generated, f"{prefix}_balance_{kind}_kernel")
+                           for kind in kinds) if force is not None else None)
+    return (*kernels, *extra)

@@ -23,8 +23,21 @@ it:
         + work of moving walls + of operations + other (bodies, bonds)
       = kinetic + elastic (contacts' springs and bonds) + dissipated + residual
 
-  with the residual relative to the input. Dissipation is accumulated step by step by
-  mechanism (normal damping, tangential damping and Coulomb sliding at particle and at
+  with the residual relative to the input. **Every run** (unless its study sets
+  ``run.energy_balance: false``, or the law has no balance kernels or no spring-dashpot
+  form) keeps dissipated apart from residual without splitting it by mechanism, "the
+  balance": what the contacts and rolling resistance took from the particles' motion,
+  the sum of (F - weight) . v + T . w at the full-step velocities after each kick
+  (summed by the closing kick itself, or from the contacts' forces kept after the contact
+  stages where a later stage adds forces: drag, bonds, operations; see
+  :func:`granflow.engine.forces.forces_after_contacts`), plus the moving walls' input,
+  less the work into the normal springs (trapezoidal over each step, summed in the law's
+  ``balance_kernels``) and less the tangential springs' energy gained: exact bookkeeping
+  of what velocity Verlet does, so the residual is its quadrature error of the elastic
+  forces, second order in dt, with no velocity estimated (see
+  :mod:`granflow.engine.contact_energy_kernels`). Measured with
+  ``benchmarks/run_accuracy_cost.py``: a few per cent of a step. Dissipation is
+  accumulated step by step by mechanism (normal damping, tangential damping and Coulomb sliding at particle and at
   wall contacts, rolling resistance; sliding is the tangential work neither stored in the
   springs nor damped, see :mod:`granflow_analyses.dissipation`) when the study sets
   ``run.energy_ledger: true`` or asks for the analysis ``frictional_work``
@@ -40,12 +53,14 @@ it:
   its settling and +16 % on a dense bed of its size (the parts of
   ``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the wall kernel and,
   most of it on the dense bed, the pair kernel's gather of each partner's row, not the
-  powers' arithmetic), not free, hence not on by default. A velocity
+  powers' arithmetic), not free, hence not on by default (the balance above is). A
+  velocity
   that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
   extrapolation. ``frictional_work``
   alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
   over the contacts per step with the exact full-step velocities (+40 to +160 %).
-  Otherwise the summary gives "dissipated + residual" as one figure.
+  Without the balance or a ledger the summary gives "dissipated + residual" as one
+  figure.
 
 Sampled states are every step's (the ledger kernels sum the overlaps, loaded contacts
 and contacts at the Coulomb limit in the same pass), or without the ledger the output
@@ -66,6 +81,7 @@ from typing import Any
 import numpy as np
 
 from granflow.engine import contact_energy_kernels as cek
+from granflow.engine import forces
 
 #: dissipation by mechanism, the order of RunAccuracy.dissipated [J]
 MECHANISMS = ("normal_damping", "tangential_damping", "sliding", "wall_normal_damping",
@@ -76,7 +92,8 @@ _SCALARS = ("started", "ledger_from_step", "initial_potential", "initial_elastic
             "inserted_kinetic", "inserted_potential", "removed_kinetic", "removed_potential",
             "wall_input", "max_overlap", "overlap_sum", "touching_sampled", "loaded_sampled",
             "at_limit_sampled", "samples", "pair_tangential_elastic",
-            "wall_tangential_elastic", "pair_tangential_work", "wall_tangential_work")
+            "wall_tangential_elastic", "pair_tangential_work", "wall_tangential_work",
+            "contact_absorbed", "elastic_work")
 
 #: the per-particle field holding each particle's half kick of the step, v(t+dt/2) - v(t)
 #: and w likewise (the fused ledger's estimate of the full step adds it to the half-step
@@ -89,13 +106,16 @@ _PREVIOUS = "ledger_half_kicks"
 #: 48 both cost less. The rounding moves a kick by at most 2^-24 of itself (with rigid
 #: bodies, 2^-24 of the speeds), far below the extrapolation's O(dt^2) error
 _PREVIOUS_DTYPE = np.float32
+#: the ghosts' originals when a run has none
+_NO_GHOSTS = np.zeros(0, dtype=np.int64)
 
 
 #: the sums the fused ledger adds to every step, held in one array (RunAccuracy._books)
 #: so that one compiled call adds a step's (cek.book_fused_step); the same names are
 #: attributes of RunAccuracy
 _BOOKS = ("pair_tangential_work", "wall_tangential_work", "wall_input", "overlap_sum",
-          "touching_sampled", "loaded_sampled", "at_limit_sampled", "samples")
+          "touching_sampled", "loaded_sampled", "at_limit_sampled", "samples",
+          "contact_absorbed", "elastic_work")
 
 
 def _book(name: str, doc: str) -> property:
@@ -136,6 +156,11 @@ class RunAccuracy:
         "contacts since the start (the fused ledger): what the springs store, the dashpots "
         "damp and the sliders dissipate [J]")
     wall_tangential_work = _book("wall_tangential_work", "the same at wall contacts [J]")
+    contact_absorbed = _book(
+        "contact_absorbed", "what the contacts (and rolling resistance) took from the "
+        "particles' motion since the start, minus the moving walls' input (the balance) [J]")
+    elastic_work = _book("elastic_work", "the work into the contacts' elastic normal springs "
+                         "since the start, trapezoidal over each step (the balance) [J]")
 
     def __init__(self) -> None:
         self._books = np.zeros(len(_BOOKS))
@@ -145,6 +170,18 @@ class RunAccuracy:
         self.fused = False
         #: whether a run may use the fused ledger (a benchmark turns it off to compare)
         self.fused_allowed = True
+        #: every run's energy balance without the ledger: dissipated apart from the
+        #: residual, in total (see the module notes); a benchmark may turn it off
+        self.balance = False
+        self.balance_allowed = True
+        self._balance_params: np.ndarray | None = None
+        #: what the contacts gave each row in this step's force pass (the balance, when
+        #: a later force stage adds to the forces; else None: the forces as they are)
+        self._kept_force = np.zeros((0, 3))
+        self._kept_torque = np.zeros((0, 3))
+        self._kept_rows: int | None = None
+        #: the contacts' power the closing kick sums where the forces are as they are
+        self._kick_power = np.zeros(1)
         self.started = False
         #: the step from which dissipation was accumulated (0: from the start)
         self.ledger_from_step = 0
@@ -205,6 +242,8 @@ class RunAccuracy:
         self.wall_tangential_elastic = float(self.wall_terms[cek.ELASTIC_TANGENTIAL])
         self.ledger_from_step = sim.step_count
         self._start_fused(sim)
+        if not self.ledger:
+            self._start_balance(sim)
         self.started = True
         self._note_deepest(sim)
         self._sample()
@@ -228,6 +267,42 @@ class RunAccuracy:
         for stats in ("pair_stats", "wall_stats"):
             if getattr(sim, stats).shape[0] < cek.LEDGER_STATS:
                 setattr(sim, stats, np.zeros(cek.LEDGER_STATS))
+
+    def _start_balance(self, sim: Any) -> None:
+        """Draw up every run's balance when the law has balance kernels and a form they
+        take, unless the study turned it off (``run.energy_balance: false``)."""
+        has_form, form = self.form_of(sim)
+        kernels = getattr(type(sim.contact_law), "balance_kernels", None)
+        run = getattr(getattr(sim, "study", None), "run", None)
+        wanted = run is None or getattr(run, "energy_balance", True)
+        if not (self.balance_allowed and wanted and has_form and kernels is not None):
+            return
+        params = np.ascontiguousarray(sim.contact_law.pair_parameters(), dtype=np.float64)
+        self._balance_params = cek.balance_parameters(form, params)
+        if self._balance_params is None:
+            return
+        self.balance = True
+        for stats in ("pair_stats", "wall_stats"):
+            if getattr(sim, stats).shape[0] < cek.BALANCE_STATS:
+                setattr(sim, stats, np.zeros(cek.BALANCE_STATS))
+
+    def balance_inputs(self) -> np.ndarray | None:
+        """For the contacts stage: the parameters with the balance's columns for the
+        law's balance kernels; None when other kernels run."""
+        return self._balance_params if self.balance and self.started else None
+
+    def kick_power(self, sim: Any) -> np.ndarray | None:
+        """For the step's closing kick: the array that receives the contacts' power at
+        the full-step velocities (the balance, when no later force stage added to the
+        forces and no extension moves particles after the kick), else None."""
+        if self.balance and self._kept_rows is None and not sim.extensions and self.started:
+            return self._kick_power
+        return None
+
+    @property
+    def keeps_rolling_torque(self) -> bool:
+        """Whether the rolling stage keeps what it added for :meth:`after_kick`."""
+        return self.ledger or (self.balance and self.started)
 
     def velocities_to_keep(self, st: Any) -> np.ndarray | None:
         """For the step's kick-drift pass: the array that receives each particle's half
@@ -294,12 +369,24 @@ class RunAccuracy:
         return vel, omega
 
     def force_stage(self, sim: Any) -> None:
-        """In the force pass, after the contacts and rolling: keep the half-step
-        velocities the law saw, for :meth:`after_kick` (separate ledger pass only)."""
-        if not self.ledger or self.fused:
-            return
+        """In the force pass, after the contacts and rolling: keep what they gave each
+        row (the balance), or the half-step velocities the law saw (separate ledger
+        pass), for :meth:`after_kick`."""
         st = sim.state
         rows = st.n + (sim.periodic.n_ghosts if sim.periodic is not None else 0)
+        if self.balance and self.started:
+            if not forces.forces_after_contacts(sim):
+                self._kept_rows = None  # the forces after the kick are these
+                return
+            if self._kept_force.shape[0] < rows:
+                size = max(rows, 2 * self._kept_force.shape[0])
+                self._kept_force, self._kept_torque = np.zeros((size, 3)), np.zeros((size, 3))
+            cek.keep_contact_forces(st.n, rows, st.force, st.torque, st.mass, sim.gravity,
+                                    st.flags, self._kept_force, self._kept_torque)
+            self._kept_rows = rows
+            return
+        if not self.ledger or self.fused:
+            return
         self._vel_half = st.velocity[:rows].copy()
         self._omega_half = st.angular_velocity[:rows].copy()
 
@@ -311,10 +398,29 @@ class RunAccuracy:
     def after_kick(self, sim: Any) -> None:
         """After the kick of a step (full-step velocities): add the step's dissipation
         by mechanism and the moving walls' work (ledger on only)."""
-        if not self.ledger or sim.step_count + 1 <= self.ledger_from_step:
+        if not (self.ledger or self.balance) or sim.step_count + 1 <= self.ledger_from_step:
             return
         dt = sim.dt
-        if self.fused:  # the powers the law's kernels summed in this step's pass, and
+        if self.balance:  # what the contacts took at the full-step velocities, what went
+            # into the normal springs and what the moving walls put in
+            st = sim.state
+            if self._kept_rows is None and not sim.extensions:  # summed by the kick
+                power = float(self._kick_power[0])
+            elif self._kept_rows is None:  # a rigid body's members: kicked by its body
+                power = cek.contact_force_power(st.n, st.force, st.torque, st.mass,
+                                                sim.gravity, st.flags, st.velocity,
+                                                st.angular_velocity)
+            else:
+                pbc = sim.periodic
+                origin = pbc.origin if pbc is not None and pbc.n_ghosts else _NO_GHOSTS
+                power = cek.kept_force_power(st.n, self._kept_rows, self._kept_force,
+                                             self._kept_torque, st.mass, st.flags,
+                                             st.velocity, st.angular_velocity, origin)
+            self.contact_absorbed -= power * dt
+            self.elastic_work += (sim.pair_stats[cek.STAT_ELASTIC_WORK]
+                                  + sim.wall_stats[cek.STAT_ELASTIC_WORK])
+            self.wall_input += sim.wall_stats[cek.STAT_BALANCE_WALL_INPUT] * dt
+        elif self.fused:  # the powers the law's kernels summed in this step's pass, and
             # the state it saw, sampled every step: one compiled call (Python arithmetic on
             # the sixteen numbers measured 2.5 us a step, 0.5 % of P1's)
             cek.book_fused_step(sim.pair_stats, sim.wall_stats, dt, self.dissipated,
@@ -338,7 +444,7 @@ class RunAccuracy:
             power = cek.torque_power(self._rolling_torque, omega)
             self.dissipated[6] -= power * dt
             self._rolling_torque = None
-        if not self.fused:
+        if not (self.fused or self.balance):
             self._sample()
 
     def after_step(self, sim: Any) -> None:
@@ -405,7 +511,7 @@ class RunAccuracy:
         walls_booked = sum(v for k, v in books.items() if k.startswith("walls["))
         inserted = self.inserted_kinetic + self.inserted_potential
         removed = self.removed_kinetic + self.removed_potential
-        walls = self.wall_input if self.ledger else walls_booked
+        walls = self.wall_input if self.ledger or self.balance else walls_booked
         other = sim.energy_injected - inserted + removed - walls_booked - operations
         # energy_reference: kinetic + gravitational + bonds at the start
         initial = sim.energy_reference - self.initial_potential + self.initial_elastic
@@ -424,6 +530,18 @@ class RunAccuracy:
             out.update({f"dissipated_{m}": float(v)
                         for m, v in zip(MECHANISMS, by_mechanism, strict=True)})
             out["dissipated"] = dissipated
+            out["residual"] = lost - dissipated
+            out["residual_relative"] = (out["residual"] / abs(put_in) if put_in
+                                        else math.nan)
+        elif self.balance:
+            # what the contacts took, less what their springs hold now: the normal ones
+            # as the work that went into them, the tangential ones from the state
+            stored = float(self.pair_terms[cek.ELASTIC_TANGENTIAL]
+                           + self.wall_terms[cek.ELASTIC_TANGENTIAL]
+                           - self.pair_tangential_elastic - self.wall_tangential_elastic)
+            dissipated = self.contact_absorbed + self.wall_input - self.elastic_work - stored
+            out["dissipated"] = dissipated
+            out["dissipated_rolling"] = float(self.dissipated[6])
             out["residual"] = lost - dissipated
             out["residual_relative"] = (out["residual"] / abs(put_in) if put_in
                                         else math.nan)
@@ -497,7 +615,14 @@ class RunAccuracy:
         stored = f"kinetic {e['kinetic']:.4g} J"
         if "elastic" in e:
             stored += f" + elastic {e['elastic']:.4g} J"
-        if "dissipated" in e:
+        if "dissipated" in e and "dissipated_sliding" not in e:  # the balance
+            rolling = (f" (rolling resistance {e['dissipated_rolling']:.3g} J)"
+                       if e["dissipated_rolling"] else "")
+            lines.append(f"  = {stored} + dissipated {e['dissipated']:.4g} J{rolling} + "
+                         f"residual {e['residual']:.3g} J "
+                         f"({_signed_relative(e['residual_relative'])} of the input; "
+                         "dissipation by mechanism: set run.energy_ledger: true)")
+        elif "dissipated" in e:
             # rounding-level figures (a head-on impact's tangential terms) left out
             tiny = 1e-12 * abs(e["input"])
             split = ", ".join(f"{m.replace('_', ' ')} {e['dissipated_' + m]:.3g}"
@@ -522,6 +647,11 @@ class RunAccuracy:
         return np.concatenate([scalars, self.dissipated])
 
     def load_state_vector(self, values: np.ndarray) -> None:
+        if len(values) != len(_SCALARS) + len(MECHANISMS):
+            raise ValueError(f"the restart file's accuracy figures hold {len(values)} "
+                             f"numbers, this version keeps {len(_SCALARS) + len(MECHANISMS)}"
+                             " (written by another version); run without --resume to "
+                             "start afresh")
         for name, value in zip(_SCALARS, values[: len(_SCALARS)], strict=True):
             setattr(self, name, float(value))
         self.started = bool(self.started)

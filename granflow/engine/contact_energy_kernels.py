@@ -434,3 +434,207 @@ def book_fused_step(pair_stats, wall_stats, dt, dissipated, books):
     books[5] += p[STAT_LOADED] + w[STAT_LOADED]
     books[6] += p[STAT_AT_LIMIT] + w[STAT_AT_LIMIT]
     books[7] += 1.0
+
+
+# ----------------------------------------------------------------------- every run's balance
+# The energy balance of every run (granflow.engine.accuracy: "the balance") splits what
+# the contacts took from the particles into what their springs hold and what they
+# dissipated without a pass of its own and without the ledger's velocity estimate. What
+# the contacts took over a step is exact from each particle's contact force and torque
+# (kept after the force pass, :func:`keep_contact_forces`) and its full-step velocities
+# after the kick (:func:`contact_force_power`): velocity Verlet's kinetic energy changes
+# by exactly F_n . v_n dt. What went into the normal springs is summed in the contact
+# law's own pass (the ``*_balance_*`` kernels granflow.contact.batch renders beside a
+# law's plain ones) as the trapezoidal work of each contact's elastic force over the
+# step's drift,
+#
+#     W_e = (fe(d_before) + fe(d)) / 2 * (d - d_before)
+#
+# with d_before the overlap before the step's drift: at a pair, from the centres' distance
+# then, x_i - x_j less the drift (v_i - v_j) dt of the half-step velocities the law saw
+# (exact for spheres; a rigid body's members turn, O(dt^2) off); at a wall, d + vn dt
+# (exact at a plane; a curved wall's curvature takes O(dt^2 / R_wall) of a sliding
+# contact's step, a first-order part of the residual ~ vt dt / R_wall of the friction's
+# work). A contact that starts within the step starts from d = 0. Taking d + vn dt at
+# pairs too would leave a first-order error ~ vt dt / d: the normal turns as the pair
+# rolls or slides, which the one-sided step does not see (measured on
+# studies/cylinder_pour.yaml as 1e-3 of the input). Summed over a
+# contact's steps this is velocity Verlet's own work of the elastic force, sum fe_n
+# (d_(n+1) - d_(n-1)) / 2, up to half a step at either end, so the energy it books
+# differs from the spring's exact U_n(d) by what the integrator does wrong: the
+# balance's residual, second order in dt. The tangential springs' energy is taken from
+# the state when the balance is drawn up (what the tangential work put in minus it is
+# dissipated: damping and sliding), rolling resistance is in the torques kept.
+
+#: a balance kernel's ``stats`` after the four of every kernel: the elastic work into
+#: the normal springs over the step [J], and (wall kernels) the moving walls' input
+#: power F . v_wall [W]
+STAT_ELASTIC_WORK, STAT_BALANCE_WALL_INPUT = 4, 5
+BALANCE_STATS = 6
+#: balance parameters appended to the law's ``pair_parameters()`` columns: 1/q (fe = kn d
+#: / q from the tangent stiffness kn the law returns) and 2 (q - 1), 0 or 1 (see
+#: :func:`balance_parameters`)
+N_BALANCE_PARAMETERS = 2
+#: the scratch row of a balance kernel's per-slot sums of the elastic work
+_BWORK = batch.N_OUTPUTS
+N_BALANCE_OUTPUTS = _BWORK + 1
+
+
+def balance_parameters(form: np.ndarray, params: np.ndarray) -> np.ndarray | None:
+    """The law's ``pair_parameters()`` with the balance's columns appended (1/q, 2 (q -
+    1)) from its spring-dashpot ``form``; None when its normal exponent is not 1 or 3/2
+    (the kernels take (d_before / d)^(q - 1) as 1 or a square root, so that their
+    vector loop needs no power function) or the columns would not fit the batch
+    scratch."""
+    q = form[:, :, 2]
+    if (params.shape[2] + N_BALANCE_PARAMETERS > batch.PARAMETER_SLOTS
+            or not np.all((q == 1.0) | (q == 1.5))):
+        return None
+    extra = np.stack([1.0 / q, 2.0 * (q - 1.0)], axis=2)
+    return np.ascontiguousarray(np.concatenate([params, extra], axis=2))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def balance_batch_scratch():
+    """One batch's (pair, row) lists, the scratch of a balance kernel's batched walk and
+    its per-slot sums of the elastic work (cleared)."""
+    return (np.empty(batch.BATCH, np.uint64), np.empty(batch.BATCH, np.uint64),
+            np.empty(batch.N_INPUTS * batch.BATCH),
+            np.empty(N_BALANCE_OUTPUTS * batch.BATCH), np.zeros(batch.BATCH))
+
+
+@numba.njit(inline="always", error_model="numpy")
+def trapezoid_work(delta, before, kn, inv_q, root):
+    """The trapezoidal work into a contact's elastic normal spring from the overlap
+    ``before`` (>= 0) to ``delta`` (>= 0) [J] (``kn`` the tangent stiffness at ``delta``;
+    ``root`` 1 when fe ~ d^(3/2), 0 when fe ~ d): branch-free, for the law's vector
+    loop. A pair the walk takes as touching may have an overlap of exactly 0 (centres
+    rsum apart to rounding: the sub-spheres of a lattice-filled body); its spring holds
+    nothing, and what it gave back since the step before is not booked, as for a contact
+    that has just opened."""
+    ratio = before / delta if delta > 0.0 else 0.0
+    fe = kn * delta * inv_q
+    fe_before = fe * ratio * (1.0 + root * (math.sqrt(ratio) - 1.0))
+    return 0.5 * (fe + fe_before) * (delta - before)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def pair_elastic_work(a, b, delta, kn, inv_q, root, dt):
+    """Pair b's elastic work over the step [J], from the overlap before the drift: the
+    centres' distance less (v_i - v_j) dt."""
+    s = batch.BATCH
+    dx = a[batch.DX * s + b] - dt * a[batch.VX * s + b]
+    dy = a[batch.DY * s + b] - dt * a[batch.VY * s + b]
+    dz = a[batch.DZ * s + b] - dt * a[batch.VZ * s + b]
+    rsum = a[batch.RI * s + b] + a[batch.RJ * s + b]
+    before = max(rsum - math.sqrt(dx * dx + dy * dy + dz * dz), 0.0)
+    return trapezoid_work(delta, before, kn, inv_q, root)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def store_elastic_work(o, b, work):
+    """Pair b's elastic work into its output row: a store, as the law's other results
+    (a sum kept in ``o`` across batches is read back in the law's loop, which then no
+    longer vectorises)."""
+    o[_BWORK * batch.BATCH + b] = work
+
+
+@numba.njit(inline="always", error_model="numpy")
+def add_elastic_work(n_batch, o, sums):
+    """A batch's elastic work added to the per-slot sums (in a loop of its own)."""
+    for b in range(n_batch):
+        sums[b] += o[_BWORK * batch.BATCH + b]
+
+
+@numba.njit(inline="always", error_model="numpy")
+def sum_elastic_work(sums):
+    """The elastic work of a balance kernel's pairs: its per-slot sums added up [J]."""
+    total = 0.0
+    for b in range(batch.BATCH):
+        total += sums[b]
+    return total
+
+
+@numba.njit(inline="always", error_model="numpy")
+def wall_balance(k, nx, ny, nz, delta, vx, vy, vz, fn, kn, ftx, fty, ftz, wc_wall_vel,
+                 inv_q, root, dt, sums):
+    """``sums`` (elastic work [J], wall input power [W]) plus wall contact k's (``v``
+    the surface velocity relative to the wall the law saw; the overlap before the drift
+    d + vn dt)."""
+    vn = vx * nx + vy * ny + vz * nz
+    wall_input = ((fn * nx + ftx) * wc_wall_vel[k, 0] + (fn * ny + fty) * wc_wall_vel[k, 1]
+                  + (fn * nz + ftz) * wc_wall_vel[k, 2])
+    before = max(delta + vn * dt, 0.0)
+    return (sums[0] + trapezoid_work(delta, before, kn, inv_q, root), sums[1] + wall_input)
+
+
+@numba.njit(inline="always")
+def _weight(i, mass, flags):
+    """The weight factor m of row i the force pass started it with (none when frozen)."""
+    return 0.0 if flags[i] & 1 else mass[i]
+
+
+@numba.njit(inline="always")
+def _row_power(force, torque, i, m, gx, gy, gz, vel, omega, j):
+    """(force[i] - m g) . vel[j] + torque[i] . omega[j]."""
+    return ((force[i, 0] - m * gx) * vel[j, 0] + (force[i, 1] - m * gy) * vel[j, 1]
+            + (force[i, 2] - m * gz) * vel[j, 2] + torque[i, 0] * omega[j, 0]
+            + torque[i, 1] * omega[j, 1] + torque[i, 2] * omega[j, 2])
+
+
+@numba.njit(inline="always")
+def _power_sum(n, force, torque, mass, flags, gx, gy, gz, vel, omega):
+    """Sum over rows < n of (force - weight) . v + torque . omega, in four partial sums
+    so that the additions do not wait on each other."""
+    s0 = s1 = s2 = s3 = 0.0
+    i = 0
+    while i + 4 <= n:
+        s0 += _row_power(force, torque, i, _weight(i, mass, flags), gx, gy, gz, vel, omega, i)
+        s1 += _row_power(force, torque, i + 1, _weight(i + 1, mass, flags), gx, gy, gz, vel,
+                         omega, i + 1)
+        s2 += _row_power(force, torque, i + 2, _weight(i + 2, mass, flags), gx, gy, gz, vel,
+                         omega, i + 2)
+        s3 += _row_power(force, torque, i + 3, _weight(i + 3, mass, flags), gx, gy, gz, vel,
+                         omega, i + 3)
+        i += 4
+    while i < n:
+        s0 += _row_power(force, torque, i, _weight(i, mass, flags), gx, gy, gz, vel, omega, i)
+        i += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@numba.njit(cache=True, nogil=True)
+def contact_force_power(n, force, torque, mass, gravity, flags, vel, omega):
+    """Sum over the particles of (force - weight) . v + torque . omega [W]: the power of
+    what the contact stages gave them, when no later stage added to the forces (their
+    periodic ghosts' already added to them)."""
+    return _power_sum(n, force, torque, mass, flags, gravity[0], gravity[1], gravity[2],
+                      vel, omega)
+
+
+@numba.njit(cache=True, nogil=True)
+def keep_contact_forces(n, rows, force, torque, mass, gravity, flags, kept_force,
+                        kept_torque):
+    """What the contacts (and rolling resistance) gave each row after the force pass's
+    contact stages, for a run whose later stages add forces too: its force less the
+    weight the pass started it with (particles; periodic ghosts, rows n.., start at
+    zero) and its torque."""
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    for i in range(rows):
+        m = 0.0 if i >= n else _weight(i, mass, flags)
+        kept_force[i, 0] = force[i, 0] - m * gx
+        kept_force[i, 1] = force[i, 1] - m * gy
+        kept_force[i, 2] = force[i, 2] - m * gz
+        for c in range(3):
+            kept_torque[i, c] = torque[i, c]
+
+
+@numba.njit(cache=True, nogil=True)
+def kept_force_power(n, rows, kept_force, kept_torque, mass, flags, vel, omega, origin):
+    """Sum over the rows of the kept contact forces and torques times the full-step
+    velocities [W] (a periodic ghost, row n + g, moves as its original ``origin[g]``)."""
+    total = _power_sum(n, kept_force, kept_torque, mass, flags, 0.0, 0.0, 0.0, vel, omega)
+    for i in range(n, rows):
+        total += _row_power(kept_force, kept_torque, i, 0.0, 0.0, 0.0, 0.0, vel, omega,
+                            origin[i - n])
+    return total

@@ -11,11 +11,14 @@ went; periodic images follow), then runs :data:`FORCE_STAGES` in order:
    detection, the per-contact history, the law's wall kernel, the force on each wall and,
    when asked for, its torque);
 3. ``rolling`` — rolling resistance on the same contacts (only if the study chose a law);
-4. ``energy_ledger`` — keeps the half-step velocities for the separate dissipation
-   pass of :mod:`granflow.engine.accuracy` (only for a law without ledger kernels whose
+4. ``energy_ledger`` — for every run's energy balance, the contacts' forces kept when a
+   later stage adds forces too (:func:`forces_after_contacts`; otherwise the closing
+   kick takes the forces as they are), or the half-step velocities for the separate
+   dissipation pass of :mod:`granflow.engine.accuracy` (a law without ledger kernels whose
    study asked for the ledger; with ``run.energy_ledger`` or ``frictional_work`` the
    built-in laws sum the dissipated power in their own pass, the ``contacts`` stage
-   running their ``ledger_kernels``);
+   running their ``ledger_kernels``, as it runs their ``balance_kernels`` for the
+   balance);
 5. ``periodic_fold`` — what the periodic ghosts received goes to their originals;
 6. ``drag`` — the gas's force on each particle (only in a study with ``gas:``; see
    :mod:`granflow.engine.drag`);
@@ -110,11 +113,16 @@ def contacts(sim: Any, reset_done: bool) -> None:
     law = sim.contact_law
     params = pair_parameters(sim)
     fused = sim.accuracy.fused_inputs(sim, n)
-    if fused is None:
+    balance = None if fused is not None else sim.accuracy.balance_inputs()
+    if fused is None and balance is None:
         kernel = type(law).pair_kernel
         threaded = getattr(type(law), "threaded_pair_kernel", None)
         velocities = (st.velocity, st.angular_velocity)
         kernel_params = params
+    elif fused is None:  # the same pass, summing the work into the normal springs too
+        kernel, threaded, _ = type(law).balance_kernels
+        velocities = (st.velocity, st.angular_velocity)
+        kernel_params = balance
     else:  # the same pass, summing the contacts' dissipated power too
         kernel, threaded, _ = type(law).ledger_kernels
         prev, kernel_params = fused
@@ -126,7 +134,7 @@ def contacts(sim: Any, reset_done: bool) -> None:
         (st.position, *velocities, st.radius, st.contact_mass, st.material,
          kernel_params, sim.dt, nl.history["contact"], sim.pair_fn, sim.pair_kn),
         (sim.pair_stats,), st.force, st.torque, sim.pair_stats,
-        caller_work=lambda: wall_contacts(sim, params, fused),
+        caller_work=lambda: wall_contacts(sim, params, fused, balance),
         caller_cost=WALL_CONTACT_COST * sim.wall_contacts.count + WALL_PASS_COST,
         threaded=threaded)
 
@@ -141,7 +149,7 @@ def rolling(sim: Any, reset_done: bool) -> None:
     n = st.n + (pbc.n_ghosts if pbc is not None else 0)
     wc = sim.wall_contacts
     rparams = rolling_parameters(sim)
-    ledger = sim.accuracy.ledger
+    ledger = sim.accuracy.keeps_rolling_torque
     # the torques before the pair and the wall kernels, for the power of what both add
     before = st.torque[:n].copy() if ledger else None
     sim.chunks.run_pairs(
@@ -201,6 +209,24 @@ def operation_forces(sim: Any, reset_done: bool) -> None:
             sim.book_energy(work * sim.dt, f"operations[{i}] ({op.type_name()})")
 
 
+def forces_after_contacts(sim: Any) -> bool:
+    """Whether a stage after the contacts and rolling resistance may add forces or
+    torques this run (gas drag, bonds, operations that add forces, or a stage this test
+    does not know): if none does, the forces after the kick are still the contacts' plus
+    the weight, which every run's energy balance then takes as they are
+    (:mod:`granflow.engine.accuracy`)."""
+    names = [stage.name for stage in FORCE_STAGES]
+    later = names[names.index("energy_ledger") + 1:]
+    active = {
+        "periodic_fold": False,  # moves the ghosts' forces to their originals
+        "drag": sim.fluid_solver is not None,
+        "bonds": bool(sim.bonds),
+        "operations": any(type(op).add_forces is not Operation.add_forces
+                          for op in sim.operations),
+    }
+    return any(active.get(name, True) for name in later)
+
+
 #: the force stages of a step, in order (see the module docstring)
 FORCE_STAGES: tuple[ForceStage, ...] = (
     ForceStage("reset_and_gravity", reset_and_gravity, "F = m g, T = 0"),
@@ -208,7 +234,7 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
                "particle-particle contacts, and particle-wall contacts beside them"),
     ForceStage("rolling", rolling, "rolling resistance (if the study chose a law)"),
     ForceStage("energy_ledger", energy_ledger,
-               "dissipation by mechanism (if an analysis asked for it)"),
+               "the energy balance's contact forces, or the ledger's velocities"),
     ForceStage("periodic_fold", periodic_fold, "periodic ghosts' forces to their originals"),
     ForceStage("drag", drag_stage, "the gas's force on the particles (only with `gas:`)"),
     ForceStage("bonds", plugin_forces("bonds"), "bond plugins' add_forces"),
@@ -221,10 +247,11 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
 
 
 def wall_contacts(sim: Any, params: np.ndarray,
-                  fused: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                  fused: tuple[np.ndarray, np.ndarray] | None = None,
+                  balance: np.ndarray | None = None) -> None:
     """Particle-wall contacts of the step: detection, history, the law's wall kernel
-    (``fused``: its ledger kernel, with the last full-step velocities and the ledger
-    parameters)."""
+    (``fused``: its ledger kernel, with the half kicks and the ledger parameters;
+    ``balance``: its balance kernel, with the balance's parameters)."""
     st = sim.state
     law = sim.contact_law
     wc = detect_walls(sim)
@@ -237,9 +264,12 @@ def wall_contacts(sim: Any, params: np.ndarray,
     if wc.count:
         if torque:  # before the kernel updates the contacts' history
             wall_torque_contacts(sim, wc, hist, params)
-        if fused is None:
+        if fused is None and balance is None:
             kernel, velocities, kernel_params = (
                 type(law).wall_kernel, (st.velocity, st.angular_velocity), params)
+        elif fused is None:
+            kernel, velocities, kernel_params = (
+                type(law).balance_kernels[2], (st.velocity, st.angular_velocity), balance)
         else:  # the ledger kernel also takes the last full-step velocities
             prev, kernel_params = fused
             kernel = type(law).ledger_kernels[2]

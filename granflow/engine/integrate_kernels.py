@@ -137,7 +137,7 @@ def _kick_drift_reset(n, dt, pos, vel, omega, force, torque, inv_mass, inv_inert
 
 @numba.njit(inline="always")
 def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
-         flags, gravity, out):
+         flags, gravity, out, power):
     """Second half kick, then step diagnostics in the same pass.
 
     ``out`` receives [translational KE, rotational KE, gravitational PE, max speed,
@@ -147,12 +147,18 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
     or an infinity anywhere makes one of the three sums non-finite (masses and inertias
     are positive, and a zero gravity component times an infinite coordinate is NaN), so
     one test of the sums replaces five per particle.
+
+    ``power`` (one entry), unless None, receives the sum of (F - weight) . v + T . w at
+    the full-step velocities of the same particles: every run's energy balance takes it
+    as the power of the contacts (granflow.engine.accuracy), in this pass because a pass
+    of its own would read the four arrays again (42 us a step on P1's 19,360 spheres).
     """
     h = 0.5 * dt
     ke_t = 0.0
     ke_r = 0.0
     pe = 0.0
     vmax2 = 0.0
+    work = 0.0
     gx = gravity[0]
     gy = gravity[1]
     gz = gravity[2]
@@ -162,6 +168,11 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
             continue  # a rigid body's member
         if not (f & 1):
             _half_kick(i, h, vel, omega, force, torque, inv_mass, inv_inertia)
+        if power is not None:  # a compile-time branch: None is its own type
+            w = 0.0 if f & 1 else mass[i]
+            work += ((force[i, 0] - w * gx) * vel[i, 0] + (force[i, 1] - w * gy) * vel[i, 1]
+                     + (force[i, 2] - w * gz) * vel[i, 2] + torque[i, 0] * omega[i, 0]
+                     + torque[i, 1] * omega[i, 1] + torque[i, 2] * omega[i, 2])
         v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
         w2 = omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2
         ke_t += 0.5 * mass[i] * v2
@@ -174,6 +185,8 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
     out[3] = np.sqrt(vmax2)
     out[4] = -1
     out[5] = 0.0 if np.isfinite(ke_t + ke_r + pe) else 1.0
+    if power is not None:
+        power[0] = work
 
 
 # Each kernel compiled twice from its inline body: serially and on all threads. Two
@@ -218,16 +231,16 @@ def _kick_drift_reset_parallel(n, dt, pos, vel, omega, force, torque, inv_mass,
 
 @numba.njit(cache=True)
 def _kick_serial(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia,
-                 flags, gravity, out):
+                 flags, gravity, out, power):
     _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
-          gravity, out)
+          gravity, out, power)
 
 
 @numba.njit(cache=True, parallel=True)
 def _kick_parallel(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass,
-                   inv_inertia, flags, gravity, out):
+                   inv_inertia, flags, gravity, out, power):
     _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
-          gravity, out)
+          gravity, out, power)
 
 
 def _threaded(n: int) -> bool:
@@ -260,8 +273,10 @@ def reset_forces(n, force, torque, mass, gravity, flags):
 
 
 def kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
-         gravity, out):
-    """Second half kick and the step's diagnostics (see :func:`_kick`)."""
+         gravity, out, power=None):
+    """Second half kick and the step's diagnostics (see :func:`_kick`); ``power`` (one
+    entry), unless None, receives the power of the forces less the weights at the
+    full-step velocities."""
     fn = _kick_parallel if _threaded(n) else _kick_serial
     fn(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_inertia, flags,
-       gravity, out)
+       gravity, out, power)

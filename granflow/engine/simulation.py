@@ -179,10 +179,10 @@ class Simulation:
             forces.compute_forces(self, moved)
         kick(st.n, self.dt, st.position, st.velocity, st.angular_velocity, st.force,
              st.torque, st.mass, st.inertia, st.inv_mass, st.inv_inertia, st.flags,
-             self.gravity, self.last_stats)
+             self.gravity, self.last_stats, self.accuracy.kick_power(self))
         for ext in self.extensions:
             ext.kick(self)
-        if self.accuracy.ledger:
+        if self.accuracy.ledger or self.accuracy.balance:
             self.accuracy.after_kick(self)
         self.time += self.dt
         self.step_count += 1

@@ -103,13 +103,21 @@ class Run(_Strict):
         None, description="highest expected impact speed [m/s], > 0, for the time-step "
         "check; default: from initial speeds and the fall height")
     energy_ledger: bool = Field(
-        False, description="split the energy balance's dissipation by mechanism from its "
-        "residual every step, in the contact law's own pass (laws with ledger kernels: "
-        "hertz_mindlin, linear_spring_dashpot), the full-step velocities extrapolated "
-        "from the step before; about +4 % of a step on P1 early in its settling and +16 % "
-        "on a dense bed of its size (the parts of benchmarks/run_accuracy_cost.py, loaded "
-        "machine), hence off by default. Without it the analysis "
-        "frictional_work takes a separate pass with the exact velocities (+40 to +160 %)")
+        False, description="split the energy balance's dissipation by mechanism every "
+        "step, in the contact law's own pass (laws with ledger kernels: hertz_mindlin, "
+        "linear_spring_dashpot), the full-step velocities extrapolated from the step "
+        "before; about +4 % of a step on P1 early in its settling and +16 % on a dense bed "
+        "of its size (the parts of benchmarks/run_accuracy_cost.py, loaded machine), "
+        "hence off by default (every run keeps the total dissipated apart from the "
+        "residual: energy_balance). Without it the analysis frictional_work takes a "
+        "separate pass with the exact velocities (+40 to +160 %)")
+
+    energy_balance: bool = Field(
+        True, description="split the energy balance's dissipated energy from its residual "
+        "every step (what the contacts took at the full-step velocities, less what went "
+        "into their springs), for laws with balance kernels (hertz_mindlin, "
+        "linear_spring_dashpot); false: report the two as one figure. With "
+        "energy_ledger the ledger gives the split by mechanism instead")
 
     @_model_validator(mode="after")
     def _one_of(self) -> Run:

@@ -73,12 +73,13 @@ def _hm_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, E, G, mu, bn, bt,
     return fn, sn, ftx, fty, ftz, hx, hy, hz
 
 
-#: the three kernels, from the skeleton of granflow.contact.batch around _hm_force, and
-#: the same passes that also sum each contact's dissipated power (the run's energy
-#: ledger, granflow.engine.accuracy)
+#: the three kernels, from the skeleton of granflow.contact.batch around _hm_force, the
+#: same passes that also sum each contact's dissipated power (the run's energy ledger,
+#: granflow.engine.accuracy) and those that sum the work into the normal springs (every
+#: run's energy balance)
 (hertz_mindlin_pair_kernel, hertz_mindlin_threaded_kernel, hertz_mindlin_wall_kernel,
- hertz_mindlin_ledger_kernels) = contact_law_kernels(force=_hm_force, history=3,
-                                                     parameters=5, with_ledger=True)
+ hertz_mindlin_ledger_kernels, hertz_mindlin_balance_kernels) = contact_law_kernels(
+    force=_hm_force, history=3, parameters=5, with_ledger=True, with_balance=True)
 
 
 class HertzMindlin(ContactLaw):
@@ -104,6 +105,8 @@ class HertzMindlin(ContactLaw):
     wall_kernel = staticmethod(hertz_mindlin_wall_kernel)
     #: (pair, threaded, wall) kernels of the fused energy ledger
     ledger_kernels = hertz_mindlin_ledger_kernels
+    #: (pair, threaded, wall) kernels of every run's energy balance
+    balance_kernels = hertz_mindlin_balance_kernels
 
     def pair_parameters(self) -> np.ndarray:
         mats = self.materials

@@ -61,12 +61,14 @@ def _lsd_force(hx, hy, hz, nx, ny, nz, delta, vx, vy, vz, R, m, kn, kt, mu, zn, 
     return fn, kn, ftx, fty, ftz, hx, hy, hz
 
 
-#: the three kernels, from the skeleton of granflow.contact.batch around _lsd_force, and
-#: the same passes that also sum each contact's dissipated power (the run's energy
-#: ledger, granflow.engine.accuracy)
-linear_pair_kernel, linear_threaded_kernel, linear_wall_kernel, linear_ledger_kernels = (
-    contact_law_kernels(force=_lsd_force, history=3, parameters=5, prefix="linear",
-                        with_ledger=True))
+#: the three kernels, from the skeleton of granflow.contact.batch around _lsd_force, the
+#: same passes that also sum each contact's dissipated power (the run's energy ledger,
+#: granflow.engine.accuracy) and those that sum the work into the normal springs (every
+#: run's energy balance)
+(linear_pair_kernel, linear_threaded_kernel, linear_wall_kernel, linear_ledger_kernels,
+ linear_balance_kernels) = contact_law_kernels(
+    force=_lsd_force, history=3, parameters=5, prefix="linear", with_ledger=True,
+    with_balance=True)
 
 
 class LinearSpringDashpot(ContactLaw):
@@ -92,6 +94,8 @@ class LinearSpringDashpot(ContactLaw):
     wall_kernel = staticmethod(linear_wall_kernel)
     #: (pair, threaded, wall) kernels of the fused energy ledger
     ledger_kernels = linear_ledger_kernels
+    #: (pair, threaded, wall) kernels of every run's energy balance
+    balance_kernels = linear_balance_kernels
 
     @property
     def normal_stiffness(self) -> float:

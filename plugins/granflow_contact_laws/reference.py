@@ -320,3 +320,70 @@ def ledger_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_norma
         wall_input = float((fn * n + ft) @ wc_wall_vel[k])
         sums += [p[0], p[1], p[2], wall_input, delta / radius[i], p[3], p[4]]
     stats[4:11] = sums
+
+
+# ------------------------------------------------------------ every run's energy balance
+
+
+def _elastic_force(form_ab: np.ndarray, R: float, delta: float) -> float:
+    """fe = a_n R^b_n d^q of the law's spring-dashpot form (0 at d <= 0)."""
+    a_n, b_n, q = form_ab[:3]
+    return a_n * R ** b_n * max(delta, 0.0) ** q
+
+
+def _trapezoid(form_ab: np.ndarray, R: float, delta: float, before: float) -> float:
+    return 0.5 * (_elastic_force(form_ab, R, delta) + _elastic_force(form_ab, R, before)) * (
+        delta - before)
+
+
+def balance_pair(contact, form, row_start, col, pos, vel, omega, radius, mass, material,
+                 params, dt, hist, fn_out, kn_out, force, torque, stats) -> None:
+    """The balance pair kernel (``params`` with the balance's two columns after the
+    law's five): the plain kernel's results, and in ``stats[4]`` the trapezoidal work
+    into the elastic normal springs over the step, from the overlap before the drift
+    (the centres' distance less (v_i - v_j) dt, not below 0) to the overlap now."""
+    _contact_pair(contact, row_start, col, pos, vel, omega, radius, mass, material,
+                  params[:, :, :5], dt, hist, fn_out, kn_out, force, torque, stats[:4])
+    work = 0.0
+    for i in range(len(row_start) - 1):
+        for k in range(row_start[i], row_start[i + 1]):
+            j = int(col[k])
+            d = pos[i] - pos[j]
+            delta = radius[i] + radius[j] - np.linalg.norm(d)
+            if delta <= 0.0:
+                continue
+            before = max(radius[i] + radius[j] - np.linalg.norm(d - (vel[i] - vel[j]) * dt),
+                         0.0)
+            R = 1.0 / (1.0 / radius[i] + 1.0 / radius[j])
+            work += _trapezoid(form[material[i], material[j]], R, delta, before)
+    stats[4] = work
+
+
+def balance_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_normal,
+                 wc_overlap, wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
+                 params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats) -> None:
+    """The balance wall kernel: the plain one's results, in ``stats[4]`` the elastic work
+    (the overlap before the drift: d + vn dt, ``vn`` the surface's normal velocity
+    relative to the wall) and in ``stats[5]`` the moving walls' input F . v_wall."""
+    law_params = params[:, :, :5]
+    hist_in = wc_hist.copy()
+    _contact_wall(contact, n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+                  wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
+                  law_params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats[:4])
+    work = wall_input = 0.0
+    for k in range(n_wc):
+        i = int(wc_particle[k])
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            continue
+        n = wc_normal[k]
+        lever = -(radius[i] - delta / 2) * n
+        v_rel = vel[i] + np.cross(omega[i], lever) - wc_wall_vel[k]
+        a, b = material[i], wc_material[k]
+        work += _trapezoid(form[a, b], radius[i], delta, max(delta + float(v_rel @ n) * dt,
+                                                              0.0))
+        fn, _, ft, _ = contact(n, delta, v_rel, radius[i], mass[i], law_params[a, b],
+                               hist_in[k].copy(), dt)
+        wall_input += float((fn * n + ft) @ wc_wall_vel[k])
+    stats[4] = work
+    stats[5] = wall_input

@@ -196,8 +196,10 @@ def test_resting_pyramid_sticks(write_study):
     assert f["sampling"] == "output frames"
     assert 0.0 <= f["coulomb_share"] < 1.0
     assert 0.0 <= f["coulomb_share_last"] < 1.0
-    assert f["energy_dissipated_and_residual"] > 0.0
-    assert "energy_residual" not in f  # no ledger asked for
+    # every run's balance: dissipated apart from the residual, not by mechanism
+    assert f["energy_dissipated"] > 0.0
+    assert abs(f["energy_residual"]) < 1e-3 * f["energy_dissipated"]
+    assert "energy_dissipated_normal_damping" not in f  # no ledger asked for
     # run.energy_ledger: the law's ledger kernels sample and split every step
     data["run"]["energy_ledger"] = True
     sim = run_study(write_study, data)
@@ -211,6 +213,22 @@ def test_resting_pyramid_sticks(write_study):
 
 
 # ----------------------------------------------------------------- resume, output, CLI
+
+
+def test_resumed_run_reports_the_same_balance(tmp_path, write_study):
+    """Every run's balance (no ledger) is kept in restart files like the ledger's."""
+    data, _, _ = sliding_sphere(1.5)
+    data["output"] = {"path": "out.nc", "every_steps": 500, "checkpoint_interval": 0.0}
+    whole, again = run_straight_and_resumed(load_study(write_study(data)), tmp_path,
+                                            cut=1700, resumed_at=1500)
+    assert again.accuracy.balance
+    expected, got = whole.accuracy.figures(whole), again.accuracy.figures(again)
+    assert set(got) == set(expected) and "energy_residual" in got
+    for key, value in expected.items():
+        if isinstance(value, str):
+            assert got[key] == value, key
+        else:
+            assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
 
 
 @pytest.mark.parametrize("fused", [False, True], ids=["separate", "fused"])
@@ -464,21 +482,128 @@ def test_fused_ledger_matches_the_separate_pass(write_study):
     assert fused.at_limit_sampled == separate.at_limit_sampled
 
 
-def test_energy_ledger_off_by_default_runs_the_plain_kernels(write_study):
-    """Without run.energy_ledger or frictional_work: the law's plain kernels, the frames'
-    sample, dissipated and residual as one figure; frictional_work alone brings the
-    separate pass."""
+def test_every_run_draws_up_the_balance_unless_told_not_to(write_study):
+    """Without run.energy_ledger or frictional_work: the law's balance kernels, the
+    frames' sample, dissipated apart from the residual but not by mechanism; with
+    run.energy_balance: false the plain kernels and the two as one figure (the same);
+    frictional_work alone brings the separate pass."""
     data, _, _ = sliding_sphere(0.5)
     sim = run_study(write_study, data)
     f = sim.accuracy.figures(sim)
-    assert not sim.accuracy.fused and not sim.accuracy.ledger
+    assert sim.accuracy.balance and not sim.accuracy.fused and not sim.accuracy.ledger
     assert f["sampling"] == "output frames"
-    assert f["energy_dissipated_and_residual"] > 0.0 and "energy_residual" not in f
-    assert sim.pair_stats.shape == (4,)
+    assert f["energy_dissipated"] > 0.0 and "energy_dissipated_sliding" not in f
+    assert abs(f["energy_residual_relative"]) < 1e-3
+    data["run"]["energy_balance"] = False
+    plain = run_study(write_study, data)
+    g = plain.accuracy.figures(plain)
+    assert not plain.accuracy.balance and plain.pair_stats.shape == (4,)
+    assert "energy_residual" not in g
+    assert g["energy_dissipated_and_residual"] == pytest.approx(
+        f["energy_dissipated"] + f["energy_residual"], rel=1e-12)
+    del data["run"]["energy_balance"]
     data["analyses"] = LEDGER
     sim = run_study(write_study, data)
-    assert sim.accuracy.ledger and not sim.accuracy.fused
-    assert "energy_residual" in sim.accuracy.figures(sim)
+    assert sim.accuracy.ledger and not sim.accuracy.fused and not sim.accuracy.balance
+    assert "energy_dissipated_sliding" in sim.accuracy.figures(sim)
+
+
+def _balance_and_separate(write_study, data: dict) -> tuple[dict, dict]:
+    """The energy balance of ``data`` run as every run is, and with frictional_work's
+    separate pass (exact full-step velocities, dissipation by mechanism)."""
+    data = copy.deepcopy(data)
+    data["run"]["energy_ledger"] = False
+    data.pop("analyses", None)
+    sim = run_study(write_study, data)
+    assert sim.accuracy.balance
+    balance = sim.accuracy.energy_balance(sim)
+    data["analyses"] = LEDGER
+    sim = run_study(write_study, data)
+    assert sim.accuracy.ledger and not sim.accuracy.balance
+    return balance, sim.accuracy.energy_balance(sim)
+
+
+def test_balance_residual_small_and_second_order_in_dt(write_study):
+    """Every run's balance on the falling bed: what the contacts took at the full-step
+    velocities less the trapezoidal work into the normal springs and the tangential
+    springs' energy is the dissipated energy, and the residual is velocity Verlet's
+    quadrature error of the elastic forces: second order in dt (measured 2.29e-3,
+    6.14e-4 and 1.63e-4 of the input at 0.2, 0.1 and 0.05 Rayleigh times, ratios 3.7 and
+    3.8). Beside the separate pass of frictional_work (2.92e-3, 7.06e-4, 1.78e-4) the two
+    differ by the half step at either end of each contact that their sums of the same
+    work leave out or take in (see granflow.engine.contact_energy_kernels), a difference
+    of higher order: 6.3e-4, 9.2e-5, 1.5e-5 of the input; the dissipated energies agree to
+    1e-4 of themselves at 0.1 Rayleigh times (allowed 5e-4)."""
+    residuals = []
+    for fraction in (0.2, 0.1):
+        balance, separate = _balance_and_separate(write_study, falling_bed(fraction))
+        assert balance["dissipated"] > 0.9 * balance["input"]  # the bed formed
+        residuals.append(balance["residual_relative"])
+    assert abs(residuals[0]) < 5e-3
+    assert 3.0 < residuals[0] / residuals[1] < 5.0
+    assert balance["dissipated"] == pytest.approx(separate["dissipated"], rel=5e-4)
+    assert abs(balance["residual_relative"] - separate["residual_relative"]) < 2e-4
+
+
+@pytest.mark.parametrize("make", [lambda: _clumps_dropped(0.1), lambda: _periodic_bed()],
+                         ids=["rigid-clumps", "periodic"])
+def test_balance_matches_the_separate_pass_with_clumps_and_ghosts(write_study, make):
+    """Rigid clumps (their members' velocities set by the bodies' kick) and periodic ghosts
+    (their forces folded into their originals): the balance's dissipated energy and
+    residual as the separate pass's (measured: clumps 1.22e-4 against 2.94e-4 of the
+    input, the dissipated energies 1.8e-4 apart; periodic 2.19e-3 against 2.78e-3 at 0.2
+    Rayleigh times, 6.5e-4 apart)."""
+    balance, separate = _balance_and_separate(write_study, make())
+    assert balance["dissipated"] == pytest.approx(separate["dissipated"], rel=1e-3)
+    assert abs(balance["residual_relative"] - separate["residual_relative"]) < 1e-3
+    assert abs(balance["residual_relative"]) < 3e-3
+
+
+@pytest.mark.parametrize("law", ["constant_torque", "epsd"])
+def test_balance_takes_rolling_resistance_and_its_spin_jitter(write_study, law):
+    """The falling bed with rolling resistance at mu_r = 1.0: the balance takes the
+    rolling torques' work at the full-step velocities with the contacts', so its residual
+    is what it is without rolling resistance, to 5e-4 of the input (measured 2.41e-3
+    with constant_torque against 2.29e-3 without), and reports the rolling part. The
+    fused ledger, whose full-step velocities are extrapolated from the step before, read
+    -6.3e-2 here: constant_torque's spin jitter at rest flips each particle's kick."""
+    data = falling_bed(0.2)
+    data["run"]["energy_ledger"] = False
+    plain = run_study(write_study, copy.deepcopy(data))
+    data["interactions"][0]["rolling_friction"] = 1.0
+    data["rolling"] = {"type": law}
+    sim = run_study(write_study, data)
+    balance = sim.accuracy.energy_balance(sim)
+    without = plain.accuracy.energy_balance(plain)
+    assert balance["dissipated_rolling"] > 5e-3 * balance["input"]
+    assert balance["residual_relative"] == pytest.approx(without["residual_relative"],
+                                                         abs=5e-4)
+    text = "\n".join(sim.accuracy.summary_lines(sim))
+    assert "rolling resistance" in text and "of the input" in text
+
+
+@pytest.mark.parametrize("make", [lambda: falling_bed(0.2, duration=0.025),
+                                  lambda: _periodic_bed(), lambda: _bodies_bed()],
+                         ids=["bed", "periodic", "rigid-bodies"])
+def test_balance_of_kept_forces_as_of_the_forces_after_the_kick(write_study, make,
+                                                                monkeypatch):
+    """Where a later force stage adds to the forces (gas drag, bonds, operations) the
+    balance keeps the contacts' forces after the contact stages and sums their power
+    after the kick (periodic ghosts' rows with their originals' velocities); otherwise it
+    takes the forces after the kick as they are. Both must give the same books, to the
+    rounding of two orders of summation."""
+    from granflow.engine import forces
+
+    data = make()
+    data["run"]["energy_ledger"] = False
+    direct = run_study(write_study, copy.deepcopy(data)).accuracy
+    monkeypatch.setattr(forces, "forces_after_contacts", lambda sim: True)
+    kept_sim = run_study(write_study, data)
+    kept = kept_sim.accuracy
+    assert kept._kept_rows is not None and direct._kept_rows is None
+    assert kept.contact_absorbed == pytest.approx(direct.contact_absorbed, rel=1e-10)
+    assert kept.elastic_work == direct.elastic_work
+    assert kept.contact_absorbed > 0.5 * kept_sim.accuracy.energy_balance(kept_sim)["input"]
 
 
 def _trajectory(write_study, data: dict, ledger: bool) -> tuple[Simulation, np.ndarray]:
@@ -508,17 +633,23 @@ def _periodic_bed() -> dict:
                                   _bodies_bed], ids=["bed", "periodic", "rigid-bodies"])
 def test_ledger_leaves_the_trajectory_bit_identical(write_study, make):
     """The fused ledger's kernels read the velocities from the packed rows the kick-drift
-    pass writes (granflow.engine.accuracy._PACKED) instead of the state's arrays: the
-    forces, hence every position and velocity, must be the plain kernels' exactly, also
-    where something sets velocities after that pass (rigid bodies) and for periodic
-    ghosts."""
+    pass writes (granflow.engine.accuracy._PACKED) instead of the state's arrays, and the
+    balance's kernels sum the normal springs' work beside the law's loop: the forces,
+    hence every position and velocity, must be the plain kernels' exactly, also where
+    something sets velocities after that pass (rigid bodies) and for periodic ghosts."""
     data = make()
+    data["run"]["energy_balance"] = False
     plain, a = _trajectory(write_study, data, ledger=False)
     fused, b = _trajectory(write_study, data, ledger=True)
-    assert fused.accuracy.fused and not plain.accuracy.ledger
+    del data["run"]["energy_balance"]
+    balance, c = _trajectory(write_study, data, ledger=False)
+    assert fused.accuracy.fused and not plain.accuracy.ledger and balance.accuracy.balance
+    assert not plain.accuracy.balance
     assert fused.contact_count > 20  # the contacts were exercised
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, c)
     np.testing.assert_array_equal(plain.pair_fn, fused.pair_fn)
+    np.testing.assert_array_equal(plain.pair_fn, balance.pair_fn)
 
 
 def test_fused_ledger_takes_the_half_kick_after_an_extensions_drift(write_study):
@@ -549,3 +680,13 @@ def test_fused_ledger_takes_the_half_kick_after_an_extensions_drift(write_study)
     total = runs[0].sum()
     assert total > 1e-4  # the bed formed
     np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-8 * total)
+
+
+def test_restart_from_another_version_is_refused_clearly():
+    """A restart file whose accuracy figures hold another count of numbers (written by a
+    version that kept fewer books) is refused with what to do, not half loaded."""
+    acc = RunAccuracy()
+    good = acc.state_vector()
+    RunAccuracy().load_state_vector(good)
+    with pytest.raises(ValueError, match="another version.*without --resume"):
+        RunAccuracy().load_state_vector(good[:-2])
