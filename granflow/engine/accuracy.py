@@ -37,9 +37,9 @@ it:
   forces, second order in dt, with no velocity estimated (see
   :mod:`granflow.engine.contact_energy_kernels`). Measured with
   ``benchmarks/run_accuracy_cost.py``: a few per cent of a step. Dissipation is
-  accumulated step by step by mechanism (normal damping, tangential damping and Coulomb sliding at particle and at
-  wall contacts, rolling resistance; sliding is the tangential work neither stored in the
-  springs nor damped, see :mod:`granflow_analyses.dissipation`) when the study sets
+  accumulated step by step by mechanism (normal damping, tangential damping and Coulomb
+  sliding at particle and at wall contacts, rolling resistance; sliding is the tangential
+  work neither stored in the springs nor damped, see :mod:`granflow_analyses.dissipation`) when the study sets
   ``run.energy_ledger: true`` or asks for the analysis ``frictional_work``
   (``granflow_analyses``). With ``run.energy_ledger`` a contact law with ledger kernels
   (``ledger_kernels``: the built-in ``hertz_mindlin`` and ``linear_spring_dashpot``)
