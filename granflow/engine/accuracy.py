@@ -26,10 +26,10 @@ it:
   with the residual relative to the input. **Every run** (unless its study sets
   ``run.energy_balance: false``, or the law has no balance kernels or no spring-dashpot
   form) keeps dissipated apart from residual without splitting it by mechanism, "the
-  balance": what the contacts and rolling resistance took from the particles' motion,
-  the sum of (F - weight) . v + T . w at the full-step velocities after each kick
-  (summed by the closing kick itself, or from the contacts' forces kept after the contact
-  stages where a later stage adds forces: drag, bonds, operations; see
+  balance": what the contacts and rolling resistance took from the particles' motion, the
+  sum of (F - weight) . v + T . w at the full-step velocities after each kick (summed by
+  the closing kick itself, or from the contacts' forces kept after the contact stages
+  where a later stage adds forces: drag, bonds, operations; see
   :func:`granflow.engine.forces.forces_after_contacts`), plus the moving walls' input,
   less the work into the normal springs (trapezoidal over each step, summed in the law's
   ``balance_kernels``) and less the tangential springs' energy gained: exact bookkeeping
@@ -39,12 +39,12 @@ it:
   ``benchmarks/run_accuracy_cost.py``: a few per cent of a step. Dissipation is
   accumulated step by step by mechanism (normal damping, tangential damping and Coulomb
   sliding at particle and at wall contacts, rolling resistance; sliding is the tangential
-  work neither stored in the springs nor damped, see :mod:`granflow_analyses.dissipation`) when the study sets
-  ``run.energy_ledger: true`` or asks for the analysis ``frictional_work``
-  (``granflow_analyses``). With ``run.energy_ledger`` a contact law with ledger kernels
-  (``ledger_kernels``: the built-in ``hertz_mindlin`` and ``linear_spring_dashpot``)
-  sums each contact's dissipated power in its own contact pass, where the damping and
-  sliding forces are at hand, per thread chunk
+  work neither stored in the springs nor damped, see :mod:`granflow_analyses.dissipation`)
+  when the study sets ``run.energy_ledger: true`` or asks for the analysis
+  ``frictional_work`` (``granflow_analyses``). With ``run.energy_ledger`` a contact law
+  with ledger kernels (``ledger_kernels``: the built-in ``hertz_mindlin`` and
+  ``linear_spring_dashpot``) sums each contact's dissipated power in its own contact pass,
+  where the damping and sliding forces are at hand, per thread chunk
   (:mod:`granflow.engine.contact_energy_kernels`, the fused ledger), with the full-step
   velocities extrapolated from the step before (the half-step velocities plus each
   particle's half kick of the step, kept by the step's kick-drift pass as it kicks, in
@@ -54,13 +54,11 @@ it:
   ``benchmarks/run_accuracy_cost.py``; the kick-drift pass's keeping, the wall kernel and,
   most of it on the dense bed, the pair kernel's gather of each partner's row, not the
   powers' arithmetic), not free, hence not on by default (the balance above is). A
-  velocity
-  that flips every step (the spin jitter of ``constant_torque`` rolling at rest) defeats the
-  extrapolation. ``frictional_work``
-  alone (or a law with the spring-dashpot form but no ledger kernels) gets one more pass
-  over the contacts per step with the exact full-step velocities (+40 to +160 %).
-  Without the balance or a ledger the summary gives "dissipated + residual" as one
-  figure.
+  velocity that flips every step (the spin jitter of ``constant_torque`` rolling at rest)
+  defeats the extrapolation. ``frictional_work`` alone (or a law with the spring-dashpot
+  form but no ledger kernels) gets one more pass over the contacts per step with the exact
+  full-step velocities (+40 to +160 %). Without the balance or a ledger the summary gives
+  "dissipated + residual" as one figure.
 
 Sampled states are every step's (the ledger kernels sum the overlaps, loaded contacts
 and contacts at the Coulomb limit in the same pass), or without the ledger the output
