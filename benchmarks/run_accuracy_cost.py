@@ -253,6 +253,7 @@ def _with_balance(sim):
     _, form = sim.accuracy.form_of(sim)
     params = sim.contact_law.pair_parameters()
     sim.accuracy._balance_params = cek.balance_parameters(form, params)
+    sim.accuracy._balance_checked = True
     return sim
 
 

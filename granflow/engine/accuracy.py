@@ -173,6 +173,7 @@ class RunAccuracy:
         self.balance = False
         self.balance_allowed = True
         self._balance_params: np.ndarray | None = None
+        self._balance_checked = False
         #: what the contacts gave each row in this step's force pass (the balance, when
         #: a later force stage adds to the forces; else None: the forces as they are)
         self._kept_force = np.zeros((0, 3))
@@ -269,25 +270,39 @@ class RunAccuracy:
     def _start_balance(self, sim: Any) -> None:
         """Draw up every run's balance when the law has balance kernels and a form they
         take, unless the study turned it off (``run.energy_balance: false``)."""
-        has_form, form = self.form_of(sim)
-        kernels = getattr(type(sim.contact_law), "balance_kernels", None)
-        run = getattr(getattr(sim, "study", None), "run", None)
-        wanted = run is None or getattr(run, "energy_balance", True)
-        if not (self.balance_allowed and wanted and has_form and kernels is not None):
-            return
-        params = np.ascontiguousarray(sim.contact_law.pair_parameters(), dtype=np.float64)
-        self._balance_params = cek.balance_parameters(form, params)
-        if self._balance_params is None:
-            return
-        self.balance = True
-        for stats in ("pair_stats", "wall_stats"):
-            if getattr(sim, stats).shape[0] < cek.BALANCE_STATS:
-                setattr(sim, stats, np.zeros(cek.BALANCE_STATS))
+        if self._balance_parameters(sim) is not None:
+            self.balance = True
 
-    def balance_inputs(self) -> np.ndarray | None:
+    def _balance_parameters(self, sim: Any) -> np.ndarray | None:
+        """The law's parameters with the balance's columns, if this run can draw up the
+        balance (worked out once; the stats arrays made wide enough)."""
+        if self._balance_params is None and not self._balance_checked:
+            self._balance_checked = True
+            has_form, form = self.form_of(sim)
+            kernels = getattr(type(sim.contact_law), "balance_kernels", None)
+            run = getattr(getattr(sim, "study", None), "run", None)
+            wanted = run is None or getattr(run, "energy_balance", True)
+            if self.balance_allowed and wanted and has_form and kernels is not None:
+                params = np.ascontiguousarray(sim.contact_law.pair_parameters(),
+                                              dtype=np.float64)
+                self._balance_params = cek.balance_parameters(form, params)
+            if self._balance_params is not None:
+                for stats in ("pair_stats", "wall_stats"):
+                    if getattr(sim, stats).shape[0] < cek.BALANCE_STATS:
+                        setattr(sim, stats, np.zeros(cek.BALANCE_STATS))
+        return self._balance_params
+
+    def balance_inputs(self, sim: Any) -> np.ndarray | None:
         """For the contacts stage: the parameters with the balance's columns for the
-        law's balance kernels; None when other kernels run."""
-        return self._balance_params if self.balance and self.started else None
+        law's balance kernels; None when other kernels run. The force pass before the
+        start runs them too where the run will draw up the balance (what it sums is not
+        booked), so that a run compiles one set of kernels, not the plain ones as well."""
+        if self.started:
+            return self._balance_params if self.balance else None
+        run = getattr(getattr(sim, "study", None), "run", None)
+        if self.ledger or (run is not None and run.energy_ledger):
+            return None
+        return self._balance_parameters(sim)
 
     def kick_power(self, sim: Any) -> np.ndarray | None:
         """For the step's closing kick: the array that receives the contacts' power at

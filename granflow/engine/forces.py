@@ -113,7 +113,7 @@ def contacts(sim: Any, reset_done: bool) -> None:
     law = sim.contact_law
     params = pair_parameters(sim)
     fused = sim.accuracy.fused_inputs(sim, n)
-    balance = None if fused is not None else sim.accuracy.balance_inputs()
+    balance = None if fused is not None else sim.accuracy.balance_inputs(sim)
     if fused is None and balance is None:
         kernel = type(law).pair_kernel
         threaded = getattr(type(law), "threaded_pair_kernel", None)
