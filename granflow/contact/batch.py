@@ -88,9 +88,10 @@ law_wall)``:
 The law module assigns the three kernels at module level, after its functions, and sets
 them on its class (as staticmethods). A kernel that took the law's functions as
 arguments, or closed over them, would never be loaded from numba's on-disk cache, so
-:func:`contact_law_kernels` renders the skeleton (:data:`SKELETON`) into a small module of
-its own, ``<kernel dir>/<prefix>_<digest of the law module's path>.py``, which imports
-the law's functions from its module, and imports it: its kernels are ordinary
+:func:`contact_law_kernels` renders the skeleton (:data:`SKELETON_HEAD`, then
+:func:`_kernels`) into a small module of its own, ``<kernel dir>/<prefix>_<digest of
+the law module's path>.py``, which imports the law's functions from its module, and
+imports it: its kernels are ordinary
 ``cache=True`` functions of a real file. The file is rewritten only when its text changes
 (numba keys its cache by the file's time stamp). The text holds the skeleton and a digest
 of the law module's source, so an edit to either compiles again, and an edit to granflow
@@ -668,9 +669,8 @@ def write_stats(stats, n_touch, deepest):
 
 # ----------------------------------------------------------------------------- skeleton
 
-#: the three kernels of a contact law around its ``law_batch`` and ``law_wall`` (see the
-#: module notes); ``contact_law_kernels`` fills in the names
-SKELETON = '''"""Kernels of the contact law in {module}: the skeleton of granflow.contact.batch
+#: the head of a contact law's kernel module: what the kernels import, and the law
+SKELETON_HEAD = '''"""Kernels of the contact law in {module}: the skeleton of granflow.contact.batch
 around its {names}. Written by granflow.contact.batch.contact_law_kernels (rewritten
 whenever it would differ); do not edit."""
 # law module source sha256 {digest}
@@ -699,13 +699,17 @@ from granflow.contact.batch import (
     wall_geometry,
     write_stats,
 )
-{law}
+{law}'''
 
+#: a pair kernel: the batched walk, the rest of the gather, the law's batch function and
+#: the scatter; a variant (the ledger's, the balance's) names its own inputs, scratch,
+#: gather and batch function and adds its sums after each batch and at the end
+PAIR_KERNEL = '''
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material, params,
+def {name}(row_start, col, pos, vel, omega, {inputs}radius, mass, material, params,
         dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = batch_scratch()
+    touch_k, touch_i, a, o{sums} = {scratch}()
     fill_parameters(params, a)
     row = 0
     pair = row_start[0]
@@ -716,56 +720,79 @@ def {prefix}_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material
                                         fn_out, kn_out, touch_k, touch_i, a)
         if n_batch == 0:
             break
-        gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
-                    force, torque)
-        law_batch(n_batch, a, o, dt)
-        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
+        {gather}(n_batch, touch_k, touch_i, col, vel, omega, {inputs}mass, material,
+            params, a, force, torque)
+        {batch}(n_batch, a, o, dt)
+{each_batch}        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
                           force, torque, deepest)
         n_touch += n_batch
         if n_batch < BATCH:
             break
     write_stats(stats, n_touch, deepest)
+{at_end}'''
 
+#: all chunks of the pair list in one parallel loop around a pair kernel (see
+#: granflow.contact.parallel)
+THREADED_KERNEL = '''
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def {prefix}_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass, material,
-        params, dt, hist, fn_out, kn_out, force, torque, buffer_force, buffer_torque, n,
-        chunk_stats):
+def {name}(row_starts, col, pos, vel, omega, {inputs}radius, mass, material, params, dt,
+        hist, fn_out, kn_out, force, torque, buffer_force, buffer_torque, n, chunk_stats):
     """All chunks of the pair list in one parallel loop (see granflow.contact.parallel)."""
     for t in numba.prange(row_starts.shape[0]):
         if t == 0:
-            {prefix}_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,
-                material, params, dt, hist, fn_out, kn_out, force, torque, chunk_stats[0])
+            {pair}(row_starts[0], col, pos, vel, omega, {inputs}radius, mass, material,
+                params, dt, hist, fn_out, kn_out, force, torque, chunk_stats[0])
         else:
             clear_rows(n, buffer_force[t - 1])
             clear_rows(n, buffer_torque[t - 1])
-            {prefix}_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass,
-                material, params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
+            {pair}(row_starts[t], col, pos, vel, omega, {inputs}radius, mass, material,
+                params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
                 buffer_torque[t - 1], chunk_stats[t])
+'''
 
+#: a wall kernel: the law at each touching wall contact and its force on the particle and
+#: the wall; a variant names its inputs and adds its sums per contact and at the end
+WALL_KERNEL = '''
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
-        wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params, dt,
+def {name}(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
+        wc_point, wc_wall_vel, pos, vel, omega, {inputs}radius, mass, material, params, dt,
         wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
     touching = 0
     deepest = (0.0, -1, -1)
-    for k in range(n_wc):
+{sums}    for k in range(n_wc):
         if wc_overlap[k] <= 0.0:
             clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
             continue
         i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
             k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
+        a = material[i]
+        b = wc_material[k]
         # a wall has infinite radius and mass: R* = r_i, m* = m_i
         fn, kn, ftx, fty, ftz = law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
-                                         radius[i], mass[i], params, material[i],
-                                         wc_material[k], dt)
-        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
-                                   fty, ftz, radius, wc_fn, wc_kn, force, torque,
-                                   wall_force, deepest)
+                                         radius[i], mass[i], params, a, b, dt)
+{each_contact}        deepest = add_wall_contact(
+            k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx, fty, ftz, radius, wc_fn,
+            wc_kn, force, torque, wall_force, deepest)
         touching += 1
     write_stats(stats, touching, deepest)
-'''
+{at_end}'''
+
+
+def _kernels(prefix: str, inputs: str = "", pair: dict[str, str] | None = None,
+             wall: dict[str, str] | None = None) -> str:
+    """The text of a pair, a threaded and a wall kernel named ``<prefix>_pair_kernel``
+    ...: the plain ones, or a variant's (``inputs``: its arguments after the angular
+    velocities; ``pair``, ``wall``: its parts of :data:`PAIR_KERNEL` and
+    :data:`WALL_KERNEL`)."""
+    pair_parts = {"sums": "", "scratch": "batch_scratch", "gather": "gather_rest",
+                  "batch": "law_batch", "each_batch": "", "at_end": ""} | (pair or {})
+    wall_parts = {"sums": "", "each_contact": "", "at_end": ""} | (wall or {})
+    return (PAIR_KERNEL.format(name=f"{prefix}_pair_kernel", inputs=inputs, **pair_parts)
+            + THREADED_KERNEL.format(name=f"{prefix}_threaded_kernel",
+                                     pair=f"{prefix}_pair_kernel", inputs=inputs)
+            + WALL_KERNEL.format(name=f"{prefix}_wall_kernel", inputs=inputs, **wall_parts))
 
 
 #: the ledger kernels beside the three (rendered for a law given as one scalar force
@@ -774,7 +801,7 @@ def {prefix}_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_
 #: (granflow.engine.contact_energy_kernels: the fused ledger), given each particle's
 #: half kick of the step ``prev`` (rows, 6: v(t+dt/2) - v(t), w likewise) and the
 #: parameters with the ledger's columns appended
-LEDGER_SKELETON = '''
+LEDGER_BATCH = '''
 
 from granflow.contact.batch import gather_rest_and_kicks
 from granflow.engine.contact_energy_kernels import (
@@ -797,90 +824,24 @@ def law_ledger_batch(n_batch, a, o, dt):
         store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz, depth)
         store_pair_powers(a, o, b, nx, ny, nz, ai, aj, vx, vy, vz, delta, depth, fn, kn,
                           ftx, fty, ftz, h0, h1, h2, a[(P0 + {n_par}) * s + b],
-                          a[(P0 + {n_par1}) * s + b], a[(P0 + {n_par2}) * s + b])
+                          a[(P0 + {n_par1}) * s + b], a[(P0 + {n_par2}) * s + b])'''
 
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_ledger_pair_kernel(row_start, col, pos, vel, omega, prev,
-        radius, mass, material, params, dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o = ledger_batch_scratch()
-    fill_parameters(params, a)
-    row = 0
-    pair = row_start[0]
-    n_touch = 0
-    deepest = (0.0, -1, -1)
-    while True:  # the plain pair kernel's batched walk, with the half kicks gathered too
-        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
-                                        fn_out, kn_out, touch_k, touch_i, a)
-        if n_batch == 0:
-            break
-        gather_rest_and_kicks(n_batch, touch_k, touch_i, col, vel, omega, prev, mass,
-                              material, params, a, force, torque)
-        law_ledger_batch(n_batch, a, o, dt)
-        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
-                          force, torque, deepest)
-        n_touch += n_batch
-        if n_batch < BATCH:
-            break
-    write_stats(stats, n_touch, deepest)
-    write_powers(stats, sum_powers(o), 0.0)
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def {prefix}_ledger_threaded_kernel(row_starts, col, pos, vel, omega, prev,
-        radius, mass, material, params, dt, hist, fn_out, kn_out, force, torque,
-        buffer_force, buffer_torque, n, chunk_stats):
-    for t in numba.prange(row_starts.shape[0]):
-        if t == 0:
-            {prefix}_ledger_pair_kernel(row_starts[0], col, pos, vel, omega, prev, radius,
-                mass, material, params, dt, hist, fn_out, kn_out, force, torque,
-                chunk_stats[0])
-        else:
-            clear_rows(n, buffer_force[t - 1])
-            clear_rows(n, buffer_torque[t - 1])
-            {prefix}_ledger_pair_kernel(row_starts[t], col, pos, vel, omega, prev, radius,
-                mass, material, params, dt, hist, fn_out, kn_out,
-                buffer_force[t - 1], buffer_torque[t - 1], chunk_stats[t])
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_ledger_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal,
-        wc_overlap, wc_point, wc_wall_vel, pos, vel, omega, prev, radius,
-        mass, material, params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
-    touching = 0
-    deepest = (0.0, -1, -1)
-    sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    for k in range(n_wc):
-        if wc_overlap[k] <= 0.0:
-            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
-            continue
-        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
-            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
-        a = material[i]
-        b = wc_material[k]
-        fn, kn, ftx, fty, ftz = law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
-                                         radius[i], mass[i], params, a, b, dt)
-        # the powers before the stores to the particles (which the compiler must assume
-        # may alias what the powers read): measured 12-18 % off the ledger's wall cost
+#: the ledger wall kernel's sums at each contact: the powers before the stores to the
+#: particles (which the compiler must assume may alias what the powers read): measured
+#: 12-18 % off the ledger's wall cost
+LEDGER_WALL_SUMS = '''\
         sums = wall_powers(k, i, nx, ny, nz, ai, delta, vx, vy, vz, prev, radius,
                            wc_wall_vel, fn, kn, ftx, fty, ftz, wc_hist,
                            params[a, b, {n_par}], params[a, b, {n_par1}],
                            params[a, b, {n_par2}], sums)
-        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
-                                   fty, ftz, radius, wc_fn, wc_kn, force, torque,
-                                   wall_force, deepest)
-        touching += 1
-    write_stats(stats, touching, deepest)
-    write_powers(stats, (sums[0], sums[1], sums[2], sums[4], sums[5], sums[6]), sums[3])
 '''
-
 
 #: the balance kernels beside the three (rendered for a law given as one scalar force
 #: function): the same passes that also sum the trapezoidal work into each contact's
 #: elastic normal spring over the step into ``stats[4]`` and, at walls, the moving walls'
 #: input power into ``stats[5]`` (granflow.engine.contact_energy_kernels: every run's
 #: energy balance), given the parameters with the balance's columns appended
-BALANCE_SKELETON = '''
+BALANCE_BATCH = '''
 
 from granflow.engine.contact_energy_kernels import (
     STAT_BALANCE_WALL_INPUT,
@@ -905,79 +866,12 @@ def law_balance_batch(n_batch, a, o, dt):
                                  a[(P0 + {n_par1}) * s + b], dt)
 {h_store}        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
                      delta / min(a[RI * s + b], a[RJ * s + b]))
-        store_elastic_work(o, b, work)
+        store_elastic_work(o, b, work)'''
 
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_balance_pair_kernel(row_start, col, pos, vel, omega, radius, mass, material,
-        params, dt, hist, fn_out, kn_out, force, torque, stats):
-    touch_k, touch_i, a, o, sums = balance_batch_scratch()
-    fill_parameters(params, a)
-    row = 0
-    pair = row_start[0]
-    n_touch = 0
-    deepest = (0.0, -1, -1)
-    while True:  # the plain pair kernel's batched walk
-        row, pair, n_batch = walk_batch(row, pair, row_start, col, pos, radius, hist,
-                                        fn_out, kn_out, touch_k, touch_i, a)
-        if n_batch == 0:
-            break
-        gather_rest(n_batch, touch_k, touch_i, col, vel, omega, mass, material, params, a,
-                    force, torque)
-        law_balance_batch(n_batch, a, o, dt)
-        add_elastic_work(n_batch, o, sums)
-        deepest = scatter(0, n_batch, touch_k, touch_i, col, o, hist, fn_out, kn_out,
-                          force, torque, deepest)
-        n_touch += n_batch
-        if n_batch < BATCH:
-            break
-    write_stats(stats, n_touch, deepest)
-    stats[STAT_ELASTIC_WORK] = sum_elastic_work(sums)
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def {prefix}_balance_threaded_kernel(row_starts, col, pos, vel, omega, radius, mass,
-        material, params, dt, hist, fn_out, kn_out, force, torque, buffer_force,
-        buffer_torque, n, chunk_stats):
-    for t in numba.prange(row_starts.shape[0]):
-        if t == 0:
-            {prefix}_balance_pair_kernel(row_starts[0], col, pos, vel, omega, radius, mass,
-                material, params, dt, hist, fn_out, kn_out, force, torque, chunk_stats[0])
-        else:
-            clear_rows(n, buffer_force[t - 1])
-            clear_rows(n, buffer_torque[t - 1])
-            {prefix}_balance_pair_kernel(row_starts[t], col, pos, vel, omega, radius, mass,
-                material, params, dt, hist, fn_out, kn_out, buffer_force[t - 1],
-                buffer_torque[t - 1], chunk_stats[t])
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def {prefix}_balance_wall_kernel(n_wc, wc_particle, wc_material, wc_wall, wc_normal,
-        wc_overlap, wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material, params,
-        dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats):
-    touching = 0
-    deepest = (0.0, -1, -1)
-    sums = (0.0, 0.0)
-    for k in range(n_wc):
-        if wc_overlap[k] <= 0.0:
-            clear_wall_contact(k, wc_hist, wc_fn, wc_kn)
-            continue
-        i, delta, nx, ny, nz, ai, vx, vy, vz = wall_geometry(
-            k, wc_particle, wc_normal, wc_overlap, wc_wall_vel, vel, omega, radius)
-        a = material[i]
-        b = wc_material[k]
-        fn, kn, ftx, fty, ftz = law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz,
-                                         radius[i], mass[i], params, a, b, dt)
+BALANCE_WALL_SUMS = '''\
         sums = wall_balance(k, nx, ny, nz, delta, vx, vy, vz, fn, kn, ftx, fty, ftz,
                             wc_wall_vel, params[a, b, {n_par}], params[a, b, {n_par1}], dt,
                             sums)
-        deepest = add_wall_contact(k, i, wc_wall[k], delta, nx, ny, nz, ai, fn, kn, ftx,
-                                   fty, ftz, radius, wc_fn, wc_kn, force, torque,
-                                   wall_force, deepest)
-        touching += 1
-    write_stats(stats, touching, deepest)
-    stats[STAT_ELASTIC_WORK] = sums[0]
-    stats[STAT_BALANCE_WALL_INPUT] = sums[1]
 '''
 
 
@@ -1012,24 +906,43 @@ def _row(first: str, c: int) -> str:
 
 def _ledger_kernels(prefix: str, parameters: int) -> str:
     """The text of the ledger kernels around a scalar force function with the three-slot
-    tangential spring (see :data:`LEDGER_SKELETON`)."""
-    return LEDGER_SKELETON.format(
-        prefix=prefix, n_par=parameters, n_par1=parameters + 1, n_par2=parameters + 2,
-        h_in="".join(f"a[{_row('H0', c)}], " for c in range(3)),
+    tangential spring (see :data:`LEDGER_BATCH`)."""
+    n_par = {"n_par": parameters, "n_par1": parameters + 1, "n_par2": parameters + 2}
+    batch = LEDGER_BATCH.format(
+        **n_par, h_in="".join(f"a[{_row('H0', c)}], " for c in range(3)),
         p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
         h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in range(3)))
+    return batch + _kernels(
+        f"{prefix}_ledger", "prev, ",
+        pair={"scratch": "ledger_batch_scratch", "gather": "gather_rest_and_kicks",
+              "batch": "law_ledger_batch",
+              "at_end": "    write_powers(stats, sum_powers(o), 0.0)\n"},
+        wall={"sums": "    sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)\n",
+              "each_contact": LEDGER_WALL_SUMS.format(**n_par),
+              "at_end": "    write_powers(stats, (sums[0], sums[1], sums[2], sums[4], "
+                        "sums[5], sums[6]), sums[3])\n"})
 
 
 def _balance_kernels(prefix: str, history: int, parameters: int) -> str:
     """The text of the balance kernels around a scalar force function (see
-    :data:`BALANCE_SKELETON`)."""
+    :data:`BALANCE_BATCH`)."""
     h = range(history)
-    return BALANCE_SKELETON.format(
-        prefix=prefix, n_par=parameters, n_par1=parameters + 1,
-        h_out="".join(f", h{c}" for c in h),
+    n_par = {"n_par": parameters, "n_par1": parameters + 1}
+    batch = BALANCE_BATCH.format(
+        **n_par, h_out="".join(f", h{c}" for c in h),
         h_in="".join(f"a[{_row('H0', c)}], " for c in h),
         p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
         h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h))
+    return batch + _kernels(
+        f"{prefix}_balance",
+        pair={"sums": ", sums", "scratch": "balance_batch_scratch",
+              "batch": "law_balance_batch",
+              "each_batch": "        add_elastic_work(n_batch, o, sums)\n",
+              "at_end": "    stats[STAT_ELASTIC_WORK] = sum_elastic_work(sums)\n"},
+        wall={"sums": "    sums = (0.0, 0.0)\n",
+              "each_contact": BALANCE_WALL_SUMS.format(**n_par),
+              "at_end": "    stats[STAT_ELASTIC_WORK] = sums[0]\n"
+                        "    stats[STAT_BALANCE_WALL_INPUT] = sums[1]\n"})
 
 
 def _force_functions(module: str, force: str, history: int, parameters: int) -> str:
@@ -1100,12 +1013,12 @@ def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | 
     (``<prefix>_pair_kernel`` ...; default: the law module's last name).
 
     ``with_ledger``: a fourth item, the law's ``ledger_kernels`` (pair, threaded, wall:
-    the same passes that also sum each contact's dissipated power, :data:`LEDGER_SKELETON`),
+    the same passes that also sum each contact's dissipated power, :data:`LEDGER_BATCH`),
     rendered for a scalar ``force`` with the three-slot tangential spring as its history;
     None for any other law. ``with_balance``: one more item after those, the law's
     ``balance_kernels`` (pair, threaded, wall: the same passes that also sum the work
     into the elastic normal springs for every run's energy balance,
-    :data:`BALANCE_SKELETON`), rendered for a scalar ``force``; None for a law given as
+    :data:`BALANCE_BATCH`), rendered for a scalar ``force``; None for a law given as
     ``law_batch`` and ``law_wall``."""
     if force is not None:
         if law_batch is not None or law_wall is not None:
@@ -1134,8 +1047,9 @@ def contact_law_kernels(law_batch: Callable | None = None, law_wall: Callable | 
     prefix = prefix or module.rpartition(".")[2]
     if not prefix.isidentifier():
         raise ValueError(f"contact_law_kernels: prefix {prefix!r} is not a Python name")
-    text = SKELETON.format(module=module, names=names, law=law, prefix=prefix,
-                           digest=hashlib.sha256(law_file.read_bytes()).hexdigest())
+    text = SKELETON_HEAD.format(module=module, names=names, law=law,
+                                digest=hashlib.sha256(law_file.read_bytes()).hexdigest())
+    text += _kernels(prefix)
     if force is not None and history == HISTORY_SLOTS:
         text += _ledger_kernels(prefix, parameters)
     if force is not None:
