@@ -11,10 +11,12 @@ Errors are reported as ``path: message`` lines, e.g.
 from __future__ import annotations
 
 import copy
+import difflib
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from types import UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
@@ -239,8 +241,69 @@ def _loc(parts: tuple[Any, ...]) -> str:
     return out
 
 
-def format_validation_error(err: ValidationError, data: Any = None) -> list[str]:
-    """One ``path: message`` line per pydantic error."""
+def _literal_tag(model: type[BaseModel]) -> str | None:
+    """The ``type:`` a plugin config model is chosen by (its Literal), if it has one."""
+    field = model.model_fields.get("type")
+    if field is None or get_origin(field.annotation) is not Literal:
+        return None
+    return str(get_args(field.annotation)[0])
+
+
+def _fields_at(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | None:
+    """The field names of the model that holds the last element of an error location
+    (pydantic's own ``loc``: list indices, dict keys and the ``type:`` tags of plugin
+    unions included); None where the walk cannot tell."""
+    tp: Any = model
+    for part in loc[:-1]:
+        while get_origin(tp) is Annotated:
+            tp = get_args(tp)[0]
+        if get_origin(tp) in (Union, UnionType):
+            members = [m for m in get_args(tp) if m is not type(None)]
+            tagged = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)
+                      and _literal_tag(m) == part]
+            if tagged:  # the tag of a plugin union: the model it chose
+                tp = tagged[0]
+                continue
+            if len(members) != 1:
+                return None
+            tp = members[0]
+            while get_origin(tp) is Annotated:
+                tp = get_args(tp)[0]
+        origin = get_origin(tp)
+        if origin in (list, tuple) and isinstance(part, int):
+            tp = get_args(tp)[0]
+        elif origin is dict:
+            tp = get_args(tp)[1]
+        elif isinstance(tp, type) and issubclass(tp, BaseModel) and part in tp.model_fields:
+            tp = tp.model_fields[part].annotation
+        else:
+            return None
+    while get_origin(tp) is Annotated:
+        tp = get_args(tp)[0]
+    if get_origin(tp) in (Union, UnionType):
+        members = [m for m in get_args(tp) if m is not type(None)]
+        tp = members[0] if len(members) == 1 else None
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return list(tp.model_fields)
+    return None
+
+
+def _unknown_field(model: type[BaseModel] | None, loc: tuple[Any, ...]) -> str:
+    """"unknown field", with the nearest valid name or the valid names where the model
+    tells them."""
+    fields = _fields_at(model, loc) if model is not None else None
+    if not fields:
+        return "unknown field"
+    near = difflib.get_close_matches(str(loc[-1]), fields, n=1, cutoff=0.6)
+    if near:
+        return f"unknown field (did you mean {near[0]!r}?)"
+    return f"unknown field; valid here: {', '.join(fields)}"
+
+
+def format_validation_error(err: ValidationError, data: Any = None,
+                            model: type[BaseModel] | None = None) -> list[str]:
+    """One ``path: message`` line per pydantic error (``model``, the one validated, lets
+    an unknown field's line name the nearest valid one)."""
     lines = []
     for e in err.errors():
         loc = _drop_tags(list(e["loc"]), data)
@@ -254,7 +317,7 @@ def format_validation_error(err: ValidationError, data: Any = None) -> list[str]
         elif kind == "union_tag_not_found":
             msg = f"missing {tag}"
         elif kind == "extra_forbidden":
-            msg = "unknown field"
+            msg = _unknown_field(model, tuple(e["loc"]))
         elif kind == "missing":
             msg = "required field missing"
         elif kind in ("value_error", "assertion_error"):
@@ -394,7 +457,7 @@ def validate_data(data: dict, source: str = "") -> BaseModel:
     try:
         model = study_model().model_validate(data)
     except ValidationError as exc:
-        raise StudyError(format_validation_error(exc, data), source) from None
+        raise StudyError(format_validation_error(exc, data, study_model()), source) from None
     # checks across sections (the models see one section each)
     problems = check_accept_paths(data)
     out = getattr(model, "output", None)

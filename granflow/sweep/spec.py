@@ -325,7 +325,8 @@ def load_sweep(path: str | Path) -> Sweep:
         section = model_cls.model_validate(raw)
     except ValidationError as exc:
         prefix = "" if model_cls is SweepFile else "sweep."
-        raise StudyError([prefix + line for line in format_validation_error(exc, raw)],
+        raise StudyError([prefix + line for line in format_validation_error(exc, raw,
+                                                                           model_cls)],
                          str(path)) from None
     if isinstance(section, SweepFile):
         study_path = (path.parent / section.study).resolve()

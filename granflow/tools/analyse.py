@@ -70,7 +70,7 @@ def load_analyses(path: str | Path, registry: Registry | None = None) -> list[An
     try:
         parsed = model.model_validate(data)
     except ValidationError as exc:
-        raise StudyError(format_validation_error(exc, data), source) from None
+        raise StudyError(format_validation_error(exc, data, model), source) from None
     analyses: list[Analysis] = []
     groups: dict[str, int] = {}
     problems: list[str] = []

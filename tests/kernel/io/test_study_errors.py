@@ -50,7 +50,28 @@ def test_unknown_wall_type(two_sphere_data, write_study):
 
 def test_unknown_key_refused(two_sphere_data, write_study):
     two_sphere_data["run"]["dtt"] = 1e-7
-    assert "run.dtt: unknown field" in error_text(write_study(two_sphere_data))
+    assert "run.dtt: unknown field (did you mean 'dt'?)" in error_text(
+        write_study(two_sphere_data))
+
+
+def test_unknown_key_names_the_nearest_valid_one_at_every_depth(two_sphere_data,
+                                                               write_study):
+    """A misspelt field names the nearest valid one of the model that holds it, through
+    dict keys (a material's name), list indices and the plugin unions chosen by `type:`;
+    a name near none lists what is valid there."""
+    material = next(iter(two_sphere_data["materials"]))
+    two_sphere_data["materials"][material]["densty"] = 2500.0
+    two_sphere_data["walls"][0]["materiall"] = material
+    two_sphere_data["contact"]["tangential_dampng"] = True
+    two_sphere_data["run"]["energy_balanc"] = False
+    two_sphere_data["zzz"] = 1
+    text = error_text(write_study(two_sphere_data))
+    assert f"materials.{material}.densty: unknown field (did you mean 'density'?)" in text
+    assert "walls[0].materiall: unknown field (did you mean 'material'?)" in text
+    assert ("contact.tangential_dampng: unknown field (did you mean "
+            "'tangential_damping'?)") in text
+    assert "run.energy_balanc: unknown field (did you mean 'energy_balance'?)" in text
+    assert "zzz: unknown field; valid here: name, " in text and "particles" in text
 
 
 def test_unknown_material_in_particles(two_sphere_data, write_study):
