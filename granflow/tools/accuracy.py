@@ -61,6 +61,14 @@ the Rayleigh time, some 20 study runs for the settings and 16 per reference repl
 run.steps=...`` or ``run.duration``, as long as the bed still settles) or sweep a smaller
 copy of the case; the errors of a cheap setting on a small copy are a fair guide.
 
+**Each run's own figures.** Beside the errors, every run reports the accuracy figures
+it shows of itself (:mod:`granflow.engine.accuracy`), no reference needed: the energy
+balance's residual relative to the energy put in (NaN for a contact law without the
+spring-dashpot form or with ``run.energy_balance: false``) and the largest overlap /
+radius; a setting with replicates reports the worst of them. A residual that grows as dt
+does is the time step costing accuracy even where the bed's metrics stay within their
+scatter.
+
 Metric definitions: those of :mod:`granflow_analyses.bed` (the same functions record
 them as analyses during a run or on a written trajectory, and ``benchmarks/`` use them
 on the output of other codes, so that the numbers compare). Gravity is assumed along -z:
@@ -368,6 +376,10 @@ def run_setting(path: str | Path, overrides: Sequence[str], setting: Setting,
     st = sim.state
     ke = sum(sim.kinetic_energy)
     res.facts = {"time": sim.time, "particles_end": float(st.n)}
+    # the run's own accuracy figures (granflow.engine.accuracy), no reference needed
+    res.facts["energy_residual"] = float(
+        sim.accuracy.energy_balance(sim).get("residual_relative", math.nan))
+    res.facts["max_overlap_fraction"] = float(sim.accuracy.max_overlap)
     if st.n:
         # the energy scale of a settled bed: lifting a mean particle by a mean diameter
         g = float(np.linalg.norm(sim.gravity))
@@ -452,6 +464,11 @@ def combine_replicates(ran: Sequence[Result], seeds: Sequence[int],
     out.spread = {k: (0.0 if identical else float(np.std(v, ddof=1)) if len(v) > 1
                       else math.nan) for k, v in values.items()}
     out.wall_seconds = float(np.mean([r.wall_seconds for r in runs]))
+    # the replicates' worst own figures
+    residuals = [r.facts.get("energy_residual", math.nan) for r in runs]
+    out.facts["energy_residual"] = max(residuals, key=lambda v: abs(v) if v == v else -1.0)
+    out.facts["max_overlap_fraction"] = max(r.facts.get("max_overlap_fraction", math.nan)
+                                            for r in runs)
     return out
 
 
@@ -714,13 +731,17 @@ def _verdict(report: SweepReport, r: Result) -> str:
     return "within scatter" if not beyond else ", ".join(_SHORT[k] for k in beyond)
 
 
+def _figure(value: float | None, spec: str) -> str:
+    return "" if value is None or not math.isfinite(value) else format(value, spec)
+
+
 def format_table(report: SweepReport) -> str:
     head = ["setting", "runs", "dt %T_R", "dt [s]", "E x", "skin [d]", "status", "wall [s]",
-            "M p-steps/s"] + [_SHORT[k] for k in report.metric_names] + [
-            "max rel err", "beyond scatter"]
+            "M p-steps/s", "residual", "overlap/r"] + [
+            _SHORT[k] for k in report.metric_names] + ["max rel err", "beyond scatter"]
     rows = [head]
     if report.case == "impact":
-        rows.append(["analytic", "", "", "", "", "", "", "", ""]
+        rows.append(["analytic"] + [""] * 10
                     + [f"{report.analytic[k]:.5g}" for k in report.metric_names] + ["", ""])
     for r in report.all_results:
         s = r.setting
@@ -729,7 +750,9 @@ def format_table(report: SweepReport) -> str:
                "" if math.isnan(r.dt) else f"{r.dt:.3g}", f"{s.modulus_factor:g}", skin,
                r.status, "" if math.isnan(r.wall_seconds) else f"{r.wall_seconds:.3g}",
                "" if math.isnan(r.particle_steps_per_second)
-               else f"{r.particle_steps_per_second / 1e6:.3g}"]
+               else f"{r.particle_steps_per_second / 1e6:.3g}",
+               _figure(r.facts.get("energy_residual"), "+.2e"),
+               _figure(r.facts.get("max_overlap_fraction"), ".3g")]
         row += [_cell(report, r, k) for k in report.metric_names]
         row.append("" if math.isnan(r.error) else f"{100 * r.error:.3g} %")
         row.append(_verdict(report, r))
@@ -745,6 +768,9 @@ def format_table(report: SweepReport) -> str:
     lines.append(f"case {report.case} ({report.case_reason}); errors relative to {against}; "
                  f"Rayleigh time {report.rayleigh_time:.4g} s; simulated "
                  f"{report.duration:.4g} s each")
+    lines.append("residual, overlap/r: each run's own energy-balance residual (of the energy "
+                 "put in) and largest overlap / radius (the worst of its replicates): what "
+                 "a run shows of its resolution without a reference")
     lines.append(f"(error ±scatter): the scatter is the sample standard deviation of the "
                  f"reference's {len(ref.seeds)} runs with seeds {', '.join(map(str, ref.seeds))}"
                  " (they differ in nothing else), relative; an error no larger reads 'within'")
@@ -762,6 +788,7 @@ def write_csv(report: SweepReport, path: str | Path) -> None:
         w.writerow(["setting", "kind", "dt_rayleigh_fraction", "dt_s", "modulus_factor",
                     "skin_m", "status", "replicates", "seeds", "steps", "steps_done",
                     "wall_seconds", "particle_steps_per_second", *names, "kinetic_energy",
+                    "energy_residual_relative", "max_overlap_fraction",
                     *[f"rel_error_{k}" for k in names],
                     *[f"rel_scatter_{k}" for k in names],
                     *[f"within_scatter_{k}" for k in names],
@@ -775,6 +802,8 @@ def write_csv(report: SweepReport, path: str | Path) -> None:
                         " ".join(map(str, r.seeds)), r.steps, r.steps_done,
                         r.wall_seconds, r.particle_steps_per_second,
                         *[r.metrics.get(k, "") for k in [*names, "kinetic_energy"]],
+                        r.facts.get("energy_residual", ""),
+                        r.facts.get("max_overlap_fraction", ""),
                         *[r.errors.get(k, "") for k in names],
                         *[r.scatter.get(k, "") for k in names],
                         *[int(r.within_scatter(k)) if ok and k in r.errors else ""

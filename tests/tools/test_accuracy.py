@@ -217,6 +217,14 @@ def test_bed_sweep_shows_the_scatter_of_replicates(write_study, tmp_path):
     acc.write_csv(report, tmp_path / "b.csv")
     rows = list(csv.DictReader((tmp_path / "b.csv").open()))
     assert rows[0]["setting"].startswith("reference") and rows[0]["replicates"] == "3"
+    # each run's own figures: the reference (0.5 % of the Rayleigh time) closes its energy
+    # balance far better than the coarsest setting (the residual is second order in dt)
+    assert "residual" in table.splitlines()[0] and "overlap/r" in table.splitlines()[0]
+    reference_residual = abs(float(rows[0]["energy_residual_relative"]))
+    coarsest = max(rows[1:], key=lambda row: float(row["dt_rayleigh_fraction"]))
+    assert reference_residual < 1e-3
+    assert abs(float(coarsest["energy_residual_relative"])) > 10 * reference_residual
+    assert all(float(row["max_overlap_fraction"]) > 0.0 for row in rows)
     for k in acc.BED_METRICS:
         assert float(rows[0][f"rel_scatter_{k}"]) == pytest.approx(report.scatter[k])
         assert float(rows[0][f"std_{k}"]) > 0.0
