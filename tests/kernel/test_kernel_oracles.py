@@ -77,6 +77,40 @@ def test_kick_drift_and_kick_match_oracle(passes):
     assert out[5] == 1
 
 
+def test_kick_sums_the_contacts_power_as_the_oracle(passes):
+    """The closing kick's sum for the energy balance: (F - weight) . v + T . w at the
+    full-step velocities over the particles it kicks or holds (frozen ones have no
+    weight; rigid-body members are the bodies' kick's), and the same sum of the
+    standalone kernels (forces as they are; forces kept, with a periodic ghost moving as
+    its original). 1e-12: one sum of some hundred terms of either sign in two orders."""
+    from granflow.engine import contact_energy_kernels as cek
+
+    pos, vel, omega, force, torque, mass, inertia, flags = state()
+    n, dt, g = len(mass), 1e-3, np.array([0.0, 0.0, -9.81])
+    power = np.zeros(1)
+    ik.kick(n, dt, pos, vel, omega, force, torque, mass, inertia, 1 / mass, 1 / inertia,
+            flags, g, np.zeros(6), power)
+    weight = np.where(flags & 1, 0.0, mass)[:, None] * g
+    each = ((force - weight) * vel).sum(axis=1) + (torque * omega).sum(axis=1)
+    free = (flags & 2) == 0
+    scale = np.abs(each).sum()
+    assert abs(power[0] - each[free].sum()) < 1e-12 * scale
+    whole = cek.contact_force_power(n, force, torque, mass, g, flags, vel, omega)
+    assert abs(whole - each.sum()) < 1e-12 * scale
+    # kept forces: the rows less their weight, one more row a ghost of particle 3
+    kept_force, kept_torque = np.zeros((n + 1, 3)), np.zeros((n + 1, 3))
+    rows_force = np.vstack([force, [[1.0, 2.0, 3.0]]])
+    rows_torque = np.vstack([torque, [[0.5, -0.5, 0.25]]])
+    cek.keep_contact_forces(n, n + 1, rows_force, rows_torque, mass, g, flags, kept_force,
+                            kept_torque)
+    np.testing.assert_array_equal(kept_force[:n], force - weight)
+    np.testing.assert_array_equal(kept_force[n], [1.0, 2.0, 3.0])  # a ghost: no weight
+    ghost = np.dot([1.0, 2.0, 3.0], vel[3]) + np.dot([0.5, -0.5, 0.25], omega[3])
+    got = cek.kept_force_power(n, n + 1, kept_force, kept_torque, mass, flags, vel, omega,
+                               np.array([3]))
+    assert abs(got - (each.sum() + ghost)) < 1e-12 * scale
+
+
 def test_reset_forces_gives_weight_except_to_frozen(passes):
     pos, vel, omega, force, torque, mass, inertia, flags = state()
     g = np.array([0.0, -1.0, -9.81])
