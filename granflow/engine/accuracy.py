@@ -410,7 +410,8 @@ class RunAccuracy:
 
     def after_kick(self, sim: Any) -> None:
         """After the kick of a step (full-step velocities): add the step's dissipation
-        by mechanism and the moving walls' work (ledger on only)."""
+        by mechanism and the moving walls' work (a ledger), or what the contacts took,
+        what went into the normal springs and the walls' input (the balance)."""
         if not (self.ledger or self.balance) or sim.step_count + 1 <= self.ledger_from_step:
             return
         dt = sim.dt
