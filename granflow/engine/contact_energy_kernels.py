@@ -54,6 +54,7 @@ from granflow.contact.batch import (
     wall_geometry,
     wall_surface_velocity,
 )
+from granflow.engine.integrate_kernels import power_less_weight, weight_mass
 
 # ---- entries of the sums array ``out`` (one per contact list)
 TOUCHING, OVERLAP_SUM, OVERLAP_MAX, LOADED, AT_LIMIT = 0, 1, 2, 3, 4
@@ -569,36 +570,24 @@ def wall_balance(k, nx, ny, nz, delta, vx, vy, vz, fn, kn, ftx, fty, ftz, wc_wal
 
 
 @numba.njit(inline="always")
-def _weight(i, mass, flags):
-    """The weight factor m of row i the force pass started it with (none when frozen)."""
-    return 0.0 if flags[i] & 1 else mass[i]
-
-
-@numba.njit(inline="always")
-def _row_power(force, torque, i, m, gx, gy, gz, vel, omega, j):
-    """(force[i] - m g) . vel[j] + torque[i] . omega[j]."""
-    return ((force[i, 0] - m * gx) * vel[j, 0] + (force[i, 1] - m * gy) * vel[j, 1]
-            + (force[i, 2] - m * gz) * vel[j, 2] + torque[i, 0] * omega[j, 0]
-            + torque[i, 1] * omega[j, 1] + torque[i, 2] * omega[j, 2])
-
-
-@numba.njit(inline="always")
 def _power_sum(n, force, torque, mass, flags, gx, gy, gz, vel, omega):
     """Sum over rows < n of (force - weight) . v + torque . omega, in four partial sums
     so that the additions do not wait on each other."""
     s0 = s1 = s2 = s3 = 0.0
     i = 0
     while i + 4 <= n:
-        s0 += _row_power(force, torque, i, _weight(i, mass, flags), gx, gy, gz, vel, omega, i)
-        s1 += _row_power(force, torque, i + 1, _weight(i + 1, mass, flags), gx, gy, gz, vel,
-                         omega, i + 1)
-        s2 += _row_power(force, torque, i + 2, _weight(i + 2, mass, flags), gx, gy, gz, vel,
-                         omega, i + 2)
-        s3 += _row_power(force, torque, i + 3, _weight(i + 3, mass, flags), gx, gy, gz, vel,
-                         omega, i + 3)
+        s0 += power_less_weight(force, torque, i, weight_mass(i, mass, flags), gx, gy, gz,
+                                vel, omega, i)
+        s1 += power_less_weight(force, torque, i + 1, weight_mass(i + 1, mass, flags), gx,
+                                gy, gz, vel, omega, i + 1)
+        s2 += power_less_weight(force, torque, i + 2, weight_mass(i + 2, mass, flags), gx,
+                                gy, gz, vel, omega, i + 2)
+        s3 += power_less_weight(force, torque, i + 3, weight_mass(i + 3, mass, flags), gx,
+                                gy, gz, vel, omega, i + 3)
         i += 4
     while i < n:
-        s0 += _row_power(force, torque, i, _weight(i, mass, flags), gx, gy, gz, vel, omega, i)
+        s0 += power_less_weight(force, torque, i, weight_mass(i, mass, flags), gx, gy, gz,
+                                vel, omega, i)
         i += 1
     return (s0 + s1) + (s2 + s3)
 
@@ -621,7 +610,7 @@ def keep_contact_forces(n, rows, force, torque, mass, gravity, flags, kept_force
     zero) and its torque."""
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     for i in range(rows):
-        m = 0.0 if i >= n else _weight(i, mass, flags)
+        m = 0.0 if i >= n else weight_mass(i, mass, flags)
         kept_force[i, 0] = force[i, 0] - m * gx
         kept_force[i, 1] = force[i, 1] - m * gy
         kept_force[i, 2] = force[i, 2] - m * gz
@@ -635,6 +624,6 @@ def kept_force_power(n, rows, kept_force, kept_torque, mass, flags, vel, omega, 
     velocities [W] (a periodic ghost, row n + g, moves as its original ``origin[g]``)."""
     total = _power_sum(n, kept_force, kept_torque, mass, flags, 0.0, 0.0, 0.0, vel, omega)
     for i in range(n, rows):
-        total += _row_power(kept_force, kept_torque, i, 0.0, 0.0, 0.0, 0.0, vel, omega,
-                            origin[i - n])
+        total += power_less_weight(kept_force, kept_torque, i, 0.0, 0.0, 0.0, 0.0, vel,
+                                   omega, origin[i - n])
     return total

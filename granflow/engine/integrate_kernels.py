@@ -36,11 +36,26 @@ def _kick_drift_one(i, dt, pos, vel, omega, force, torque, inv_mass, inv_inertia
 
 
 @numba.njit(inline="always")
+def weight_mass(i, mass, flags):
+    """The mass whose weight the force pass starts particle i with (none when frozen)."""
+    return 0.0 if flags[i] & 1 else mass[i]
+
+
+@numba.njit(inline="always")
+def power_less_weight(force, torque, i, m, gx, gy, gz, vel, omega, j):
+    """(force[i] - m g) . vel[j] + torque[i] . omega[j]: the power of what row i was
+    given besides its weight, at the velocities of row j."""
+    return ((force[i, 0] - m * gx) * vel[j, 0] + (force[i, 1] - m * gy) * vel[j, 1]
+            + (force[i, 2] - m * gz) * vel[j, 2] + torque[i, 0] * omega[j, 0]
+            + torque[i, 1] * omega[j, 1] + torque[i, 2] * omega[j, 2])
+
+
+@numba.njit(inline="always")
 def _reset_one(i, force, torque, mass, gx, gy, gz, flags):
     """Force of particle i back to its weight (none when frozen), torque to zero.
     Gravity comes as three numbers: read from its array inside the loop, it is loaded
     again for every particle (the stores to force might alias it)."""
-    m = 0.0 if flags[i] & 1 else mass[i]
+    m = weight_mass(i, mass, flags)
     force[i, 0] = m * gx
     force[i, 1] = m * gy
     force[i, 2] = m * gz
@@ -169,10 +184,8 @@ def _kick(n, dt, pos, vel, omega, force, torque, mass, inertia, inv_mass, inv_in
         if not (f & 1):
             _half_kick(i, h, vel, omega, force, torque, inv_mass, inv_inertia)
         if power is not None:  # a compile-time branch: None is its own type
-            w = 0.0 if f & 1 else mass[i]
-            work += ((force[i, 0] - w * gx) * vel[i, 0] + (force[i, 1] - w * gy) * vel[i, 1]
-                     + (force[i, 2] - w * gz) * vel[i, 2] + torque[i, 0] * omega[i, 0]
-                     + torque[i, 1] * omega[i, 1] + torque[i, 2] * omega[i, 2])
+            work += power_less_weight(force, torque, i, weight_mass(i, mass, flags), gx,
+                                      gy, gz, vel, omega, i)
         v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
         w2 = omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2
         ke_t += 0.5 * mass[i] * v2
