@@ -110,23 +110,9 @@ def contacts(sim: Any, reset_done: bool) -> None:
         sim.pair_kn = np.zeros(m)
     # the pair list the normal forces in pair_fn belong to (an analysis' contact list)
     sim.pair_fn_version = nl.version
-    law = sim.contact_law
     params = pair_parameters(sim)
-    fused = sim.accuracy.fused_inputs(sim, n)
-    balance = None if fused is not None else sim.accuracy.balance_inputs(sim)
-    if fused is None and balance is None:
-        kernel = type(law).pair_kernel
-        threaded = getattr(type(law), "threaded_pair_kernel", None)
-        velocities = (st.velocity, st.angular_velocity)
-        kernel_params = params
-    elif fused is None:  # the same pass, summing the work into the normal springs too
-        kernel, threaded, _ = type(law).balance_kernels
-        velocities = (st.velocity, st.angular_velocity)
-        kernel_params = balance
-    else:  # the same pass, summing the contacts' dissipated power too
-        kernel, threaded, _ = type(law).ledger_kernels
-        prev, kernel_params = fused
-        velocities = (st.velocity, st.angular_velocity, prev)
+    kernels, velocities, kernel_params = contact_kernels(sim, n, params)
+    kernel, threaded, wall_kernel = kernels
     # wall contacts: after the law's threaded kernel, or on this thread beside the
     # other threads' pair chunks (see ChunkedPairs.run_pairs)
     sim.chunks.run_pairs(
@@ -134,9 +120,30 @@ def contacts(sim: Any, reset_done: bool) -> None:
         (st.position, *velocities, st.radius, st.contact_mass, st.material,
          kernel_params, sim.dt, nl.history["contact"], sim.pair_fn, sim.pair_kn),
         (sim.pair_stats,), st.force, st.torque, sim.pair_stats,
-        caller_work=lambda: wall_contacts(sim, params, fused, balance),
+        caller_work=lambda: wall_contacts(sim, params, wall_kernel, velocities,
+                                          kernel_params),
         caller_cost=WALL_CONTACT_COST * sim.wall_contacts.count + WALL_PASS_COST,
         threaded=threaded)
+
+
+def contact_kernels(sim: Any, rows: int, params: np.ndarray
+                    ) -> tuple[tuple[Any, Any, Any], tuple[np.ndarray, ...], np.ndarray]:
+    """The law's (pair, threaded, wall) kernels this force pass runs, the velocity arrays
+    they take and their parameters: the fused ledger's (velocities and each particle's
+    half kick, the ledger's columns), the energy balance's (the balance's columns) or the
+    plain ones, for the ``rows`` rows of particles and ghosts."""
+    st = sim.state
+    law = type(sim.contact_law)
+    velocities: tuple[np.ndarray, ...] = (st.velocity, st.angular_velocity)
+    fused = sim.accuracy.fused_inputs(sim, rows)
+    if fused is not None:  # the same passes, summing the contacts' dissipated power too
+        prev, ledger_params = fused
+        return law.ledger_kernels, (*velocities, prev), ledger_params
+    balance = sim.accuracy.balance_inputs(sim)
+    if balance is not None:  # the same passes, summing the work into the normal springs
+        return law.balance_kernels, velocities, balance
+    plain = (law.pair_kernel, getattr(law, "threaded_pair_kernel", None), law.wall_kernel)
+    return plain, velocities, params
 
 
 def rolling(sim: Any, reset_done: bool) -> None:
@@ -246,14 +253,12 @@ FORCE_STAGES: tuple[ForceStage, ...] = (
 # ----------------------------------------------------------------------------- walls
 
 
-def wall_contacts(sim: Any, params: np.ndarray,
-                  fused: tuple[np.ndarray, np.ndarray] | None = None,
-                  balance: np.ndarray | None = None) -> None:
-    """Particle-wall contacts of the step: detection, history, the law's wall kernel
-    (``fused``: its ledger kernel, with the half kicks and the ledger parameters;
-    ``balance``: its balance kernel, with the balance's parameters)."""
+def wall_contacts(sim: Any, params: np.ndarray, kernel: Any,
+                  velocities: tuple[np.ndarray, ...], kernel_params: np.ndarray) -> None:
+    """Particle-wall contacts of the step: detection, history, the law's wall ``kernel``
+    of :func:`contact_kernels` with its ``velocities`` and ``kernel_params`` (``params``:
+    the law's own, for the walls' torque)."""
     st = sim.state
-    law = sim.contact_law
     wc = detect_walls(sim)
     hist = sim.wall_history.begin(wc, st.ids, sim.n_primitives)
     sim.wall_force[:] = 0.0
@@ -264,16 +269,6 @@ def wall_contacts(sim: Any, params: np.ndarray,
     if wc.count:
         if torque:  # before the kernel updates the contacts' history
             wall_torque_contacts(sim, wc, hist, params)
-        if fused is None and balance is None:
-            kernel, velocities, kernel_params = (
-                type(law).wall_kernel, (st.velocity, st.angular_velocity), params)
-        elif fused is None:
-            kernel, velocities, kernel_params = (
-                type(law).balance_kernels[2], (st.velocity, st.angular_velocity), balance)
-        else:  # the ledger kernel also takes the last full-step velocities
-            prev, kernel_params = fused
-            kernel = type(law).ledger_kernels[2]
-            velocities = (st.velocity, st.angular_velocity, prev)
         kernel(wc.count, wc.particle, wc.material, wc.wall, wc.normal, wc.overlap,
                wc.point, wc.wall_vel, st.position, *velocities, st.radius, st.contact_mass,
                st.material, kernel_params, sim.dt, hist, sim.wc_fn, sim.wc_kn, st.force,
