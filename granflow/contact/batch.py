@@ -811,20 +811,14 @@ from granflow.engine.contact_energy_kernels import (
     wall_powers,
     write_powers,
 )
+'''
 
-
-@numba.njit(inline="always", error_model="numpy")
-def law_ledger_batch(n_batch, a, o, dt):
-    s = BATCH
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
-        fn, kn, ftx, fty, ftz, h0, h1, h2 = law_force(
-            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
-{h_store}        depth = delta / min(a[RI * s + b], a[RJ * s + b])
-        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz, depth)
+#: what the ledger's batch function adds after a pair's stores: its powers
+LEDGER_PAIR_POWERS = '''\
         store_pair_powers(a, o, b, nx, ny, nz, ai, aj, vx, vy, vz, delta, depth, fn, kn,
                           ftx, fty, ftz, h0, h1, h2, a[(P0 + {n_par}) * s + b],
-                          a[(P0 + {n_par1}) * s + b], a[(P0 + {n_par2}) * s + b])'''
+                          a[(P0 + {n_par1}) * s + b], a[(P0 + {n_par2}) * s + b])
+'''
 
 #: the ledger wall kernel's sums at each contact: the powers before the stores to the
 #: particles (which the compiler must assume may alias what the powers read): measured
@@ -853,20 +847,16 @@ from granflow.engine.contact_energy_kernels import (
     sum_elastic_work,
     wall_balance,
 )
+'''
 
-
-@numba.njit(inline="always", error_model="numpy")
-def law_balance_batch(n_batch, a, o, dt):
-    s = BATCH
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
-        fn, kn, ftx, fty, ftz{h_out} = law_force(
-            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
+#: what the balance's batch function adds before and after a pair's stores: the work
+#: into its normal spring (computed from the inputs before anything is stored)
+BALANCE_PAIR_WORK = ('''\
         work = pair_elastic_work(a, b, delta, kn, a[(P0 + {n_par}) * s + b],
                                  a[(P0 + {n_par1}) * s + b], dt)
-{h_store}        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
-                     delta / min(a[RI * s + b], a[RJ * s + b]))
-        store_elastic_work(o, b, work)'''
+''', '''\
+        store_elastic_work(o, b, work)
+''')
 
 BALANCE_WALL_SUMS = '''\
         sums = wall_balance(k, nx, ny, nz, delta, vx, vy, vz, fn, kn, ftx, fty, ftz,
@@ -878,18 +868,7 @@ BALANCE_WALL_SUMS = '''\
 #: ``law_batch`` and ``law_wall`` of a law given as one scalar force function (filled in by
 #: ``contact_law_kernels`` with the law's history and parameter slots)
 FORCE_FUNCTIONS = '''from {module} import {force} as law_force
-
-
-@numba.njit(inline="always", error_model="numpy")
-def law_batch(n_batch, a, o, dt):
-    s = BATCH
-    for b in range(n_batch):
-        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
-        fn, kn, ftx, fty, ftz{h_out} = law_force(
-            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
-{h_store}        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz,
-                     delta / min(a[RI * s + b], a[RJ * s + b]))
-
+{law_batch}
 
 @numba.njit(inline="always", error_model="numpy")
 def law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
@@ -898,21 +877,48 @@ def law_wall(wc_hist, k, delta, nx, ny, nz, vx, vy, vz, R, m, params, a, b, dt):
 {wh_store}    return fn, kn, ftx, fty, ftz
 '''
 
+#: a batch function around a law's scalar force function: the law at each pair of a
+#: batch, its updated history and its results stored; a variant (the ledger's, the
+#: balance's) adds lines before and after the stores
+LAW_BATCH = '''
+
+@numba.njit(inline="always", error_model="numpy")
+def {name}(n_batch, a, o, dt):
+    s = BATCH
+    for b in range(n_batch):
+        nx, ny, nz, delta, ai, aj, vx, vy, vz, R, m = pair_geometry(a, b)
+        fn, kn, ftx, fty, ftz{h_out} = law_force(
+            {h_in}nx, ny, nz, delta, vx, vy, vz, R, m, {p_in}dt)
+{before_store}{h_store}        depth = delta / min(a[RI * s + b], a[RJ * s + b])
+        store_result(o, b, nx, ny, nz, delta, ai, aj, fn, kn, ftx, fty, ftz, depth)
+{after_store}'''
+
 
 def _row(first: str, c: int) -> str:
     """``a[FIRST * s + b]``, ``a[(FIRST + c) * s + b]``: row c of a scratch block."""
     return f"{first} * s + b" if c == 0 else f"({first} + {c}) * s + b"
 
 
+def _law_batch(name: str, history: int, parameters: int, before_store: str = "",
+               after_store: str = "") -> str:
+    """The text of a batch function ``name`` around a scalar force function with
+    ``history`` history slots and ``parameters`` parameters (see :data:`LAW_BATCH`)."""
+    h = range(history)
+    return LAW_BATCH.format(
+        name=name, h_out="".join(f", h{c}" for c in h),
+        h_in="".join(f"a[{_row('H0', c)}], " for c in h),
+        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
+        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h),
+        before_store=before_store, after_store=after_store)
+
+
 def _ledger_kernels(prefix: str, parameters: int) -> str:
     """The text of the ledger kernels around a scalar force function with the three-slot
     tangential spring (see :data:`LEDGER_BATCH`)."""
     n_par = {"n_par": parameters, "n_par1": parameters + 1, "n_par2": parameters + 2}
-    batch = LEDGER_BATCH.format(
-        **n_par, h_in="".join(f"a[{_row('H0', c)}], " for c in range(3)),
-        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
-        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in range(3)))
-    return batch + _kernels(
+    batch = _law_batch("law_ledger_batch", HISTORY_SLOTS, parameters,
+                       after_store=LEDGER_PAIR_POWERS.format(**n_par))
+    return LEDGER_BATCH + batch + _kernels(
         f"{prefix}_ledger", "prev, ",
         pair={"scratch": "ledger_batch_scratch", "gather": "gather_rest_and_kicks",
               "batch": "law_ledger_batch",
@@ -926,14 +932,10 @@ def _ledger_kernels(prefix: str, parameters: int) -> str:
 def _balance_kernels(prefix: str, history: int, parameters: int) -> str:
     """The text of the balance kernels around a scalar force function (see
     :data:`BALANCE_BATCH`)."""
-    h = range(history)
     n_par = {"n_par": parameters, "n_par1": parameters + 1}
-    batch = BALANCE_BATCH.format(
-        **n_par, h_out="".join(f", h{c}" for c in h),
-        h_in="".join(f"a[{_row('H0', c)}], " for c in h),
-        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
-        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h))
-    return batch + _kernels(
+    before, after = (text.format(**n_par) for text in BALANCE_PAIR_WORK)
+    batch = _law_batch("law_balance_batch", history, parameters, before, after)
+    return BALANCE_BATCH + batch + _kernels(
         f"{prefix}_balance",
         pair={"sums": ", sums", "scratch": "balance_batch_scratch",
               "batch": "law_balance_batch",
@@ -949,11 +951,8 @@ def _force_functions(module: str, force: str, history: int, parameters: int) -> 
     """The text of ``law_batch`` and ``law_wall`` around a scalar force function."""
     h = range(history)
     return FORCE_FUNCTIONS.format(
-        module=module, force=force,
+        module=module, force=force, law_batch=_law_batch("law_batch", history, parameters),
         h_out="".join(f", h{c}" for c in h),
-        h_in="".join(f"a[{_row('H0', c)}], " for c in h),
-        p_in="".join(f"a[{_row('P0', c)}], " for c in range(parameters)),
-        h_store="".join(f"        o[{_row('OH0', c)}] = h{c}\n" for c in h),
         wh_in="".join(f"wc_hist[k, {c}], " for c in h),
         wp_in="".join(f"params[a, b, {c}], " for c in range(parameters)),
         wh_store="".join(f"    wc_hist[k, {c}] = h{c}\n" for c in h))
