@@ -10,8 +10,10 @@ is put back afterwards, so the set-up is reproducible bit for bit and nothing el
 draws from the global generator is disturbed.
 
 The momentum matrix of a Navier-Stokes (Oseen) step is not symmetric (upwind convection):
-it gets pyamg's approximate-ideal-restriction AMG (AIR; Manteuffel, Ruge & Southworth
-2018, SIAM J. Sci. Comput. 40, A4105), built for advection-dominated matrices, instead.
+it gets smoothed aggregation in its nonsymmetric mode, and where a fresh V-cycle of that
+stalls, pyamg's approximate-ideal-restriction AMG (AIR; Manteuffel, Ruge & Southworth
+2018, SIAM J. Sci. Comput. 40, A4105), built for advection-dominated matrices, dearer
+to set up and to apply.
 
 Smoothed aggregation hands its coarse levels over as BSR matrices of 1 x 1 blocks (the
 tentative prolongation is built blockwise); pyamg's BSR Gauss-Seidel and matrix-vector
@@ -59,11 +61,13 @@ def csr_levels(hierarchy):
 
 def advection_amg(matrix: sp.spmatrix):
     """``pyamg.air_solver(matrix)`` (its set-up draws no random numbers), for the
-    non-symmetric momentum matrix with convection. Smoothed aggregation in its
-    ``nonsymmetric`` mode let GMRES stall (no convergence in 2000 iterations) at the
-    seventh Picard step at a particle Reynolds number of 20 on the dense bed of
-    ``benchmarks/gas_frozen_bed.py --resolution 8``; with AIR the same steps took 5-40
-    iterations."""
+    non-symmetric momentum matrix with convection where smoothed aggregation stalls.
+    Smoothed aggregation in its ``nonsymmetric`` mode once let GMRES stall (no
+    convergence in 2000 iterations) at the seventh Picard step at a particle Reynolds
+    number of 20 on the dense bed of ``benchmarks/gas_frozen_bed.py --resolution 8``,
+    where AIR took 5-40 iterations (the solver's later changes, inexact solves and kept
+    hierarchies, have not seen it again: that case now converges with smoothed
+    aggregation in 16 solves and 273 iterations)."""
     import pyamg
 
     return pyamg.air_solver(sp.csr_matrix(matrix))

@@ -39,8 +39,13 @@ Ergun's inertial term; central and QUICK are second order (tested on a smooth fi
 error ratios 3.9 and 4.5-4.8 for h halved), van Leer falls back to upwind at every
 extremum of the velocity (first order there, as in the pores' centres). Each step solves
 for ``y`` and moves ``x <- x + relaxation (y - x)`` (``PICARD_RELAXATION`` 0.7, velocity
-and pressure together); the iteration stops when the relative residual of the full
-nonlinear equations at ``x`` is below ``picard_tolerance``. On a bed of 2.4 voxels a
+and pressure together; Anderson-accelerated, and a step that would raise the residual
+several times over is shortened, see ``RESIDUAL_GROWTH``); near the solution (below
+``NEWTON_START``) Newton steps take over, with the whole Jacobian of upwind, central and
+QUICK (the deferred correction differentiated: Newton's quadratic convergence where the
+deferred correction alone contracts by about 0.85 a step); the iteration stops when the
+relative residual of the full nonlinear equations at ``x`` is below
+``picard_tolerance``. On a bed of 2.4 voxels a
 diameter it converged at particle Reynolds numbers up to 100 (upwind, van Leer), 60
 (QUICK) and 40 (central); at cell Reynolds numbers ``u h / nu`` of 25-40 the deferred
 corrections of central and QUICK no longer converge (a limit cycle), and the record says
@@ -57,7 +62,8 @@ by GMRES with a block upper-triangular preconditioner: one pyamg V-cycle on
 
 with one V-cycle for each ``L^-1`` (``L`` is an SPD pressure Laplacian weighted by the
 pores' local viscous resistance; with convection ``Q`` and ``L`` are built from a Picard
-step's ``A + C``, which gets AIR multigrid (:mod:`granflow_gas.pore_amg`), and kept for
+step's ``A + C``, which gets smoothed aggregation in its nonsymmetric mode (AIR
+multigrid, :mod:`granflow_gas.pore_amg`, where a fresh one stalls), and kept for
 the next steps while GMRES converges with them, see ``REUSE_GROWTH``). On a dense
 random bed (``python benchmarks/gas_frozen_bed.py --resolution 8 12 16 24 32``) GMRES took
 29, 31, 33, 40 and 41 iterations at 8 to 32 voxels a diameter; the plain ``L^-1`` alone
@@ -73,6 +79,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -99,16 +106,34 @@ GMRES_MAX_ITERATIONS = 2000
 #: them; past that they are rebuilt from the step's matrix and GMRES goes on from there
 REUSE_GROWTH = 1.5
 
+#: GMRES iterations a solve with a fresh smoothed-aggregation V-cycle of a convective
+#: momentum matrix may take before it counts as stalled and AIR is built instead (on
+#: Natsui's bed of 1e5 voxels fresh solves took 4-40)
+SA_STALL_ITERATIONS = 300
+
 #: Anderson acceleration of the relaxed Picard map: how many earlier steps the next
 #: iterate combines (0: plain relaxed Picard)
 ANDERSON_DEPTH = 5
 #: nearly dependent directions of the Anderson least-squares problem are cut at this
 #: relative singular value of its normal equations
 ANDERSON_RCOND = 1e-10
-#: Newton steps on the upwind part are tried once the relative nonlinear residual is
-#: below this (further from the solution they overshoot; each is kept only if it
-#: reduces the residual, else a Picard step is taken)
+#: Newton steps (the whole Jacobian for upwind, central and QUICK, the upwind part for
+#: van Leer) are tried once the relative nonlinear residual is below this (further from
+#: the solution they overshoot; each is kept only if it reduces the residual, else a
+#: Picard step is taken)
 NEWTON_START = 1e-2
+#: a Picard step that would raise the relative nonlinear residual more than this many
+#: times is halved (its history dropped), up to ``BACKTRACKS`` times, keeping the
+#: iterate of lowest residual if none is within the bound. On the dense bed of
+#: ``benchmarks/gas_frozen_bed.py --resolution 8`` at Re_p 40 one whole step raised it
+#: from 0.4 to 3 and the iteration never came back
+RESIDUAL_GROWTH = 2.0
+BACKTRACKS = 2
+#: a Newton step's linear solve stops at this fraction of the current nonlinear residual
+#: (its GMRES, preconditioned from the Picard matrix, needs 50-250 iterations a decade
+#: with QUICK: on Natsui's bed of 1e5 voxels 0.1 took 6 Newton steps and 600 iterations
+#: where 0.01 took 4 and 900)
+NEWTON_FORCING = 0.1
 #: a Picard step's linear solve stops at this fraction of the current nonlinear residual
 #: (an inexact solve: the outer iteration does not gain from solving each linearised
 #: system far below the error that the linearisation itself leaves)
@@ -154,11 +179,17 @@ class PoreFlowResult:
     phase_cpu_seconds: dict[str, float] = field(default_factory=dict)
     #: AMG set-ups (of the momentum matrix with the pressure Laplacian; 0: direct)
     hierarchy_builds: int = 0
+    #: the multigrid of the convective momentum matrices: ``sa`` (smoothed aggregation),
+    #: ``air`` (after a smoothed-aggregation V-cycle stalled), ``""`` (Stokes, or direct)
+    convective_multigrid: str = ""
     #: the relative nonlinear residual at each Picard iterate (empty: Stokes; a Newton
     #: step that did not reduce it repeats its iterate's value)
     picard_residuals: list[float] = field(default_factory=list)
     #: the accepted Newton steps among the linear solves
     newton_steps: int = 0
+    #: Picard steps shortened (halved, and again) because the whole one would have
+    #: raised the nonlinear residual more than ``RESIDUAL_GROWTH`` times
+    backtracks: int = 0
     #: GMRES iterations of each Navier-Stokes linear solve (Newton tries included)
     step_iterations: list[int] = field(default_factory=list)
     #: a Navier-Stokes step's GMRES did not converge: the iteration stopped there (not
@@ -417,19 +448,31 @@ class MacSystem:
                           shape=(self.n_velocity, self.n_velocity))
         return C, rhs
 
-    def upwind_jacobian_block(self, faces: tuple[np.ndarray, np.ndarray, np.ndarray],
-                              density: float):
-        """The part of the Jacobian of the scaled first-order upwind convection that the
-        Picard matrix leaves out: ``W`` with ``W_ik = rho h / mu sum_sides phi_side d
-        out_side / d u_k``, the transported (upwind) value ``phi`` of each side of face
-        i's control volume times the derivative of its outward advecting velocity with
-        respect to the face unknowns it is interpolated from (weights 1/2). With the
-        Picard matrix ``C`` about the same faces, ``C + W`` is the Jacobian of ``N(u) =
-        C(u) u - rhs(u)`` (upwind), away from the sides whose flux changes sign.
+    def convection_jacobian_block(self, faces: tuple[np.ndarray, np.ndarray, np.ndarray],
+                                  density: float, scheme: ConvectionScheme = "upwind"):
+        """The part of the Jacobian of the scaled convection that the Picard matrix
+        leaves out, so that with the Picard matrix ``C`` about the same faces ``C + W`` is
+        the Jacobian of ``N(u) = C(u) u - rhs(u)`` (both from :meth:`convection_block`
+        with ``scheme``), away from the sides whose flux changes sign:
 
-        The upwind value of a side: the face itself where the flux leaves, else the
-        neighbour face (an unknown, the given inflow at a velocity inlet, the face itself
-        beyond the outlet or a pressure inlet, 0 at a solid or wall)."""
+        - ``rho h / mu sum_sides phi_side d out_side / d u_k``: the transported value
+          ``phi`` of each side of face i's control volume (the scheme's: upwind plus its
+          deferred correction) times the derivative of its outward advecting velocity
+          with respect to the face unknowns it is interpolated from (weights 1/2);
+        - with ``central`` or ``quick``, ``rho h / mu sum_sides out_side d (phi - phi_up)
+          / d u_k``: the deferred correction differentiated (both schemes are linear in
+          the face values, so its weights are constants: QUICK's 3/4, 3/8, -1/8 less the
+          upwind 1).
+
+        ``van_leer``'s limiter is left out of its Jacobian (the upwind part only: the
+        limited correction stays deferred). The upwind value of a side: the face itself
+        where the flux leaves, else the neighbour face (an unknown, the given inflow at a
+        velocity inlet, the face itself beyond the outlet or a pressure inlet, 0 at a
+        solid or wall)."""
+        if scheme not in CONVECTION_SCHEMES:
+            raise ValueError(f"convection scheme {scheme!r} is not one of "
+                             f"{', '.join(CONVECTION_SCHEMES)}")
+        differentiated = scheme in ("central", "quick")
         scale = density * self.h / self.mu
         rows, cols, vals = [], [], []
         for c in range(3):
@@ -453,14 +496,59 @@ class MacSystem:
                             at_in = inr & ~unknown & (N[2] == 0)
                             entering[at_in] = self.known_inlet[F[0][at_in], F[1][at_in]]
                     phi = np.where(out > 0, here, entering)
+                    if differentiated and unknown.any():
+                        pair = np.nonzero(unknown)[0]
+                        for weight, number, value in self._correction_stencil(
+                                faces[c], c, d, s, tuple(x[pair] for x in F),
+                                out[pair] > 0, scheme):
+                            phi[pair] += weight * value
+                            rows.append(row[pair])
+                            cols.append(number)
+                            vals.append(scale * out[pair] * weight)
                     for weight, column in self._side_flux_stencil(c, d, s, F):
                         ok = column >= 0
                         rows.append(row[ok])
                         cols.append(column[ok])
                         vals.append(scale * s * weight[ok] * phi[ok])
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
-                                                      np.concatenate(cols))),
+        rows = np.concatenate(rows)
+        cols = np.concatenate(cols)
+        vals = np.concatenate(vals)
+        keep = cols >= 0
+        return sp.csr_matrix((vals[keep], (rows[keep], cols[keep])),
                              shape=(self.n_velocity, self.n_velocity))
+
+    def _correction_stencil(self, field: np.ndarray, c: int, d: int, s: int,
+                            F: tuple[np.ndarray, ...], leaving: np.ndarray,
+                            scheme: ConvectionScheme):
+        """The deferred correction (high-order minus upwind side value, as
+        :meth:`_high_order_correction` computes it for ``central`` and ``quick``) as
+        ``(weight, unknown number, face value)`` triples over the faces F whose
+        neighbours ``F + s`` are unknowns: the face itself, its neighbour and (QUICK, where
+        the far-upwind face is an unknown; number -1 and weight 0 elsewhere) the far
+        upwind face. Their weighted sum is the correction."""
+        near = list(F)
+        near[d] = F[d] + s
+        own_number, near_number = self.num[c][F], self.num[c][tuple(near)]
+        # central: 1/2 (here + next) less the upwind one of them
+        w_here = np.where(leaving, -0.5, 0.5)
+        w_near = -w_here
+        w_far = np.zeros(len(own_number))
+        far_number = np.full(len(own_number), -1, dtype=np.int64)
+        far_value = np.zeros(len(own_number))
+        if scheme == "quick":
+            far = list(F)
+            far[d] = np.where(leaving, F[d] - s, F[d] + 2 * s)
+            ok = (far[d] >= 0) & (far[d] < self.face_shape[c][d])
+            ok[ok] = self.act[c][tuple(x[ok] for x in far)]
+            at = tuple(x[ok] for x in far)
+            far_number[ok] = self.num[c][at]
+            far_value[ok] = field[at]
+            # 3/4 upwind + 3/8 downwind - 1/8 far upwind, less the upwind value
+            w_here = np.where(ok, np.where(leaving, -0.25, 0.375), w_here)
+            w_near = np.where(ok, np.where(leaving, 0.375, -0.25), w_near)
+            w_far = np.where(ok, -0.125, 0.0)
+        return [(w_here, own_number, field[F]), (w_near, near_number, field[tuple(near)]),
+                (w_far, far_number, far_value)]
 
     def _side_flux_stencil(self, c: int, d: int, s: int, F: tuple[np.ndarray, ...]):
         """The face unknowns that :meth:`_side_flux` interpolates the advecting velocity
@@ -610,7 +698,7 @@ class MacSystem:
         x, iterations = solver.solve(system, b, None)
         picard, converged, last_change = 1, True, 0.0
         residuals: list[float] = []
-        newton_steps, linear_failed = 0, False
+        newton_steps, linear_failed, backtracks = 0, False, 0
         step_iterations: list[int] = []
         if density:
             faces = self.face_velocities(x)
@@ -638,16 +726,19 @@ class MacSystem:
                     mixing.clear()
                 tolerance = GMRES_TOLERANCE if forcing is None or grew \
                     else max(forcing * residual, GMRES_TOLERANCE)
+                # a Newton step converges (quadratically) from a looser solve
+                newton_tolerance = tolerance if forcing is None or grew \
+                    else max(NEWTON_FORCING * residual, tolerance)
                 if residual < newton_start:
                     clock = time.process_time()
-                    W = self.upwind_jacobian_block(faces, density)
+                    W = self.convection_jacobian_block(faces, density, convection)
                     jacobian = _SaddleSystem(system.A + W, G, D, amg_matrix=system.A)
                     shifted = b.copy()
                     shifted[:self.n_velocity] += W @ x[:self.n_velocity]
                     assembly += time.process_time() - clock
                     # (A + C + W) y = b + W x: the Newton step y - x on the residual at x
                     try:
-                        y, its = solver.solve(jacobian, shifted, x, tolerance)
+                        y, its = solver.solve(jacobian, shifted, x, newton_tolerance)
                     except LinearSolveError:
                         y, its = None, GMRES_MAX_ITERATIONS   # taken as no descent
                     iterations += its
@@ -679,18 +770,37 @@ class MacSystem:
                     linear_failed = True
                     break
                 clock = time.process_time()
-                x = mixing.next_iterate(x, y - x)
+                trial = mixing.next_iterate(x, y - x)
                 assembly += time.process_time() - clock
                 iterations += its
                 step_iterations.append(its)
                 picard += 1
-                new_faces = self.face_velocities(x)
-                last_change = _relative_change(new_faces, faces)
-                faces = new_faces
                 clock = time.process_time()
-                system, b = assemble(faces)
+                trial_faces = self.face_velocities(trial)
+                trial_system, trial_b = assemble(trial_faces)
+                trial_residual = trial_system.relative_residual(trial, trial_b)
+                relax = relaxation
+                for _ in range(BACKTRACKS):
+                    if trial_residual <= RESIDUAL_GROWTH * residual:
+                        break
+                    # the step would raise the residual several times over (the relaxed
+                    # Picard map does not contract from here): a shorter plain step
+                    # along the same solve, and the history started again
+                    mixing.clear()
+                    relax *= 0.5
+                    shorter = x + relax * (y - x)
+                    shorter_faces = self.face_velocities(shorter)
+                    shorter_system, shorter_b = assemble(shorter_faces)
+                    shorter_residual = shorter_system.relative_residual(shorter, shorter_b)
+                    if shorter_residual < trial_residual:
+                        trial, trial_faces, trial_residual = shorter, shorter_faces, \
+                            shorter_residual
+                        trial_system, trial_b = shorter_system, shorter_b
+                    backtracks += 1
                 assembly += time.process_time() - clock
-                residual = system.relative_residual(x, b)
+                last_change = _relative_change(trial_faces, faces)
+                x, faces, system, b = trial, trial_faces, trial_system, trial_b
+                residual = trial_residual
         else:
             residual = system.relative_residual(x, b)
         result = self._result(x, residual, iterations, picard)
@@ -698,8 +808,11 @@ class MacSystem:
         result.convection = convection if density else "none"
         result.phase_cpu_seconds = {"assembly": assembly, **solver.phase_cpu_seconds}
         result.hierarchy_builds = solver.hierarchy_builds
+        if density and solver.hierarchy_builds > 1:
+            result.convective_multigrid = solver.advection
         result.picard_residuals = residuals
         result.newton_steps = newton_steps
+        result.backtracks = backtracks
         result.step_iterations = step_iterations
         result.linear_solve_failed = linear_failed
         return result
@@ -805,7 +918,8 @@ class _SaddleSystem:
     def __init__(self, A, G, D, symmetric: bool | None = None, amg_matrix=None) -> None:
         self.A, self.G, self.D = A, G, D
         #: the momentum matrix the preconditioner is built from (a Newton step's: the
-        #: Picard matrix, an M-matrix AIR is made for, not the Jacobian)
+        #: Picard matrix, an M-matrix; QUICK's Jacobian has negative diagonal entries,
+        #: on which smoothed aggregation's set-up fails)
         self.amg_matrix = A if amg_matrix is None else amg_matrix
         #: A is symmetric (True), not (False), or to be found out (None)
         self.symmetric = symmetric
@@ -900,7 +1014,15 @@ class _CoupledSolver:
     ``benchmarks/gas_frozen_bed.py --resolution``), where the rebuilt one takes 20-25.
     Rebuilt at every step, the set-ups were 68 % of the CPU time of a Picard solve at a
     particle Reynolds number of 150 (``--pore-voxels 2e4 --navier-stokes --reynolds
-    150``: 46 of 67 s)."""
+    150``: 46 of 67 s).
+
+    The convective momentum matrix gets smoothed aggregation in its nonsymmetric mode:
+    on Natsui's bed of 1e5 voxels (``--pore-voxels 1e5 --natsui --navier-stokes``) its
+    set-up took 1.4 s against AIR's 7.4 s and a GMRES iteration 35 ms against 90-110 ms,
+    in as many iterations (5 and 23 to 1e-2 and 1e-6 of the residual, AIR 4 and 22); AIR
+    had been 100 of the solve's 155 s, and on 1e6 voxels one AIR set-up took about 180 s.
+    A fresh smoothed-aggregation V-cycle whose GMRES does not converge within
+    ``SA_STALL_ITERATIONS`` is replaced by AIR for the rest of the solve."""
 
     def __init__(self) -> None:
         #: the momentum matrix's and the pressure Laplacian's V-cycles and Q^-1, as built
@@ -910,6 +1032,9 @@ class _CoupledSolver:
         self._fresh_rate = 0.0
         self.hierarchy_builds = 0
         self.phase_cpu_seconds = {"setup": 0.0, "krylov": 0.0}
+        #: the convective momentum matrix's multigrid: ``sa`` (smoothed aggregation in
+        #: its nonsymmetric mode) until a fresh one stalls, then ``air`` for good
+        self.advection: Literal["sa", "air"] = "sa"
 
     def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
               tolerance: float = GMRES_TOLERANCE):
@@ -931,21 +1056,33 @@ class _CoupledSolver:
             self.phase_cpu_seconds["krylov"] += time.process_time() - clock
             decades = _decades(r0, target)
             limit = int(REUSE_GROWTH * self._fresh_rate * decades) + 1 if reuse \
-                else GMRES_MAX_ITERATIONS
+                else self._fresh_limit()
             x, iterations, met = self._iterative(system, x0, r0, target, limit)
-            if not met and reuse:
-                # the kept hierarchies no longer do: build anew, go on from where it stopped
+            if not reuse:
+                self._fresh_rate = iterations / decades
+            while not met and (reuse or self._fresh_limit() < GMRES_MAX_ITERATIONS):
+                if not reuse:
+                    # a fresh smoothed-aggregation V-cycle stalled on this convective
+                    # matrix: AIR from here on
+                    self.advection = "air"
+                # the kept (or stalled) hierarchies no longer do: build anew, go on from
+                # where it stopped
                 self._build(system)
                 r = b - system.matvec(x)      # (GMRES's last true residual: one product)
-                x, more, met = self._iterative(system, x, r, target, GMRES_MAX_ITERATIONS)
+                x, more, met = self._iterative(system, x, r, target, self._fresh_limit())
                 iterations, reuse = iterations + more, False
                 self._fresh_rate = more / _decades(r, target)
-            elif not reuse:
-                self._fresh_rate = iterations / decades
             if not met:
                 raise LinearSolveError(f"the pore-flow solve did not converge ({iterations} "
                                        "GMRES iterations)")
             return x, iterations
+
+    def _fresh_limit(self) -> int:
+        """GMRES iterations a solve with freshly built hierarchies may take: a stalled
+        smoothed-aggregation V-cycle of a convective matrix is given up sooner."""
+        convective = self._hierarchy is not None and not self._hierarchy[3]
+        return SA_STALL_ITERATIONS if convective and self.advection == "sa" \
+            else GMRES_MAX_ITERATIONS
 
     def _build(self, system: _SaddleSystem) -> None:
         """The V-cycles of ``A`` and of ``L = -D Q^-1 G`` (``Q = diag(A)``)."""
@@ -955,8 +1092,12 @@ class _CoupledSolver:
         if sym is None:
             # (on 4e6 voxels the test makes four temporary matrices of A's size)
             sym = (abs(A - A.T) > 1e-12 * abs(A).max()).nnz == 0
-        a_amg = csr_levels(smoothed_aggregation(A, "symmetric")) if sym \
-            else advection_amg(A)
+        if sym:
+            a_amg = csr_levels(smoothed_aggregation(A, "symmetric"))
+        elif self.advection == "sa":
+            a_amg = csr_levels(smoothed_aggregation(A, "nonsymmetric"))
+        else:
+            a_amg = advection_amg(A)
         inv_diag = 1.0 / A.diagonal()
         laplacian = (-(D @ sp.diags(inv_diag) @ G)).tocsr()
         laplacian = 0.5 * (laplacian + laplacian.T)

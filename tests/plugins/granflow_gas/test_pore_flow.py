@@ -214,7 +214,9 @@ def test_navier_stokes_reduces_to_stokes():
     Poiseuille's flow at any density (1e-10). Through a bed (spheres of 2.4 mm) the
     inertial correction is first order in the particle Reynolds number (as Ergun's term
     is; 1.0e-3 at Re 0.016 was measured): below 1e-3 at Re 0.0016; at Re 16 it raises the
-    pressure drop by more than 5 %."""
+    pressure drop by more than 5 %, and the converged iterate (relative residual below
+    the default 1e-6) holds the pressure drop of a solve to 1e-11 to 1e-6 (the last
+    step's change measures nothing of that: a Newton step from 5e-5 ends at 1e-9)."""
     n = 8
     h = 1e-3 / n
     fluid = np.ones((n, 1, 4), bool)
@@ -231,7 +233,10 @@ def test_navier_stokes_reduces_to_stokes():
     assert f1.picard_iterations > 2 and f1.mass_error < 1e-9
     assert f1.pressure_drop > 1.05 * f0.pressure_drop
     assert f0.converged and f0.picard_change == 0.0
-    assert f1.converged and f1.picard_change <= 1e-6
+    assert f1.converged and f1.residual <= 1e-6
+    tight = fast.solve(density=1.2, picard_tolerance=1e-11)
+    assert tight.converged and tight.residual <= 1e-11
+    assert f1.pressure_drop == pytest.approx(tight.pressure_drop, rel=1e-6)
 
 
 def test_navier_stokes_stopped_before_its_tolerance_says_so():

@@ -88,40 +88,46 @@ def test_anderson_solves_an_affine_map_in_as_many_steps_as_unknowns():
     np.testing.assert_array_equal(mixing.next_iterate(x0, g(x0) - x0), w * g(x0))
 
 
+@pytest.mark.parametrize("scheme", ["upwind", "central", "quick"])
 @pytest.mark.parametrize("inlet", ["velocity", "pressure"])
-def test_upwind_jacobian_against_finite_differences(inlet):
+def test_convection_jacobian_against_finite_differences(inlet, scheme):
     """``C + W`` (the Picard matrix and the Jacobian block) times a random direction
-    against the central difference of the upwind convection ``N(u) = C(u) u - rhs(u)``
-    (both assembled by ``convection_block``) on a random field over the 40-sphere bed at
-    6 voxels a side (velocity and pressure inlets): 1e-7 of the largest entry (the
-    difference's truncation and rounding at a step of 1e-7 are ~1e-9; a random field has
-    no side with a flux near zero, where the upwind switch would flip). The Picard matrix
-    alone misses by 30 % or more there."""
+    against the central difference of the convection ``N(u) = C(u) u - rhs(u)`` (both
+    assembled by ``convection_block``, the deferred correction of central and QUICK
+    included) on a random field over the 40-sphere bed at 6 voxels a side (velocity and
+    pressure inlets): 1e-7 of the largest entry (the difference's truncation and rounding
+    at a step of 1e-7 are ~1e-9; a random field has no side with a flux near zero, where
+    the upwind switch would flip). The Picard matrix alone misses by 30 % or more there,
+    and so (central, QUICK) does the upwind Jacobian."""
     fluid, h = bed_fluid(6)
     system = MacSystem(fluid, h, MU, **({"inlet_velocity": 0.3} if inlet == "velocity"
                                          else {"inlet_pressure": 1.0}))
     faces = random_faces(system, 3)
     u = unknown_vector(system, faces)
 
-    def upwind_convection(v):
+    def convection(v):
         field = []
         for c in range(3):
             f = faces[c].copy()
             f[system.act[c]] = v[system.num[c][system.act[c]]]
             field.append(f)
-        C, rhs = system.convection_block(tuple(field), RHO, "upwind")
+        C, rhs = system.convection_block(tuple(field), RHO, scheme)
         return C @ v - rhs
 
-    C, _ = system.convection_block(faces, RHO, "upwind")
-    W = system.upwind_jacobian_block(faces, RHO)
+    C, _ = system.convection_block(faces, RHO, scheme)
+    W = system.convection_jacobian_block(faces, RHO, scheme)
     direction = np.random.default_rng(1).normal(size=len(u))
     step = 1e-7
-    difference = (upwind_convection(u + step * direction)
-                  - upwind_convection(u - step * direction)) / (2 * step)
+    difference = (convection(u + step * direction)
+                  - convection(u - step * direction)) / (2 * step)
     product = (C + W) @ direction
     scale = float(np.abs(product).max())
     assert np.abs(product - difference).max() < 1e-7 * scale
     assert np.abs(C @ direction - difference).max() > 0.3 * scale
+    if scheme != "upwind":
+        upwind_part = (C + system.convection_jacobian_block(faces, RHO, "upwind")) \
+            @ direction
+        assert np.abs(upwind_part - difference).max() > 0.3 * scale
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -152,8 +158,9 @@ def test_accelerated_iteration_reaches_the_plain_picard_solution(monkeypatch):
     system = MacSystem(fluid, h, MU, inlet_velocity=u)
     fast = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
     plain = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200,
-                         anderson_depth=0, forcing=None)
+                         anderson_depth=0, forcing=None, newton=False)
     assert fast.converged and plain.converged
+    assert fast.newton_steps >= 1 and plain.newton_steps == 0
     for res in (fast, plain):
         assert full_residual(system, res, RHO, "quick") == pytest.approx(res.residual,
                                                                           rel=1e-6)
@@ -188,3 +195,42 @@ def test_accelerated_iteration_cut_short_is_flagged():
     assert full_residual(system, cut, RHO, "quick") == pytest.approx(cut.residual,
                                                                       rel=1e-6)
     assert cut.picard_residuals[-1] == cut.residual
+
+
+def test_stalled_smoothed_aggregation_falls_back_to_air(monkeypatch):
+    """The convective momentum matrices get smoothed aggregation; a fresh V-cycle whose
+    GMRES does not converge within ``SA_STALL_ITERATIONS`` is replaced by AIR for the
+    rest of the solve, which goes on from where it stopped. Forced here by a limit of one
+    iteration: the solve still converges, says it used AIR, and gives the smoothed-
+    aggregation solve's pressure drop to 1e-6 (both stop at the residual 1e-8)."""
+    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
+    fluid, h = bed_fluid(10)
+    u = 40 * MU / (RHO * 0.0024)
+    system = MacSystem(fluid, h, MU, inlet_velocity=u)
+    usual = system.solve(density=RHO, picard_tolerance=1e-8)
+    monkeypatch.setattr(pore_stokes, "SA_STALL_ITERATIONS", 1)
+    fallen = system.solve(density=RHO, picard_tolerance=1e-8)
+    assert usual.converged and fallen.converged
+    assert usual.convective_multigrid == "sa" and fallen.convective_multigrid == "air"
+    assert fallen.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
+    assert fallen.mass_error < 1e-8
+
+
+def test_a_step_that_raises_the_residual_is_shortened(monkeypatch):
+    """A Picard step whose iterate would raise the nonlinear residual more than
+    ``RESIDUAL_GROWTH`` times is halved (up to ``BACKTRACKS`` times). With the bound
+    at 0.5 (every step that does not halve the residual is shortened) the iteration
+    shortens steps, still converges (residual 1e-8, confirmed by an independent
+    assembly) and gives the usual solve's pressure drop to 1e-6."""
+    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
+    fluid, h = bed_fluid(10)
+    u = 40 * MU / (RHO * 0.0024)
+    system = MacSystem(fluid, h, MU, inlet_velocity=u)
+    usual = system.solve(density=RHO, picard_tolerance=1e-8)
+    monkeypatch.setattr(pore_stokes, "RESIDUAL_GROWTH", 0.5)
+    cautious = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
+    assert usual.backtracks == 0 and cautious.backtracks > 0
+    assert cautious.converged
+    assert full_residual(system, cautious, RHO, "quick") == pytest.approx(
+        cautious.residual, rel=1e-6)
+    assert cautious.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
