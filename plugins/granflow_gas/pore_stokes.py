@@ -738,7 +738,10 @@ class MacSystem:
                     assembly += time.process_time() - clock
                     # (A + C + W) y = b + W x: the Newton step y - x on the residual at x
                     try:
-                        y, its = solver.solve(jacobian, shifted, x, newton_tolerance)
+                        # (the solve's tolerance is relative to its right-hand side)
+                        y, its = solver.solve(jacobian, shifted, x, newton_tolerance
+                                              * float(np.linalg.norm(b))
+                                              / float(np.linalg.norm(shifted)))
                     except LinearSolveError:
                         y, its = None, GMRES_MAX_ITERATIONS   # taken as no descent
                     iterations += its
