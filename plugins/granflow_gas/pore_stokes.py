@@ -134,6 +134,11 @@ BACKTRACKS = 2
 #: with QUICK: on Natsui's bed of 1e5 voxels 0.1 took 6 Newton steps and 600 iterations
 #: where 0.01 took 4 and 900)
 NEWTON_FORCING = 0.1
+#: GMRES iterations a Newton step's solve may take (a Newton step is an option, not a
+#: necessity: past this its correction so far is tried, and a Picard step taken where
+#: it does not lower the residual). On Natsui's bed of 1e5 voxels Newton solves took
+#: 55-153; on 1e6 voxels one ran for more than 10 CPU minutes
+NEWTON_MAX_ITERATIONS = 200
 #: a Picard step's linear solve stops at this fraction of the current nonlinear residual
 #: (an inexact solve: the outer iteration does not gain from solving each linearised
 #: system far below the error that the linearisation itself leaves)
@@ -147,7 +152,15 @@ class ClosedBedError(ValueError):
 
 
 class LinearSolveError(RuntimeError):
-    """GMRES did not reach its tolerance within GMRES_MAX_ITERATIONS."""
+    """GMRES did not reach its tolerance within its iterations (GMRES_MAX_ITERATIONS,
+    or a capped solve's own); ``partial``: a capped solve's last iterate, ``iterations``
+    its GMRES iterations."""
+
+    def __init__(self, message: str, partial: np.ndarray | None = None,
+                 iterations: int = 0) -> None:
+        super().__init__(message)
+        self.partial = partial
+        self.iterations = iterations
 
 
 @dataclass
@@ -741,9 +754,12 @@ class MacSystem:
                         # (the solve's tolerance is relative to its right-hand side)
                         y, its = solver.solve(jacobian, shifted, x, newton_tolerance
                                               * float(np.linalg.norm(b))
-                                              / float(np.linalg.norm(shifted)))
-                    except LinearSolveError:
-                        y, its = None, GMRES_MAX_ITERATIONS   # taken as no descent
+                                              / float(np.linalg.norm(shifted)),
+                                              max_iterations=NEWTON_MAX_ITERATIONS)
+                    except LinearSolveError as capped:
+                        # GMRES minimises the linearised residual: the step so far is
+                        # still tried for descent
+                        y, its = capped.partial, capped.iterations
                     iterations += its
                     step_iterations.append(its)
                     picard += 1
@@ -1040,13 +1056,29 @@ class _CoupledSolver:
         self.advection: Literal["sa", "air"] = "sa"
 
     def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
-              tolerance: float = GMRES_TOLERANCE):
-        """``x`` with ``|b - K x| <= tolerance |b|`` (direct: exact), from ``guess``."""
+              tolerance: float = GMRES_TOLERANCE, max_iterations: int | None = None):
+        """``x`` with ``|b - K x| <= tolerance |b|`` (direct: exact), from ``guess``.
+        ``max_iterations`` caps the solve (a Newton step): the hierarchies as they are
+        (built only if there are none of a convective matrix), no rebuild and no change
+        of multigrid, and :class:`LinearSolveError` with the last iterate where GMRES
+        has not converged within the cap."""
         if system.size <= DIRECT_LIMIT:
             clock = time.process_time()
             x = spla.spsolve(system.assembled(), b)
             self.phase_cpu_seconds["setup"] += time.process_time() - clock
             return x, 0
+        if max_iterations is not None:
+            with threadpool_limits(limits=1):
+                self._build(system)
+                x0 = np.zeros(system.size) if guess is None else guess
+                r0 = b - system.matvec(x0)
+                target = tolerance * float(np.linalg.norm(b))
+                x, iterations, met = self._iterative(system, x0, r0, target,
+                                                     max_iterations)
+            if not met:
+                raise LinearSolveError(f"the capped solve did not converge within "
+                                       f"{max_iterations} GMRES iterations", x, iterations)
+            return x, iterations
         with threadpool_limits(limits=1):
             reuse = (self._hierarchy is not None and system.symmetric is None
                      and not self._hierarchy[3])

@@ -234,3 +234,23 @@ def test_a_step_that_raises_the_residual_is_shortened(monkeypatch):
     assert full_residual(system, cautious, RHO, "quick") == pytest.approx(
         cautious.residual, rel=1e-6)
     assert cautious.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
+
+
+def test_a_capped_newton_solve_is_tried_and_the_iteration_goes_on(monkeypatch):
+    """A Newton step's GMRES is capped (``NEWTON_MAX_ITERATIONS``): past the cap its
+    correction so far is tried for descent, and Picard steps go on where it gives none.
+    Capped at 2 iterations here, the iteration still converges to the uncapped solve's
+    pressure drop (1e-6), in more linear solves."""
+    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
+    fluid, h = bed_fluid(10)
+    u = 40 * MU / (RHO * 0.0024)
+    system = MacSystem(fluid, h, MU, inlet_velocity=u)
+    usual = system.solve(density=RHO, picard_tolerance=1e-8)
+    monkeypatch.setattr(pore_stokes, "NEWTON_MAX_ITERATIONS", 2)
+    capped = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
+    assert usual.newton_steps >= 1 and max(usual.step_iterations[-usual.newton_steps:]) > 2
+    assert capped.converged
+    assert full_residual(system, capped, RHO, "quick") == pytest.approx(
+        capped.residual, rel=1e-6)
+    assert capped.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
+    assert capped.picard_iterations > usual.picard_iterations
