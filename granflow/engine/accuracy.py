@@ -35,7 +35,12 @@ it:
   ``balance_kernels``) and less the tangential springs' energy gained: exact bookkeeping
   of what velocity Verlet does, so the residual is its quadrature error of the elastic
   forces, second order in dt, with no velocity estimated (see
-  :mod:`granflow.engine.contact_energy_kernels`). Measured with
+  :mod:`granflow.engine.contact_energy_kernels`). What a later force stage takes from the
+  motion and books itself (``sim.book_dissipation``: the joint springs' dashpots, at the
+  half-step velocities their force pass sees, so first order in dt) is added to the
+  dissipated energy (``dissipated_booked``); the work that gas drag and operations book
+  with ``sim.book_energy`` counts as input (``other``, ``operations``), and a later stage
+  that books nothing leaves its work in the residual. Measured with
   ``benchmarks/run_accuracy_cost.py``: a few per cent of a step. Dissipation is
   accumulated step by step by mechanism (normal damping, tangential damping and Coulomb
   sliding at particle and at wall contacts, rolling resistance; sliding is the tangential
@@ -538,11 +543,14 @@ class RunAccuracy:
                "removal": -self.removed_kinetic, "walls": walls, "operations": operations,
                "other": other, "input": put_in, "kinetic": kinetic, "elastic": elastic}
         lost = put_in - kinetic - elastic
+        # what later force stages took and booked (bonds' dashpots)
+        booked = float(sum(sim.dissipated_by_source.values()))
         if self.ledger:
             by_mechanism = self.dissipated_by_mechanism()
-            dissipated = float(by_mechanism.sum())
+            dissipated = float(by_mechanism.sum()) + booked
             out.update({f"dissipated_{m}": float(v)
                         for m, v in zip(MECHANISMS, by_mechanism, strict=True)})
+            out["dissipated_booked"] = booked
             out["dissipated"] = dissipated
             out["residual"] = lost - dissipated
             out["residual_relative"] = (out["residual"] / abs(put_in) if put_in
@@ -554,8 +562,10 @@ class RunAccuracy:
                            + self.wall_terms[cek.ELASTIC_TANGENTIAL]
                            - self.pair_tangential_elastic - self.wall_tangential_elastic)
             dissipated = self.contact_absorbed + self.wall_input - self.elastic_work - stored
+            dissipated += booked
             out["dissipated"] = dissipated
             out["dissipated_rolling"] = float(self.dissipated[6])
+            out["dissipated_booked"] = booked
             out["residual"] = lost - dissipated
             out["residual_relative"] = (out["residual"] / abs(put_in) if put_in
                                         else math.nan)
@@ -630,8 +640,10 @@ class RunAccuracy:
         if "elastic" in e:
             stored += f" + elastic {e['elastic']:.4g} J"
         if "dissipated" in e and "dissipated_sliding" not in e:  # the balance
-            rolling = (f" (rolling resistance {e['dissipated_rolling']:.3g} J)"
-                       if e["dissipated_rolling"] else "")
+            within = [f"{name} {e[key]:.3g} J" for name, key in
+                      (("rolling resistance", "dissipated_rolling"),
+                       ("booked by bonds", "dissipated_booked")) if e[key]]
+            rolling = f" ({', '.join(within)})" if within else ""
             lines.append(f"  = {stored} + dissipated {e['dissipated']:.4g} J{rolling} + "
                          f"residual {e['residual']:.3g} J "
                          f"({_signed_relative(e['residual_relative'])} of the input; "
@@ -639,8 +651,10 @@ class RunAccuracy:
         elif "dissipated" in e:
             # rounding-level figures (a head-on impact's tangential terms) left out
             tiny = 1e-12 * abs(e["input"])
-            split = ", ".join(f"{m.replace('_', ' ')} {e['dissipated_' + m]:.3g}"
-                              for m in MECHANISMS if abs(e["dissipated_" + m]) > tiny)
+            split = ", ".join([f"{m.replace('_', ' ')} {e['dissipated_' + m]:.3g}"
+                               for m in MECHANISMS if abs(e["dissipated_" + m]) > tiny]
+                              + ([f"booked by bonds {e['dissipated_booked']:.3g}"]
+                                 if e["dissipated_booked"] else []))
             lines.append(f"  = {stored} + dissipated {e['dissipated']:.4g} J "
                          f"({split or 'none'}) + residual {e['residual']:.3g} J "
                          f"({_signed_relative(e['residual_relative'])} of the input)")

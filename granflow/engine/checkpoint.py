@@ -50,6 +50,7 @@ def save_checkpoint(sim: Any, path: Path) -> None:
         data[f"state_{f}"] = getattr(st, f)[: st.n]
     data["output"] = np.array(json.dumps(sim.output.resume_state()))
     data["energy_by_source"] = np.array(json.dumps(sim.energy_by_source))
+    data["dissipated_by_source"] = np.array(json.dumps(sim.dissipated_by_source))
     for name, hist in nl.history.items():
         data[f"nl_hist_{name}"] = hist
     data["operations"] = np.array(json.dumps(
@@ -118,6 +119,11 @@ def load_checkpoint(sim: Any, path: Path) -> None:
         sim.step_count = int(s[1])
         sim.output_resume = json.loads(str(z["output"]))
         sim.energy_by_source = json.loads(str(z["energy_by_source"]))
+        if "dissipated_by_source" not in z.files:
+            raise ValueError(f"checkpoint {str(path)!r} holds no booked dissipation (written "
+                             "by another version): its energy balance would lose what was "
+                             "booked before it; run without --resume to start afresh")
+        sim.dissipated_by_source = json.loads(str(z["dissipated_by_source"]))
         sim.energy_reference = float(s[3])
         sim.energy_injected = float(s[4])
         sim.last_stats[:] = z["last_stats"]

@@ -68,6 +68,9 @@ class Simulation:
         self.energy_injected = 0.0
         #: the part of energy_injected each source booked through book_energy [J]
         self.energy_by_source: dict[str, float] = {}
+        #: energy a force stage after the contacts took from the motion and says so
+        #: (``book_dissipation``: bonds' dashpots) [J], by source
+        self.dissipated_by_source: dict[str, float] = {}
         self.operations: list[Any] = []
         self.bonds: list[Any] = []
         self.integrators: list[Any] = []
@@ -254,6 +257,13 @@ class Simulation:
         guard counts it as available, and names the sources when energy grows."""
         self.energy_injected += joules
         self.energy_by_source[source] = self.energy_by_source.get(source, 0.0) + joules
+
+    def book_dissipation(self, joules: float, source: str) -> None:
+        """Energy ``source`` (a force stage after the contacts: bonds' dashpots) took
+        from the particles' motion: the energy balance counts it as dissipated."""
+        if joules:
+            self.dissipated_by_source[source] = (self.dissipated_by_source.get(source, 0.0)
+                                                 + joules)
 
     def particle_energy(self, which: slice | np.ndarray) -> float:
         """Kinetic + gravitational energy of the particles ``which`` (slice or indices)."""

@@ -135,8 +135,10 @@ def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, k
     dashpots, ``zeta_r[m]`` of the spin dashpot, ``brk[m]`` tensile strain that breaks a
     bond (inf: never). Per bond: ``mred`` and ``ired`` the
     reduced mass and moment of inertia of the pair. ``out`` receives [potential energy,
-    bonds broken in this call, largest tensile strain]."""
+    bonds broken in this call, largest tensile strain, the dashpots' power (what they
+    take from the motion, >= 0, at the velocities given) [W]]."""
     energy = 0.0
+    damped = 0.0
     broken = 0
     smax = -np.inf
     for k in range(n_bonds):
@@ -175,6 +177,7 @@ def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, k
         fx -= eta_n * vn * nx + eta_s * (vx - vn * nx)
         fy -= eta_n * vn * ny + eta_s * (vy - vn * ny)
         fz -= eta_n * vn * nz + eta_s * (vz - vn * nz)
+        damped += eta_n * vn * vn + eta_s * (vx * vx + vy * vy + vz * vz - vn * vn)
         force[i, 0] += fx
         force[i, 1] += fy
         force[i, 2] += fz
@@ -185,12 +188,14 @@ def joint_spring_forces(n_bonds, bi, bj, r0, material, mred, ired, active, kn, k
         eta_r = 2.0 * zeta_r[m] * math.sqrt(k_s * l0 * l0 * ired[k])
         for a in range(3):
             t = -eta_r * (omega[i, a] - omega[j, a])
+            damped -= t * (omega[i, a] - omega[j, a])
             torque[i, a] += t
             torque[j, a] -= t
         energy += 0.5 * k_n * (length - l0) ** 2 + k_s * l0 * l0 * (1.0 - c)
     out[0] = energy
     out[1] = broken
     out[2] = smax
+    out[3] = damped
 
 
 @numba.njit(cache=True)
@@ -365,7 +370,7 @@ class JointSprings(Bond):
             self._zeta_r[m] = jm.spin_damping_ratio
             if jm.break_strain is not None:
                 self._brk[m] = jm.break_strain
-        self._out = np.zeros(3)
+        self._out = np.zeros(4)
         self._unit = np.zeros(nm)
         #: the normal stiffness of the last force evaluation (NaN: none yet), to count
         #: what a schedule puts in
@@ -538,6 +543,9 @@ class JointSprings(Bond):
         self.energy = float(self._out[0])
         self.broken += int(self._out[1])
         self.max_strain = float(self._out[2])
+        # what the dashpots took over the step, at the velocities the force pass sees
+        # (the half-step ones: first order in dt, where the contacts' books are exact)
+        sim.book_dissipation(float(self._out[3]) * sim.dt, "joint_springs dashpots")
         before = self.active if was_active is None else was_active
         prev = self._kn_last
         if np.isfinite(prev).all() and not np.array_equal(prev, self._kn):

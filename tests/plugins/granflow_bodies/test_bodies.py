@@ -846,7 +846,7 @@ def test_joint_spring_kernel_vs_oracle():
     act, oact = np.ones(m, bool), np.ones(m, bool)
     f, of = np.zeros((n, 3)), np.zeros((n, 3))
     t, ot = np.zeros((n, 3)), np.zeros((n, 3))
-    out = np.zeros(3)
+    out = np.zeros(4)
     joint_spring_forces(m, bi, bj, r0, mat, mred, ired, act, kn, ks, zeta, zeta_r, brk, pos,
                         vel, om, f, t, out)
     e, broken, smax = ref.joint_spring_forces(bi, bj, r0, mat, mred, ired, oact, kn, ks, zeta,
@@ -858,6 +858,13 @@ def test_joint_spring_kernel_vs_oracle():
     assert out[2] == pytest.approx(smax, rel=1e-12)
     assert np.array_equal(act, oact) and broken > 0
     assert np.abs(f.sum(axis=0)).max() < 1e-12  # action = reaction
+    # the dashpots' power: what the damped forces and torques take from the motion
+    # beyond the undamped ones, summed over the particles (1e-12 of it)
+    f0, t0 = np.zeros((n, 3)), np.zeros((n, 3))
+    joint_spring_forces(m, bi, bj, r0, mat, mred, ired, np.ones(m, bool), kn, ks,
+                        np.zeros(2), np.zeros(2), brk, pos, vel, om, f0, t0, np.zeros(4))
+    damped = -float(((f - f0) * vel).sum() + ((t - t0) * om).sum())
+    assert damped > 0 and out[3] == pytest.approx(damped, rel=1e-12)
 
 
 def test_joint_spring_force_is_gradient_of_its_energy():
@@ -874,14 +881,14 @@ def test_joint_spring_force_is_gradient_of_its_energy():
     zero = np.zeros((2, 3))
 
     def energy(p):
-        out = np.zeros(3)
+        out = np.zeros(4)
         joint_spring_forces(1, *args, np.ones(1, bool), kn, ks, z, zr, brk, p, zero, zero,
                             np.zeros((2, 3)), np.zeros((2, 3)), out)
         return out[0]
 
     f = np.zeros((2, 3))
     joint_spring_forces(1, *args, np.ones(1, bool), kn, ks, z, zr, brk, pos, zero, zero, f,
-                        np.zeros((2, 3)), np.zeros(3))
+                        np.zeros((2, 3)), np.zeros(4))
     h = 1e-9
     for i in range(2):
         for c in range(3):
@@ -1131,3 +1138,32 @@ def test_joint_springs_body_field_numbers_each_softening_body(tmp_path):
     with pytest.raises(ValidationError):
         JointSprings.Config(type="joint_springs", body_field="1 bad",
                             materials={"ore": {"stiffness": 1.0}})
+
+
+def test_joint_spring_dashpots_are_in_the_energy_balance(tmp_path):
+    """A spinning block of 27 separated spheres (no contacts, zero gravity) joined by
+    damped joint springs (damping_ratio 0.3, spin_damping_ratio 0.5) loses 95 % of its
+    energy in 0.1 s to the dashpots, which book it (``sim.book_dissipation``) as
+    dissipated: the run's energy balance closes to -8.4e-3 of the input at dt = 4e-5 s and
+    -4.2e-3 at 2e-5 s (bound 1.2e-2; first order, since the dashpots' power is taken at
+    the half-step velocities of the force pass: ratio 1.7-2.3). Unbooked, the whole
+    dissipation was the residual (0.96 of the input)."""
+    residuals = []
+    for dt in (4e-5, 2e-5):
+        data = study([separated_block(orientation="template",
+                                      angular_velocity=[0.0, 5.0, 20.0])],
+                     gravity=(0, 0, 0), E=1e6, dt=dt, duration=0.1, operations=[],
+                     bonds=[{"type": "joint_springs", "materials": {"ore": {
+                         "stiffness": 1.0, "damping_ratio": 0.3,
+                         "spin_damping_ratio": 0.5}}}])
+        (tmp_path / f"dt{dt:g}").mkdir()
+        sim = build(tmp_path / f"dt{dt:g}", data)
+        for _ in range(sim.total_steps):
+            sim.step()
+        balance = sim.accuracy.energy_balance(sim)
+        assert sim.contact_count == 0
+        assert balance["dissipated_booked"] > 0.9 * balance["input"]
+        assert balance["dissipated"] == pytest.approx(balance["dissipated_booked"], rel=1e-9)
+        residuals.append(balance["residual_relative"])
+    assert abs(residuals[0]) < 1.2e-2
+    assert 1.7 < residuals[0] / residuals[1] < 2.3
