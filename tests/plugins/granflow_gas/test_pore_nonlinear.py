@@ -197,22 +197,32 @@ def test_accelerated_iteration_cut_short_is_flagged():
     assert cut.picard_residuals[-1] == cut.residual
 
 
+def usual_and_changed(monkeypatch, setting: str, value):
+    """The 40-sphere bed at Re_p 40 (QUICK, on the GMRES path) solved to the residual
+    1e-8 as usual, and again with ``pore_stokes.<setting>`` set to ``value``:
+    ``(system, usual, changed)``."""
+    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
+    fluid, h = bed_fluid(10)
+    system = MacSystem(fluid, h, MU, inlet_velocity=40 * MU / (RHO * 0.0024))
+    usual = system.solve(density=RHO, picard_tolerance=1e-8)
+    monkeypatch.setattr(pore_stokes, setting, value)
+    changed = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
+    assert usual.converged and changed.converged
+    assert full_residual(system, changed, RHO, "quick") == pytest.approx(
+        changed.residual, rel=1e-6)
+    assert changed.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
+    return system, usual, changed
+
+
 def test_stalled_smoothed_aggregation_falls_back_to_air(monkeypatch):
     """The convective momentum matrices get smoothed aggregation; a fresh V-cycle whose
     GMRES does not converge within ``SA_STALL_ITERATIONS`` is replaced by AIR for the
     rest of the solve, which goes on from where it stopped. Forced here by a limit of one
-    iteration: the solve still converges, says it used AIR, and gives the smoothed-
-    aggregation solve's pressure drop to 1e-6 (both stop at the residual 1e-8)."""
-    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
-    fluid, h = bed_fluid(10)
-    u = 40 * MU / (RHO * 0.0024)
-    system = MacSystem(fluid, h, MU, inlet_velocity=u)
-    usual = system.solve(density=RHO, picard_tolerance=1e-8)
-    monkeypatch.setattr(pore_stokes, "SA_STALL_ITERATIONS", 1)
-    fallen = system.solve(density=RHO, picard_tolerance=1e-8)
-    assert usual.converged and fallen.converged
+    iteration: the solve still converges (residual 1e-8, confirmed by an independent
+    assembly), says it used AIR, and gives the smoothed-aggregation solve's pressure drop
+    to 1e-6."""
+    _, usual, fallen = usual_and_changed(monkeypatch, "SA_STALL_ITERATIONS", 1)
     assert usual.convective_multigrid == "sa" and fallen.convective_multigrid == "air"
-    assert fallen.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
     assert fallen.mass_error < 1e-8
 
 
@@ -222,35 +232,15 @@ def test_a_step_that_raises_the_residual_is_shortened(monkeypatch):
     at 0.5 (every step that does not halve the residual is shortened) the iteration
     shortens steps, still converges (residual 1e-8, confirmed by an independent
     assembly) and gives the usual solve's pressure drop to 1e-6."""
-    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
-    fluid, h = bed_fluid(10)
-    u = 40 * MU / (RHO * 0.0024)
-    system = MacSystem(fluid, h, MU, inlet_velocity=u)
-    usual = system.solve(density=RHO, picard_tolerance=1e-8)
-    monkeypatch.setattr(pore_stokes, "RESIDUAL_GROWTH", 0.5)
-    cautious = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
+    _, usual, cautious = usual_and_changed(monkeypatch, "RESIDUAL_GROWTH", 0.5)
     assert usual.backtracks == 0 and cautious.backtracks > 0
-    assert cautious.converged
-    assert full_residual(system, cautious, RHO, "quick") == pytest.approx(
-        cautious.residual, rel=1e-6)
-    assert cautious.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
 
 
 def test_a_capped_newton_solve_is_tried_and_the_iteration_goes_on(monkeypatch):
     """A Newton step's GMRES is capped (``NEWTON_MAX_ITERATIONS``): past the cap its
     correction so far is tried for descent, and Picard steps go on where it gives none.
-    Capped at 2 iterations here, the iteration still converges to the uncapped solve's
-    pressure drop (1e-6), in more linear solves."""
-    monkeypatch.setattr(pore_stokes, "DIRECT_LIMIT", 0)
-    fluid, h = bed_fluid(10)
-    u = 40 * MU / (RHO * 0.0024)
-    system = MacSystem(fluid, h, MU, inlet_velocity=u)
-    usual = system.solve(density=RHO, picard_tolerance=1e-8)
-    monkeypatch.setattr(pore_stokes, "NEWTON_MAX_ITERATIONS", 2)
-    capped = system.solve(density=RHO, picard_tolerance=1e-8, max_picard=200)
+    Capped at 2 iterations here, the iteration still converges (residual 1e-8) to the
+    uncapped solve's pressure drop (1e-6), in more linear solves."""
+    _, usual, capped = usual_and_changed(monkeypatch, "NEWTON_MAX_ITERATIONS", 2)
     assert usual.newton_steps >= 1 and max(usual.step_iterations[-usual.newton_steps:]) > 2
-    assert capped.converged
-    assert full_residual(system, capped, RHO, "quick") == pytest.approx(
-        capped.residual, rel=1e-6)
-    assert capped.pressure_drop == pytest.approx(usual.pressure_drop, rel=1e-6)
     assert capped.picard_iterations > usual.picard_iterations
