@@ -776,7 +776,8 @@ class MacSystem:
                             residual = trial_residual
                             newton_steps += 1
                             continue
-                    # not a descent (or its GMRES failed): a Picard step from x instead,
+                    # not a descent (a capped solve's correction included): a Picard
+                    # step from x instead,
                     # and Newton again only once the residual is well below this one
                     newton_start = 0.1 * residual
                     residuals.append(residual)
