@@ -777,8 +777,8 @@ class MacSystem:
                             newton_steps += 1
                             continue
                     # not a descent (a capped solve's correction included): a Picard
-                    # step from x instead,
-                    # and Newton again only once the residual is well below this one
+                    # step from x instead, and Newton again only once the residual is
+                    # well below this one
                     newton_start = 0.1 * residual
                     residuals.append(residual)
                     if picard >= max_picard:
