@@ -129,11 +129,6 @@ NEWTON_START = 1e-2
 #: from 0.4 to 3 and the iteration never came back
 RESIDUAL_GROWTH = 2.0
 BACKTRACKS = 2
-#: a Newton step's linear solve stops at this fraction of the current nonlinear residual
-#: (its GMRES, preconditioned from the Picard matrix, needs 50-250 iterations a decade
-#: with QUICK: on Natsui's bed of 1e5 voxels 0.1 took 6 Newton steps and 600 iterations
-#: where 0.01 took 4 and 900)
-NEWTON_FORCING = 0.1
 #: GMRES iterations a Newton step's solve may take (a Newton step is an option, not a
 #: necessity: past this its correction so far is tried, and a Picard step taken where
 #: it does not lower the residual). On Natsui's bed of 1e5 voxels Newton solves took
@@ -739,9 +734,6 @@ class MacSystem:
                     mixing.clear()
                 tolerance = GMRES_TOLERANCE if forcing is None or grew \
                     else max(forcing * residual, GMRES_TOLERANCE)
-                # a Newton step converges (quadratically) from a looser solve
-                newton_tolerance = tolerance if forcing is None or grew \
-                    else max(NEWTON_FORCING * residual, tolerance)
                 if residual < newton_start:
                     clock = time.process_time()
                     W = self.convection_jacobian_block(faces, density, convection)
@@ -751,8 +743,11 @@ class MacSystem:
                     assembly += time.process_time() - clock
                     # (A + C + W) y = b + W x: the Newton step y - x on the residual at x
                     try:
-                        # (the solve's tolerance is relative to its right-hand side)
-                        y, its = solver.solve(jacobian, shifted, x, newton_tolerance
+                        # (the solve's tolerance is relative to its right-hand side;
+                        # Newton solves to 0.1 of the residual took 6 steps and 600
+                        # GMRES iterations where 0.01 took 4 and 900 on Natsui's bed of
+                        # 1e5 voxels, no faster in CPU, and left the mass error 2.6e-8)
+                        y, its = solver.solve(jacobian, shifted, x, tolerance
                                               * float(np.linalg.norm(b))
                                               / float(np.linalg.norm(shifted)),
                                               max_iterations=NEWTON_MAX_ITERATIONS)
