@@ -528,12 +528,13 @@ class MacSystem:
     def _correction_stencil(self, field: np.ndarray, c: int, d: int, s: int,
                             F: tuple[np.ndarray, ...], leaving: np.ndarray,
                             scheme: ConvectionScheme):
-        """The deferred correction (high-order minus upwind side value, as
-        :meth:`_high_order_correction` computes it for ``central`` and ``quick``) as
-        ``(weight, unknown number, face value)`` triples over the faces F whose
-        neighbours ``F + s`` are unknowns: the face itself, its neighbour and (QUICK, where
-        the far-upwind face is an unknown; number -1 and weight 0 elsewhere) the far
-        upwind face. Their weighted sum is the correction."""
+        """The deferred correction of ``central`` and ``quick`` (high-order minus upwind
+        side value; both are linear in the face values) as ``(weight, unknown number, face
+        value)`` triples over the faces F whose neighbours ``F + s`` are unknowns: the face
+        itself, its neighbour and (QUICK, where the far-upwind face is an unknown; number
+        -1 and weight 0 elsewhere) the far upwind face. Their weighted sum is the
+        correction (:meth:`_high_order_correction`), their weights its derivative
+        (:meth:`convection_jacobian_block`)."""
         near = list(F)
         near[d] = F[d] + s
         own_number, near_number = self.num[c][F], self.num[c][tuple(near)]
@@ -544,11 +545,7 @@ class MacSystem:
         far_number = np.full(len(own_number), -1, dtype=np.int64)
         far_value = np.zeros(len(own_number))
         if scheme == "quick":
-            far = list(F)
-            far[d] = np.where(leaving, F[d] - s, F[d] + 2 * s)
-            ok = (far[d] >= 0) & (far[d] < self.face_shape[c][d])
-            ok[ok] = self.act[c][tuple(x[ok] for x in far)]
-            at = tuple(x[ok] for x in far)
+            ok, at = self._far_upwind(c, d, s, F, leaving)
             far_number[ok] = self.num[c][at]
             far_value[ok] = field[at]
             # 3/4 upwind + 3/8 downwind - 1/8 far upwind, less the upwind value
@@ -588,38 +585,41 @@ class MacSystem:
             pairs.append((np.full(len(n[0]), 0.5), number))
         return pairs
 
+    def _far_upwind(self, c: int, d: int, s: int, F: tuple[np.ndarray, ...],
+                    leaving: np.ndarray):
+        """Over the faces F (their neighbours ``F + s`` unknowns): where the far-upwind
+        face (one behind F when the flux leaves, one beyond the neighbour when not) is an
+        unknown, and its index there."""
+        far = list(F)
+        far[d] = np.where(leaving, F[d] - s, F[d] + 2 * s)
+        ok = (far[d] >= 0) & (far[d] < self.face_shape[c][d])
+        ok[ok] = self.act[c][tuple(x[ok] for x in far)]
+        return ok, tuple(x[ok] for x in far)
+
     def _high_order_correction(self, field: np.ndarray, c: int, d: int, s: int,
                                F: tuple[np.ndarray, ...], out: np.ndarray,
                                scheme: ConvectionScheme) -> np.ndarray:
         """High-order minus upwind value of component ``c`` on side ``s`` (along d) of
         the control volumes around faces F, whose neighbours ``F + s`` are unknowns too;
         ``out`` > 0 where the flux leaves F's volume."""
+        leaving = out > 0
+        if scheme != "van_leer":
+            return sum(weight * value for weight, _, value in
+                       self._correction_stencil(field, c, d, s, F, leaving, scheme))
         near = list(F)
         near[d] = F[d] + s
         u_here = field[F]
         u_next = field[tuple(near)]
-        leaving = out > 0
         upwind = np.where(leaving, u_here, u_next)
-        value = 0.5 * (u_here + u_next)
-        if scheme in ("quick", "van_leer"):
-            # far upwind: one face behind F when leaving, one beyond the neighbour when not
-            far = list(F)
-            far[d] = np.where(leaving, F[d] - s, F[d] + 2 * s)
-            ok = (far[d] >= 0) & (far[d] < self.face_shape[c][d])
-            ok[ok] = self.act[c][tuple(x[ok] for x in far)]
-            u_far = np.zeros(len(u_here))
-            u_far[ok] = field[tuple(x[ok] for x in far)]
-            downwind = np.where(leaving, u_next, u_here)
-            if scheme == "quick":
-                value = np.where(ok, 0.75 * upwind + 0.375 * downwind - 0.125 * u_far,
-                                 value)
-            else:
-                rise, step = upwind - u_far, downwind - upwind
-                weight = np.abs(rise) + np.abs(step)
-                limited = np.divide(rise * np.abs(step) + np.abs(rise) * step, weight,
-                                    out=np.zeros(len(weight)), where=weight > 0.0)
-                value = np.where(ok, upwind + 0.5 * limited, upwind)
-        return value - upwind
+        downwind = np.where(leaving, u_next, u_here)
+        ok, at = self._far_upwind(c, d, s, F, leaving)
+        u_far = np.zeros(len(u_here))
+        u_far[ok] = field[at]
+        rise, step = upwind - u_far, downwind - upwind
+        weight = np.abs(rise) + np.abs(step)
+        limited = np.divide(rise * np.abs(step) + np.abs(rise) * step, weight,
+                            out=np.zeros(len(weight)), where=weight > 0.0)
+        return np.where(ok, 0.5 * limited, 0.0)
 
     def _side_flux(self, faces, c, d, s, F):
         """Advecting velocity (component d) through side ``s`` (along d) of the control
