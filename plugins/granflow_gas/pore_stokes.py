@@ -702,6 +702,13 @@ class MacSystem:
             return _SaddleSystem(Am, G, D, symmetric=True if faces is None else None), \
                 np.concatenate([rhs_u + rhs_m + rhs_conv, rhs_c])
 
+        def state_at(v):
+            # the faces of the iterate v, the system assembled about them with its
+            # right-hand side, and the relative nonlinear residual at v
+            faces_v = self.face_velocities(v)
+            system_v, rhs_v = assemble(faces_v)
+            return faces_v, system_v, rhs_v, system_v.relative_residual(v, rhs_v)
+
         system, b = assemble(None)
         x, iterations = solver.solve(system, b, None)
         picard, converged, last_change = 1, True, 0.0
@@ -709,12 +716,10 @@ class MacSystem:
         newton_steps, linear_failed, backtracks = 0, False, 0
         step_iterations: list[int] = []
         if density:
-            faces = self.face_velocities(x)
             mixing = AndersonMixing(anderson_depth, relaxation)
             clock = time.process_time()
-            system, b = assemble(faces)
+            faces, system, b, residual = state_at(x)
             assembly += time.process_time() - clock
-            residual = system.relative_residual(x, b)
             # Newton steps are tried below this nonlinear residual (lowered after a
             # Newton step that did not reduce it)
             newton_start = NEWTON_START if newton else 0.0
@@ -760,15 +765,13 @@ class MacSystem:
                     picard += 1
                     if y is not None:
                         clock = time.process_time()
-                        trial_faces = self.face_velocities(y)
-                        trial_system, trial_b = assemble(trial_faces)
+                        trial = state_at(y)
                         assembly += time.process_time() - clock
-                        trial_residual = trial_system.relative_residual(y, trial_b)
-                        if trial_residual < residual:
+                        if trial[3] < residual:
                             mixing.clear()      # its history is of Picard steps
-                            last_change = _relative_change(trial_faces, faces)
-                            x, faces, system, b = y, trial_faces, trial_system, trial_b
-                            residual = trial_residual
+                            last_change = _relative_change(trial[0], faces)
+                            x = y
+                            faces, system, b, residual = trial
                             newton_steps += 1
                             continue
                     # not a descent (a capped solve's correction included): a Picard
@@ -784,19 +787,15 @@ class MacSystem:
                     # the state is the last iterate, its residual the one recorded
                     linear_failed = True
                     break
-                clock = time.process_time()
-                trial = mixing.next_iterate(x, y - x)
-                assembly += time.process_time() - clock
                 iterations += its
                 step_iterations.append(its)
                 picard += 1
                 clock = time.process_time()
-                trial_faces = self.face_velocities(trial)
-                trial_system, trial_b = assemble(trial_faces)
-                trial_residual = trial_system.relative_residual(trial, trial_b)
+                step = mixing.next_iterate(x, y - x)
+                trial = state_at(step)
                 relax = relaxation
                 for _ in range(BACKTRACKS):
-                    if trial_residual <= RESIDUAL_GROWTH * residual:
+                    if trial[3] <= RESIDUAL_GROWTH * residual:
                         break
                     # the step would raise the residual several times over (the relaxed
                     # Picard map does not contract from here): a shorter plain step
@@ -804,18 +803,14 @@ class MacSystem:
                     mixing.clear()
                     relax *= 0.5
                     shorter = x + relax * (y - x)
-                    shorter_faces = self.face_velocities(shorter)
-                    shorter_system, shorter_b = assemble(shorter_faces)
-                    shorter_residual = shorter_system.relative_residual(shorter, shorter_b)
-                    if shorter_residual < trial_residual:
-                        trial, trial_faces, trial_residual = shorter, shorter_faces, \
-                            shorter_residual
-                        trial_system, trial_b = shorter_system, shorter_b
+                    shorter_trial = state_at(shorter)
+                    if shorter_trial[3] < trial[3]:
+                        step, trial = shorter, shorter_trial
                     backtracks += 1
                 assembly += time.process_time() - clock
-                last_change = _relative_change(trial_faces, faces)
-                x, faces, system, b = trial, trial_faces, trial_system, trial_b
-                residual = trial_residual
+                last_change = _relative_change(trial[0], faces)
+                x = step
+                faces, system, b, residual = trial
         else:
             residual = system.relative_residual(x, b)
         result = self._result(x, residual, iterations, picard)
