@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_contact_laws import _random_setup
+from test_contact_laws import _plain_runs, _random_setup
 
 from granflow import testing as gt
 from granflow.engine import contact_energy_kernels as cek
@@ -48,10 +48,7 @@ def test_balance_kernels_match_reference(law_cls, config, contact):
     got, want = pair_args(), pair_args()
     pair(*got)
     ref.balance_pair(contact, form, *want)
-    plain = [s["row_start"], s["col"], s["pos"], s["vel"], s["omega"], s["radius"],
-             s["mass"], s["material"], law.pair_parameters(), dt, s["hist"].copy(),
-             np.zeros(m), np.zeros(m), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)]
-    law.pair_kernel(*plain)
+    plain, plain_wall = _plain_runs(law, s, dt)
     for a, b in zip(got[10:15], plain[10:15], strict=True):
         np.testing.assert_array_equal(a, b)  # the same forces, history, fn, kn
     np.testing.assert_array_equal(got[15][:4], plain[15])
@@ -83,13 +80,7 @@ def test_balance_kernels_match_reference(law_cls, config, contact):
     got, want = wall_args(), wall_args()
     wall(*got)
     ref.balance_wall(contact, form, *want)
-    plain = [nw, s["wc_particle"], s["wc_material"], s["wc_wall"], s["wc_normal"],
-             s["wc_overlap"], s["wc_point"], s["wc_wall_vel"], s["pos"], s["vel"],
-             s["omega"], s["radius"], s["mass"], s["material"], law.pair_parameters(),
-             dt, s["wc_hist"].copy(), np.zeros(nw), np.zeros(nw), np.zeros((n, 3)),
-             np.zeros((n, 3)), np.zeros((3, 3)), np.zeros(4)]
-    law.wall_kernel(*plain)
-    for a, b in zip(got[16:22], plain[16:22], strict=True):
+    for a, b in zip(got[16:22], plain_wall[16:22], strict=True):
         np.testing.assert_array_equal(a, b)
     stats, oracle = got[22], want[22]
     assert stats[cek.STAT_ELASTIC_WORK] == pytest.approx(oracle[4], rel=1e-10)

@@ -126,6 +126,25 @@ def test_critical_time_step():
 # ------------------------------------------------------------------ kernels vs reference
 
 
+def _plain_runs(law, s: dict, dt: float) -> tuple[list, list]:
+    """The plain pair and wall kernels of ``law`` run on the scene ``s`` of
+    :func:`_random_setup` with step ``dt``: their argument lists afterwards (the pair's
+    forces, history, fn, kn at 10-14 and stats at 15; the wall's at 16-21 and 22), what
+    the ledger's and the balance's kernels must reproduce."""
+    n, m, nw = len(s["radius"]), len(s["col"]), s["n_wc"]
+    pair = [s["row_start"], s["col"], s["pos"], s["vel"], s["omega"], s["radius"],
+            s["mass"], s["material"], law.pair_parameters(), dt, s["hist"].copy(),
+            np.zeros(m), np.zeros(m), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(4)]
+    law.pair_kernel(*pair)
+    wall = [nw, s["wc_particle"], s["wc_material"], s["wc_wall"], s["wc_normal"],
+            s["wc_overlap"], s["wc_point"], s["wc_wall_vel"], s["pos"], s["vel"],
+            s["omega"], s["radius"], s["mass"], s["material"], law.pair_parameters(),
+            dt, s["wc_hist"].copy(), np.zeros(nw), np.zeros(nw), np.zeros((n, 3)),
+            np.zeros((n, 3)), np.zeros((3, 3)), np.zeros(4)]
+    law.wall_kernel(*wall)
+    return pair, wall
+
+
 def _random_setup(seed: int) -> dict:
     """~200 particle pairs (and 200 wall contacts) with random geometry, velocities,
     spins, materials and history; a tenth of them not touching.
