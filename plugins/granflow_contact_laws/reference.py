@@ -291,6 +291,21 @@ def ledger_pair(contact, form, row_start, col, pos, vel, omega, prev, radius,
     stats[8:11] = sums[3:]
 
 
+def _touching_walls(n_wc, wc_particle, wc_overlap, wc_normal, wc_wall_vel, radius, vel,
+                    omega):
+    """The touching wall contacts: ``(k, particle, overlap, normal, lever, v_rel)``, the
+    lever from the centre to the contact point and the surface's velocity there relative
+    to the wall (as the plain wall oracle takes them)."""
+    for k in range(n_wc):
+        i = int(wc_particle[k])
+        delta = wc_overlap[k]
+        if delta <= 0.0:
+            continue
+        n = wc_normal[k]
+        lever = -(radius[i] - delta / 2) * n
+        yield k, i, delta, n, lever, vel[i] + np.cross(omega[i], lever) - wc_wall_vel[k]
+
+
 def ledger_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_normal,
                 wc_overlap, wc_point, wc_wall_vel, pos, vel, omega, prev,
                 radius, mass, material, params, dt, wc_hist, wc_fn, wc_kn, force, torque,
@@ -304,14 +319,9 @@ def ledger_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_norma
     _contact_wall(contact, n_wc, wc_particle, wc_material, wc_wall, wc_normal, wc_overlap,
                   wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
                   law_params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats[:4])
-    for k in range(n_wc):
-        i = int(wc_particle[k])
-        delta = wc_overlap[k]
-        if delta <= 0.0:
-            continue
-        n = wc_normal[k]
-        lever = -(radius[i] - delta / 2) * n
-        v_rel = vel[i] + np.cross(omega[i], lever) - wc_wall_vel[k]
+    for k, i, delta, n, lever, v_rel in _touching_walls(n_wc, wc_particle, wc_overlap,
+                                                        wc_normal, wc_wall_vel, radius,
+                                                        vel, omega):
         u = v_rel + dvel[i] + np.cross(domega[i], lever)
         a, b = material[i], wc_material[k]
         fn, _, ft, xi = contact(n, delta, v_rel, radius[i], mass[i], law_params[a, b],
@@ -371,14 +381,9 @@ def balance_wall(contact, form, n_wc, wc_particle, wc_material, wc_wall, wc_norm
                   wc_point, wc_wall_vel, pos, vel, omega, radius, mass, material,
                   law_params, dt, wc_hist, wc_fn, wc_kn, force, torque, wall_force, stats[:4])
     work = wall_input = 0.0
-    for k in range(n_wc):
-        i = int(wc_particle[k])
-        delta = wc_overlap[k]
-        if delta <= 0.0:
-            continue
-        n = wc_normal[k]
-        lever = -(radius[i] - delta / 2) * n
-        v_rel = vel[i] + np.cross(omega[i], lever) - wc_wall_vel[k]
+    for k, i, delta, n, _, v_rel in _touching_walls(n_wc, wc_particle, wc_overlap,
+                                                    wc_normal, wc_wall_vel, radius, vel,
+                                                    omega):
         a, b = material[i], wc_material[k]
         work += _trapezoid(form[a, b], radius[i], delta, max(delta + float(v_rel @ n) * dt,
                                                               0.0))
