@@ -1049,30 +1049,19 @@ class _CoupledSolver:
     def solve(self, system: _SaddleSystem, b: np.ndarray, guess: np.ndarray | None,
               tolerance: float = GMRES_TOLERANCE, max_iterations: int | None = None):
         """``x`` with ``|b - K x| <= tolerance |b|`` (direct: exact), from ``guess``.
-        ``max_iterations`` caps the solve (a Newton step): the hierarchies as they are
-        (built only if there are none of a convective matrix), no rebuild and no change
-        of multigrid, and :class:`LinearSolveError` with the last iterate where GMRES
-        has not converged within the cap."""
+        ``max_iterations`` caps the solve (a Newton step): hierarchies built afresh from
+        the system's ``amg_matrix``, no rebuild within the solve and no change of
+        multigrid, and :class:`LinearSolveError` with the last iterate where GMRES has
+        not converged within the cap."""
         if system.size <= DIRECT_LIMIT:
             clock = time.process_time()
             x = spla.spsolve(system.assembled(), b)
             self.phase_cpu_seconds["setup"] += time.process_time() - clock
             return x, 0
-        if max_iterations is not None:
-            with threadpool_limits(limits=1):
-                self._build(system)
-                x0 = np.zeros(system.size) if guess is None else guess
-                r0 = b - system.matvec(x0)
-                target = tolerance * float(np.linalg.norm(b))
-                x, iterations, met = self._iterative(system, x0, r0, target,
-                                                     max_iterations)
-            if not met:
-                raise LinearSolveError(f"the capped solve did not converge within "
-                                       f"{max_iterations} GMRES iterations", x, iterations)
-            return x, iterations
+        capped = max_iterations is not None
         with threadpool_limits(limits=1):
-            reuse = (self._hierarchy is not None and system.symmetric is None
-                     and not self._hierarchy[3])
+            reuse = (not capped and self._hierarchy is not None
+                     and system.symmetric is None and not self._hierarchy[3])
             if not reuse:
                 self._build(system)
             clock = time.process_time()
@@ -1080,6 +1069,14 @@ class _CoupledSolver:
             target = tolerance * float(np.linalg.norm(b))
             r0 = b - system.matvec(x0)
             self.phase_cpu_seconds["krylov"] += time.process_time() - clock
+            if capped:
+                x, iterations, met = self._iterative(system, x0, r0, target,
+                                                     max_iterations)
+                if not met:
+                    raise LinearSolveError(f"the capped solve did not converge within "
+                                           f"{max_iterations} GMRES iterations", x,
+                                           iterations)
+                return x, iterations
             decades = _decades(r0, target)
             limit = int(REUSE_GROWTH * self._fresh_rate * decades) + 1 if reuse \
                 else self._fresh_limit()
